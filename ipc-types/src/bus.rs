@@ -1,0 +1,377 @@
+//! Opening, publishing and receiving on iceoryx2, the one way every fleet process does it.
+//!
+//! A [`Bus`] is a process's node, configured for one run ([`config_for_run`]). It opens typed
+//! [`Outbox`]es (publisher + notifier) and [`Inbox`]es (subscriber + listener) with the limits of
+//! [`Qos`], and [`Bus::wait`] sleeps until any of a set of inboxes was notified, a timeout passed,
+//! or SIGINT/SIGTERM arrived.
+
+use crate::msg::{Message, MessageError};
+use crate::names::RunId;
+use crate::qos::Qos;
+use core::time::Duration;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe as pubsub_factory};
+
+/// The iceoryx2 service variant fleet uses: shared memory between processes.
+pub type Ipc = ipc::Service;
+
+/// Why a bus operation failed; each variant names the service concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum BusError {
+    /// The node could not be created.
+    #[error("cannot create the iceoryx2 node {name}: {detail}")]
+    Node {
+        /// Node name.
+        name: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// A service could not be opened or created (often: another run id mixed in, or a process
+    /// of an older build with a different message layout).
+    #[error("cannot open service {service}: {detail}")]
+    Service {
+        /// Service name.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// A publisher, subscriber, notifier or listener could not be created.
+    #[error("cannot create a port on {service}: {detail}")]
+    Port {
+        /// Service name.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// Sending failed.
+    #[error("cannot send on {service}: {detail}")]
+    Send {
+        /// Service name.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// Receiving failed.
+    #[error("cannot receive on {service}: {detail}")]
+    Receive {
+        /// Service name.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// A received message failed validation.
+    #[error("invalid message on {service}: {error}")]
+    Invalid {
+        /// Service name.
+        service: String,
+        /// What was wrong.
+        error: MessageError,
+    },
+    /// Waiting failed.
+    #[error("cannot wait for events: {detail}")]
+    Wait {
+        /// iceoryx2's reason.
+        detail: String,
+    },
+}
+
+/// The iceoryx2 configuration of a run: the default one with the file prefix `fleet_<run-id>_`,
+/// so every shared-memory file of the run is namespaced by its id. The root path stays iceoryx2's
+/// default (`/tmp/iceoryx2/`).
+pub fn config_for_run(run: &RunId) -> Config {
+    let mut config = Config::default();
+    // A RunId is 1..=32 characters of [A-Za-z0-9_-], always a valid file name.
+    if let Ok(prefix) = FileName::new(run.file_prefix().as_bytes()) {
+        config.global.prefix = prefix;
+    }
+    config
+}
+
+/// How a wait ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WaitOutcome {
+    /// At least one inbox was notified.
+    Notified,
+    /// The timeout passed with no notification.
+    Timeout,
+    /// SIGINT or SIGTERM was received: shut down cleanly.
+    Terminate,
+}
+
+/// A process's connection to one run's bus.
+pub struct Bus {
+    node: Node<Ipc>,
+    waitset: WaitSet<Ipc>,
+    run: RunId,
+    qos: Qos,
+}
+
+impl Bus {
+    /// Creates the node `name` of run `run`, with limits for `agents` robots.
+    pub fn open(run: &RunId, agents: usize, name: &str) -> Result<Self, BusError> {
+        let node_err = |detail: String| BusError::Node { name: name.to_string(), detail };
+        let node_name = NodeName::new(name).map_err(|e| node_err(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&config_for_run(run))
+            .create::<Ipc>()
+            .map_err(|e| node_err(format!("{e:?}")))?;
+        let waitset = WaitSetBuilder::new().create::<Ipc>().map_err(|e| node_err(format!("{e:?}")))?;
+        Ok(Self { node, waitset, run: run.clone(), qos: Qos::for_agents(agents) })
+    }
+
+    /// The run this bus belongs to.
+    pub fn run(&self) -> &RunId {
+        &self.run
+    }
+
+    /// The limits in use.
+    pub fn qos(&self) -> Qos {
+        self.qos
+    }
+
+    fn services<T: Message>(
+        &self,
+        service: &str,
+    ) -> Result<(pubsub_factory::PortFactory<Ipc, T, ()>, event_factory::PortFactory<Ipc>), BusError> {
+        let err = |detail: String| BusError::Service { service: service.to_string(), detail };
+        let name = ServiceName::new(service).map_err(|e| err(format!("{e:?}")))?;
+        let q = self.qos;
+        let data = self
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .max_publishers(q.max_publishers)
+            .max_subscribers(q.max_subscribers)
+            .max_nodes(q.max_nodes)
+            .history_size(q.history)
+            .subscriber_max_buffer_size(q.max_buffer)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(format!("{e:?}")))?;
+        let event = self
+            .node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(q.max_notifiers)
+            .max_listeners(q.max_listeners)
+            .max_nodes(q.max_nodes)
+            .open_or_create()
+            .map_err(|e| err(format!("{e:?}")))?;
+        Ok((data, event))
+    }
+
+    /// Opens (or creates) `service` for sending `T`; `sender` goes into every header.
+    pub fn outbox<T: Message>(&self, service: &str, sender: u32) -> Result<Outbox<T>, BusError> {
+        let (data, event) = self.services::<T>(service)?;
+        let err = |detail: String| BusError::Port { service: service.to_string(), detail };
+        let publisher = data.publisher_builder().create().map_err(|e| err(format!("{e:?}")))?;
+        let notifier = event.notifier_builder().create().map_err(|e| err(format!("{e:?}")))?;
+        Ok(Outbox { publisher, notifier, _data: data, _event: event, service: service.to_string(), sender, seq: 0 })
+    }
+
+    /// Opens (or creates) `service` for receiving `T`, keeping up to `buffer` samples.
+    pub fn inbox<T: Message>(&self, service: &str, buffer: usize) -> Result<Inbox<T>, BusError> {
+        let (data, event) = self.services::<T>(service)?;
+        let err = |detail: String| BusError::Port { service: service.to_string(), detail };
+        let subscriber = data
+            .subscriber_builder()
+            .buffer_size(buffer.min(self.qos.max_buffer))
+            .create()
+            .map_err(|e| err(format!("{e:?}")))?;
+        let listener = event.listener_builder().create().map_err(|e| err(format!("{e:?}")))?;
+        Ok(Inbox { subscriber, listener, _data: data, _event: event, service: service.to_string() })
+    }
+
+    /// Sleeps until one of `inboxes` is notified, `timeout` passes, or a termination signal
+    /// arrives. Pending notifications of all `inboxes` are consumed before returning, so the
+    /// caller then drains them with [`Inbox::receive`].
+    pub fn wait(&self, inboxes: &[&dyn Wakeable], timeout: Duration) -> Result<WaitOutcome, BusError> {
+        let wait_err = |detail: String| BusError::Wait { detail };
+        let mut guards = Vec::with_capacity(inboxes.len());
+        for inbox in inboxes {
+            guards.push(self.waitset.attach_notification(inbox.listener()).map_err(|e| wait_err(format!("{e:?}")))?);
+        }
+        let mut notified = false;
+        let result = self
+            .waitset
+            .wait_and_process_once_with_timeout(
+                |_| {
+                    notified = true;
+                    CallbackProgression::Continue
+                },
+                timeout,
+            )
+            .map_err(|e| wait_err(format!("{e:?}")))?;
+        drop(guards);
+        for inbox in inboxes {
+            inbox.consume_notifications();
+        }
+        Ok(match result {
+            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => WaitOutcome::Terminate,
+            _ if notified => WaitOutcome::Notified,
+            _ => WaitOutcome::Timeout,
+        })
+    }
+
+    /// Sleeps `duration` (real-time pacing), returning `Terminate` if a signal arrived.
+    pub fn sleep(&self, duration: Duration) -> WaitOutcome {
+        match self.node.wait(duration) {
+            Ok(()) => WaitOutcome::Timeout,
+            Err(_) => WaitOutcome::Terminate,
+        }
+    }
+
+    /// True once SIGINT or SIGTERM was received.
+    pub fn termination_requested(&self) -> bool {
+        self.node.wait(Duration::ZERO).is_err()
+    }
+}
+
+use iceoryx2::waitset::WaitSetRunResult;
+
+/// Something [`Bus::wait`] can sleep on.
+pub trait Wakeable {
+    /// The listener whose notifications wake the waiter.
+    fn listener(&self) -> &Listener<Ipc>;
+    /// Consumes pending notifications.
+    fn consume_notifications(&self) {
+        let _ = self.listener().try_wait(|_| {});
+    }
+}
+
+/// A typed publisher with its notifier: `send` writes the sample in place and wakes subscribers.
+pub struct Outbox<T: Message> {
+    publisher: Publisher<Ipc, T, ()>,
+    notifier: Notifier<Ipc>,
+    _data: pubsub_factory::PortFactory<Ipc, T, ()>,
+    _event: event_factory::PortFactory<Ipc>,
+    service: String,
+    sender: u32,
+    seq: u64,
+}
+
+impl<T: Message> Outbox<T> {
+    /// Sends `msg` after stamping its header's `sender` and `seq`, then notifies.
+    pub fn send(&mut self, msg: &T) -> Result<(), BusError> {
+        let err = |detail: String| BusError::Send { service: self.service.clone(), detail };
+        let sample = self.publisher.loan_uninit().map_err(|e| err(format!("{e:?}")))?;
+        let mut sample = sample.write_payload(*msg);
+        let header = sample.payload_mut().header_mut();
+        header.sender = self.sender;
+        header.seq = self.seq;
+        sample.send().map_err(|e| err(format!("{e:?}")))?;
+        self.seq += 1;
+        self.notifier.notify().map_err(|e| err(format!("{e:?}")))?;
+        Ok(())
+    }
+
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+/// A typed subscriber with its listener.
+pub struct Inbox<T: Message> {
+    subscriber: Subscriber<Ipc, T, ()>,
+    listener: Listener<Ipc>,
+    _data: pubsub_factory::PortFactory<Ipc, T, ()>,
+    _event: event_factory::PortFactory<Ipc>,
+    service: String,
+}
+
+impl<T: Message> Inbox<T> {
+    /// The next queued message, unvalidated.
+    pub fn receive_raw(&self) -> Result<Option<T>, BusError> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample.payload())),
+            Ok(None) => Ok(None),
+            Err(e) => Err(BusError::Receive { service: self.service.clone(), detail: format!("{e:?}") }),
+        }
+    }
+
+    /// The next queued message, validated against `known_ids`. An invalid one is an error the
+    /// caller logs and skips; the queue moves on.
+    pub fn receive(&self, known_ids: &[u32]) -> Result<Option<T>, BusError> {
+        match self.receive_raw()? {
+            Some(msg) => match msg.validate(known_ids) {
+                Ok(()) => Ok(Some(msg)),
+                Err(error) => Err(BusError::Invalid { service: self.service.clone(), error }),
+            },
+            None => Ok(None),
+        }
+    }
+
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+impl<T: Message> Wakeable for Inbox<T> {
+    fn listener(&self) -> &Listener<Ipc> {
+        &self.listener
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::{RobotState, Trajectory, TrajectoryPoint};
+
+    fn run(name: &str) -> RunId {
+        RunId::new(&format!("ut-{name}-{}", std::process::id())).unwrap()
+    }
+
+    #[test]
+    fn a_sent_state_arrives_validated_and_stamped() {
+        let run = run("state");
+        let bus = Bus::open(&run, 2, "test").unwrap();
+        let inbox: Inbox<RobotState> = bus.inbox(&run.robot_state(1), 4).unwrap();
+        let mut outbox: Outbox<RobotState> = bus.outbox(&run.robot_state(1), 0).unwrap();
+        let msg = RobotState { id: 1, x: 2.0, v: 1.5, ..Default::default() };
+        outbox.send(&msg).unwrap();
+        outbox.send(&msg).unwrap();
+        assert_eq!(bus.wait(&[&inbox], Duration::from_secs(5)).unwrap(), WaitOutcome::Notified);
+        let first = inbox.receive(&[1, 2]).unwrap().unwrap();
+        let second = inbox.receive(&[1, 2]).unwrap().unwrap();
+        assert_eq!((first.x, first.header.seq, second.header.seq), (2.0, 0, 1));
+        assert!(inbox.receive(&[1, 2]).unwrap().is_none());
+        assert_eq!(bus.wait(&[&inbox], Duration::from_millis(1)).unwrap(), WaitOutcome::Timeout);
+    }
+
+    #[test]
+    fn an_invalid_message_is_rejected_with_its_field() {
+        let run = run("invalid");
+        let bus = Bus::open(&run, 2, "test").unwrap();
+        let inbox: Inbox<Trajectory> = bus.inbox(&run.agent_trajectory(1), 4).unwrap();
+        let mut outbox: Outbox<Trajectory> = bus.outbox(&run.agent_trajectory(1), 1).unwrap();
+        let mut traj = Trajectory { agent: 1, length: 3.0, width: 1.6, ..Default::default() };
+        traj.set_points(&[TrajectoryPoint { t: 0.0, x: f64::NAN, ..Default::default() }]);
+        outbox.send(&traj).unwrap();
+        let err = inbox.receive(&[1]).unwrap_err().to_string();
+        assert!(err.contains("points.x"), "{err}");
+        // An unknown sender id is rejected too.
+        let traj = Trajectory { agent: 1, ..Default::default() };
+        outbox.send(&traj).unwrap();
+        assert!(inbox.receive(&[2]).is_err());
+    }
+
+    #[test]
+    fn runs_with_different_ids_do_not_see_each_other() {
+        let (a, b) = (run("iso-a"), run("iso-b"));
+        let bus_a = Bus::open(&a, 1, "a").unwrap();
+        let bus_b = Bus::open(&b, 1, "b").unwrap();
+        // The same service name in both runs: only the run id differs.
+        let name = "fleet/shared/robot/1/state";
+        let inbox_b: Inbox<RobotState> = bus_b.inbox(name, 4).unwrap();
+        let mut out_a: Outbox<RobotState> = bus_a.outbox(name, 0).unwrap();
+        out_a.send(&RobotState { id: 1, ..Default::default() }).unwrap();
+        assert!(inbox_b.receive(&[1]).unwrap().is_none());
+    }
+}

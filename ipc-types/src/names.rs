@@ -1,0 +1,105 @@
+//! Service names and run ids.
+//!
+//! Every service of a run is named `fleet/<run-id>/<topic>`. The run id is also the iceoryx2 file
+//! prefix (see [`crate::bus::config_for_run`]), so runs are isolated twice over.
+
+use std::fmt;
+
+/// Longest accepted run id: iceoryx2 file names must stay short.
+pub const MAX_RUN_ID_LEN: usize = 32;
+
+/// A validated run id: 1 to 32 characters of `[A-Za-z0-9_-]`.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RunId(String);
+
+/// Why a string is not a run id.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("invalid run id {id:?}: use 1 to {MAX_RUN_ID_LEN} characters of A-Z a-z 0-9 _ -")]
+pub struct RunIdError {
+    /// The rejected text.
+    pub id: String,
+}
+
+impl RunId {
+    /// Checks and wraps a run id.
+    pub fn new(id: &str) -> Result<Self, RunIdError> {
+        let ok = !id.is_empty()
+            && id.len() <= MAX_RUN_ID_LEN
+            && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+        if ok {
+            Ok(Self(id.to_string()))
+        } else {
+            Err(RunIdError { id: id.to_string() })
+        }
+    }
+
+    /// The id as text.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+
+    /// `fleet/<run-id>/clock`
+    pub fn clock(&self) -> String {
+        format!("fleet/{}/clock", self.0)
+    }
+    /// `fleet/<run-id>/robot/<id>/state`
+    pub fn robot_state(&self, id: u32) -> String {
+        format!("fleet/{}/robot/{id}/state", self.0)
+    }
+    /// `fleet/<run-id>/robot/<id>/perception`
+    pub fn robot_perception(&self, id: u32) -> String {
+        format!("fleet/{}/robot/{id}/perception", self.0)
+    }
+    /// `fleet/<run-id>/robot/<id>/command`
+    pub fn robot_command(&self, id: u32) -> String {
+        format!("fleet/{}/robot/{id}/command", self.0)
+    }
+    /// `fleet/<run-id>/agent/<id>/trajectory`
+    pub fn agent_trajectory(&self, id: u32) -> String {
+        format!("fleet/{}/agent/{id}/trajectory", self.0)
+    }
+    /// `fleet/<run-id>/agent/<id>/event`
+    pub fn agent_event(&self, id: u32) -> String {
+        format!("fleet/{}/agent/{id}/event", self.0)
+    }
+    /// `fleet/<run-id>/world/truth`
+    pub fn world_truth(&self) -> String {
+        format!("fleet/{}/world/truth", self.0)
+    }
+    /// `fleet/<run-id>/monitor/ack`
+    pub fn monitor_ack(&self) -> String {
+        format!("fleet/{}/monitor/ack", self.0)
+    }
+    /// The iceoryx2 file prefix of this run: `fleet_<run-id>_`.
+    pub fn file_prefix(&self) -> String {
+        format!("fleet_{}_", self.0)
+    }
+}
+
+impl fmt::Display for RunId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_ids_accept_the_documented_alphabet_only() {
+        assert!(RunId::new("t-1_A").is_ok());
+        assert!(RunId::new("").is_err());
+        assert!(RunId::new("a/b").is_err());
+        assert!(RunId::new("a b").is_err());
+        assert!(RunId::new(&"x".repeat(33)).is_err());
+    }
+
+    #[test]
+    fn service_names_start_with_the_run_id() {
+        let r = RunId::new("r1").unwrap();
+        assert_eq!(r.robot_state(3), "fleet/r1/robot/3/state");
+        assert_eq!(r.agent_trajectory(12), "fleet/r1/agent/12/trajectory");
+        assert_eq!(r.file_prefix(), "fleet_r1_");
+    }
+}
