@@ -91,6 +91,26 @@ pub fn config_for_run(run: &RunId) -> Config {
     config
 }
 
+/// Removes what iceoryx2 leaves of a finished run: the per-prefix global management segment in
+/// `/dev/shm` (iceoryx2 keeps it after the last node is gone) and anything else carrying the run's
+/// prefix there or under the root path. Call it only when every process of the run has ended.
+/// Returns how many files were removed.
+pub fn remove_run_files(run: &RunId) -> usize {
+    let prefix = run.file_prefix();
+    let mut removed = 0;
+    let config = Config::default();
+    let root = String::from_utf8_lossy(config.global.root_path().as_bytes()).into_owned();
+    for dir in ["/dev/shm".to_string(), format!("{root}nodes"), format!("{root}services")] {
+        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+        for entry in entries.flatten() {
+            if entry.file_name().to_string_lossy().starts_with(&prefix) && std::fs::remove_file(entry.path()).is_ok() {
+                removed += 1;
+            }
+        }
+    }
+    removed
+}
+
 /// How a wait ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WaitOutcome {
@@ -324,8 +344,22 @@ mod tests {
     use super::*;
     use crate::msg::{RobotState, Trajectory, TrajectoryPoint};
 
-    fn run(name: &str) -> RunId {
-        RunId::new(&format!("ut-{name}-{}", std::process::id())).unwrap()
+    /// A unique run id whose files are removed when it goes out of scope (declare it first, so
+    /// it is dropped after the bus).
+    struct TestRun(RunId);
+    impl Drop for TestRun {
+        fn drop(&mut self) {
+            remove_run_files(&self.0);
+        }
+    }
+    impl std::ops::Deref for TestRun {
+        type Target = RunId;
+        fn deref(&self) -> &RunId {
+            &self.0
+        }
+    }
+    fn run(name: &str) -> TestRun {
+        TestRun(RunId::new(&format!("ut-{name}-{}", std::process::id())).unwrap())
     }
 
     #[test]
@@ -373,5 +407,21 @@ mod tests {
         let mut out_a: Outbox<RobotState> = bus_a.outbox(name, 0).unwrap();
         out_a.send(&RobotState { id: 1, ..Default::default() }).unwrap();
         assert!(inbox_b.receive(&[1]).unwrap().is_none());
+    }
+
+    #[test]
+    fn a_finished_run_leaves_no_files_behind() {
+        let run = run("cleanup");
+        {
+            let bus = Bus::open(&run, 1, "c").unwrap();
+            let _inbox: Inbox<RobotState> = bus.inbox(&run.robot_state(1), 4).unwrap();
+        }
+        remove_run_files(&run);
+        let left = std::fs::read_dir("/dev/shm")
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&run.file_prefix()))
+            .count();
+        assert_eq!(left, 0);
     }
 }

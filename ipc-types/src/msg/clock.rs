@@ -61,3 +61,29 @@ impl Validate for ClockTick {
         Ok(())
     }
 }
+
+/// Whether control tick `tick` is also a planning tick: the first tick, and every tick at which
+/// the planner clock (`plan_hz`) has completed another period since the previous tick. With the
+/// defaults (25 Hz control, 10 Hz planning) that is ticks 0, 3, 5, 8, 10, ...: plans at the
+/// control tick at or just after each 0.1 s. Perception is published on exactly these ticks, and
+/// agents plan on them, so both sides must use this one rule.
+pub fn is_plan_tick(tick: u64, control_hz: f64, plan_hz: f64) -> bool {
+    if tick == 0 {
+        return true;
+    }
+    let periods = |k: u64| ((k as f64) * plan_hz / control_hz + 1e-9).floor();
+    periods(tick) > periods(tick - 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plan_ticks_follow_the_planner_clock() {
+        let ticks: Vec<u64> = (0..13).filter(|k| is_plan_tick(*k, 25.0, 10.0)).collect();
+        assert_eq!(ticks, vec![0, 3, 5, 8, 10, 13].into_iter().filter(|k| *k < 13).collect::<Vec<_>>());
+        assert!((0..10).all(|k| is_plan_tick(k, 10.0, 10.0)));
+        assert_eq!((0..100).filter(|k| is_plan_tick(*k, 25.0, 5.0)).count(), 20);
+    }
+}

@@ -14,7 +14,7 @@ mod trajectory;
 mod truth;
 
 pub use ack::MonitorAck;
-pub use clock::{ClockTick, RunPhase};
+pub use clock::{is_plan_tick, ClockTick, RunPhase};
 pub use command::Command;
 pub use event::{AgentEvent, EventKind, EVENT_TEXT_LEN};
 pub use perception::{ObstacleKind, ObstacleMsg, Perception, MAX_OBSTACLES, MAX_POLYGON_VERTICES};

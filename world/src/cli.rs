@@ -1,0 +1,75 @@
+//! The `world` command line: `world --scenario S --run-id R [--clock lockstep|realtime]`.
+
+use crate::run::{run, WorldOptions};
+use crate::ClockMode;
+use clap::Parser;
+use ipc_types::names::RunId;
+use std::process::ExitCode;
+use std::time::Duration;
+
+/// The fleet world: simulates every car and obstacle of a scenario and publishes their states.
+#[derive(Debug, Parser)]
+#[command(name = "world", version)]
+pub struct WorldArgs {
+    /// Scenario file, or the name of a built-in scenario.
+    #[arg(long)]
+    pub scenario: String,
+    /// Run id: namespaces every service and shared-memory file of the run.
+    #[arg(long)]
+    pub run_id: String,
+    /// Clock mode.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub clock: ClockMode,
+    /// Lockstep: seconds an agent may stay silent before it is declared dead.
+    #[arg(long, default_value_t = 10.0)]
+    pub agent_timeout: f64,
+    /// Seconds to wait for every agent's hello at start-up.
+    #[arg(long, default_value_t = 60.0)]
+    pub startup_timeout: f64,
+    /// Wait for the monitor's acknowledgement of every lockstep tick.
+    #[arg(long)]
+    pub monitor_sync: bool,
+}
+
+/// Sets up logging to stderr (`RUST_LOG` filters, `info` by default).
+pub fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+}
+
+fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
+    anyhow::ensure!(value.is_finite() && value > 0.0, "--{name} must be a positive number of seconds, got {value}");
+    Ok(Duration::from_secs_f64(value))
+}
+
+/// Parses the arguments and runs; exit 0 on a completed run, 2 on bad input or a failed start.
+pub fn main_with(args: WorldArgs) -> ExitCode {
+    init_logging();
+    match run_args(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("world: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run_args(args: &WorldArgs) -> anyhow::Result<()> {
+    let scenario = scenarios::load_named(&args.scenario)?;
+    let run_id = RunId::new(&args.run_id)?;
+    let options = WorldOptions {
+        clock: args.clock,
+        agent_timeout: seconds("agent-timeout", args.agent_timeout)?,
+        startup_timeout: seconds("startup-timeout", args.startup_timeout)?,
+        monitor_sync: args.monitor_sync,
+    };
+    let summary = run(&scenario, &run_id, &options)?;
+    tracing::info!(ticks = summary.ticks, sim_time = summary.sim_time, dead = ?summary.dead, "world finished");
+    Ok(())
+}
+
+/// `main` of the `world` binary.
+pub fn main() -> ExitCode {
+    main_with(WorldArgs::parse())
+}

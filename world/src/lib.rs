@@ -1,0 +1,24 @@
+//! The world process: it owns the truth.
+//!
+//! It integrates every car (SPEC 1) from its latest command, moves the moving obstacles,
+//! publishes each robot's state at the control rate and what each robot can sense at the planner
+//! rate, and the ground truth for the monitor. In lockstep it advances only when every live agent
+//! has commanded the tick; in real time it keeps wall-clock pace, and its watchdog brakes any car
+//! whose commands stopped arriving.
+//!
+//! [`sim`] is the simulation without the bus (unit-tested); [`run`] joins it to the bus; [`cli`]
+//! is the command line.
+#![warn(missing_docs)]
+
+pub mod cli;
+pub mod run;
+pub mod sim;
+
+/// The two clock modes (DESIGN.md, Clocks).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ClockMode {
+    /// Tick k+1 only after every live agent commanded tick k: reproducible, as fast as possible.
+    Lockstep,
+    /// Wall-clock rates, as a real robot needs.
+    Realtime,
+}

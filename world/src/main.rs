@@ -1,0 +1,4 @@
+//! `world`: the simulator process. See the library docs.
+fn main() -> std::process::ExitCode {
+    world::cli::main()
+}

@@ -1,0 +1,325 @@
+//! The world's loop on the bus: publish a tick, collect the commands, advance.
+//!
+//! Start-up: open every service, print `ready` (the launcher waits for it before starting the
+//! others), then wait until every agent has said hello (and the monitor, when `monitor_sync`).
+//! Each tick k: clock, perception (planning ticks only), states, truth; then, in lockstep, wait
+//! until every driven car's agent has commanded tick k and the monitor has acknowledged it. An
+//! agent silent for `agent_timeout` is declared dead and its car braked. In real time the tick is
+//! paced by the wall clock and whatever commands arrived are used. The run ends when no car is
+//! driven any more or `duration` has passed; a final clock message says so.
+
+use crate::sim::Sim;
+use crate::ClockMode;
+use ipc_types::bus::{Bus, BusError, Wakeable};
+use ipc_types::qos::buffer;
+use ipc_types::{
+    is_plan_tick, AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox, Perception, RobotState,
+    RunPhase, Truth, WaitOutcome,
+};
+use ipc_types::names::RunId;
+use scenarios::Scenario;
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+use vehicle::Actuation;
+
+/// How the world runs.
+#[derive(Debug, Clone)]
+pub struct WorldOptions {
+    /// Lockstep or real time.
+    pub clock: ClockMode,
+    /// In lockstep, how long an agent may stay silent before it counts as dead.
+    pub agent_timeout: Duration,
+    /// How long to wait for every agent's hello at start-up.
+    pub startup_timeout: Duration,
+    /// Wait for the monitor's acknowledgement of every tick (the launcher's own monitor).
+    pub monitor_sync: bool,
+}
+
+/// Why the world stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    /// The bus failed.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    /// Not every agent said hello in time.
+    #[error("agents {missing:?} did not start within {timeout:?}")]
+    Startup {
+        /// The silent agents.
+        missing: Vec<u32>,
+        /// How long the world waited.
+        timeout: Duration,
+    },
+    /// The monitor did not say hello or stopped acknowledging.
+    #[error("the monitor did not acknowledge tick {tick} within {timeout:?}")]
+    Monitor {
+        /// The tick.
+        tick: u64,
+        /// How long the world waited.
+        timeout: Duration,
+    },
+}
+
+/// How a run ended, from the world's side.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldSummary {
+    /// Ticks simulated.
+    pub ticks: u64,
+    /// Simulated seconds.
+    pub sim_time: f64,
+    /// Agents declared dead.
+    pub dead: Vec<u32>,
+    /// True if a termination signal cut the run short.
+    pub interrupted: bool,
+}
+
+struct Ports {
+    clock: Outbox<ClockTick>,
+    states: Vec<Outbox<RobotState>>,
+    perception: Vec<Outbox<Perception>>,
+    truth: Outbox<Truth>,
+    commands: Vec<Inbox<Command>>,
+    events: Vec<Inbox<AgentEvent>>,
+    ack: Inbox<MonitorAck>,
+}
+
+/// The tick the monitor's hello carries.
+pub const HELLO_TICK: u64 = u64::MAX;
+
+/// Runs the world for `scenario` on run `run` until the run ends.
+pub fn run(scenario: &Scenario, run: &RunId, options: &WorldOptions) -> Result<WorldSummary, WorldError> {
+    let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
+    let bus = Bus::open(run, ids.len(), "world")?;
+    let mut ports = Ports {
+        clock: bus.outbox(&run.clock(), 0)?,
+        states: ids.iter().map(|id| bus.outbox(&run.robot_state(*id), 0)).collect::<Result<_, _>>()?,
+        perception: ids.iter().map(|id| bus.outbox(&run.robot_perception(*id), 0)).collect::<Result<_, _>>()?,
+        truth: bus.outbox(&run.world_truth(), 0)?,
+        commands: ids.iter().map(|id| bus.inbox(&run.robot_command(*id), buffer::COMMAND)).collect::<Result<_, _>>()?,
+        events: ids.iter().map(|id| bus.inbox(&run.agent_event(*id), buffer::EVENT)).collect::<Result<_, _>>()?,
+        ack: bus.inbox(&run.monitor_ack(), buffer::ACK)?,
+    };
+    // The launcher starts the others only after this line: every subscriber of ours exists now,
+    // so no hello can be missed.
+    println!("ready");
+    tracing::info!(run = %run, agents = ids.len(), clock = ?options.clock, "world ready");
+
+    let mut sim = Sim::new(scenario);
+    if !await_hellos(&bus, &ports, &ids, options)? {
+        return Ok(WorldSummary { ticks: 0, sim_time: 0.0, dead: vec![], interrupted: true });
+    }
+
+    let control_dt = scenario.control_period();
+    let mut perception = Box::<Perception>::default();
+    let mut truth = Box::<Truth>::default();
+    let mut dead = Vec::new();
+    let mut interrupted = false;
+    let started = Instant::now();
+    loop {
+        let tick = sim.tick();
+        let finished = sim.driven().is_empty() || sim.time() >= scenario.duration - 1e-9;
+        let clock = ClockTick {
+            header: Header { sim_time: sim.time(), tick, ..Header::default() },
+            phase: if finished { RunPhase::Finished } else { RunPhase::Running } as u32,
+            live_agents: sim.driven().len() as u32,
+            control_dt,
+        };
+        ports.clock.send(&clock)?;
+        if is_plan_tick(tick, scenario.timing.control_hz, scenario.timing.plan_hz) {
+            for (i, id) in ids.iter().enumerate() {
+                sim.perception(*id, &mut perception);
+                ports.perception[i].send(&perception)?;
+            }
+        }
+        for (i, state) in sim.states().iter().enumerate() {
+            ports.states[i].send(state)?;
+        }
+        sim.truth(&mut truth);
+        ports.truth.send(&truth)?;
+        if finished {
+            // The monitor records the last tick too.
+            if options.monitor_sync && options.clock == ClockMode::Lockstep {
+                await_ack(&bus, &ports, tick, options)?;
+            }
+            break;
+        }
+
+        match options.clock {
+            ClockMode::Lockstep => {
+                let outcome = collect_lockstep(&bus, &mut ports, &mut sim, &ids, tick, options)?;
+                dead.extend(outcome.newly_dead);
+                if outcome.terminate {
+                    interrupted = true;
+                    break;
+                }
+                if options.monitor_sync {
+                    await_ack(&bus, &ports, tick, options)?;
+                }
+            }
+            ClockMode::Realtime => {
+                let due = started + Duration::from_secs_f64((tick + 1) as f64 * control_dt);
+                let now = Instant::now();
+                if due > now && bus.sleep(due - now) == WaitOutcome::Terminate {
+                    interrupted = true;
+                    break;
+                }
+                drain_commands(&ports, &mut sim, &ids, tick, &mut BTreeSet::new());
+            }
+        }
+        drain_events(&ports, &mut sim, &ids);
+        sim.advance();
+    }
+    if interrupted {
+        let clock = ClockTick {
+            header: Header { sim_time: sim.time(), tick: sim.tick(), ..Header::default() },
+            phase: RunPhase::Finished as u32,
+            live_agents: 0,
+            control_dt,
+        };
+        ports.clock.send(&clock)?;
+    }
+    Ok(WorldSummary { ticks: sim.tick(), sim_time: sim.time(), dead, interrupted })
+}
+
+/// Waits for every agent's hello (and the monitor's, with `monitor_sync`). False on a
+/// termination signal.
+fn await_hellos(bus: &Bus, ports: &Ports, ids: &[u32], options: &WorldOptions) -> Result<bool, WorldError> {
+    let deadline = Instant::now() + options.startup_timeout;
+    let mut waiting: BTreeSet<u32> = ids.iter().copied().collect();
+    let mut monitor_waiting = options.monitor_sync;
+    let mut wakers: Vec<&dyn Wakeable> = ports.commands.iter().map(|c| c as &dyn Wakeable).collect();
+    wakers.push(&ports.ack);
+    while !waiting.is_empty() || monitor_waiting {
+        for (i, id) in ids.iter().enumerate() {
+            while let Some(cmd) = receive_logged(&ports.commands[i], ids) {
+                if cmd.flags & Command::HELLO != 0 {
+                    waiting.remove(id);
+                }
+            }
+        }
+        while let Some(ack) = receive_logged(&ports.ack, ids) {
+            if ack.header.tick == HELLO_TICK {
+                monitor_waiting = false;
+            }
+        }
+        if waiting.is_empty() && !monitor_waiting {
+            break;
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            if !waiting.is_empty() {
+                return Err(WorldError::Startup { missing: waiting.into_iter().collect(), timeout: options.startup_timeout });
+            }
+            return Err(WorldError::Monitor { tick: 0, timeout: options.startup_timeout });
+        }
+        if bus.wait(&wakers, deadline - now)? == WaitOutcome::Terminate {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
+
+struct LockstepOutcome {
+    newly_dead: Vec<u32>,
+    terminate: bool,
+}
+
+/// Collects every driven car's command for `tick`; agents silent past the timeout are killed.
+fn collect_lockstep(
+    bus: &Bus,
+    ports: &mut Ports,
+    sim: &mut Sim,
+    ids: &[u32],
+    tick: u64,
+    options: &WorldOptions,
+) -> Result<LockstepOutcome, WorldError> {
+    let mut answered = BTreeSet::new();
+    let deadline = Instant::now() + options.agent_timeout;
+    let wakers: Vec<&dyn Wakeable> = ports.commands.iter().map(|c| c as &dyn Wakeable).collect();
+    loop {
+        drain_commands(ports, sim, ids, tick, &mut answered);
+        // An agent that finished says so with its last command; it is not waited for again.
+        drain_events(ports, sim, ids);
+        let missing: Vec<u32> = sim.driven().into_iter().filter(|id| !answered.contains(id)).collect();
+        if missing.is_empty() {
+            return Ok(LockstepOutcome { newly_dead: vec![], terminate: false });
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            for id in &missing {
+                tracing::warn!(agent = id, tick, "agent silent for {:?}: declared dead, braking its car", options.agent_timeout);
+                sim.kill(*id);
+            }
+            return Ok(LockstepOutcome { newly_dead: missing, terminate: false });
+        }
+        if bus.wait(&wakers, deadline - now)? == WaitOutcome::Terminate {
+            return Ok(LockstepOutcome { newly_dead: vec![], terminate: true });
+        }
+    }
+}
+
+/// Applies every queued command. Commands for an older tick are stale in lockstep and only
+/// update the car in real time; `answered` collects the agents that commanded `tick`.
+fn drain_commands(ports: &Ports, sim: &mut Sim, ids: &[u32], tick: u64, answered: &mut BTreeSet<u32>) {
+    for (i, id) in ids.iter().enumerate() {
+        while let Some(cmd) = receive_logged(&ports.commands[i], ids) {
+            if cmd.robot != *id || cmd.flags & Command::HELLO != 0 {
+                continue;
+            }
+            if cmd.flags & Command::DONE != 0 {
+                sim.finish(*id);
+                answered.insert(*id);
+                continue;
+            }
+            if cmd.header.tick == tick {
+                answered.insert(*id);
+            }
+            if cmd.header.tick <= tick {
+                sim.command(*id, Actuation { steer: cmd.steer, throttle: cmd.throttle });
+            }
+        }
+    }
+}
+
+/// Handles agent events the world acts on: a car that reached its goal is parked or removed.
+fn drain_events(ports: &Ports, sim: &mut Sim, ids: &[u32]) {
+    for inbox in &ports.events {
+        while let Some(event) = receive_logged(inbox, ids) {
+            if event.kind() == Some(EventKind::GoalReached) {
+                sim.finish(event.agent);
+            }
+        }
+    }
+}
+
+fn await_ack(bus: &Bus, ports: &Ports, tick: u64, options: &WorldOptions) -> Result<(), WorldError> {
+    let deadline = Instant::now() + options.agent_timeout;
+    loop {
+        while let Some(ack) = receive_logged(&ports.ack, &[]) {
+            if ack.header.tick == tick {
+                return Ok(());
+            }
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            return Err(WorldError::Monitor { tick, timeout: options.agent_timeout });
+        }
+        if bus.wait(&[&ports.ack], deadline - now)? == WaitOutcome::Terminate {
+            return Ok(());
+        }
+    }
+}
+
+/// Receives the next valid message, logging and skipping invalid ones.
+fn receive_logged<T: ipc_types::msg::Message>(inbox: &Inbox<T>, ids: &[u32]) -> Option<T> {
+    loop {
+        match inbox.receive(ids) {
+            Ok(msg) => return msg,
+            // The invalid sample was consumed: log it and look at the next one.
+            Err(e @ BusError::Invalid { .. }) => tracing::warn!("{e}"),
+            Err(e) => {
+                tracing::warn!("{e}");
+                return None;
+            }
+        }
+    }
+}
