@@ -103,3 +103,9 @@ mod tests {
         assert_eq!(r.file_prefix(), "fleet_r1_");
     }
 }
+
+/// Where the launcher leaves a copy of a running scenario, so `monitor --run-id ID` can attach
+/// without being told the scenario: `<temp dir>/fleet-runs/<run-id>/scenario.toml`.
+pub fn registered_scenario(run: &RunId) -> std::path::PathBuf {
+    std::env::temp_dir().join("fleet-runs").join(run.as_str()).join("scenario.toml")
+}

@@ -1,0 +1,102 @@
+//! The `monitor` command line.
+//!
+//! `monitor --run-id R` attaches to a run that is already going (its scenario is found where the
+//! launcher registered it) and prints collisions, events and progress as JSON lines until the run
+//! ends. The launcher's own monitor also gets `--sync` and `--out DIR` and writes `report.json`.
+
+use crate::run::{run, MonitorOptions, Source};
+use anyhow::Context;
+use clap::Parser;
+use ipc_types::names::{registered_scenario, RunId};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// The fleet monitor: checks every footprint at every tick and reports collisions.
+#[derive(Debug, Parser)]
+#[command(name = "monitor", version)]
+pub struct MonitorArgs {
+    /// Run id of the run to watch.
+    #[arg(long)]
+    pub run_id: String,
+    /// Scenario file or built-in name; by default the one the launcher registered for the run.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Write `report.json` into this directory at the end.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Acknowledge every tick so a lockstep world waits for this monitor (the launcher's own
+    /// monitor only: observers must not).
+    #[arg(long)]
+    pub sync: bool,
+    /// Where the cars come from: the world's truth, or the robots' state topics.
+    #[arg(long, value_enum, default_value = "truth")]
+    pub source: Source,
+    /// Clock mode of the run, for the report.
+    #[arg(long, default_value = "lockstep")]
+    pub clock: String,
+    /// Simulated seconds between progress lines (0 for none).
+    #[arg(long, default_value_t = 1.0)]
+    pub progress_every: f64,
+}
+
+fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+}
+
+/// Runs with parsed arguments; exit 0 when the report was written (or the watch ended), 2 on
+/// bad input or a failed start.
+pub fn main_with(args: MonitorArgs) -> ExitCode {
+    init_logging();
+    match run_args(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("monitor: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
+    let run_id = RunId::new(&args.run_id)?;
+    let scenario = match &args.scenario {
+        Some(s) => scenarios::load_named(s)?,
+        None => {
+            let path = registered_scenario(&run_id);
+            anyhow::ensure!(
+                path.exists(),
+                "no run {run_id} is registered (looked for {}); pass --scenario for a run not started by fleet",
+                path.display()
+            );
+            scenarios::load(&path)?
+        }
+    };
+    anyhow::ensure!(
+        args.progress_every.is_finite() && args.progress_every >= 0.0,
+        "--progress-every must be a number >= 0, got {}",
+        args.progress_every
+    );
+    let options = MonitorOptions {
+        source: args.source,
+        sync: args.sync,
+        clock: args.clock.clone(),
+        progress_every: args.progress_every,
+    };
+    let report = run(&scenario, &run_id, &options)?;
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let path = dir.join("report.json");
+        let text = serde_json::to_string_pretty(&report)?;
+        std::fs::write(&path, text + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+        println!("{}", serde_json::json!({"type": "finished", "report": path.display().to_string(), "complete": report.complete}));
+    } else {
+        println!("{}", serde_json::json!({"type": "finished", "report": null, "complete": report.complete}));
+    }
+    Ok(())
+}
+
+/// `main` of the `monitor` binary.
+pub fn main() -> ExitCode {
+    main_with(MonitorArgs::parse())
+}

@@ -1,0 +1,16 @@
+//! The monitor process: the run's independent observer.
+//!
+//! It reads the truth (or, with no simulated world, the robots' own state topics), every agent's
+//! trajectory and events; checks every footprint against every other footprint, every obstacle
+//! (moving ones where they are at that tick) and the walls at every control tick; tracks the
+//! minimum separation; records emergency stops and warnings; streams collisions as JSON lines on
+//! stdout; and writes `report.json`.
+//!
+//! [`check`] is the geometry of one tick, [`report`] the accumulated record, [`run`] the bus loop,
+//! [`cli`] the command line.
+#![warn(missing_docs)]
+
+pub mod check;
+pub mod cli;
+pub mod report;
+pub mod run;

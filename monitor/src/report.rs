@@ -1,0 +1,432 @@
+//! What the monitor accumulates over a run, and `report.json`.
+//!
+//! [`Recorder`] takes one tick at a time and every event; [`Recorder::finish`] gives the
+//! [`Report`]. Everything in the report except `wall_time` depends only on the messages, so two
+//! lockstep runs of one scenario and seed give the same report apart from that field.
+
+use crate::check::{CarPose, Checker, Other};
+use ipc_types::{AgentEvent, EventKind};
+use scenarios::Scenario;
+use serde::Serialize;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// A collision: the first tick of a contact between a car and something else.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CollisionRecord {
+    /// Tick of first contact.
+    pub tick: u64,
+    /// Simulated time of first contact, s.
+    pub time: f64,
+    /// The car (the lower id of two cars).
+    pub agent: u32,
+    /// What it touched.
+    pub other: Other,
+    /// Where, m.
+    pub x: f64,
+    /// Where, m.
+    pub y: f64,
+}
+
+/// An agent event as the report lists it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EventRecord {
+    /// Tick.
+    pub tick: u64,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Who.
+    pub agent: u32,
+    /// `goal_reached`, `emergency_stop`, `collision_warning`, ...
+    pub kind: &'static str,
+    /// The other agent involved, if any.
+    pub other: Option<u32>,
+    /// Where, m.
+    pub x: f64,
+    /// Where, m.
+    pub y: f64,
+    /// Speed, m/s.
+    pub v: f64,
+    /// Kind-specific numbers (see `ipc_types::EventKind`).
+    pub values: [f64; 3],
+    /// The reason given.
+    pub text: String,
+}
+
+/// A smallest distance and between whom.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Separation {
+    /// Footprint-to-footprint distance, m (0 on contact).
+    pub distance: f64,
+    /// The car.
+    pub agent: u32,
+    /// The other car or obstacle.
+    pub other: Other,
+    /// When, s.
+    pub time: f64,
+}
+
+/// One agent's line of the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AgentReport {
+    /// Robot id.
+    pub id: u32,
+    /// Priority (lower is more important).
+    pub priority: u32,
+    /// `route` (tracks its scripted route) or `planner` (plans with CL-RRT).
+    pub mode: &'static str,
+    /// Whether it reached its goal region.
+    pub reached_goal: bool,
+    /// When, s.
+    pub time_to_goal: Option<f64>,
+    /// Distance driven, m.
+    pub path_length: f64,
+    /// Emergency stops it made.
+    pub emergency_stops: u32,
+    /// Collision warnings it raised.
+    pub warnings: u32,
+    /// Declared dead by the world (its agent stopped commanding).
+    pub dead: bool,
+    /// Where it ended: x, y, theta.
+    pub final_pose: [f64; 3],
+    /// Distance from its goal centre at the end, m.
+    pub final_goal_distance: f64,
+    /// Trajectories it published (one per planning cycle).
+    pub trajectories: u64,
+}
+
+/// The run as a whole, the figures of the paper's Tables 5 and 6.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// Every agent reached its goal and nothing collided.
+    pub success: bool,
+    /// Agents at their goal.
+    pub agents_at_goal: u32,
+    /// Agents in the run.
+    pub agents: u32,
+    /// Time until the last agent reached its goal, s (None if one did not).
+    pub makespan: Option<f64>,
+    /// Sum of the agents' travel times to their goals, s (those that arrived).
+    pub sum_of_travel_times: f64,
+    /// Collisions.
+    pub collisions: u32,
+    /// Emergency stops.
+    pub emergency_stops: u32,
+    /// Collision warnings.
+    pub warnings: u32,
+}
+
+/// `report.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// Scenario name.
+    pub scenario: String,
+    /// Where it was loaded from.
+    pub origin: String,
+    /// Its seed.
+    pub seed: u64,
+    /// `lockstep` or `realtime`.
+    pub clock: String,
+    /// `simulated` or `external`.
+    pub world: String,
+    /// Whether the run ended normally (all done or duration reached) rather than being cut short.
+    pub complete: bool,
+    /// Ticks observed.
+    pub ticks: u64,
+    /// Simulated seconds.
+    pub sim_time: f64,
+    /// Wall-clock seconds the monitor ran (the only field that differs between identical runs).
+    pub wall_time: f64,
+    /// Run figures.
+    pub summary: RunSummary,
+    /// Per agent.
+    pub agents: Vec<AgentReport>,
+    /// Every collision.
+    pub collisions: Vec<CollisionRecord>,
+    /// Every emergency stop.
+    pub emergency_stops: Vec<EventRecord>,
+    /// Every collision warning and stability-margin violation.
+    pub warnings: Vec<EventRecord>,
+    /// Every agent event, in order.
+    pub events: Vec<EventRecord>,
+    /// Smallest distance between two cars.
+    pub min_separation: Option<Separation>,
+    /// Smallest distance between a car and an obstacle.
+    pub min_obstacle_clearance: Option<Separation>,
+    /// Agents declared dead.
+    pub dead_agents: Vec<u32>,
+}
+
+#[derive(Debug, Clone, Default)]
+struct AgentTrack {
+    last: Option<[f64; 2]>,
+    path_length: f64,
+    pose: [f64; 3],
+    reached: Option<f64>,
+    emergency_stops: u32,
+    warnings: u32,
+    dead: bool,
+    trajectories: u64,
+}
+
+/// Accumulates a run.
+pub struct Recorder {
+    checker: Checker,
+    scenario: Scenario,
+    touching: BTreeSet<(u32, Other)>,
+    tracks: BTreeMap<u32, AgentTrack>,
+    collisions: Vec<CollisionRecord>,
+    events: Vec<EventRecord>,
+    min_separation: Option<Separation>,
+    min_clearance: Option<Separation>,
+    ticks: u64,
+    sim_time: f64,
+}
+
+impl Recorder {
+    /// A recorder for `scenario`.
+    pub fn new(scenario: &Scenario) -> Self {
+        Self {
+            checker: Checker::new(scenario),
+            scenario: scenario.clone(),
+            touching: BTreeSet::new(),
+            tracks: scenario.agents.iter().map(|a| (a.id, AgentTrack::default())).collect(),
+            collisions: Vec::new(),
+            events: Vec::new(),
+            min_separation: None,
+            min_clearance: None,
+            ticks: 0,
+            sim_time: 0.0,
+        }
+    }
+
+    /// Takes tick `tick` at time `t`; returns the collisions that began at this tick. `dead` lists
+    /// the cars flagged dead by the world.
+    pub fn on_tick(&mut self, tick: u64, t: f64, cars: &[CarPose], dead: &[u32]) -> Vec<CollisionRecord> {
+        self.ticks += 1;
+        self.sim_time = t;
+        for car in cars {
+            if let Some(track) = self.tracks.get_mut(&car.id) {
+                if car.active {
+                    if let Some([x, y]) = track.last {
+                        track.path_length += (car.x - x).hypot(car.y - y);
+                    }
+                    track.last = Some([car.x, car.y]);
+                    track.pose = [car.x, car.y, car.theta];
+                }
+                if dead.contains(&car.id) {
+                    track.dead = true;
+                }
+            }
+        }
+        let check = self.checker.check(cars, t);
+        if let Some((d, a, b)) = check.min_separation {
+            if self.min_separation.as_ref().is_none_or(|m| d < m.distance) {
+                self.min_separation = Some(Separation { distance: d, agent: a, other: Other::Agent(b), time: t });
+            }
+        }
+        if let Some((d, a, o)) = check.min_clearance {
+            if self.min_clearance.as_ref().is_none_or(|m| d < m.distance) {
+                self.min_clearance = Some(Separation { distance: d, agent: a, other: Other::Obstacle(o), time: t });
+            }
+        }
+        let now: BTreeSet<(u32, Other)> = check.contacts.iter().map(|c| (c.agent, c.other)).collect();
+        let mut started = Vec::new();
+        for contact in &check.contacts {
+            if !self.touching.contains(&(contact.agent, contact.other)) {
+                let record = CollisionRecord {
+                    tick,
+                    time: t,
+                    agent: contact.agent,
+                    other: contact.other,
+                    x: contact.at[0],
+                    y: contact.at[1],
+                };
+                self.collisions.push(record.clone());
+                started.push(record);
+            }
+        }
+        self.touching = now;
+        started
+    }
+
+    /// Records an agent event; returns it as the report lists it.
+    pub fn on_event(&mut self, e: &AgentEvent) -> Option<EventRecord> {
+        let kind = e.kind()?;
+        let record = EventRecord {
+            tick: e.header.tick,
+            time: e.header.sim_time,
+            agent: e.agent,
+            kind: kind.name(),
+            other: (e.other != 0).then_some(e.other),
+            x: e.x,
+            y: e.y,
+            v: e.v,
+            values: [e.value, e.value2, e.value3],
+            text: e.text(),
+        };
+        if let Some(track) = self.tracks.get_mut(&e.agent) {
+            match kind {
+                EventKind::GoalReached => track.reached = track.reached.or(Some(e.header.sim_time)),
+                EventKind::EmergencyStop => track.emergency_stops += 1,
+                EventKind::CollisionWarning => track.warnings += 1,
+                _ => {}
+            }
+        }
+        self.events.push(record.clone());
+        Some(record)
+    }
+
+    /// Counts a published trajectory of `agent`.
+    pub fn on_trajectory(&mut self, agent: u32) {
+        if let Some(track) = self.tracks.get_mut(&agent) {
+            track.trajectories += 1;
+        }
+    }
+
+    /// Agents at their goal so far.
+    pub fn agents_at_goal(&self) -> usize {
+        self.tracks.values().filter(|t| t.reached.is_some()).count()
+    }
+
+    /// Agents that reached their goal or are dead: nothing more will happen to them.
+    pub fn agents_settled(&self) -> usize {
+        self.tracks.values().filter(|t| t.reached.is_some() || t.dead).count()
+    }
+
+    /// Simulated time of the last tick.
+    pub fn sim_time(&self) -> f64 {
+        self.sim_time
+    }
+
+    /// The report.
+    pub fn finish(&self, clock: &str, world: &str, complete: bool, wall_time: f64) -> Report {
+        let agents: Vec<AgentReport> = self
+            .scenario
+            .agents
+            .iter()
+            .map(|a| {
+                let t = self.tracks.get(&a.id).cloned().unwrap_or_default();
+                AgentReport {
+                    id: a.id,
+                    priority: a.priority,
+                    mode: if a.route.is_some() { "route" } else { "planner" },
+                    reached_goal: t.reached.is_some(),
+                    time_to_goal: t.reached,
+                    path_length: t.path_length,
+                    emergency_stops: t.emergency_stops,
+                    warnings: t.warnings,
+                    dead: t.dead,
+                    final_pose: t.pose,
+                    final_goal_distance: (t.pose[0] - a.goal.x).hypot(t.pose[1] - a.goal.y),
+                    trajectories: t.trajectories,
+                }
+            })
+            .collect();
+        // Agents' events arrive in whatever order the OS schedules them; the report lists them in
+        // simulated order so identical runs give identical reports.
+        let mut events = self.events.clone();
+        events.sort_by_key(|e| (e.tick, e.agent));
+        let by_kind = |k: &[&str]| -> Vec<EventRecord> {
+            events.iter().filter(|e| k.contains(&e.kind)).cloned().collect()
+        };
+        let emergency_stops = by_kind(&["emergency_stop"]);
+        let warnings = by_kind(&["collision_warning", "stability_margin"]);
+        let at_goal = agents.iter().filter(|a| a.reached_goal).count() as u32;
+        let all_reached = at_goal as usize == agents.len();
+        let summary = RunSummary {
+            success: all_reached && self.collisions.is_empty(),
+            agents_at_goal: at_goal,
+            agents: agents.len() as u32,
+            makespan: if all_reached { agents.iter().filter_map(|a| a.time_to_goal).reduce(f64::max) } else { None },
+            sum_of_travel_times: agents.iter().filter_map(|a| a.time_to_goal).sum(),
+            collisions: self.collisions.len() as u32,
+            emergency_stops: emergency_stops.len() as u32,
+            warnings: by_kind(&["collision_warning"]).len() as u32,
+        };
+        Report {
+            scenario: self.scenario.name.clone(),
+            origin: self.scenario.origin.clone(),
+            seed: self.scenario.seed,
+            clock: clock.to_string(),
+            world: world.to_string(),
+            complete,
+            ticks: self.ticks,
+            sim_time: self.sim_time,
+            wall_time,
+            summary,
+            dead_agents: agents.iter().filter(|a| a.dead).map(|a| a.id).collect(),
+            agents,
+            collisions: self.collisions.clone(),
+            emergency_stops,
+            warnings,
+            events,
+            min_separation: self.min_separation.clone(),
+            min_obstacle_clearance: self.min_clearance.clone(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn recorder() -> Recorder {
+        let s = scenarios::load_str(
+            r#"
+name = "t"
+seed = 1
+duration = 10.0
+[world]
+bounds = [-20.0, -20.0, 20.0, 20.0]
+[[agent]]
+id = 1
+start = { x = 0.0, y = 0.0, theta = 0.0 }
+goal = { x = 15.0, y = 0.0 }
+[[agent]]
+id = 2
+start = { x = 0.0, y = 5.0, theta = 0.0 }
+goal = { x = 15.0, y = 5.0 }
+"#,
+            "t",
+        )
+        .expect("valid");
+        Recorder::new(&s)
+    }
+
+    fn car(id: u32, x: f64, y: f64) -> CarPose {
+        CarPose { id, x, y, theta: 0.0, v: 1.0, active: true }
+    }
+
+    #[test]
+    fn a_contact_lasting_several_ticks_is_one_collision_at_its_first_tick() {
+        let mut r = recorder();
+        assert!(r.on_tick(0, 0.0, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]).is_empty());
+        let first = r.on_tick(1, 0.04, &[car(1, 0.0, 0.0), car(2, 0.0, 1.0)], &[]);
+        assert_eq!(first.len(), 1);
+        assert_eq!((first[0].tick, first[0].agent, first[0].other), (1, 1, Other::Agent(2)));
+        assert!(r.on_tick(2, 0.08, &[car(1, 0.0, 0.0), car(2, 0.0, 1.0)], &[]).is_empty());
+        // Apart, then touching again: a second collision.
+        r.on_tick(3, 0.12, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]);
+        assert_eq!(r.on_tick(4, 0.16, &[car(1, 0.0, 0.0), car(2, 0.0, 1.0)], &[]).len(), 1);
+        let report = r.finish("lockstep", "simulated", true, 0.0);
+        assert_eq!(report.summary.collisions, 2);
+        assert!(!report.summary.success);
+        assert_eq!(report.min_separation.unwrap().distance, 0.0);
+    }
+
+    #[test]
+    fn path_length_and_goal_times_are_accumulated() {
+        let mut r = recorder();
+        r.on_tick(0, 0.0, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]);
+        r.on_tick(1, 0.04, &[car(1, 3.0, 4.0), car(2, 0.0, 5.0)], &[]);
+        let mut e = AgentEvent { agent: 1, kind: EventKind::GoalReached as u32, ..Default::default() };
+        e.header.sim_time = 0.04;
+        r.on_event(&e);
+        let report = r.finish("lockstep", "simulated", true, 1.0);
+        assert_eq!(report.agents[0].path_length, 5.0);
+        assert_eq!(report.agents[0].time_to_goal, Some(0.04));
+        assert!(!report.agents[1].reached_goal);
+        assert_eq!(report.summary.makespan, None);
+        assert_eq!(report.summary.agents_at_goal, 1);
+    }
+}

@@ -1,0 +1,218 @@
+//! The monitor's loop on the bus.
+//!
+//! Sources: with a simulated world, `world/truth` (every tick, in order); with an external world,
+//! the robots' own `robot/<id>/state` topics (checked whenever a newer tick arrives). In sync
+//! mode (the launcher's own monitor, lockstep) it acknowledges every truth tick on `monitor/ack`,
+//! so the world never outruns it and no tick goes unchecked. Collisions, events and progress go
+//! to stdout as JSON lines as they happen.
+
+use crate::check::CarPose;
+use crate::report::{Recorder, Report};
+use ipc_types::bus::{Bus, BusError, Wakeable};
+use ipc_types::msg::Message;
+use ipc_types::names::RunId;
+use ipc_types::qos::buffer;
+use ipc_types::{
+    AgentEvent, ClockTick, EventKind, Header, Inbox, MonitorAck, Outbox, RobotState, RunPhase, StateFlags, Trajectory,
+    Truth, WaitOutcome,
+};
+use scenarios::Scenario;
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::time::{Duration, Instant};
+
+/// Where the monitor reads the cars from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Source {
+    /// `world/truth`, published by the simulated world.
+    Truth,
+    /// The robots' `robot/<id>/state` topics (a real robot or another simulator in the world's place).
+    States,
+}
+
+/// How the monitor runs.
+#[derive(Debug, Clone)]
+pub struct MonitorOptions {
+    /// Where the cars come from.
+    pub source: Source,
+    /// Acknowledge every tick (lockstep, the launcher's own monitor).
+    pub sync: bool,
+    /// Label for the report: `lockstep` or `realtime`.
+    pub clock: String,
+    /// Print progress lines every this many simulated seconds (0: never).
+    pub progress_every: f64,
+}
+
+/// The tick of the monitor's hello on `monitor/ack`.
+pub const HELLO_TICK: u64 = u64::MAX;
+
+fn emit(line: serde_json::Value) {
+    let mut out = std::io::stdout().lock();
+    // A closed stdout (the launcher went away) must not kill the monitor before it writes the report.
+    let _ = writeln!(out, "{line}");
+    let _ = out.flush();
+}
+
+/// Receives the next valid message, logging and skipping invalid ones.
+fn receive_logged<T: Message>(inbox: &Inbox<T>, ids: &[u32]) -> Option<T> {
+    loop {
+        match inbox.receive(ids) {
+            Ok(msg) => return msg,
+            Err(e @ BusError::Invalid { .. }) => tracing::warn!("{e}"),
+            Err(e) => {
+                tracing::warn!("{e}");
+                return None;
+            }
+        }
+    }
+}
+
+/// Watches run `run` of `scenario` until it ends (or a termination signal); returns the report.
+pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result<Report, BusError> {
+    let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
+    let name = if options.sync { "monitor" } else { "monitor-observer" };
+    let bus = Bus::open(run, ids.len(), name)?;
+    let truth: Inbox<Truth> = bus.inbox(&run.world_truth(), buffer::TRUTH)?;
+    let clock: Inbox<ClockTick> = bus.inbox(&run.clock(), buffer::CLOCK)?;
+    let states: Vec<Inbox<RobotState>> = match options.source {
+        Source::States => ids.iter().map(|id| bus.inbox(&run.robot_state(*id), buffer::STATE)).collect::<Result<_, _>>()?,
+        Source::Truth => Vec::new(),
+    };
+    let events: Vec<Inbox<AgentEvent>> =
+        ids.iter().map(|id| bus.inbox(&run.agent_event(*id), buffer::EVENT)).collect::<Result<_, _>>()?;
+    let trajectories: Vec<Inbox<Trajectory>> =
+        ids.iter().map(|id| bus.inbox(&run.agent_trajectory(*id), buffer::TRAJECTORY)).collect::<Result<_, _>>()?;
+    let mut ack: Option<Outbox<MonitorAck>> = if options.sync { Some(bus.outbox(&run.monitor_ack(), 0)?) } else { None };
+    if let Some(ack) = ack.as_mut() {
+        ack.send(&MonitorAck { header: Header { tick: HELLO_TICK, ..Header::default() } })?;
+    }
+    emit(json!({"type": "ready", "run_id": run.as_str()}));
+
+    let mut wakers: Vec<&dyn Wakeable> = vec![&truth, &clock];
+    wakers.extend(events.iter().map(|e| e as &dyn Wakeable));
+    wakers.extend(states.iter().map(|e| e as &dyn Wakeable));
+
+    let started = Instant::now();
+    let mut recorder = Recorder::new(scenario);
+    let mut finished_at: Option<u64> = None;
+    let mut last_tick: Option<u64> = None;
+    let mut next_progress = 0.0;
+    let mut latest_states: BTreeMap<u32, RobotState> = BTreeMap::new();
+    let mut complete = false;
+    loop {
+        for inbox in &events {
+            while let Some(e) = receive_logged(inbox, &ids) {
+                if let Some(record) = recorder.on_event(&e) {
+                    if matches!(
+                        e.kind(),
+                        Some(EventKind::EmergencyStop | EventKind::CollisionWarning | EventKind::GoalReached | EventKind::StabilityMargin)
+                    ) {
+                        let mut line = serde_json::to_value(&record).unwrap_or_default();
+                        line["type"] = json!("event");
+                        emit(line);
+                    }
+                }
+            }
+        }
+        for (inbox, id) in trajectories.iter().zip(&ids) {
+            while receive_logged(inbox, &ids).is_some() {
+                recorder.on_trajectory(*id);
+            }
+        }
+        while let Some(c) = receive_logged(&clock, &ids) {
+            if c.phase() == Some(RunPhase::Finished) {
+                finished_at = Some(c.header.tick);
+            }
+        }
+        match options.source {
+            Source::Truth => {
+                while let Some(t) = receive_logged(&truth, &ids) {
+                    if last_tick.is_some_and(|l| t.header.tick <= l) {
+                        continue;
+                    }
+                    last_tick = Some(t.header.tick);
+                    let cars: Vec<CarPose> = t
+                        .valid_cars()
+                        .iter()
+                        .map(|c| CarPose { id: c.id, x: c.x, y: c.y, theta: c.theta, v: c.v, active: c.flags & StateFlags::ACTIVE != 0 })
+                        .collect();
+                    let dead: Vec<u32> =
+                        t.valid_cars().iter().filter(|c| c.flags & StateFlags::DEAD != 0).map(|c| c.id).collect();
+                    observe_tick(&mut recorder, t.header.tick, t.header.sim_time, &cars, &dead, options, &mut next_progress);
+                    if let Some(ack) = ack.as_mut() {
+                        ack.send(&MonitorAck { header: Header { tick: t.header.tick, sim_time: t.header.sim_time, ..Header::default() } })?;
+                    }
+                }
+            }
+            Source::States => {
+                let mut newest: Option<(u64, f64)> = None;
+                for inbox in &states {
+                    while let Some(s) = receive_logged(inbox, &ids) {
+                        if newest.is_none_or(|(k, _)| s.header.tick > k) {
+                            newest = Some((s.header.tick, s.header.sim_time));
+                        }
+                        latest_states.insert(s.id, s);
+                    }
+                }
+                if let Some((tick, t)) = newest {
+                    if last_tick.is_none_or(|l| tick > l) {
+                        last_tick = Some(tick);
+                        let cars: Vec<CarPose> = latest_states
+                            .values()
+                            .map(|s| CarPose { id: s.id, x: s.x, y: s.y, theta: s.theta, v: s.v, active: s.flags & StateFlags::ACTIVE != 0 })
+                            .collect();
+                        let dead: Vec<u32> =
+                            latest_states.values().filter(|s| s.flags & StateFlags::DEAD != 0).map(|s| s.id).collect();
+                        observe_tick(&mut recorder, tick, t, &cars, &dead, options, &mut next_progress);
+                    }
+                }
+                // Without a world's clock the monitor ends the run itself.
+                if recorder.agents_settled() == ids.len() || recorder.sim_time() >= scenario.duration {
+                    complete = true;
+                    break;
+                }
+            }
+        }
+        if let (Some(end), Some(last)) = (finished_at, last_tick) {
+            if last >= end {
+                complete = true;
+                break;
+            }
+        }
+        if bus.wait(&wakers, Duration::from_secs(1))? == WaitOutcome::Terminate {
+            break;
+        }
+    }
+    // Events sent just before the end are still queued.
+    for inbox in &events {
+        while let Some(e) = receive_logged(inbox, &ids) {
+            recorder.on_event(&e);
+        }
+    }
+    let world = match options.source {
+        Source::Truth => "simulated",
+        Source::States => "external",
+    };
+    Ok(recorder.finish(&options.clock, world, complete, started.elapsed().as_secs_f64()))
+}
+
+fn observe_tick(
+    recorder: &mut Recorder,
+    tick: u64,
+    t: f64,
+    cars: &[CarPose],
+    dead: &[u32],
+    options: &MonitorOptions,
+    next_progress: &mut f64,
+) {
+    for c in recorder.on_tick(tick, t, cars, dead) {
+        let mut line = serde_json::to_value(&c).unwrap_or_default();
+        line["type"] = json!("collision");
+        emit(line);
+    }
+    if options.progress_every > 0.0 && t + 1e-9 >= *next_progress {
+        *next_progress = t + options.progress_every;
+        emit(json!({"type": "progress", "time": t, "tick": tick, "at_goal": recorder.agents_at_goal(), "agents": cars.len()}));
+    }
+}
