@@ -1,0 +1,57 @@
+//! The `agent` command line: `agent --scenario S --id N --run-id R [--clock lockstep|realtime]`.
+
+use crate::node::Agent;
+use crate::run::{run, AgentClock};
+use clap::Parser;
+use ipc_types::names::RunId;
+use std::process::ExitCode;
+
+/// One fleet robot: drives its car over the bus.
+#[derive(Debug, Parser)]
+#[command(name = "agent", version)]
+pub struct AgentArgs {
+    /// Scenario file, or the name of a built-in scenario.
+    #[arg(long)]
+    pub scenario: String,
+    /// This robot's id in the scenario.
+    #[arg(long)]
+    pub id: u32,
+    /// Run id: namespaces every service and shared-memory file of the run.
+    #[arg(long)]
+    pub run_id: String,
+    /// Lockstep answers every tick; real time answers the newest.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub clock: AgentClock,
+}
+
+fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+}
+
+/// Runs with parsed arguments; exit 0 when the agent ended normally, 2 on bad input or a
+/// failed start.
+pub fn main_with(args: AgentArgs) -> ExitCode {
+    init_logging();
+    let result = (|| -> anyhow::Result<()> {
+        let scenario = scenarios::load_named(&args.scenario)?;
+        let run_id = RunId::new(&args.run_id)?;
+        let agent = Agent::start(&scenario, args.id)?;
+        let exit = run(&scenario, &run_id, args.id, args.clock, agent)?;
+        tracing::info!(agent = args.id, ?exit, "agent stopped");
+        Ok(())
+    })();
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("agent {}: error: {e:#}", args.id);
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// `main` of the `agent` binary.
+pub fn main() -> ExitCode {
+    main_with(AgentArgs::parse())
+}

@@ -1,0 +1,134 @@
+//! The agent's loop on the bus.
+//!
+//! Start-up: open its services, then say hello on its command topic (the lockstep world waits for
+//! every hello before tick 0). Then, for each state message: process the tick, publish its events
+//! and trajectory, then its command — in that order, so that when the world sees the command
+//! everything the agent decided at that tick is already on the bus. In lockstep every state is
+//! answered; in real time only the newest queued one is (the others are already the past). It
+//! stops when the world says the run is finished, when its car is removed or declared dead, when
+//! it reached its goal, or on SIGINT/SIGTERM.
+
+use crate::node::{Agent, TickInput};
+use ipc_types::bus::{Bus, BusError};
+use ipc_types::msg::Message;
+use ipc_types::names::RunId;
+use ipc_types::qos::buffer;
+use ipc_types::{
+    is_plan_tick, AgentEvent, ClockTick, Command, Header, Inbox, Outbox, RobotState, RunPhase, StateFlags, Trajectory,
+    WaitOutcome,
+};
+use scenarios::Scenario;
+use std::time::Duration;
+use vehicle::CarState;
+
+/// How the agent's loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AgentExit {
+    /// It reached its goal.
+    GoalReached,
+    /// The world finished the run first.
+    RunFinished,
+    /// Its car was declared dead or removed by the world.
+    Removed,
+    /// A termination signal.
+    Terminated,
+}
+
+/// Whether the agent answers every state (lockstep) or only the newest (real time).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum AgentClock {
+    /// Answer every state in order.
+    Lockstep,
+    /// Answer the newest state only.
+    Realtime,
+}
+
+fn receive_logged<T: Message>(inbox: &Inbox<T>, ids: &[u32]) -> Option<T> {
+    loop {
+        match inbox.receive(ids) {
+            Ok(msg) => return msg,
+            Err(e @ BusError::Invalid { .. }) => tracing::warn!("{e}"),
+            Err(e) => {
+                tracing::warn!("{e}");
+                return None;
+            }
+        }
+    }
+}
+
+/// Runs agent `id` of `scenario` on run `run` until it is done.
+pub fn run(scenario: &Scenario, run: &RunId, id: u32, clock_mode: AgentClock, mut agent: Agent) -> Result<AgentExit, BusError> {
+    let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
+    let bus = Bus::open(run, ids.len(), &format!("agent-{id}"))?;
+    let states: Inbox<RobotState> = bus.inbox(&run.robot_state(id), buffer::STATE)?;
+    let clock: Inbox<ClockTick> = bus.inbox(&run.clock(), buffer::CLOCK)?;
+    let mut commands: Outbox<Command> = bus.outbox(&run.robot_command(id), id)?;
+    let mut trajectory: Outbox<Trajectory> = bus.outbox(&run.agent_trajectory(id), id)?;
+    let mut events: Outbox<AgentEvent> = bus.outbox(&run.agent_event(id), id)?;
+    commands.send(&Command { robot: id, flags: Command::HELLO, ..Command::default() })?;
+    tracing::info!(agent = id, run = %run, "agent ready");
+
+    let (control_hz, plan_hz) = (scenario.timing.control_hz, scenario.timing.plan_hz);
+    // Set once the agent said DONE: it lingers until the world has moved past that tick, so the
+    // world has certainly taken the DONE command before this process (and its ports) go away.
+    let mut finished_at: Option<u64> = None;
+    loop {
+        if bus.wait(&[&states, &clock], Duration::from_secs(1))? == WaitOutcome::Terminate {
+            return Ok(AgentExit::Terminated);
+        }
+        let mut queued = Vec::new();
+        while let Some(s) = receive_logged(&states, &ids) {
+            if s.id == id {
+                queued.push(s);
+            }
+        }
+        if clock_mode == AgentClock::Realtime && queued.len() > 1 {
+            queued.drain(..queued.len() - 1);
+        }
+        for s in queued {
+            if let Some(done) = finished_at {
+                if s.header.tick > done {
+                    return Ok(AgentExit::GoalReached);
+                }
+                continue;
+            }
+            if s.flags & StateFlags::ACTIVE == 0 || s.flags & StateFlags::DEAD != 0 {
+                return Ok(AgentExit::Removed);
+            }
+            let input = TickInput {
+                tick: s.header.tick,
+                time: s.header.sim_time,
+                state: CarState { x: s.x, y: s.y, theta: s.theta, v: s.v, delta: s.delta },
+                plan_due: is_plan_tick(s.header.tick, control_hz, plan_hz),
+            };
+            let out = agent.process(&input);
+            for e in &out.events {
+                events.send(e)?;
+            }
+            if let Some(t) = &out.trajectory {
+                trajectory.send(t)?;
+            }
+            let header = Header { sim_time: input.time, tick: input.tick, ..Header::default() };
+            if out.finished {
+                commands.send(&Command { header, robot: id, flags: Command::DONE, ..Command::default() })?;
+                finished_at = Some(input.tick);
+                continue;
+            }
+            if let Some((actuation, v_ref)) = out.command {
+                commands.send(&Command {
+                    header,
+                    robot: id,
+                    flags: 0,
+                    steer: actuation.steer,
+                    throttle: actuation.throttle,
+                    v_ref,
+                })?;
+            }
+        }
+        while let Some(c) = receive_logged(&clock, &ids) {
+            if c.phase() == Some(RunPhase::Finished) {
+                return Ok(if finished_at.is_some() { AgentExit::GoalReached } else { AgentExit::RunFinished });
+            }
+        }
+    }
+}

@@ -1,0 +1,146 @@
+//! Route tracking: the car follows a fixed reference path with its closed loop.
+//!
+//! Every planning tick the reference is re-rooted at the car's projection onto the route and the
+//! speed profile (SPEC 4) is re-planned over the distance that remains, from the car's measured
+//! speed, so the reference always brakes to rest at the route's end whatever the car did since.
+//! The committed trajectory is the closed loop simulated forward on the agent's own prediction
+//! model until the car is at rest.
+
+use control::{
+    AnyGuidance, AnySpeedController, ClosedLoop, ConfigError, ControlStep, Fuzzy, FuzzyConfig, FuzzyRules, Los,
+    LosConfig, Pi, PiGains, PurePursuit, RefPath, SpeedProfile,
+};
+use ipc_types::{TrajectoryPoint, TRAJECTORY_CAPACITY};
+use scenarios::{AgentSpec, ControlSettings, ControllerKind, GuidanceKind};
+use vehicle::{CarState, Plant, VehicleParams};
+
+/// Below this remaining distance the route counts as driven: the reference is rest.
+const END_TOLERANCE: f64 = 0.05;
+
+/// The steering law and speed controller an agent's spec asks for.
+pub fn controllers(spec: &AgentSpec, settings: &ControlSettings) -> Result<(AnyGuidance, AnySpeedController), ConfigError> {
+    let p = &spec.vehicle;
+    let guidance: AnyGuidance = match spec.guidance {
+        GuidanceKind::PurePursuit => PurePursuit::new(p, settings.anchor)?.into(),
+        GuidanceKind::Los => {
+            Los::new(p, LosConfig { n: settings.los_factor, acceptance_radius: settings.los_switch_radius })?.into()
+        }
+    };
+    let speed: AnySpeedController = match spec.controller {
+        ControllerKind::Pi => Pi::new(p, PiGains { kp: settings.kp, ki: settings.ki, ..PiGains::default() })?.into(),
+        ControllerKind::Fuzzy => {
+            Fuzzy::new(p, FuzzyConfig { rules: FuzzyRules(settings.fuzzy_rules), ..FuzzyConfig::default() })?.into()
+        }
+    };
+    Ok((guidance, speed))
+}
+
+/// The accelerations a speed profile is shaped with: the car's limits, halved, so the sluggish
+/// longitudinal channel (tau_v = 12 s) can follow the reference instead of saturating.
+pub fn profile_limits(p: &VehicleParams) -> (f64, f64) {
+    (0.5 * p.max_accel, 0.5 * p.max_decel)
+}
+
+/// A car following a fixed route.
+#[derive(Debug, Clone)]
+pub struct RouteTracker {
+    route: RefPath,
+    closed_loop: ClosedLoop,
+    params: VehicleParams,
+    physics_dt: f64,
+    min_coast_time: f64,
+    hint: usize,
+}
+
+impl RouteTracker {
+    /// Tracks `points` (the car's start first) with the spec's controllers.
+    pub fn new(
+        spec: &AgentSpec,
+        settings: &ControlSettings,
+        points: Vec<[f64; 2]>,
+        control_dt: f64,
+        physics_dt: f64,
+    ) -> Result<Self, TrackerError> {
+        let route = RefPath::new(points).map_err(|e| TrackerError::Route(e.to_string()))?;
+        let (guidance, speed) = controllers(spec, settings)?;
+        let profile = SpeedProfile::plan(0.0, 0.0, spec.vehicle.max_speed, 1.0, 1.0, settings.min_coast_time);
+        let closed_loop = ClosedLoop::new(guidance, speed, route.clone(), profile, control_dt)?;
+        Ok(Self { route, closed_loop, params: spec.vehicle, physics_dt, min_coast_time: settings.min_coast_time, hint: 0 })
+    }
+
+    /// The whole route.
+    pub fn route(&self) -> &RefPath {
+        &self.route
+    }
+
+    /// Distance left along the route from `state`'s projection.
+    pub fn remaining(&mut self, state: &CarState) -> f64 {
+        let p = self.route.project(state.x, state.y, self.hint);
+        self.hint = p.segment;
+        (self.route.length() - p.s).max(0.0)
+    }
+
+    /// Re-roots the reference at the car and re-plans the speed profile over what remains.
+    pub fn replan(&mut self, state: &CarState) {
+        let p = self.route.project(state.x, state.y, self.hint);
+        self.hint = p.segment;
+        let remaining = (self.route.length() - p.s).max(0.0);
+        let mut points = vec![p.point];
+        points.extend(self.route.points()[p.segment + 1..].iter().copied().filter(|q| {
+            (q[0] - p.point[0]).hypot(q[1] - p.point[1]) > 1e-6
+        }));
+        let (path, distance) = if remaining < END_TOLERANCE || points.len() < 2 {
+            // At the end: hold a short stub along the last direction and a profile of rest.
+            let d = self.route.direction(self.route.segment_count() - 1);
+            (vec![p.point, [p.point[0] + d[0], p.point[1] + d[1]]], 0.0)
+        } else {
+            (points, remaining)
+        };
+        let Ok(path) = RefPath::new(path) else { return };
+        let (a_accel, a_decel) = profile_limits(&self.params);
+        let profile = SpeedProfile::plan(distance, state.v, self.params.max_speed, a_accel, a_decel, self.min_coast_time);
+        self.closed_loop.set_reference(path, profile);
+    }
+
+    /// One control tick.
+    pub fn command(&mut self, state: &CarState) -> ControlStep {
+        self.closed_loop.command(state)
+    }
+
+    /// The committed trajectory from `state` at time `t0`: the closed loop simulated on the
+    /// prediction model at the control period until the car is at rest (at most the message
+    /// capacity). The first point is `state` itself.
+    pub fn predict(&self, state: &CarState, t0: f64, out: &mut Vec<TrajectoryPoint>) {
+        out.clear();
+        let dt = self.closed_loop.dt_control();
+        out.push(point(state, t0));
+        let mut cl = self.closed_loop.clone();
+        let mut model = Plant::new(self.params, *state, self.physics_dt);
+        let mut k = 0usize;
+        control::simulate_with(&mut cl, &mut model, TRAJECTORY_CAPACITY - 1, |s, step| {
+            k += 1;
+            out.push(point(s, t0 + k as f64 * dt));
+            !(step.v_ref <= 0.0 && s.v < 1e-3)
+        });
+        // The trajectory ends at rest even if the capacity ran out first: the last point is
+        // where the car would be held.
+        if let Some(last) = out.last_mut() {
+            last.v = 0.0;
+        }
+    }
+}
+
+fn point(s: &CarState, t: f64) -> TrajectoryPoint {
+    TrajectoryPoint { t, x: s.x, y: s.y, theta: s.theta, v: s.v }
+}
+
+/// Why a tracker could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum TrackerError {
+    /// The route is not a usable polyline.
+    #[error("route: {0}")]
+    Route(String),
+    /// A controller setting is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+}

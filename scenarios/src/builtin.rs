@@ -1,0 +1,67 @@
+//! The built-in scenarios, embedded in the binary so users can run them by name.
+//!
+//! [`BUILTINS`] is the one list: a file added to `scenarios/builtin/` must be added here too
+//! (a test checks that the folder and the list agree and that every entry loads).
+
+/// `(name, text)` of every built-in scenario, sorted by name; the text is
+/// `scenarios/builtin/<name>.toml`.
+const BUILTINS: &[(&str, &str)] = &[
+    (
+        "contract_example",
+        include_str!("../builtin/contract_example.toml"),
+    ),
+    ("crossing", include_str!("../builtin/crossing.toml")),
+    ("four_routes", include_str!("../builtin/four_routes.toml")),
+    ("one_route", include_str!("../builtin/one_route.toml")),
+    ("tracking", include_str!("../builtin/tracking.toml")),
+];
+
+/// The names of the built-in scenarios, sorted.
+pub fn builtin_names() -> Vec<&'static str> {
+    let mut names: Vec<&'static str> = BUILTINS.iter().map(|(n, _)| *n).collect();
+    names.sort_unstable();
+    names
+}
+
+/// The text of a built-in scenario.
+pub fn builtin_text(name: &str) -> Option<&'static str> {
+    BUILTINS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_toml_file_in_the_builtin_folder_is_listed_and_loads() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("builtin");
+        let mut on_disk: Vec<String> = std::fs::read_dir(&dir)
+            .expect("the builtin folder exists")
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+            .collect();
+        on_disk.sort();
+        assert_eq!(on_disk, builtin_names());
+        for name in builtin_names() {
+            let text = builtin_text(name).expect("listed");
+            let on_disk =
+                std::fs::read_to_string(dir.join(format!("{name}.toml"))).expect("readable");
+            assert_eq!(text, on_disk);
+            if let Err(e) = crate::load_str(text, name) {
+                panic!("built-in {name} does not load: {e}");
+            }
+        }
+    }
+
+    #[test]
+    fn builtin_names_are_sorted_and_unique() {
+        let names = builtin_names();
+        let mut sorted = names.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(names, sorted);
+        assert!(builtin_text("no_such_scenario").is_none());
+    }
+}

@@ -1,0 +1,971 @@
+//! Tests of loading: the contract file, every default, and bad input located to the character.
+
+use super::*;
+
+/// A valid scenario, one line per entry (line numbers are index + 1), followed by `extra`.
+///
+/// ```text
+/// 1 name = "t"
+/// 2 seed = 3
+/// 3 duration = 60.0
+/// 4 [world]
+/// 5 bounds = [0.0, 0.0, 100.0, 50.0]
+/// 6 [[agent]]
+/// 7 id = 1
+/// 8 start = { x = 10.0, y = 10.0, theta = 0.0 }
+/// 9 goal = { x = 90.0, y = 10.0 }
+/// ```
+fn base_with(extra: &[&str]) -> String {
+    let mut lines = vec![
+        r#"name = "t""#,
+        "seed = 3",
+        "duration = 60.0",
+        "[world]",
+        "bounds = [0.0, 0.0, 100.0, 50.0]",
+        "[[agent]]",
+        "id = 1",
+        "start = { x = 10.0, y = 10.0, theta = 0.0 }",
+        "goal = { x = 90.0, y = 10.0 }",
+    ];
+    lines.extend_from_slice(extra);
+    lines.join("\n") + "\n"
+}
+
+fn ok(text: &str) -> Scenario {
+    match load_str(text, "test.toml") {
+        Ok(s) => s,
+        Err(e) => panic!("expected to load, got {e}\n--- text ---\n{text}"),
+    }
+}
+
+fn bad(text: &str) -> ScenarioError {
+    match load_str(text, "test.toml") {
+        Ok(_) => panic!("expected an error\n--- text ---\n{text}"),
+        Err(e) => e,
+    }
+}
+
+#[track_caller]
+fn assert_at(e: &ScenarioError, line: usize, column: usize, field: &str) {
+    assert_eq!(
+        (e.origin.as_str(), e.line, e.column, e.field.as_str()),
+        ("test.toml", line, column, field),
+        "{e}"
+    );
+}
+
+#[test]
+fn contract_example_loads_exactly_as_written() {
+    let s = load_named("contract_example").expect("the contract example loads");
+    assert_eq!(s.name, "contract-example");
+    assert_eq!(s.origin, "builtin:contract_example");
+    assert_eq!(s.text, builtin_text("contract_example").expect("built in"));
+    assert_eq!(s.seed, 7);
+    assert_eq!(s.duration, 120.0);
+    assert_eq!(s.on_goal, OnGoal::Park);
+    assert_eq!(
+        s.timing,
+        Timing {
+            plan_hz: 10.0,
+            control_hz: 25.0,
+            physics_dt: 0.01
+        }
+    );
+    assert_eq!(
+        s.world.bounds,
+        Bounds {
+            xmin: -10.0,
+            ymin: -20.0,
+            xmax: 90.0,
+            ymax: 30.0
+        }
+    );
+    assert_eq!(s.world.sensing_range, Some(25.0));
+    let v = VehicleParams {
+        wheelbase: 2.0,
+        length: 3.0,
+        width: 1.6,
+        max_steer: 0.6,
+        max_speed: 4.0,
+        max_accel: 3.0,
+        max_decel: 5.0,
+        // Not written: the defaults, and (length - wheelbase) / 2 for the overhang.
+        rear_overhang: 0.5,
+        ..VehicleParams::default()
+    };
+    assert_eq!(s.vehicle, v);
+
+    assert_eq!(
+        s.obstacles,
+        vec![
+            Obstacle {
+                id: 0,
+                shape: ObstacleShape::Circle {
+                    center: [25.0, 3.0],
+                    radius: 2.5
+                },
+                velocity: [0.0, 0.0]
+            },
+            Obstacle {
+                id: 1,
+                shape: ObstacleShape::Rect {
+                    center: [45.0, -6.0],
+                    size: [4.0, 10.0],
+                    angle: 0.3
+                },
+                velocity: [0.0, 0.0]
+            },
+            Obstacle {
+                id: 2,
+                shape: ObstacleShape::Polygon {
+                    points: vec![[60.0, 18.0], [66.0, 18.0], [63.0, 24.0]]
+                },
+                velocity: [0.0, 0.0]
+            },
+            Obstacle {
+                id: 3,
+                shape: ObstacleShape::Circle {
+                    center: [35.0, -18.0],
+                    radius: 1.0
+                },
+                velocity: [0.0, 1.0]
+            },
+        ]
+    );
+    assert!(!s.obstacles[0].is_moving() && s.obstacles[3].is_moving());
+    assert_eq!(s.obstacles[3].center_at(2.0), [35.0, -16.0]);
+    let c = s.obstacles[2].center_at(0.0);
+    assert!((c[0] - 63.0).abs() < 1e-12 && (c[1] - 20.0).abs() < 1e-12);
+
+    assert_eq!(
+        s.agents,
+        vec![
+            AgentSpec {
+                id: 1,
+                priority: 1,
+                start: StartState {
+                    x: 0.0,
+                    y: 0.0,
+                    theta: 0.0,
+                    speed: 1.0
+                },
+                goal: Goal {
+                    x: 80.0,
+                    y: 0.0,
+                    radius: 1.5
+                },
+                controller: ControllerKind::Pi,
+                guidance: GuidanceKind::PurePursuit,
+                route: None,
+                vehicle: v,
+            },
+            AgentSpec {
+                id: 2,
+                priority: 3,
+                start: StartState {
+                    x: 0.0,
+                    y: 10.0,
+                    theta: 0.0,
+                    speed: 0.0
+                },
+                goal: Goal {
+                    x: 80.0,
+                    y: 10.0,
+                    radius: 1.5
+                },
+                controller: ControllerKind::Pi,
+                guidance: GuidanceKind::PurePursuit,
+                route: Some(vec![[20.0, 12.0], [50.0, 12.0], [80.0, 10.0]]),
+                vehicle: VehicleParams {
+                    max_speed: 3.0,
+                    ..v
+                },
+            },
+        ]
+    );
+    assert_eq!(s.agent(2).map(|a| a.priority), Some(3));
+    assert!(s.agent(3).is_none());
+    assert_eq!(s.control, ControlSettings::default());
+    assert_eq!(s.planner, PlannerSettings::default());
+    assert_eq!(s.coordination, CoordinationSettings::default());
+    assert!((s.control_period() - 0.04).abs() < 1e-15);
+    assert!((s.plan_period() - 0.1).abs() < 1e-15);
+    assert_eq!(s.physics_steps_per_control(), 4);
+}
+
+#[test]
+fn omitted_sections_and_keys_take_their_defaults() {
+    let s = ok(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "rect""#,
+        "center = [50.0, 30.0]",
+        "size = [2.0, 3.0]",
+    ]));
+    assert_eq!(s.on_goal, OnGoal::Park);
+    assert_eq!(s.timing, Timing::default());
+    assert_eq!(s.world.sensing_range, None);
+    assert_eq!(s.vehicle, VehicleParams::default());
+    assert_eq!(s.control, ControlSettings::default());
+    assert_eq!(s.control.fuzzy_rules, DEFAULT_FUZZY_RULES);
+    assert_eq!(s.planner, PlannerSettings::default());
+    assert_eq!(s.coordination, CoordinationSettings::default());
+    let a = &s.agents[0];
+    assert_eq!(a.priority, 1, "priority defaults to the id");
+    assert_eq!(a.start.speed, 0.0);
+    assert_eq!(a.goal.radius, 1.5);
+    assert_eq!(a.controller, ControllerKind::Pi);
+    assert_eq!(a.guidance, GuidanceKind::PurePursuit);
+    assert_eq!(a.route, None);
+    assert_eq!(a.vehicle, VehicleParams::default());
+    let o = &s.obstacles[0];
+    assert_eq!(o.velocity, [0.0, 0.0]);
+    assert_eq!(
+        o.shape,
+        ObstacleShape::Rect {
+            center: [50.0, 30.0],
+            size: [2.0, 3.0],
+            angle: 0.0
+        }
+    );
+}
+
+#[test]
+fn defaults_have_the_documented_values() {
+    assert_eq!(
+        Timing::default(),
+        Timing {
+            plan_hz: 10.0,
+            control_hz: 25.0,
+            physics_dt: 0.01
+        }
+    );
+    let c = ControlSettings::default();
+    assert_eq!(
+        (
+            c.kp,
+            c.ki,
+            c.anchor,
+            c.los_factor,
+            c.los_switch_radius,
+            c.min_coast_time
+        ),
+        (0.2, 0.04, 1.0, 2.0, 2.0, 0.5)
+    );
+    let p = PlannerSettings::default();
+    assert_eq!(
+        (p.extensions, p.budget_ms, p.goal_bias, p.uniform_share),
+        (200, 70.0, 0.1, 0.05)
+    );
+    assert_eq!(
+        (p.sigma_r, p.r0, p.sigma_theta, p.horizon),
+        (8.0, 2.0, 0.6, 12.0)
+    );
+    let k = CoordinationSettings::default();
+    assert_eq!(
+        (
+            k.outer_steps,
+            k.inner_steps,
+            k.safety_distance,
+            k.stale_timeout
+        ),
+        (50, 20, 2.0, 0.5)
+    );
+    assert_eq!(OnGoal::default(), OnGoal::Park);
+}
+
+#[test]
+fn agent_vehicle_overrides_merge_field_by_field_over_the_scenario_vehicle() {
+    let s = ok(&base_with(&[
+        "[agent.vehicle]",
+        "width = 2.0",
+        "[vehicle]",
+        "max_speed = 5.0",
+        "dead_time = 0.1",
+        "[[agent]]",
+        "id = 2",
+        "start = { x = 10.0, y = 30.0, theta = 0.0 }",
+        "goal = { x = 90.0, y = 30.0 }",
+    ]));
+    let base = VehicleParams {
+        max_speed: 5.0,
+        dead_time: 0.1,
+        ..VehicleParams::default()
+    };
+    assert_eq!(s.vehicle, base);
+    assert_eq!(s.agents[0].vehicle, VehicleParams { width: 2.0, ..base });
+    assert_eq!(s.agents[1].vehicle, base);
+}
+
+#[test]
+fn rear_overhang_follows_a_new_length_or_wheelbase_unless_given() {
+    let s = ok(&base_with(&[
+        "[agent.vehicle]",
+        "length = 2.4",
+        "wheelbase = 2.6",
+        "[vehicle]",
+        "length = 4.0",
+        "wheelbase = 2.5",
+        "[[agent]]",
+        "id = 2",
+        "start = { x = 10.0, y = 30.0, theta = 0.0 }",
+        "goal = { x = 90.0, y = 30.0 }",
+        "[agent.vehicle]",
+        "length = 5.0",
+        "rear_overhang = 1.0",
+        "[[agent]]",
+        "id = 3",
+        "start = { x = 30.0, y = 30.0, theta = 0.0 }",
+        "goal = { x = 90.0, y = 40.0 }",
+        "[agent.vehicle]",
+        "width = 1.0",
+    ]));
+    assert_eq!(s.vehicle.rear_overhang, 0.75);
+    // Wheelbase longer than the car: clamped at 0.
+    assert_eq!(s.agents[0].vehicle.rear_overhang, 0.0);
+    assert_eq!(s.agents[1].vehicle.rear_overhang, 1.0);
+    // Neither changed: inherited from [vehicle].
+    assert_eq!(s.agents[2].vehicle.rear_overhang, 0.75);
+}
+
+#[test]
+fn start_heading_is_normalised_into_minus_pi_to_pi() {
+    let s = ok(&base_with(&[
+        "[[agent]]",
+        "id = 2",
+        "start = { x = 10.0, y = 30.0, theta = 4.0 }",
+        "goal = { x = 90.0, y = 30.0 }",
+        "[[agent]]",
+        "id = 3",
+        "start = { x = 30.0, y = 30.0, theta = -3.141592653589793 }",
+        "goal = { x = 90.0, y = 40.0 }",
+    ]));
+    assert!((s.agents[1].start.theta - (4.0 - 2.0 * std::f64::consts::PI)).abs() < 1e-12);
+    assert_eq!(s.agents[2].start.theta, std::f64::consts::PI);
+}
+
+#[test]
+fn optional_sections_accept_every_documented_key() {
+    let text = format!(
+        "on_goal = \"leave\"\n{}",
+        base_with(&[
+            "[control]",
+            "kp = 0.3",
+            "ki = 0.0",
+            "anchor = 0.0",
+            "los_factor = 1.0",
+            "los_switch_radius = 3.0",
+            "min_coast_time = 0.0",
+            "fuzzy_rules = [[0, 0, 0, 0, 0], [1, 1, 1, 1, 1], [2, 2, 2, 2, 2], [-1, -1, -1, -1, -1], [-2, -2, -2, -2, -2]]",
+            "[planner]",
+            "extensions = 1",
+            "budget_ms = 199.0",
+            "goal_bias = 0.5",
+            "uniform_share = 0.5",
+            "sigma_r = 1.0",
+            "r0 = 0.0",
+            "sigma_theta = 0.1",
+            "horizon = 5.0",
+            "[coordination]",
+            "outer_steps = 2",
+            "inner_steps = 1",
+            "safety_distance = 1.0",
+            "stale_timeout = 2.0",
+            "[timing]",
+            "plan_hz = 5",
+            "control_hz = 50",
+            "physics_dt = 0.005",
+        ])
+    );
+    let s = ok(&text);
+    assert_eq!(s.on_goal, OnGoal::Leave);
+    assert_eq!(
+        s.control,
+        ControlSettings {
+            kp: 0.3,
+            ki: 0.0,
+            anchor: 0.0,
+            los_factor: 1.0,
+            los_switch_radius: 3.0,
+            min_coast_time: 0.0,
+            fuzzy_rules: [[0; 5], [1; 5], [2; 5], [-1; 5], [-2; 5]],
+        }
+    );
+    assert_eq!(
+        s.planner,
+        PlannerSettings {
+            extensions: 1,
+            budget_ms: 199.0,
+            goal_bias: 0.5,
+            uniform_share: 0.5,
+            sigma_r: 1.0,
+            r0: 0.0,
+            sigma_theta: 0.1,
+            horizon: 5.0,
+        }
+    );
+    assert_eq!(
+        s.coordination,
+        CoordinationSettings {
+            outer_steps: 2,
+            inner_steps: 1,
+            safety_distance: 1.0,
+            stale_timeout: 2.0,
+        }
+    );
+    assert_eq!(
+        s.timing,
+        Timing {
+            plan_hz: 5.0,
+            control_hz: 50.0,
+            physics_dt: 0.005
+        }
+    );
+    assert_eq!(s.physics_steps_per_control(), 4);
+}
+
+#[test]
+fn a_top_level_key_after_a_table_header_is_an_unknown_key_of_that_table() {
+    let e = bad(&base_with(&[r#"on_goal = "leave""#]));
+    assert_at(&e, 10, 1, "agent[id=1].on_goal");
+    assert!(e.message.starts_with("unknown field `on_goal`"), "{e}");
+}
+
+// ---- bad input, each located ------------------------------------------------------------
+
+#[test]
+fn non_finite_numbers_are_rejected_where_they_are_written() {
+    let e = bad(&base_with(&[]).replace("duration = 60.0", "duration = nan"));
+    assert_at(&e, 3, 12, "duration");
+    assert_eq!(e.message, "must be a finite number, got NaN");
+
+    let e = bad(&base_with(&["[agent.vehicle]", "max_speed = inf"]));
+    assert_at(&e, 11, 13, "agent[id=1].vehicle.max_speed");
+    assert!(e.message.contains("finite"), "{e}");
+
+    let e = bad(&base_with(&[]).replace("bounds = [0.0, 0.0, 100.0", "bounds = [0.0, -inf, 100.0"));
+    assert_at(&e, 5, 16, "world.bounds[1]");
+
+    let e = bad(&base_with(&[]).replace("theta = 0.0", "theta = -nan"));
+    assert_at(&e, 8, 39, "agent[id=1].start.theta");
+}
+
+#[test]
+fn negative_radius_points_at_the_radius() {
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [50.0, 30.0]",
+        "radius = -1.0",
+    ]));
+    assert_at(&e, 13, 10, "obstacle[0].radius");
+    assert_eq!(e.message, "must be positive, got -1");
+    assert_eq!(
+        e.to_string(),
+        "test.toml:13:10: obstacle[0].radius: must be positive, got -1"
+    );
+}
+
+#[test]
+fn bounds_with_xmin_not_below_xmax_point_at_the_bounds() {
+    let e = bad(&base_with(&[]).replace("[0.0, 0.0, 100.0, 50.0]", "[100.0, 0.0, 100.0, 50.0]"));
+    assert_at(&e, 5, 10, "world.bounds");
+    assert!(e.message.contains("xmin < xmax"), "{e}");
+
+    let e = bad(&base_with(&[]).replace("[0.0, 0.0, 100.0, 50.0]", "[0.0, 0.0, 100.0]"));
+    assert_at(&e, 5, 10, "world.bounds");
+    assert!(e.message.contains("exactly 4 numbers"), "{e}");
+}
+
+#[test]
+fn duplicate_agent_id_points_at_the_second() {
+    let e = bad(&base_with(&[
+        "[[agent]]",
+        "id = 1",
+        "start = { x = 10.0, y = 30.0, theta = 0.0 }",
+        "goal = { x = 90.0, y = 30.0 }",
+    ]));
+    assert_at(&e, 11, 6, "agent[id=1].id");
+    assert!(e.message.contains("duplicate agent id 1"), "{e}");
+}
+
+#[test]
+fn duplicate_priority_points_at_the_second_and_says_where_a_default_came_from() {
+    let e = bad(&base_with(&[
+        "priority = 2",
+        "[[agent]]",
+        "id = 2",
+        "start = { x = 10.0, y = 30.0, theta = 0.0 }",
+        "goal = { x = 90.0, y = 30.0 }",
+    ]));
+    assert_at(&e, 12, 6, "agent[id=2].id");
+    assert!(
+        e.message.contains("priority 2 is already taken by agent 1"),
+        "{e}"
+    );
+
+    let e = bad(&base_with(&[
+        "[[agent]]",
+        "id = 2",
+        "priority = 1",
+        "start = { x = 10.0, y = 30.0, theta = 0.0 }",
+        "goal = { x = 90.0, y = 30.0 }",
+    ]));
+    assert_at(&e, 12, 12, "agent[id=2].priority");
+}
+
+#[test]
+fn agent_id_outside_one_to_sixty_four_is_rejected() {
+    let e = bad(&base_with(&[]).replace("id = 1", "id = 65"));
+    assert_at(&e, 7, 6, "agent[0].id");
+    assert!(e.message.contains("1..=64"), "{e}");
+    let e = bad(&base_with(&[]).replace("id = 1", "id = 0"));
+    assert_at(&e, 7, 6, "agent[0].id");
+}
+
+#[test]
+fn zero_agents_is_an_error() {
+    let text = "name = \"t\"\nseed = 3\nduration = 60.0\n[world]\nbounds = [0.0, 0.0, 1.0, 1.0]\n";
+    let e = bad(text);
+    assert_at(&e, 1, 1, "agent");
+}
+
+#[test]
+fn start_inside_an_obstacle_points_at_the_start() {
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [12.0, 10.0]",
+        "radius = 1.0",
+    ]));
+    assert_at(&e, 8, 9, "agent[id=1].start");
+    assert!(e.message.contains("overlaps obstacle 0"), "{e}");
+}
+
+#[test]
+fn start_overlapping_a_moving_obstacle_at_time_zero_is_rejected() {
+    // The rectangle drives away, but at t = 0 it covers the car's nose.
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "rect""#,
+        "center = [13.0, 10.0]",
+        "size = [2.0, 2.0]",
+        "velocity = [5.0, 0.0]",
+    ]));
+    assert_at(&e, 8, 9, "agent[id=1].start");
+    assert!(e.message.contains("t = 0"), "{e}");
+}
+
+#[test]
+fn start_inside_another_agent_points_at_the_later_start() {
+    let e = bad(&base_with(&[
+        "[[agent]]",
+        "id = 2",
+        "start = { x = 11.0, y = 11.0, theta = 1.0 }",
+        "goal = { x = 90.0, y = 30.0 }",
+    ]));
+    assert_at(&e, 12, 9, "agent[id=2].start");
+    assert!(e.message.contains("start footprint of agent 1"), "{e}");
+}
+
+#[test]
+fn start_footprint_partly_outside_the_bounds_is_rejected() {
+    // The rear axle is inside; the rear bumper, 0.5 m behind it, is not.
+    let e = bad(&base_with(&[]).replace("x = 10.0, y = 10.0", "x = 0.2, y = 10.0"));
+    assert_at(&e, 8, 9, "agent[id=1].start");
+    assert!(e.message.contains("not entirely inside the bounds"), "{e}");
+}
+
+#[test]
+fn goal_outside_the_bounds_points_at_the_goal() {
+    let e = bad(&base_with(&[]).replace("goal = { x = 90.0", "goal = { x = 100.5"));
+    assert_at(&e, 9, 8, "agent[id=1].goal");
+    assert!(e.message.contains("outside the bounds"), "{e}");
+}
+
+#[test]
+fn route_point_outside_the_bounds_or_empty_route_is_rejected() {
+    let e = bad(&base_with(&["route = [[20.0, 10.0], [30.0, 60.0]]"]));
+    assert_at(&e, 10, 24, "agent[id=1].route[1]");
+    let e = bad(&base_with(&["route = []"]));
+    assert_at(&e, 10, 9, "agent[id=1].route");
+    let e = bad(&base_with(&["route = [[20.0, 10.0], [20.0, 10.0]]"]));
+    assert_at(&e, 10, 24, "agent[id=1].route[1]");
+}
+
+#[test]
+fn non_simple_polygon_points_at_its_points() {
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "polygon""#,
+        "points = [[50.0, 30.0], [60.0, 40.0], [60.0, 30.0], [50.0, 40.0]]",
+    ]));
+    assert_at(&e, 12, 10, "obstacle[0].points");
+    assert!(e.message.contains("not simple"), "{e}");
+}
+
+#[test]
+fn polygon_with_too_few_or_repeated_points_is_rejected() {
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "polygon""#,
+        "points = [[50.0, 30.0], [60.0, 40.0]]",
+    ]));
+    assert_at(&e, 12, 10, "obstacle[0].points");
+    assert!(e.message.contains("at least 3 points"), "{e}");
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "polygon""#,
+        "points = [[50.0, 30.0], [60.0, 40.0], [50.0, 30.0], [40.0, 40.0]]",
+    ]));
+    assert_at(&e, 12, 39, "obstacle[0].points[2]");
+    assert!(e.message.contains("repeats point 0"), "{e}");
+}
+
+#[test]
+fn rect_with_a_non_positive_side_is_rejected() {
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "rect""#,
+        "center = [50.0, 30.0]",
+        "size = [2.0, 0.0]",
+    ]));
+    assert_at(&e, 13, 8, "obstacle[0].size");
+}
+
+#[test]
+fn keys_of_another_shape_and_missing_shape_keys_are_rejected() {
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [50.0, 30.0]",
+        "radius = 1.0",
+        "size = [1.0, 1.0]",
+    ]));
+    assert_at(&e, 14, 8, "obstacle[0].size");
+    assert!(e.message.contains("not a key of a circle obstacle"), "{e}");
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [50.0, 30.0]",
+    ]));
+    assert_at(&e, 10, 1, "obstacle[0].radius");
+    assert!(e.message.contains("missing required key `radius`"), "{e}");
+}
+
+#[test]
+fn unknown_shape_lists_the_allowed_names() {
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "triangle""#,
+        "points = [[1.0, 1.0]]",
+    ]));
+    assert_at(&e, 11, 9, "obstacle[0].shape");
+    assert_eq!(
+        e.message,
+        "unknown variant `triangle`, expected one of `circle`, `rect`, `polygon`"
+    );
+}
+
+#[test]
+fn unknown_controller_lists_the_allowed_names() {
+    let e = bad(&base_with(&[r#"controller = "pid""#]));
+    assert_at(&e, 10, 14, "agent[id=1].controller");
+    assert_eq!(e.message, "unknown variant `pid`, expected `pi` or `fuzzy`");
+}
+
+#[test]
+fn unknown_guidance_lists_the_allowed_names() {
+    let e = bad(&base_with(&[r#"guidance = "stanley""#]));
+    assert_at(&e, 10, 12, "agent[id=1].guidance");
+    assert_eq!(
+        e.message,
+        "unknown variant `stanley`, expected `pure_pursuit` or `los`"
+    );
+}
+
+#[test]
+fn unknown_on_goal_lists_the_allowed_names() {
+    let e = bad(&format!("on_goal = \"stop\"\n{}", base_with(&[])));
+    assert_at(&e, 1, 11, "on_goal");
+    assert_eq!(
+        e.message,
+        "unknown variant `stop`, expected `park` or `leave`"
+    );
+}
+
+#[test]
+fn unknown_key_points_at_the_key_and_lists_the_known_ones() {
+    let e = bad(&base_with(&["[agent.vehicle]", "max_sped = 3.0"]));
+    assert_at(&e, 11, 1, "agent[id=1].vehicle.max_sped");
+    assert!(
+        e.message
+            .starts_with("unknown field `max_sped`, expected one of"),
+        "{e}"
+    );
+    assert!(e.message.contains("`max_speed`"), "{e}");
+
+    let e = bad(&base_with(&[]).replace("theta = 0.0 }", "theta = 0.0, v = 1.0 }"));
+    assert_at(&e, 8, 44, "agent[id=1].start.v");
+}
+
+#[test]
+fn wrong_type_points_at_the_value() {
+    let e = bad(&base_with(&["[agent.vehicle]", r#"max_speed = "fast""#]));
+    assert_at(&e, 11, 13, "agent[id=1].vehicle.max_speed");
+    assert_eq!(e.message, "invalid type: string \"fast\", expected f64");
+
+    let e = bad(&base_with(&[]).replace("seed = 3", "seed = 3.5"));
+    assert_at(&e, 2, 8, "seed");
+}
+
+#[test]
+fn missing_required_keys_are_located_at_their_table() {
+    let e = bad(&base_with(&[]).replace("name = \"t\"\n", ""));
+    assert_at(&e, 1, 1, "name");
+    assert_eq!(e.message, "missing required key `name`");
+
+    let e = bad(&base_with(&[]).replace("goal = { x = 90.0, y = 10.0 }\n", ""));
+    assert_at(&e, 6, 1, "agent[id=1].goal");
+
+    let e = bad(&base_with(&[]).replace(", theta = 0.0 }", " }"));
+    assert_at(&e, 8, 9, "agent[id=1].start.theta");
+    assert_eq!(e.message, "missing required key `theta`");
+
+    let e = bad(&base_with(&[]).replace("bounds = [0.0, 0.0, 100.0, 50.0]\n", ""));
+    assert_at(&e, 4, 1, "world.bounds");
+}
+
+#[test]
+fn toml_syntax_errors_are_located() {
+    let e = bad(&base_with(&["[agent.vehicle]", "max_speed = "]));
+    assert_eq!(
+        (e.line, e.field.as_str()),
+        (11, "agent[0].vehicle.max_speed"),
+        "{e}"
+    );
+}
+
+#[test]
+fn invalid_vehicle_parameters_map_to_the_agent_vehicle_path() {
+    let e = bad(&base_with(&["[agent.vehicle]", "max_speed = 0.0"]));
+    assert_at(&e, 11, 13, "agent[id=1].vehicle.max_speed");
+    assert_eq!(e.message, "must be positive, got 0");
+
+    // An overhang as long as the car, checked by VehicleParams::validate.
+    let e = bad(&base_with(&["[agent.vehicle]", "rear_overhang = 3.0"]));
+    assert_at(&e, 11, 17, "agent[id=1].vehicle.rear_overhang");
+
+    let e = bad(&base_with(&["[vehicle]", "max_steer = 2.0"]));
+    assert_at(&e, 11, 13, "vehicle.max_steer");
+}
+
+#[test]
+fn start_speed_above_max_speed_is_rejected() {
+    let e = bad(&base_with(&[]).replace("theta = 0.0 }", "theta = 0.0, speed = 9.0 }"));
+    assert_at(&e, 8, 52, "agent[id=1].start.speed");
+}
+
+#[test]
+fn timing_rules_are_checked() {
+    let e = bad(&base_with(&["[timing]", "physics_dt = 0.03"]));
+    assert_at(&e, 11, 14, "timing.physics_dt");
+    assert!(e.message.contains("whole steps"), "{e}");
+    let e = bad(&base_with(&["[timing]", "physics_dt = 0.05"]));
+    assert_at(&e, 11, 14, "timing.physics_dt");
+    assert!(e.message.contains("must not exceed"), "{e}");
+    let e = bad(&base_with(&["[timing]", "plan_hz = 30.0"]));
+    assert_at(&e, 11, 11, "timing.plan_hz");
+    let e = bad(&base_with(&["[timing]", "control_hz = 0.0"]));
+    assert_at(&e, 11, 14, "timing.control_hz");
+}
+
+#[test]
+fn planner_and_coordination_rules_are_checked() {
+    let e = bad(&base_with(&["[planner]", "budget_ms = 100.0"]));
+    assert_at(&e, 11, 13, "planner.budget_ms");
+    let e = bad(&base_with(&["[timing]", "plan_hz = 20.0"]));
+    // The default 70 ms budget no longer fits a 50 ms cycle: blamed on plan_hz.
+    assert_at(&e, 11, 11, "planner.budget_ms");
+    let e = bad(&base_with(&[
+        "[planner]",
+        "goal_bias = 0.9",
+        "uniform_share = 0.2",
+    ]));
+    assert_at(&e, 12, 17, "planner.uniform_share");
+    let e = bad(&base_with(&["[planner]", "extensions = 0"]));
+    assert_at(&e, 11, 14, "planner.extensions");
+    let e = bad(&base_with(&["[planner]", "extensions = -3"]));
+    assert_at(&e, 11, 14, "planner.extensions");
+    let e = bad(&base_with(&["[coordination]", "inner_steps = 50"]));
+    assert_at(&e, 11, 15, "coordination.inner_steps");
+}
+
+#[test]
+fn control_rules_are_checked() {
+    let e = bad(&base_with(&["[control]", "los_switch_radius = 7.0"]));
+    assert_at(&e, 11, 21, "control.los_switch_radius");
+    assert!(e.message.contains("eq. 4"), "{e}");
+    let e = bad(&base_with(&["[control]", "los_factor = 0.5"]));
+    assert_at(&e, 11, 14, "control.los_factor");
+    let e = bad(&base_with(&[
+        "[control]",
+        "fuzzy_rules = [[0, 0, 0, 0, 0], [0, 0, 3, 0, 0], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0], [0, 0, 0, 0, 0]]",
+    ]));
+    assert_at(&e, 11, 40, "control.fuzzy_rules[1][2]");
+    let e = bad(&base_with(&[
+        "[control]",
+        "fuzzy_rules = [[0, 0, 0, 0, 0]]",
+    ]));
+    assert_at(&e, 11, 15, "control.fuzzy_rules");
+    // A short car using LOS breaks eq. 4 for that agent only.
+    let e = bad(&base_with(&[
+        r#"guidance = "los""#,
+        "[agent.vehicle]",
+        "length = 0.9",
+        "wheelbase = 0.6",
+    ]));
+    assert_at(&e, 12, 10, "agent[id=1].vehicle.length");
+}
+
+#[test]
+fn load_reports_an_unreadable_path() {
+    let e = load(Path::new("/nonexistent/dir/x.toml")).unwrap_err();
+    assert_eq!((e.line, e.column, e.field.as_str()), (1, 1, "file"));
+    assert_eq!(e.origin, "/nonexistent/dir/x.toml");
+}
+
+#[test]
+fn load_named_takes_a_builtin_name_or_a_path_and_lists_builtins_otherwise() {
+    let s = load_named("four_routes").expect("built in");
+    assert_eq!(s.agents.len(), 4);
+    assert_eq!(
+        load_named("four_routes.toml").map(|s| s.name),
+        Ok(s.name.clone())
+    );
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("builtin/crossing.toml");
+    let from_file = load_named(&path.to_string_lossy()).expect("a file");
+    assert_eq!(from_file.origin, path.display().to_string());
+    assert_eq!(from_file.name, "crossing");
+
+    let e = load_named("no/such/four_routs").unwrap_err();
+    assert_eq!(e.origin, "no/such/four_routs");
+    assert!(
+        e.message.contains("not the name of a built-in scenario"),
+        "{e}"
+    );
+    for name in builtin_names() {
+        assert!(e.message.contains(name), "{e}");
+    }
+}
+
+#[test]
+fn builtin_scenarios_have_what_they_promise() {
+    let one = load_named("one_route").expect("loads");
+    assert_eq!(one.agents.len(), 1);
+    assert!(one.obstacles.is_empty());
+    let route = one.agents[0].route.as_ref().expect("a route");
+    assert!((35.0..=50.0).contains(&path_length(one.agents[0].start, route)));
+
+    let four = load_named("four_routes").expect("loads");
+    assert_eq!(four.agents.len(), 4);
+    assert!(!four.obstacles.is_empty());
+    for (i, a) in four.agents.iter().enumerate() {
+        let ra = a.route.as_ref().expect("a route");
+        assert!((45.0..=55.0).contains(&path_length(a.start, ra)));
+        for b in &four.agents[i + 1..] {
+            let rb = b.route.as_ref().expect("a route");
+            let gap = polyline_gap(&with_start(a.start, ra), &with_start(b.start, rb));
+            // Footprints (bounding radius 1.7) stay more than 4 m apart.
+            assert!(
+                gap - 2.0 * a.vehicle.bounding_radius() > 4.0,
+                "{} {} {gap}",
+                a.id,
+                b.id
+            );
+        }
+        for o in &four.obstacles {
+            let g = polyline_point_gap(&with_start(a.start, ra), o.center_at(0.0));
+            assert!(
+                g - o.bounding_radius() - a.vehicle.bounding_radius() > 1.0,
+                "{gap}",
+                gap = g
+            );
+        }
+    }
+
+    let x = load_named("crossing").expect("loads");
+    let (a, b) = (&x.agents[0], &x.agents[1]);
+    let to_cross = |s: StartState| (s.x - 20.0).hypot(s.y);
+    assert_eq!(to_cross(a.start), to_cross(b.start));
+    assert_eq!(a.vehicle, b.vehicle);
+    assert!(x.obstacles.is_empty());
+    assert_eq!(a.route.as_ref().map(|r| r[0]), Some([20.0, 0.0]));
+    assert_eq!(b.route.as_ref().map(|r| r[0]), Some([20.0, 0.0]));
+
+    let t = load_named("tracking").expect("loads");
+    let a = &t.agents[0];
+    assert_eq!((a.start.x, a.start.y, a.start.speed), (10.0, 0.0, 1.0));
+    assert!((a.start.theta - std::f64::consts::FRAC_PI_3).abs() < 1e-9);
+    let end = *a.route.as_ref().and_then(|r| r.last()).expect("a route");
+    assert_eq!((a.goal.x, a.goal.y, a.goal.radius), (end[0], end[1], 1.5));
+}
+
+fn with_start(s: StartState, route: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    std::iter::once([s.x, s.y])
+        .chain(route.iter().copied())
+        .collect()
+}
+
+fn path_length(s: StartState, route: &[[f64; 2]]) -> f64 {
+    with_start(s, route)
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum()
+}
+
+fn point_segment_gap(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+}
+
+fn polyline_point_gap(line: &[[f64; 2]], p: [f64; 2]) -> f64 {
+    line.windows(2)
+        .map(|w| point_segment_gap(p, w[0], w[1]))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Smallest distance between two polylines that do not cross.
+fn polyline_gap(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    let ab = a.iter().map(|&p| polyline_point_gap(b, p));
+    let ba = b.iter().map(|&p| polyline_point_gap(a, p));
+    ab.chain(ba).fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn points_with_the_wrong_number_of_coordinates_are_rejected() {
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [50.0, 30.0, 1.0]",
+        "radius = 1.0",
+    ]));
+    assert_at(&e, 12, 10, "obstacle[0].center");
+    assert_eq!(e.message, "must be 2 numbers [x, y], got 3");
+    let e = bad(&base_with(&["route = [[20.0, 10.0], [30.0]]"]));
+    assert_at(&e, 10, 24, "agent[id=1].route[1]");
+    let e = bad(&base_with(&["[vehicle]", "kn = [1.0, 2.0, 3.0, 4.0]"]));
+    assert_at(&e, 11, 6, "vehicle.kn");
+}
+
+#[test]
+fn a_loaded_scenario_serializes() {
+    let s = load_named("contract_example").expect("loads");
+    let text = toml::to_string(&s).expect("serializes");
+    assert!(text.contains("shape = \"polygon\""), "{text}");
+}
