@@ -9,9 +9,9 @@ use vehicle::VehicleParams;
 /// Largest number of agents a scenario may hold; agent ids run from 1 to this.
 pub const MAX_AGENTS: u32 = 64;
 
-/// Most corners a polygon obstacle may have (the simplicity check and the decomposition are
-/// quadratic or worse in it).
-pub const MAX_POLYGON_POINTS: usize = 1000;
+/// Most corners a polygon obstacle may have: what one perception message carries per obstacle
+/// (`ipc_types::MAX_POLYGON_VERTICES`); a larger outline is several polygons.
+pub const MAX_POLYGON_POINTS: usize = 16;
 
 /// A loaded and validated scenario.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -767,12 +767,15 @@ fn start_speed_above_max_speed_is_rejected() {
 
 #[test]
 fn timing_rules_are_checked() {
-    let e = bad(&base_with(&["[timing]", "physics_dt = 0.03"]));
+    let e = bad(&base_with(&["[timing]", "physics_dt = 0.007"]));
     assert_at(&e, 11, 14, "timing.physics_dt");
     assert!(e.message.contains("whole steps"), "{e}");
-    let e = bad(&base_with(&["[timing]", "physics_dt = 0.05"]));
+    let e = bad(&base_with(&["[timing]", "control_hz = 200.0", "plan_hz = 10.0"]));
     assert_at(&e, 11, 14, "timing.physics_dt");
     assert!(e.message.contains("must not exceed"), "{e}");
+    let e = bad(&base_with(&["[timing]", "physics_dt = 0.02"]));
+    assert_at(&e, 11, 14, "timing.physics_dt");
+    assert!(e.message.contains("at most 0.01"), "{e}");
     let e = bad(&base_with(&["[timing]", "plan_hz = 30.0"]));
     assert_at(&e, 11, 11, "timing.plan_hz");
     let e = bad(&base_with(&["[timing]", "control_hz = 0.0"]));

@@ -302,6 +302,14 @@ impl Validator<'_> {
             span_of(&t.control_hz),
             Some(table.clone()),
         ]);
+        // SPEC 1: the world integrates no coarser than 0.01 s.
+        if physics_dt > 0.01 * (1.0 + DIVIDES_TOLERANCE) {
+            return Err(self.err(
+                at.clone(),
+                "timing.physics_dt",
+                format!("must be at most 0.01 s (SPEC 1: the plant is integrated no coarser), got {physics_dt}"),
+            ));
+        }
         if physics_dt > period * (1.0 + DIVIDES_TOLERANCE) {
             return Err(self.err(
                 at,
