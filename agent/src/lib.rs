@@ -11,6 +11,8 @@
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod executor;
 pub mod node;
+pub mod planner;
 pub mod run;
 pub mod tracking;

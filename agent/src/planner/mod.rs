@@ -1,0 +1,1 @@
+//! CL-RRT (being written).

@@ -1,0 +1,675 @@
+//! The plant: state, actuation, the ODE of SPEC 1 and its integration.
+//!
+//! Modelling choices, all deliberate:
+//! - One step is classic RK4 on the five states. The clamps (steering angle, steering slew rate,
+//!   acceleration, no reversing) are applied inside every RK4 stage, in [`derivative`], so the
+//!   intermediate stages see the same saturated dynamics as the final state; after the step the
+//!   angle and speed bounds are enforced once more because an RK4 combination of in-bound
+//!   stages can still land a hair outside them.
+//! - The kinematics use `max(v, 0)`: a stage that dips below zero speed does not drive backwards.
+//!   At `v <= 0` a negative acceleration is replaced by zero, so a braked car stays at rest.
+//! - Only the longitudinal channel has the dead time `T` (eq. 23 of the paper). It is a ring
+//!   buffer of `round(T / dt)` throttle commands, allocated once in [`Plant::new`]; a dead time
+//!   shorter than half a step is no dead time. Steering is not delayed.
+//! - `max_speed` is the planner's and controller's limit, not physics: the plant does not cap
+//!   `v`, so a controller overshoot stays visible.
+//! - Bad commands do not panic: a NaN steering command holds the current angle, a NaN throttle
+//!   brakes fully (the safe reading of garbage). Infinite commands saturate like large ones.
+
+use crate::VehicleParams;
+
+/// The throttle of [`Actuation::full_brake`]. Any car with `Kn(v) > 1e-6` and
+/// `speed_tau < 1e3 s` turns it into an acceleration below -1000 m/s^2, which the clamp makes
+/// exactly `-max_decel`; it is finite so `Kn(v) * u` never becomes `inf * 0 = NaN`.
+pub const FULL_BRAKE_THROTTLE: f64 = -1.0e12;
+
+/// The largest dead-time delay line [`Plant::new`] allocates, in physics steps. A longer dead
+/// time is truncated to it (100 s at a 0.01 s step: far beyond any real actuator).
+pub const MAX_DELAY_STEPS: usize = 10_000;
+
+/// The physics step [`Plant::new`] falls back to when it is given a non-finite or non-positive
+/// one (the SPEC's coarsest allowed world step).
+const FALLBACK_DT: f64 = 0.01;
+
+/// The car's state: rear-axle centre, heading, speed and steering angle (SI units, radians).
+///
+/// [`derivative`] reuses this type for the time derivatives of the same five numbers.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CarState {
+    /// East position of the rear-axle centre, m.
+    pub x: f64,
+    /// North position of the rear-axle centre, m.
+    pub y: f64,
+    /// Heading from +x, counter-clockwise, in (-pi, pi].
+    pub theta: f64,
+    /// Forward speed, m/s, never negative.
+    pub v: f64,
+    /// Steering angle, rad, positive turns left.
+    pub delta: f64,
+}
+
+/// What a controller sends to the car.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Actuation {
+    /// Steering command `delta_cmd`, rad; clamped to `max_steer` by the actuator.
+    pub steer: f64,
+    /// The gas/brake command `u` of V(s)/U(s) = Kn(v) / (tau_v s + 1); negative brakes. Holding
+    /// speed `v` takes `u = v / Kn(v)`, so useful values are small (about 0.06 for 3 m/s).
+    pub throttle: f64,
+}
+
+impl Actuation {
+    /// Full braking with the given steering command: the throttle is [`FULL_BRAKE_THROTTLE`],
+    /// so negative that the acceleration clamp yields exactly `-max_decel` until the car is at
+    /// rest, where it stays.
+    pub fn full_brake(steer: f64) -> Self {
+        Self {
+            steer,
+            throttle: FULL_BRAKE_THROTTLE,
+        }
+    }
+}
+
+/// Why [`Plant::try_new`] refused its arguments.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantNewError {
+    /// The vehicle parameters do not describe a car.
+    #[error("invalid vehicle parameters: {0}")]
+    Params(#[from] crate::VehicleParamsError),
+    /// The physics step is not a finite positive number.
+    #[error("physics step must be a finite positive number, got {0}")]
+    Step(f64),
+    /// The dead time needs a longer delay line than [`MAX_DELAY_STEPS`].
+    #[error("dead time {dead_time} s needs {steps} steps of {dt} s, more than {MAX_DELAY_STEPS}")]
+    DeadTimeTooLong {
+        /// The requested dead time, s.
+        dead_time: f64,
+        /// The physics step, s.
+        dt: f64,
+        /// The steps it would need.
+        steps: f64,
+    },
+}
+
+/// One car being integrated: parameters, state and the dead-time delay line.
+///
+/// The world owns one per car as the truth; the agent owns another (possibly with different
+/// parameters) as its prediction model. [`Plant::step`] does not allocate.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    params: VehicleParams,
+    state: CarState,
+    dt: f64,
+    /// Throttle commands waiting out the dead time; empty when there is none. `delay[head]` is
+    /// the oldest, applied next.
+    delay: Vec<f64>,
+    head: usize,
+}
+
+impl Plant {
+    /// A plant at `state`, integrating with physics step `dt`.
+    ///
+    /// Meant for inputs that are already validated (see [`Plant::try_new`] for a checked
+    /// constructor); bad ones do not panic: a non-finite or non-positive `dt` becomes 0.01 s and
+    /// the delay line is capped at [`MAX_DELAY_STEPS`].
+    pub fn new(params: VehicleParams, state: CarState, dt: f64) -> Self {
+        let dt = if dt.is_finite() && dt > 0.0 {
+            dt
+        } else {
+            FALLBACK_DT
+        };
+        let steps = delay_steps(params.dead_time, dt).min(MAX_DELAY_STEPS as f64);
+        let mut plant = Self {
+            params,
+            state,
+            dt,
+            delay: vec![0.0; steps as usize],
+            head: 0,
+        };
+        plant.fill_delay_line(hold_throttle(&params, state.v));
+        plant
+    }
+
+    /// Like [`Plant::new`], but refuses invalid parameters, a bad step or an oversized dead time.
+    pub fn try_new(params: VehicleParams, state: CarState, dt: f64) -> Result<Self, PlantNewError> {
+        params.validate()?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(PlantNewError::Step(dt));
+        }
+        let steps = delay_steps(params.dead_time, dt);
+        if steps > MAX_DELAY_STEPS as f64 {
+            return Err(PlantNewError::DeadTimeTooLong {
+                dead_time: params.dead_time,
+                dt,
+                steps,
+            });
+        }
+        Ok(Self::new(params, state, dt))
+    }
+
+    /// The current state.
+    pub fn state(&self) -> CarState {
+        self.state
+    }
+
+    /// Replaces the state, for example with a measurement before a prediction. The delay line is
+    /// refilled with the throttle that holds the new speed, as if the car had been cruising: the
+    /// true past commands of another car are not known here (see [`Plant::fill_delay_line`]).
+    pub fn set_state(&mut self, s: CarState) {
+        self.state = s;
+        self.fill_delay_line(hold_throttle(&self.params, s.v));
+    }
+
+    /// Sets every throttle command still in the dead-time delay line to `throttle`, for a caller
+    /// that knows what was sent during the last `T` seconds.
+    pub fn fill_delay_line(&mut self, throttle: f64) {
+        self.delay.fill(throttle);
+        self.head = 0;
+    }
+
+    /// The vehicle parameters.
+    pub fn params(&self) -> &VehicleParams {
+        &self.params
+    }
+
+    /// The physics step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The dead time actually applied: whole physics steps, s.
+    pub fn effective_dead_time(&self) -> f64 {
+        self.delay.len() as f64 * self.dt
+    }
+
+    /// Advances one physics step `dt` under `cmd`; the throttle reaches the car after the dead
+    /// time, the steering at once.
+    pub fn step(&mut self, cmd: Actuation) {
+        let throttle = match self.delay.get_mut(self.head) {
+            Some(slot) => {
+                let oldest = std::mem::replace(slot, cmd.throttle);
+                self.head = (self.head + 1) % self.delay.len();
+                oldest
+            }
+            None => cmd.throttle,
+        };
+        self.state = step(
+            &self.params,
+            &self.state,
+            Actuation {
+                steer: cmd.steer,
+                throttle,
+            },
+            self.dt,
+        );
+    }
+}
+
+/// Delay-line length for a dead time, as a float so an absurd ratio can be refused before the
+/// cast; rounds to the nearest step.
+fn delay_steps(dead_time: f64, dt: f64) -> f64 {
+    let steps = (dead_time / dt).round();
+    if steps.is_finite() && steps > 0.0 {
+        steps
+    } else {
+        0.0
+    }
+}
+
+/// `Kn(v)`, kept away from zero so the inverse model never divides by zero on odd coefficients.
+fn kn_safe(p: &VehicleParams, v: f64) -> f64 {
+    p.kn_at(v).max(1e-9)
+}
+
+/// The throttle that holds speed `v` (zero acceleration).
+fn hold_throttle(p: &VehicleParams, v: f64) -> f64 {
+    throttle_for_accel(p, v.max(0.0), 0.0)
+}
+
+/// The inverse of the longitudinal model: the `u` with `(Kn(v) u - v) / tau_v = accel`.
+///
+/// It ignores the clamp, so it is exact only for `accel` in `[-max_decel, max_accel]`; a value
+/// outside just saturates in the plant. `Kn(v)` is floored at 1e-9 to stay finite.
+pub fn throttle_for_accel(p: &VehicleParams, v: f64, accel: f64) -> f64 {
+    (p.speed_tau * accel + v) / kn_safe(p, v)
+}
+
+/// The ODE right-hand side of SPEC 1, with every clamp applied (see the module doc): returns
+/// `(x', y', theta', v', delta')` in a [`CarState`].
+pub fn derivative(p: &VehicleParams, s: &CarState, cmd: Actuation) -> CarState {
+    let v = s.v.max(0.0);
+    let delta = s.delta.clamp(-p.max_steer, p.max_steer);
+
+    // NaN steering holds the current angle; NaN throttle brakes (fail safe, see module doc).
+    let target = if cmd.steer.is_nan() {
+        delta
+    } else {
+        cmd.steer.clamp(-p.max_steer, p.max_steer)
+    };
+    let delta_rate = ((target - delta) / p.steer_tau).clamp(-p.steer_rate, p.steer_rate);
+
+    let throttle = if cmd.throttle.is_nan() {
+        FULL_BRAKE_THROTTLE
+    } else {
+        cmd.throttle
+    };
+    let raw_accel = (p.kn_at(v) * throttle - v) / p.speed_tau;
+    let mut accel = raw_accel.clamp(-p.max_decel, p.max_accel);
+    if v <= 0.0 && accel < 0.0 {
+        // No reversing: brakes hold a stopped car.
+        accel = 0.0;
+    }
+
+    let (sin, cos) = s.theta.sin_cos();
+    CarState {
+        x: v * cos,
+        y: v * sin,
+        theta: v / p.wheelbase * delta.tan(),
+        v: accel,
+        delta: delta_rate,
+    }
+}
+
+/// One RK4 step of length `dt` without dead time, with the clamps (see the module doc).
+pub fn step(p: &VehicleParams, s: &CarState, cmd: Actuation, dt: f64) -> CarState {
+    let k1 = derivative(p, s, cmd);
+    let k2 = derivative(p, &axpy(s, &k1, 0.5 * dt), cmd);
+    let k3 = derivative(p, &axpy(s, &k2, 0.5 * dt), cmd);
+    let k4 = derivative(p, &axpy(s, &k3, dt), cmd);
+    let w = dt / 6.0;
+    let comb = |a: f64, b1: f64, b2: f64, b3: f64, b4: f64| a + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
+    CarState {
+        x: comb(s.x, k1.x, k2.x, k3.x, k4.x),
+        y: comb(s.y, k1.y, k2.y, k3.y, k4.y),
+        theta: wrap_angle(comb(s.theta, k1.theta, k2.theta, k3.theta, k4.theta)),
+        v: comb(s.v, k1.v, k2.v, k3.v, k4.v).max(0.0),
+        delta: comb(s.delta, k1.delta, k2.delta, k3.delta, k4.delta)
+            .clamp(-p.max_steer, p.max_steer),
+    }
+}
+
+/// `s + h k`, one RK4 stage; theta is left unwrapped inside a step.
+fn axpy(s: &CarState, k: &CarState, h: f64) -> CarState {
+    CarState {
+        x: s.x + h * k.x,
+        y: s.y + h * k.y,
+        theta: s.theta + h * k.theta,
+        v: s.v + h * k.v,
+        delta: s.delta + h * k.delta,
+    }
+}
+
+/// An angle wrapped into (-pi, pi]. NaN stays NaN; no loops, so any input is cheap.
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    if a > -PI && a <= PI {
+        // The common case, returned bit for bit: rewrapping would add rounding every step.
+        return a;
+    }
+    // pi - ((pi - a) mod 2pi) lies in (-pi, pi]; the guard catches rem_euclid rounding up to 2pi.
+    let r = PI - (PI - a).rem_euclid(TAU);
+    if r <= -PI {
+        r + TAU
+    } else {
+        r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    const DT: f64 = 0.01;
+
+    /// Parameters with a constant Kn, where the speed channel is exactly first order.
+    fn linear_speed_params() -> VehicleParams {
+        VehicleParams {
+            kn: [0.0, 0.0, 49.1208],
+            ..VehicleParams::default()
+        }
+    }
+
+    fn run(p: &VehicleParams, mut s: CarState, cmd: Actuation, steps: usize) -> CarState {
+        for _ in 0..steps {
+            s = step(p, &s, cmd, DT);
+        }
+        s
+    }
+
+    #[test]
+    fn a_straight_line_at_constant_speed_covers_v_t() {
+        let p = VehicleParams::default();
+        let v = 2.0;
+        let s0 = CarState {
+            theta: 0.3,
+            v,
+            ..CarState::default()
+        };
+        let cmd = Actuation {
+            steer: 0.0,
+            throttle: throttle_for_accel(&p, v, 0.0),
+        };
+        let s = run(&p, s0, cmd, 1000);
+        let t = 10.0;
+        assert!((s.v - v).abs() < 1e-9, "speed drifted to {}", s.v);
+        assert!((s.x - v * t * 0.3f64.cos()).abs() < 1e-6);
+        assert!((s.y - v * t * 0.3f64.sin()).abs() < 1e-6);
+        assert_eq!(s.theta, 0.3);
+    }
+
+    #[test]
+    fn a_constant_steer_drives_a_circle_of_radius_wheelbase_over_tan_delta() {
+        let p = VehicleParams::default();
+        let (v, delta) = (3.0, 0.4f64);
+        let radius = p.wheelbase / delta.tan();
+        let cmd = Actuation {
+            steer: delta,
+            throttle: throttle_for_accel(&p, v, 0.0),
+        };
+        let mut s = CarState {
+            v,
+            delta,
+            ..CarState::default()
+        };
+        // Turning left from the origin heading east: the centre is (0, R).
+        let lap_steps = (2.0 * PI * radius / v / DT).round() as usize;
+        let mut worst = 0.0f64;
+        for _ in 0..lap_steps {
+            s = step(&p, &s, cmd, DT);
+            let r = s.x.hypot(s.y - radius);
+            worst = worst.max((r - radius).abs() / radius);
+        }
+        assert!(worst < 1e-3, "radius off by {worst} relative");
+        // After one lap the car is back near the start, heading east again.
+        assert!(
+            s.x.hypot(s.y) < 2.0 * v * DT,
+            "lap ends at ({}, {})",
+            s.x,
+            s.y
+        );
+        assert!(wrap_angle(s.theta).abs() < 2.0 * v * DT / radius);
+    }
+
+    #[test]
+    fn a_small_throttle_step_gives_the_first_order_response_and_steady_state_kn_u() {
+        let p = linear_speed_params();
+        let u = 0.01;
+        let v_ss = p.kn[2] * u;
+        // Initial acceleration v_ss / tau = 0.04 m/s^2, far from the 3 m/s^2 clamp.
+        assert!(v_ss / p.speed_tau < p.max_accel);
+        let cmd = Actuation {
+            steer: 0.0,
+            throttle: u,
+        };
+        let mut s = CarState::default();
+        for k in 1..=6000 {
+            s = step(&p, &s, cmd, DT);
+            let t = k as f64 * DT;
+            let expected = v_ss * (1.0 - (-t / p.speed_tau).exp());
+            assert!(
+                (s.v - expected).abs() < 1e-9,
+                "t = {t}: v = {} vs {expected}",
+                s.v
+            );
+        }
+        // 60 s = 5 tau: within 1 % of the steady state Kn u.
+        assert!((s.v - v_ss).abs() < 0.01 * v_ss);
+    }
+
+    #[test]
+    fn the_speed_dependent_gain_sets_the_steady_state_where_v_equals_kn_of_v_times_u() {
+        let p = VehicleParams::default();
+        let u = 0.02;
+        let s = run(
+            &p,
+            CarState::default(),
+            Actuation {
+                steer: 0.0,
+                throttle: u,
+            },
+            30_000,
+        );
+        assert!(
+            (s.v - p.kn_at(s.v) * u).abs() < 1e-6,
+            "v = {}, Kn(v) u = {}",
+            s.v,
+            p.kn_at(s.v) * u
+        );
+    }
+
+    #[test]
+    fn acceleration_is_clamped_at_max_accel_and_braking_at_max_decel() {
+        let p = VehicleParams::default();
+        let s = run(
+            &p,
+            CarState::default(),
+            Actuation {
+                steer: 0.0,
+                throttle: 10.0,
+            },
+            50,
+        );
+        assert!(
+            (s.v - p.max_accel * 0.5).abs() < 1e-9,
+            "v after 0.5 s = {}",
+            s.v
+        );
+        let fast = CarState {
+            v: 4.0,
+            ..CarState::default()
+        };
+        let s = run(&p, fast, Actuation::full_brake(0.0), 40);
+        assert!(
+            (s.v - (4.0 - p.max_decel * 0.4)).abs() < 1e-9,
+            "v after 0.4 s = {}",
+            s.v
+        );
+        // Full braking from 4 m/s stops in 0.8 s after 1.6 m, and the car stays there.
+        let s = run(&p, fast, Actuation::full_brake(0.0), 300);
+        assert_eq!(s.v, 0.0);
+        assert!(
+            (s.x - 4.0 * 4.0 / (2.0 * p.max_decel)).abs() < 1e-3,
+            "stopped at {}",
+            s.x
+        );
+    }
+
+    #[test]
+    fn a_nan_throttle_brakes_and_a_nan_steer_holds_the_angle() {
+        let p = VehicleParams::default();
+        let s0 = CarState {
+            v: 2.0,
+            delta: 0.1,
+            ..CarState::default()
+        };
+        let s = step(
+            &p,
+            &s0,
+            Actuation {
+                steer: f64::NAN,
+                throttle: f64::NAN,
+            },
+            DT,
+        );
+        assert!((s.v - (2.0 - p.max_decel * DT)).abs() < 1e-12);
+        assert_eq!(s.delta, 0.1);
+    }
+
+    #[test]
+    fn a_steering_step_follows_the_first_order_lag_when_the_slew_limit_is_idle() {
+        let p = VehicleParams::default();
+        let target = 0.05; // initial rate 0.5 rad/s, below the 1.2 rad/s limit
+        let mut s = CarState::default();
+        for k in 1..=50 {
+            s = step(
+                &p,
+                &s,
+                Actuation {
+                    steer: target,
+                    throttle: 0.0,
+                },
+                DT,
+            );
+            let expected = target * (1.0 - (-(k as f64) * DT / p.steer_tau).exp());
+            assert!(
+                (s.delta - expected).abs() < 1e-6,
+                "k = {k}: {} vs {expected}",
+                s.delta
+            );
+        }
+    }
+
+    #[test]
+    fn a_large_steering_step_is_slew_limited_then_clamped_at_max_steer() {
+        let p = VehicleParams::default();
+        // Lag rate would be 0.5 / 0.1 = 5 rad/s; the limit 1.2 rad/s holds while
+        // (0.5 - delta) / tau > 1.2, i.e. up to delta = 0.38 at t = 0.317 s.
+        let s = run(
+            &p,
+            CarState::default(),
+            Actuation {
+                steer: 0.5,
+                throttle: 0.0,
+            },
+            20,
+        );
+        assert!(
+            (s.delta - 1.2 * 0.2).abs() < 1e-9,
+            "delta(0.2 s) = {}",
+            s.delta
+        );
+        // A command beyond the limit is clamped: the angle approaches max_steer, never passes it.
+        let s = run(
+            &p,
+            CarState::default(),
+            Actuation {
+                steer: 5.0,
+                throttle: 0.0,
+            },
+            200,
+        );
+        assert!(
+            s.delta <= p.max_steer && p.max_steer - s.delta < 1e-6,
+            "delta = {}",
+            s.delta
+        );
+    }
+
+    #[test]
+    fn dead_time_delays_the_speed_response_by_exactly_t() {
+        let dead_time = 0.3;
+        let p = VehicleParams {
+            dead_time,
+            ..VehicleParams::default()
+        };
+        let mut delayed = Plant::new(p, CarState::default(), DT);
+        let mut direct = Plant::new(
+            VehicleParams {
+                dead_time: 0.0,
+                ..p
+            },
+            CarState::default(),
+            DT,
+        );
+        assert!((delayed.effective_dead_time() - dead_time).abs() < 1e-12);
+        let cmd = Actuation {
+            steer: 0.0,
+            throttle: 0.05,
+        };
+        let n = 30;
+        let mut direct_trace = Vec::new();
+        for _ in 0..200 {
+            delayed.step(cmd);
+            direct.step(cmd);
+            direct_trace.push(direct.state().v);
+            if direct_trace.len() <= n {
+                assert_eq!(delayed.state().v, 0.0, "the delayed car moved early");
+            } else {
+                assert_eq!(delayed.state().v, direct_trace[direct_trace.len() - 1 - n]);
+            }
+        }
+    }
+
+    #[test]
+    fn a_plant_started_at_speed_cruises_through_its_dead_time() {
+        let p = VehicleParams {
+            dead_time: 0.2,
+            ..VehicleParams::default()
+        };
+        let mut plant = Plant::new(
+            p,
+            CarState {
+                v: 3.0,
+                ..CarState::default()
+            },
+            DT,
+        );
+        for _ in 0..20 {
+            plant.step(Actuation::full_brake(0.0));
+        }
+        assert!(
+            (plant.state().v - 3.0).abs() < 1e-9,
+            "v = {}",
+            plant.state().v
+        );
+        plant.step(Actuation::full_brake(0.0));
+        assert!(plant.state().v < 3.0);
+    }
+
+    #[test]
+    fn try_new_refuses_a_bad_step_and_new_does_not_panic_on_it() {
+        let p = VehicleParams::default();
+        assert_eq!(
+            Plant::try_new(p, CarState::default(), 0.0).err(),
+            Some(PlantNewError::Step(0.0))
+        );
+        let huge = VehicleParams {
+            dead_time: 1e9,
+            ..p
+        };
+        assert!(matches!(
+            Plant::try_new(huge, CarState::default(), DT),
+            Err(PlantNewError::DeadTimeTooLong { .. })
+        ));
+        let plant = Plant::new(huge, CarState::default(), f64::NAN);
+        assert_eq!(plant.dt(), FALLBACK_DT);
+        assert!(plant.effective_dead_time() <= MAX_DELAY_STEPS as f64 * FALLBACK_DT);
+    }
+
+    #[test]
+    fn wrap_angle_maps_into_minus_pi_exclusive_to_pi_inclusive() {
+        assert_eq!(wrap_angle(0.0), 0.0);
+        assert_eq!(wrap_angle(PI), PI);
+        assert_eq!(wrap_angle(-PI), PI);
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(2.0 * PI + 0.1) - 0.1).abs() < 1e-12);
+        assert!((wrap_angle(-2.0 * PI - 0.1) + 0.1).abs() < 1e-12);
+        assert!((wrap_angle(-PI + 1e-9) - (-PI + 1e-9)).abs() < 1e-12);
+        assert!(wrap_angle(f64::NAN).is_nan());
+    }
+
+    proptest! {
+        #[test]
+        fn the_speed_never_goes_negative_whatever_the_throttle(
+            v0 in 0.0f64..6.0,
+            throttles in proptest::collection::vec(-1e3f64..1e3, 1..200),
+        ) {
+            let p = VehicleParams::default();
+            let mut s = CarState { v: v0, ..CarState::default() };
+            for u in throttles {
+                s = step(&p, &s, Actuation { steer: 0.2, throttle: u }, DT);
+                prop_assert!(s.v >= 0.0);
+            }
+        }
+
+        #[test]
+        fn wrapped_angles_stay_in_range_and_equal_the_input_modulo_two_pi(a in -1e4f64..1e4) {
+            let w = wrap_angle(a);
+            prop_assert!(w > -PI && w <= PI);
+            prop_assert!(((a - w) / (2.0 * PI)).fract().abs() < 1e-9
+                || (1.0 - ((a - w) / (2.0 * PI)).fract().abs()) < 1e-9);
+        }
+    }
+}
