@@ -72,7 +72,7 @@ pub struct AgentReport {
     pub id: u32,
     /// Priority (lower is more important).
     pub priority: u32,
-    /// `route` (tracks its scripted route) or `planner` (plans with CL-RRT).
+    /// `route` (tracks its scripted route) or `goal` (drives to its goal).
     pub mode: &'static str,
     /// Whether it reached its goal region.
     pub reached_goal: bool,
@@ -309,7 +309,7 @@ impl Recorder {
                 AgentReport {
                     id: a.id,
                     priority: a.priority,
-                    mode: if a.route.is_some() { "route" } else { "planner" },
+                    mode: if a.route.is_some() { "route" } else { "goal" },
                     reached_goal: t.reached.is_some(),
                     time_to_goal: t.reached,
                     path_length: t.path_length,

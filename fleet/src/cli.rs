@@ -1,0 +1,163 @@
+//! The `fleet` command line; `run() -> ExitCode` maps every outcome to an exit code in one place.
+
+use crate::exit;
+use crate::launcher::{exit_code, fresh_run_id, launch, LaunchOptions, ProgressMode, WorldSource};
+use clap::{Parser, Subcommand};
+use ipc_types::names::RunId;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// fleet: decentralized multi-robot motion planning (CL-RRT) on iceoryx2.
+#[derive(Debug, Parser)]
+#[command(name = "fleet", version, about)]
+pub struct FleetArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: FleetCommand,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum FleetCommand {
+    /// Run a scenario: world, monitor and one agent process per robot.
+    ///
+    /// Exit status: 0 every agent reached its goal without a collision; 3 a collision happened;
+    /// 4 no collision but a goal was not reached within `duration`; 2 bad input or a failed
+    /// start; 130 interrupted.
+    Run(RunArgs),
+    /// Validate a scenario and say what is in it.
+    Check {
+        /// Scenario file, or the name of a built-in scenario.
+        scenario: String,
+    },
+    /// List the built-in scenarios.
+    List,
+    /// The world process (started by `fleet run`).
+    #[command(hide = true)]
+    World(world::cli::WorldArgs),
+    /// An agent process (started by `fleet run`).
+    #[command(hide = true)]
+    Agent(agent::cli::AgentArgs),
+    /// The monitor: `fleet monitor --run-id ID` attaches to a running run and streams collisions
+    /// as JSON lines.
+    Monitor(monitor::cli::MonitorArgs),
+}
+
+/// `fleet run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Scenario file, or the name of a built-in scenario (`fleet list`).
+    pub scenario: String,
+    /// Output directory (default: runs/<scenario>-<run id>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Clock: lockstep (reproducible, as fast as possible) or realtime (wall-clock rates).
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub clock: world::ClockMode,
+    /// Run id (default: a fresh one); concurrent runs need different ids.
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// sim: start the simulated world; external: something else publishes the robots' state and
+    /// perception topics (see the README's topic contract), in real time.
+    #[arg(long, value_enum, default_value = "sim")]
+    pub world: WorldSource,
+    /// Progress display.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub progress: ProgressMode,
+    /// Lockstep: seconds an agent may stay silent before it is declared dead.
+    #[arg(long, default_value_t = 10.0)]
+    pub agent_timeout: f64,
+}
+
+fn run_scenario(args: &RunArgs) -> ExitCode {
+    let scenario = match scenarios::load_named(&args.scenario) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("fleet: error: {e}");
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+    };
+    let run_id = match &args.run_id {
+        Some(id) => match RunId::new(id) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("fleet: error: --run-id: {e}");
+                return ExitCode::from(exit::BAD_INPUT);
+            }
+        },
+        None => fresh_run_id(),
+    };
+    if !(args.agent_timeout.is_finite() && args.agent_timeout > 0.0) {
+        eprintln!("fleet: error: --agent-timeout must be a positive number of seconds, got {}", args.agent_timeout);
+        return ExitCode::from(exit::BAD_INPUT);
+    }
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", scenario.name, run_id)));
+    let options = LaunchOptions {
+        scenario,
+        out,
+        clock: args.clock,
+        run_id,
+        world: args.world,
+        progress: args.progress,
+        agent_timeout: args.agent_timeout,
+    };
+    match launch(&options) {
+        Ok(result) => {
+            match &result.report {
+                Some(report) => print!("{}", crate::summary::render(report)),
+                None => eprintln!("fleet: no report was written ({} missing)", result.report_path.display()),
+            }
+            for (name, status) in &result.crashed {
+                eprintln!("fleet: {name} crashed ({status})");
+            }
+            println!("report: {}", result.report_path.display());
+            exit_code(&result)
+        }
+        Err(e) => {
+            eprintln!("fleet: error: {e:#}");
+            ExitCode::from(exit::BAD_INPUT)
+        }
+    }
+}
+
+fn check(name: &str) -> ExitCode {
+    match scenarios::load_named(name) {
+        Ok(s) => {
+            let moving = s.obstacles.iter().filter(|o| o.is_moving()).count();
+            let routes = s.agents.iter().filter(|a| a.route.is_some()).count();
+            println!(
+                "{}: ok: {} agents ({} on routes), {} obstacles ({} moving), duration {} s, seed {}",
+                s.origin,
+                s.agents.len(),
+                routes,
+                s.obstacles.len(),
+                moving,
+                s.duration,
+                s.seed
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("fleet: error: {e}");
+            ExitCode::from(exit::BAD_INPUT)
+        }
+    }
+}
+
+/// Parses the command line and runs it.
+pub fn main() -> ExitCode {
+    let args = FleetArgs::parse();
+    match args.command {
+        FleetCommand::Run(run) => run_scenario(&run),
+        FleetCommand::Check { scenario } => check(&scenario),
+        FleetCommand::List => {
+            for name in scenarios::builtin_names() {
+                println!("{name}");
+            }
+            ExitCode::SUCCESS
+        }
+        FleetCommand::World(a) => world::cli::main_with(a),
+        FleetCommand::Agent(a) => agent::cli::main_with(a),
+        FleetCommand::Monitor(a) => monitor::cli::main_with(a),
+    }
+}

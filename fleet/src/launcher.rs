@@ -1,0 +1,478 @@
+//! Starting, watching and stopping the processes of one run.
+//!
+//! Order matters and is fixed: the world first (it prints `ready` once its subscribers exist),
+//! then the monitor (it prints a `ready` JSON line), then the agents, whose hellos the world is
+//! waiting for. The monitor's stdout is a stream of JSON lines (progress, collisions, events)
+//! that drives the progress display. No child outlives the launcher: every child gets
+//! `PR_SET_PDEATHSIG = SIGKILL`, SIGINT/SIGTERM are forwarded, and whatever is still running
+//! after the run is terminated, then killed.
+
+use crate::exit;
+use anyhow::{bail, Context};
+use indicatif::{ProgressBar, ProgressStyle};
+use ipc_types::names::{registered_scenario, RunId};
+use scenarios::Scenario;
+use std::io::{BufRead, BufReader, IsTerminal};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitStatus, Stdio};
+use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
+use std::time::{Duration, Instant};
+
+/// Where the robots' states come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum WorldSource {
+    /// The simulated `world` process.
+    Sim,
+    /// Something else publishes the state and perception topics (a real robot's driver, another
+    /// simulator): no world is started, the clock is real time.
+    External,
+}
+
+/// How progress is shown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ProgressMode {
+    /// A bar on a terminal, plain lines otherwise.
+    Auto,
+    /// Plain log lines.
+    Plain,
+    /// Nothing but the summary.
+    Off,
+}
+
+/// What `fleet run` was asked to do.
+#[derive(Debug, Clone)]
+pub struct LaunchOptions {
+    /// The loaded scenario.
+    pub scenario: Scenario,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Lockstep or real time.
+    pub clock: world::ClockMode,
+    /// The run id.
+    pub run_id: RunId,
+    /// Simulated or external world.
+    pub world: WorldSource,
+    /// Progress display.
+    pub progress: ProgressMode,
+    /// Lockstep: seconds an agent may stay silent before the world declares it dead.
+    pub agent_timeout: f64,
+}
+
+/// How a run ended.
+#[derive(Debug)]
+pub struct LaunchResult {
+    /// `report.json`, if the monitor wrote one.
+    pub report: Option<serde_json::Value>,
+    /// Path of `report.json`.
+    pub report_path: PathBuf,
+    /// Children that crashed (name, status), in the order they did.
+    pub crashed: Vec<(String, String)>,
+    /// SIGINT or SIGTERM cut the run short.
+    pub interrupted: bool,
+}
+
+enum Msg {
+    Exited(usize, ExitStatus),
+    Line(usize, String),
+    Signal(i32),
+}
+
+struct Child {
+    name: String,
+    pid: libc::pid_t,
+    log: PathBuf,
+    status: Option<ExitStatus>,
+}
+
+/// Blocks SIGINT and SIGTERM in this thread (and so in threads spawned after) and turns them into
+/// messages from a dedicated thread; children get them unblocked again before `exec`.
+fn forward_signals(tx: Sender<Msg>) {
+    // SAFETY: plain POSIX signal-mask calls on a zeroed, then filled, sigset_t.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        libc::sigaddset(&mut set, libc::SIGINT);
+        libc::sigaddset(&mut set, libc::SIGTERM);
+        libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
+        std::thread::spawn(move || loop {
+            let mut sig: libc::c_int = 0;
+            if libc::sigwait(&set, &mut sig) == 0 && tx.send(Msg::Signal(sig)).is_err() {
+                return;
+            }
+        });
+    }
+}
+
+struct Processes {
+    children: Vec<Child>,
+    tx: Sender<Msg>,
+    exe: PathBuf,
+    log_dir: PathBuf,
+}
+
+impl Processes {
+    fn spawn(&mut self, name: &str, args: &[String]) -> anyhow::Result<usize> {
+        let log = self.log_dir.join(format!("{}.log", name.replace(' ', "-")));
+        let log_file = std::fs::File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
+        let mut cmd = Command::new(&self.exe);
+        cmd.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::from(log_file));
+        // SAFETY: only async-signal-safe calls between fork and exec.
+        unsafe {
+            cmd.pre_exec(|| {
+                // Die with the launcher, however it dies.
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+                let mut set: libc::sigset_t = std::mem::zeroed();
+                libc::sigemptyset(&mut set);
+                libc::sigaddset(&mut set, libc::SIGINT);
+                libc::sigaddset(&mut set, libc::SIGTERM);
+                libc::pthread_sigmask(libc::SIG_UNBLOCK, &set, std::ptr::null_mut());
+                Ok(())
+            });
+        }
+        let mut child = cmd.spawn().with_context(|| format!("cannot start {name} ({})", self.exe.display()))?;
+        let idx = self.children.len();
+        let stdout = child.stdout.take();
+        let tx = self.tx.clone();
+        if let Some(stdout) = stdout {
+            let tx = tx.clone();
+            std::thread::spawn(move || {
+                for line in BufReader::new(stdout).lines() {
+                    let Ok(line) = line else { break };
+                    if tx.send(Msg::Line(idx, line)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        let pid = child.id() as libc::pid_t;
+        std::thread::spawn(move || {
+            if let Ok(status) = child.wait() {
+                let _ = tx.send(Msg::Exited(idx, status));
+            }
+        });
+        self.children.push(Child { name: name.to_string(), pid, log, status: None });
+        Ok(idx)
+    }
+
+    fn signal_all(&self, sig: libc::c_int) {
+        for c in self.children.iter().filter(|c| c.status.is_none()) {
+            // SAFETY: kill(2) on a child we spawned and have not yet reaped.
+            unsafe {
+                libc::kill(c.pid, sig);
+            }
+        }
+    }
+
+    fn running(&self) -> usize {
+        self.children.iter().filter(|c| c.status.is_none()).count()
+    }
+
+    fn log_tail(&self, idx: usize) -> String {
+        let text = std::fs::read_to_string(&self.children[idx].log).unwrap_or_default();
+        let lines: Vec<&str> = text.lines().collect();
+        lines[lines.len().saturating_sub(8)..].join("\n")
+    }
+}
+
+impl Drop for Processes {
+    /// Whatever path leaves the launcher, nothing it started keeps running.
+    fn drop(&mut self) {
+        if self.running() == 0 {
+            return;
+        }
+        self.signal_all(libc::SIGTERM);
+        let deadline = Instant::now() + Duration::from_secs(3);
+        while self.running() > 0 && Instant::now() < deadline {
+            for c in &mut self.children {
+                if c.status.is_none() {
+                    let mut status: libc::c_int = 0;
+                    // SAFETY: non-blocking waitpid on our own child.
+                    let r = unsafe { libc::waitpid(c.pid, &mut status, libc::WNOHANG) };
+                    if r == c.pid || r < 0 {
+                        c.status = Some(std::os::unix::process::ExitStatusExt::from_raw(status));
+                    }
+                }
+            }
+            // Polling a handful of pids while they shut down; nothing else is waited on here.
+            std::thread::yield_now();
+        }
+        self.signal_all(libc::SIGKILL);
+    }
+}
+
+fn describe(status: &ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exit code {code}"),
+        (None, Some(sig)) => format!("signal {sig}"),
+        _ => "unknown status".to_string(),
+    }
+}
+
+/// Waits for child `idx` to print `ready` (plain or as a JSON line).
+fn await_ready(procs: &mut Processes, rx: &Receiver<Msg>, idx: usize, timeout: Duration) -> anyhow::Result<()> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match rx.recv_timeout(left) {
+            Ok(Msg::Line(i, line)) if i == idx => {
+                if line.trim() == "ready" || line.contains("\"type\":\"ready\"") {
+                    return Ok(());
+                }
+            }
+            Ok(Msg::Line(..)) => {}
+            Ok(Msg::Exited(i, status)) => {
+                procs.children[i].status = Some(status);
+                bail!(
+                    "{} exited during start-up ({}); its log {}:\n{}",
+                    procs.children[i].name,
+                    describe(&status),
+                    procs.children[i].log.display(),
+                    procs.log_tail(i)
+                );
+            }
+            Ok(Msg::Signal(_)) => bail!("interrupted during start-up"),
+            Err(RecvTimeoutError::Timeout) => bail!("{} did not start within {timeout:?}", procs.children[idx].name),
+            Err(RecvTimeoutError::Disconnected) => bail!("lost contact with {}", procs.children[idx].name),
+        }
+    }
+}
+
+struct Progress {
+    bar: Option<ProgressBar>,
+    plain: bool,
+    next_plain: f64,
+    agents: usize,
+}
+
+impl Progress {
+    fn new(mode: ProgressMode, duration: f64, agents: usize) -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = (mode == ProgressMode::Auto && terminal).then(|| {
+            let bar = ProgressBar::new((duration * 10.0).round() as u64);
+            if let Ok(style) = ProgressStyle::with_template("{spinner} sim {msg} [{bar:30}] {elapsed_precise}") {
+                bar.set_style(style.progress_chars("=> "));
+            }
+            bar
+        });
+        Self { bar, plain: mode == ProgressMode::Plain || (mode == ProgressMode::Auto && !terminal), next_plain: 0.0, agents }
+    }
+
+    fn update(&mut self, time: f64, at_goal: u64) {
+        if let Some(bar) = &self.bar {
+            bar.set_position((time * 10.0).round() as u64);
+            bar.set_message(format!("{time:7.1} s, at goal {at_goal}/{}", self.agents));
+        } else if self.plain && time + 1e-9 >= self.next_plain {
+            self.next_plain = time + 10.0;
+            eprintln!("fleet: t = {time:7.1} s, {at_goal}/{} agents at goal", self.agents);
+        }
+    }
+
+    fn say(&self, line: &str) {
+        match &self.bar {
+            Some(bar) => bar.println(line),
+            None => {
+                if self.plain {
+                    eprintln!("{line}");
+                }
+            }
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+fn narrate(progress: &mut Progress, line: &str) {
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else { return };
+    match v["type"].as_str() {
+        Some("progress") => progress.update(v["time"].as_f64().unwrap_or(0.0), v["at_goal"].as_u64().unwrap_or(0)),
+        Some("collision") => progress.say(&format!(
+            "fleet: COLLISION at t = {:.2} s: agent {} with {} {} at ({:.2}, {:.2})",
+            v["time"].as_f64().unwrap_or(0.0),
+            v["agent"],
+            v["other"]["kind"].as_str().unwrap_or("?"),
+            if v["other"]["id"].is_null() { String::new() } else { v["other"]["id"].to_string() },
+            v["x"].as_f64().unwrap_or(0.0),
+            v["y"].as_f64().unwrap_or(0.0),
+        )),
+        Some("event") => {
+            let kind = v["kind"].as_str().unwrap_or("?");
+            if kind != "goal_reached" {
+                progress.say(&format!(
+                    "fleet: {kind} at t = {:.2} s: agent {}{} {}",
+                    v["time"].as_f64().unwrap_or(0.0),
+                    v["agent"],
+                    if v["other"].is_null() { String::new() } else { format!(" (other: agent {})", v["other"]) },
+                    v["text"].as_str().unwrap_or("")
+                ));
+            }
+        }
+        _ => {}
+    }
+}
+
+/// Runs one scenario end to end: start, watch, stop, collect the report.
+pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
+    let scenario = &options.scenario;
+    let run = &options.run_id;
+    std::fs::create_dir_all(&options.out).with_context(|| format!("cannot create {}", options.out.display()))?;
+    let log_dir = options.out.join("logs");
+    std::fs::create_dir_all(&log_dir).with_context(|| format!("cannot create {}", log_dir.display()))?;
+    // The children read the scenario from the run's own copy, so the run is self-contained and a
+    // built-in name resolves the same way everywhere.
+    let scenario_path = options.out.join("scenario.toml");
+    std::fs::write(&scenario_path, &scenario.text).with_context(|| format!("cannot write {}", scenario_path.display()))?;
+    let registered = registered_scenario(run);
+    if let Some(dir) = registered.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    std::fs::write(&registered, &scenario.text).with_context(|| format!("cannot write {}", registered.display()))?;
+    let result = launch_registered(options, &scenario_path, &log_dir);
+    if let Some(dir) = registered.parent() {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    ipc_types::bus::remove_run_files(run);
+    result
+}
+
+fn launch_registered(options: &LaunchOptions, scenario_path: &Path, log_dir: &Path) -> anyhow::Result<LaunchResult> {
+    let scenario = &options.scenario;
+    let run = options.run_id.as_str().to_string();
+    let (tx, rx) = channel();
+    forward_signals(tx.clone());
+    let exe = std::env::current_exe().context("cannot find the fleet executable")?;
+    let mut procs = Processes { children: Vec::new(), tx, exe, log_dir: log_dir.to_path_buf() };
+    let scenario_arg = scenario_path.display().to_string();
+    let clock = match (options.world, options.clock) {
+        (WorldSource::External, _) | (_, world::ClockMode::Realtime) => "realtime",
+        _ => "lockstep",
+    };
+    let startup = Duration::from_secs(60);
+
+    let world_idx = if options.world == WorldSource::Sim {
+        let mut args: Vec<String> = ["world", "--scenario", &scenario_arg, "--run-id", &run, "--clock", clock]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        args.extend(["--agent-timeout".to_string(), options.agent_timeout.to_string()]);
+        if clock == "lockstep" {
+            args.push("--monitor-sync".into());
+        }
+        let idx = procs.spawn("world", &args)?;
+        await_ready(&mut procs, &rx, idx, startup)?;
+        Some(idx)
+    } else {
+        None
+    };
+    let out_arg = options.out.display().to_string();
+    let source = if options.world == WorldSource::Sim { "truth" } else { "states" };
+    let mut args: Vec<String> =
+        ["monitor", "--run-id", &run, "--scenario", &scenario_arg, "--out", &out_arg, "--source", source, "--clock", clock]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    if clock == "lockstep" && world_idx.is_some() {
+        args.push("--sync".into());
+    }
+    let monitor_idx = procs.spawn("monitor", &args)?;
+    await_ready(&mut procs, &rx, monitor_idx, startup)?;
+    for a in &scenario.agents {
+        let id = a.id.to_string();
+        let args: Vec<String> = ["agent", "--scenario", &scenario_arg, "--id", &id, "--run-id", &run, "--clock", clock]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        procs.spawn(&format!("agent {id}"), &args)?;
+    }
+
+    let mut progress = Progress::new(options.progress, scenario.duration, scenario.agents.len());
+    let mut crashed = Vec::new();
+    let mut interrupted = false;
+    let mut wind_down: Option<Instant> = None;
+    while procs.running() > 0 {
+        let timeout = match wind_down {
+            Some(deadline) => deadline.saturating_duration_since(Instant::now()),
+            None => Duration::from_secs(3600),
+        };
+        match rx.recv_timeout(timeout) {
+            Ok(Msg::Line(i, line)) if i == monitor_idx => narrate(&mut progress, &line),
+            Ok(Msg::Line(..)) => {}
+            Ok(Msg::Exited(i, status)) => {
+                procs.children[i].status = Some(status);
+                let name = procs.children[i].name.clone();
+                if !status.success() && !interrupted {
+                    progress.say(&format!(
+                        "fleet: {name} crashed ({}); its log {}:\n{}",
+                        describe(&status),
+                        procs.children[i].log.display(),
+                        procs.log_tail(i)
+                    ));
+                    crashed.push((name.clone(), describe(&status)));
+                    // Without the world or the monitor the run cannot go on; a dead agent is a
+                    // robot gone quiet: the world brakes its car and the run continues.
+                    if Some(i) == world_idx || i == monitor_idx {
+                        procs.signal_all(libc::SIGTERM);
+                        wind_down.get_or_insert(Instant::now() + Duration::from_secs(10));
+                    }
+                }
+                if i == monitor_idx {
+                    // The report is written: the run is over for everyone.
+                    procs.signal_all(libc::SIGTERM);
+                    wind_down.get_or_insert(Instant::now() + Duration::from_secs(10));
+                }
+            }
+            Ok(Msg::Signal(sig)) => {
+                if !interrupted {
+                    interrupted = true;
+                    progress.say(&format!("fleet: signal {sig}: stopping the run"));
+                    procs.signal_all(libc::SIGTERM);
+                    wind_down = Some(Instant::now() + Duration::from_secs(10));
+                }
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                progress.say("fleet: processes still running after the run ended: killing them");
+                procs.signal_all(libc::SIGKILL);
+                wind_down = Some(Instant::now() + Duration::from_secs(5));
+            }
+            Err(RecvTimeoutError::Disconnected) => break,
+        }
+    }
+    progress.finish();
+    let report_path = options.out.join("report.json");
+    let report = std::fs::read_to_string(&report_path).ok().and_then(|t| serde_json::from_str(&t).ok());
+    Ok(LaunchResult { report, report_path, crashed, interrupted })
+}
+
+/// A fresh run id: `f<pid>-<microseconds since the epoch, last 9 digits>`.
+pub fn fresh_run_id() -> RunId {
+    let micros = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_micros() % 1_000_000_000)
+        .unwrap_or(0);
+    RunId::new(&format!("f{}-{micros}", std::process::id())).unwrap_or_else(|_| fallback_run_id())
+}
+
+fn fallback_run_id() -> RunId {
+    // "f" followed by digits and a dash is always a valid run id; this is never reached.
+    RunId::new("f0").expect("constant run id is valid")
+}
+
+/// The exit code for a finished launch.
+pub fn exit_code(result: &LaunchResult) -> std::process::ExitCode {
+    if result.interrupted {
+        return std::process::ExitCode::from(exit::INTERRUPTED);
+    }
+    let Some(report) = &result.report else { return std::process::ExitCode::from(exit::BAD_INPUT) };
+    let infra_crash = result.crashed.iter().any(|(name, _)| name == "world" || name == "monitor");
+    if infra_crash {
+        return std::process::ExitCode::from(exit::BAD_INPUT);
+    }
+    let collisions = report["summary"]["collisions"].as_u64().unwrap_or(0) as u32;
+    let all = report["summary"]["agents_at_goal"].as_u64() == report["summary"]["agents"].as_u64();
+    exit::for_outcome(collisions, all)
+}

@@ -1,0 +1,12 @@
+//! The launcher: what a user types.
+//!
+//! `fleet run SCENARIO` starts the world, the monitor and one agent process per robot (each a
+//! separate OS process: the `fleet` executable itself, called as `fleet world`, `fleet monitor`,
+//! `fleet agent`), shows progress, waits, prints the summary and exits with a status that says
+//! how the run went ([`exit`]). `fleet check SCENARIO` only validates.
+#![warn(missing_docs)]
+
+pub mod cli;
+pub mod exit;
+pub mod launcher;
+pub mod summary;

@@ -1,0 +1,92 @@
+//! The summary table printed at the end of a run, from `report.json`.
+
+use serde_json::Value;
+use std::fmt::Write;
+
+fn num(v: &Value, digits: usize) -> String {
+    match v.as_f64() {
+        Some(x) => format!("{x:.digits$}"),
+        None => "-".to_string(),
+    }
+}
+
+/// The table: one line per agent, then the run's figures (the paper's Tables 5 and 6).
+pub fn render(report: &Value) -> String {
+    let mut s = String::new();
+    let summary = &report["summary"];
+    let _ = writeln!(
+        s,
+        "run {} (seed {}, {} clock, {} world): {:.2} s simulated in {:.2} s",
+        report["scenario"].as_str().unwrap_or("?"),
+        report["seed"],
+        report["clock"].as_str().unwrap_or("?"),
+        report["world"].as_str().unwrap_or("?"),
+        report["sim_time"].as_f64().unwrap_or(0.0),
+        report["wall_time"].as_f64().unwrap_or(0.0),
+    );
+    let _ = writeln!(s, "{:>5} {:>4} {:<8} {:>7} {:>9} {:>9} {:>7} {:>5}", "agent", "prio", "mode", "reached", "time [s]", "path [m]", "e-stops", "dead");
+    for a in report["agents"].as_array().into_iter().flatten() {
+        let _ = writeln!(
+            s,
+            "{:>5} {:>4} {:<8} {:>7} {:>9} {:>9} {:>7} {:>5}",
+            a["id"].to_string(),
+            a["priority"].to_string(),
+            a["mode"].as_str().unwrap_or("?"),
+            if a["reached_goal"].as_bool() == Some(true) { "yes" } else { "NO" },
+            num(&a["time_to_goal"], 2),
+            num(&a["path_length"], 2),
+            a["emergency_stops"].to_string(),
+            if a["dead"].as_bool() == Some(true) { "DEAD" } else { "" },
+        );
+    }
+    let sep = &report["min_separation"];
+    let separation = if sep.is_null() {
+        "-".to_string()
+    } else {
+        format!("{} m (agents {} and {}, t = {} s)", num(&sep["distance"], 2), sep["agent"], sep["other"]["id"], num(&sep["time"], 2))
+    };
+    let _ = writeln!(
+        s,
+        "at goal {}/{}; makespan {} s; sum of travel times {} s; collisions {}; emergency stops {}; warnings {}",
+        summary["agents_at_goal"],
+        summary["agents"],
+        num(&summary["makespan"], 2),
+        num(&summary["sum_of_travel_times"], 2),
+        summary["collisions"],
+        summary["emergency_stops"],
+        summary["warnings"],
+    );
+    let _ = writeln!(s, "minimum separation: {separation}");
+    for c in report["collisions"].as_array().into_iter().flatten() {
+        let other = &c["other"];
+        let _ = writeln!(
+            s,
+            "  collision at t = {} s (tick {}): agent {} with {}{} at ({}, {})",
+            num(&c["time"], 2),
+            c["tick"],
+            c["agent"],
+            other["kind"].as_str().unwrap_or("?"),
+            if other["id"].is_null() { String::new() } else { format!(" {}", other["id"]) },
+            num(&c["x"], 2),
+            num(&c["y"], 2),
+        );
+    }
+    for e in report["emergency_stops"].as_array().into_iter().flatten() {
+        let _ = writeln!(
+            s,
+            "  emergency stop at t = {} s: agent {} at ({}, {}), {} m/s{}: {}",
+            num(&e["time"], 2),
+            e["agent"],
+            num(&e["x"], 2),
+            num(&e["y"], 2),
+            num(&e["v"], 2),
+            if e["other"].is_null() { String::new() } else { format!(", for agent {}", e["other"]) },
+            e["text"].as_str().unwrap_or(""),
+        );
+    }
+    if let Some(dead) = report["dead_agents"].as_array().filter(|d| !d.is_empty()) {
+        let ids: Vec<String> = dead.iter().map(|d| d.to_string()).collect();
+        let _ = writeln!(s, "dead agents (their cars were braked by the world): {}", ids.join(", "));
+    }
+    s
+}
