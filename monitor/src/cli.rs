@@ -83,12 +83,13 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
         clock: args.clock.clone(),
         progress_every: args.progress_every,
     };
-    let report = run(&scenario, &run_id, &options)?;
+    let (report, recording) = run(&scenario, &run_id, &options)?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("report.json");
         let text = serde_json::to_string_pretty(&report)?;
         std::fs::write(&path, text + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+        recording.write(&dir.join("recording.bin"))?;
         println!("{}", serde_json::json!({"type": "finished", "report": path.display().to_string(), "complete": report.complete}));
     } else {
         println!("{}", serde_json::json!({"type": "finished", "report": null, "complete": report.complete}));

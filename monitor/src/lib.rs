@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod check;
+pub mod recording;
 pub mod cli;
 pub mod report;
 pub mod run;

@@ -7,13 +7,14 @@
 //! to stdout as JSON lines as they happen.
 
 use crate::check::CarPose;
+use crate::recording::Recording;
 use crate::report::{Recorder, Report};
 use ipc_types::bus::{Bus, BusError, Wakeable};
 use ipc_types::msg::Message;
 use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
 use ipc_types::{
-    AgentEvent, ClockTick, EventKind, Header, Inbox, MonitorAck, Outbox, RobotState, RunPhase, StateFlags, Trajectory,
+    AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox, RobotState, RunPhase, StateFlags, Trajectory,
     Truth, WaitOutcome,
 };
 use scenarios::Scenario;
@@ -68,8 +69,9 @@ fn receive_logged<T: Message>(inbox: &Inbox<T>, ids: &[u32]) -> Option<T> {
     }
 }
 
-/// Watches run `run` of `scenario` until it ends (or a termination signal); returns the report.
-pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result<Report, BusError> {
+/// Watches run `run` of `scenario` until it ends (or a termination signal); returns the report
+/// and the recording of everything seen.
+pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result<(Report, Recording), BusError> {
     let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
     let name = if options.sync { "monitor" } else { "monitor-observer" };
     let bus = Bus::open(run, ids.len(), name)?;
@@ -83,6 +85,9 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
         ids.iter().map(|id| bus.inbox(&run.agent_event(*id), buffer::EVENT)).collect::<Result<_, _>>()?;
     let trajectories: Vec<Inbox<Trajectory>> =
         ids.iter().map(|id| bus.inbox(&run.agent_trajectory(*id), buffer::TRAJECTORY)).collect::<Result<_, _>>()?;
+    let commands: Vec<Inbox<Command>> =
+        ids.iter().map(|id| bus.inbox(&run.robot_command(*id), buffer::COMMAND)).collect::<Result<_, _>>()?;
+    let mut recording = Recording::new(run.as_str(), &options.clock, &scenario.text);
     let mut ack: Option<Outbox<MonitorAck>> = if options.sync { Some(bus.outbox(&run.monitor_ack(), 0)?) } else { None };
     if let Some(ack) = ack.as_mut() {
         ack.send(&MonitorAck { header: Header { tick: HELLO_TICK, ..Header::default() } })?;
@@ -103,6 +108,7 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
     loop {
         for inbox in &events {
             while let Some(e) = receive_logged(inbox, &ids) {
+                recording.push_event(&e);
                 if let Some(record) = recorder.on_event(&e) {
                     if matches!(
                         e.kind(),
@@ -116,8 +122,16 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
             }
         }
         for (inbox, id) in trajectories.iter().zip(&ids) {
-            while receive_logged(inbox, &ids).is_some() {
+            while let Some(t) = receive_logged(inbox, &ids) {
                 recorder.on_trajectory(*id);
+                recording.push_trajectory(&t);
+            }
+        }
+        for inbox in &commands {
+            while let Some(c) = receive_logged(inbox, &ids) {
+                if c.flags & Command::HELLO == 0 {
+                    recording.push_command(&c);
+                }
             }
         }
         while let Some(c) = receive_logged(&clock, &ids) {
@@ -132,6 +146,7 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
                         continue;
                     }
                     last_tick = Some(t.header.tick);
+                    recording.push_truth(&t);
                     let cars: Vec<CarPose> = t
                         .valid_cars()
                         .iter()
@@ -184,17 +199,32 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
             break;
         }
     }
-    // Events sent just before the end are still queued.
+    // Events, trajectories and commands sent just before the end are still queued.
     for inbox in &events {
         while let Some(e) = receive_logged(inbox, &ids) {
+            recording.push_event(&e);
             recorder.on_event(&e);
         }
     }
+    for (inbox, id) in trajectories.iter().zip(&ids) {
+        while let Some(t) = receive_logged(inbox, &ids) {
+            recorder.on_trajectory(*id);
+            recording.push_trajectory(&t);
+        }
+    }
+    for inbox in &commands {
+        while let Some(c) = receive_logged(inbox, &ids) {
+            if c.flags & Command::HELLO == 0 {
+                recording.push_command(&c);
+            }
+        }
+    }
+    recording.normalise();
     let world = match options.source {
         Source::Truth => "simulated",
         Source::States => "external",
     };
-    Ok(recorder.finish(&options.clock, world, complete, started.elapsed().as_secs_f64()))
+    Ok((recorder.finish(&options.clock, world, complete, started.elapsed().as_secs_f64()), recording))
 }
 
 fn observe_tick(
