@@ -24,16 +24,10 @@ pub struct AgentArgs {
     pub clock: AgentClock,
 }
 
-fn init_logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
-}
-
 /// Runs with parsed arguments; exit 0 when the agent ended normally, 2 on bad input or a
 /// failed start.
 pub fn main_with(args: AgentArgs) -> ExitCode {
-    init_logging();
+    ipc_types::logging::init();
     let result = (|| -> anyhow::Result<()> {
         let scenario = scenarios::load_named(&args.scenario)?;
         let run_id = RunId::new(&args.run_id)?;

@@ -30,6 +30,7 @@
 #![warn(missing_docs)]
 
 pub mod bus;
+pub mod logging;
 pub mod msg;
 pub mod names;
 pub mod qos;

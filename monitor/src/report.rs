@@ -1,8 +1,9 @@
 //! What the monitor accumulates over a run, and `report.json`.
 //!
 //! [`Recorder`] takes one tick at a time and every event; [`Recorder::finish`] gives the
-//! [`Report`]. Everything in the report except `wall_time` depends only on the messages, so two
-//! lockstep runs of one scenario and seed give the same report apart from that field.
+//! [`Report`]. Everything in the report except `wall_time` (and `origin`, the path the scenario
+//! was read from) depends only on the messages, so two lockstep runs of one scenario and seed
+//! give the same report apart from those fields.
 
 use crate::check::{CarPose, Checker, Other};
 use ipc_types::{AgentEvent, EventKind};

@@ -93,6 +93,7 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
         ack.send(&MonitorAck { header: Header { tick: HELLO_TICK, ..Header::default() } })?;
     }
     emit(json!({"type": "ready", "run_id": run.as_str()}));
+    tracing::info!(run = %run, sync = options.sync, source = ?options.source, "monitor ready");
 
     let mut wakers: Vec<&dyn Wakeable> = vec![&truth, &clock];
     wakers.extend(events.iter().map(|e| e as &dyn Wakeable));
@@ -220,6 +221,7 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
         }
     }
     recording.normalise();
+    tracing::info!(ticks = recording.frames.len(), complete, "monitor finished");
     let world = match options.source {
         Source::Truth => "simulated",
         Source::States => "external",

@@ -31,13 +31,6 @@ pub struct WorldArgs {
     pub monitor_sync: bool,
 }
 
-/// Sets up logging to stderr (`RUST_LOG` filters, `info` by default).
-pub fn init_logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
-}
-
 fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
     anyhow::ensure!(value.is_finite() && value > 0.0, "--{name} must be a positive number of seconds, got {value}");
     Ok(Duration::from_secs_f64(value))
@@ -45,7 +38,7 @@ fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
 
 /// Parses the arguments and runs; exit 0 on a completed run, 2 on bad input or a failed start.
 pub fn main_with(args: WorldArgs) -> ExitCode {
-    init_logging();
+    ipc_types::logging::init();
     match run_args(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

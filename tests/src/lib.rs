@@ -1,0 +1,137 @@
+//! The end-to-end harness: runs the real `fleet` executable (which starts the world, monitor and
+//! agent processes) in a fresh directory with a fresh run id, and inspects what it left.
+//!
+//! Every helper here is for tests; a failure panics with the command's output, so the test
+//! report says what happened.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The `fleet` executable of this build: next to the test binary's `deps` folder. `cargo test
+/// --workspace` builds it (the fleet crate has integration tests of its own); when only this
+/// crate is tested it is built here once.
+pub fn fleet_exe() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test binary knows its path");
+    let profile_dir = exe.parent().and_then(Path::parent).expect("test binaries live in target/<profile>/deps");
+    let fleet = profile_dir.join("fleet");
+    if !fleet.exists() {
+        let release = profile_dir.ends_with("release");
+        let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+        cmd.args(["build", "--bin", "fleet"]);
+        if release {
+            cmd.arg("--release");
+        }
+        let status = cmd.status().expect("cargo runs");
+        assert!(status.success(), "building the fleet binary failed");
+    }
+    fleet
+}
+
+/// A unique run id for a test: its name and this process's id.
+pub fn run_id(test: &str) -> String {
+    let short: String = test.chars().filter(|c| c.is_ascii_alphanumeric()).take(16).collect();
+    format!("t{}-{short}", std::process::id())
+}
+
+/// A fresh, empty directory for one test.
+pub fn test_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join("fleet-e2e").join(run_id(test));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir is writable");
+    dir
+}
+
+/// What one `fleet run` left.
+#[derive(Debug)]
+pub struct RunOutcome {
+    /// The run's directory.
+    pub dir: PathBuf,
+    /// Its run id.
+    pub run_id: String,
+    /// The process output.
+    pub output: Output,
+    /// `report.json`, parsed, if written.
+    pub report: Option<serde_json::Value>,
+}
+
+impl RunOutcome {
+    /// The exit code (None if killed by a signal).
+    pub fn code(&self) -> Option<i32> {
+        self.output.status.code()
+    }
+
+    /// stdout and stderr, for assertion messages.
+    pub fn transcript(&self) -> String {
+        format!(
+            "exit {:?}\n--- stdout\n{}\n--- stderr\n{}",
+            self.output.status,
+            String::from_utf8_lossy(&self.output.stdout),
+            String::from_utf8_lossy(&self.output.stderr)
+        )
+    }
+
+    /// The parsed report; panics with the transcript if there is none.
+    pub fn report(&self) -> &serde_json::Value {
+        self.report.as_ref().unwrap_or_else(|| panic!("no report.json:\n{}", self.transcript()))
+    }
+}
+
+/// `fleet run SCENARIO --out DIR --run-id ID --progress off [extra]` for test `test`.
+pub fn run(test: &str, scenario: &str, extra: &[&str]) -> RunOutcome {
+    let dir = test_dir(test).join("run");
+    let id = run_id(test);
+    let output = Command::new(fleet_exe())
+        .args(["run", scenario, "--out"])
+        .arg(&dir)
+        .args(["--run-id", &id, "--progress", "off"])
+        .args(extra)
+        .output()
+        .expect("fleet starts");
+    let report = std::fs::read_to_string(dir.join("report.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+    assert_no_leftovers(&id);
+    RunOutcome { dir, run_id: id, output, report }
+}
+
+/// No process of run `id` is alive and no shared-memory file of it is left.
+pub fn assert_no_leftovers(id: &str) {
+    let prefix = format!("fleet_{id}_");
+    let files: Vec<String> = std::fs::read_dir("/dev/shm")
+        .map(|d| d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with(&prefix)).collect())
+        .unwrap_or_default();
+    assert!(files.is_empty(), "shared-memory files of run {id} left behind: {files:?}");
+    let alive = processes_of(id);
+    assert!(alive.is_empty(), "processes of run {id} still alive: {alive:?}");
+}
+
+/// Pids (and command lines) of live processes whose command line names run `id`.
+pub fn processes_of(id: &str) -> Vec<(i32, String)> {
+    let mut found = Vec::new();
+    let Ok(entries) = std::fs::read_dir("/proc") else { return found };
+    for e in entries.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else { continue };
+        let Ok(raw) = std::fs::read(e.path().join("cmdline")) else { continue };
+        let cmdline = String::from_utf8_lossy(&raw).replace('\0', " ");
+        // Zombies have an empty command line; a process being reaped is not alive.
+        if cmdline.contains("--run-id") && cmdline.split_whitespace().any(|w| w == id) && !is_zombie(&e.path()) {
+            found.push((pid, cmdline));
+        }
+    }
+    found
+}
+
+fn is_zombie(proc_dir: &Path) -> bool {
+    std::fs::read_to_string(proc_dir.join("stat"))
+        .map(|s| s.rsplit(')').next().is_some_and(|rest| rest.trim_start().starts_with('Z')))
+        .unwrap_or(false)
+}
+
+/// The report without the fields that name the machine rather than the run (`wall_time`, and
+/// `origin`, the path of the run directory's scenario copy), for comparing two runs.
+pub fn without_wall_clock(report: &serde_json::Value) -> serde_json::Value {
+    let mut r = report.clone();
+    if let Some(obj) = r.as_object_mut() {
+        obj.remove("wall_time");
+        obj.remove("origin");
+    }
+    r
+}

@@ -1,0 +1,166 @@
+//! End-to-end tests of the foundation: real world, monitor and agent processes on iceoryx2.
+
+use monitor::recording::Recording;
+use scenarios::geometry::Footprint;
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use tests::{assert_no_leftovers, fleet_exe, processes_of, run, run_id, test_dir, without_wall_clock};
+
+#[test]
+fn one_car_on_a_route_reaches_its_goal() {
+    let r = run("one_route", "one_route", &[]);
+    assert_eq!(r.code(), Some(0), "{}", r.transcript());
+    let agent = &r.report()["agents"][0];
+    assert_eq!(agent["reached_goal"], true);
+    assert!(agent["final_goal_distance"].as_f64().unwrap() <= 1.5);
+    assert!(r.dir.join("recording.bin").exists());
+}
+
+#[test]
+fn four_cars_on_separate_routes_all_reach_their_goals_as_separate_processes() {
+    let r = run("four_routes", "four_routes", &[]);
+    assert_eq!(r.code(), Some(0), "{}", r.transcript());
+    let report = r.report();
+    assert_eq!(report["summary"]["agents_at_goal"], 4);
+    assert_eq!(report["summary"]["collisions"], 0);
+    assert!(report["min_separation"]["distance"].as_f64().unwrap() > 2.0);
+    // One log per process: each wrote its own.
+    for name in ["world", "monitor", "agent-1", "agent-2", "agent-3", "agent-4"] {
+        let log = std::fs::read_to_string(r.dir.join("logs").join(format!("{name}.log"))).unwrap_or_default();
+        assert!(log.contains("ready") || log.contains("stopped") || log.contains("finished"), "{name}.log: {log}");
+    }
+    let stdout = String::from_utf8_lossy(&r.output.stdout);
+    assert!(stdout.contains("at goal 4/4"), "summary: {stdout}");
+}
+
+/// Whether the two cars' footprints overlap in a recorded frame.
+fn footprints_touch(rec: &Recording, frame: usize, scenario: &scenarios::Scenario) -> bool {
+    let f = &rec.frames[frame];
+    let placed: Vec<_> = f
+        .cars
+        .iter()
+        .map(|c| {
+            let spec = scenario.agent(c.id).expect("known id");
+            Footprint::new(&spec.vehicle).at(c.state[0], c.state[1], c.state[2])
+        })
+        .collect();
+    placed[0].intersects(&placed[1])
+}
+
+#[test]
+fn crossing_cars_collide_and_the_monitor_reports_it_at_the_first_tick_of_contact() {
+    let r = run("crossing", "crossing", &[]);
+    assert_eq!(r.code(), Some(3), "{}", r.transcript());
+    let collisions = r.report()["collisions"].as_array().expect("collision list").clone();
+    let cars: Vec<_> = collisions.iter().filter(|c| c["other"]["kind"] == "agent").collect();
+    assert_eq!(cars.len(), 1, "{collisions:?}");
+    assert_eq!((cars[0]["agent"].as_u64(), cars[0]["other"]["id"].as_u64()), (Some(1), Some(2)));
+    // Independently of the monitor: the footprints are apart one tick before the reported tick
+    // and overlap at it.
+    let rec = Recording::read(&r.dir.join("recording.bin")).expect("recording");
+    let scenario = scenarios::load_str(&rec.scenario, "recording").expect("recorded scenario loads");
+    let tick = cars[0]["tick"].as_u64().unwrap();
+    let at = rec.frames.iter().position(|f| f.tick == tick).expect("the frame of the collision is recorded");
+    assert!(at > 0 && !footprints_touch(&rec, at - 1, &scenario), "already touching a tick earlier");
+    assert!(footprints_touch(&rec, at, &scenario));
+    let stdout = String::from_utf8_lossy(&r.output.stdout);
+    assert!(stdout.contains("collision at t ="), "the summary lists it: {stdout}");
+}
+
+#[test]
+fn the_same_scenario_twice_in_lockstep_gives_the_same_report() {
+    let a = run("determinism_a", "four_routes", &[]);
+    let b = run("determinism_b", "four_routes", &[]);
+    assert_eq!(without_wall_clock(a.report()), without_wall_clock(b.report()));
+    let (mut ra, mut rb) = (
+        Recording::read(&a.dir.join("recording.bin")).unwrap(),
+        Recording::read(&b.dir.join("recording.bin")).unwrap(),
+    );
+    ra.run_id.clear();
+    rb.run_id.clear();
+    assert!(ra == rb, "recordings differ");
+}
+
+#[test]
+fn two_runs_at_once_with_different_run_ids_do_not_interfere() {
+    let spawn = |test: &str, scenario: &str| {
+        let dir = test_dir(test).join("run");
+        let child = Command::new(fleet_exe())
+            .args(["run", scenario, "--out"])
+            .arg(&dir)
+            .args(["--run-id", &run_id(test), "--progress", "off"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("fleet starts");
+        (child, dir)
+    };
+    let (mut a, dir_a) = spawn("parallel_a", "four_routes");
+    let (mut b, dir_b) = spawn("parallel_b", "crossing");
+    let (sa, sb) = (a.wait().unwrap(), b.wait().unwrap());
+    assert_eq!((sa.code(), sb.code()), (Some(0), Some(3)));
+    let read = |d: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap()
+    };
+    let (ra, rb) = (read(&dir_a), read(&dir_b));
+    assert_eq!((ra["scenario"].as_str(), rb["scenario"].as_str()), (Some("four-routes"), Some("crossing")));
+    assert_eq!(ra["agents"].as_array().unwrap().len(), 4);
+    assert_eq!(rb["agents"].as_array().unwrap().len(), 2);
+    assert_eq!(ra["summary"]["collisions"], 0);
+    assert_no_leftovers(&run_id("parallel_a"));
+    assert_no_leftovers(&run_id("parallel_b"));
+}
+
+/// Starts a real-time run and returns it once the monitor reported progress (the processes are
+/// all up and ticking), with its stderr reader.
+fn start_realtime(test: &str) -> (std::process::Child, String, BufReader<std::process::ChildStderr>) {
+    let dir = test_dir(test).join("run");
+    let id = run_id(test);
+    let mut child = Command::new(fleet_exe())
+        .args(["run", "one_route", "--clock", "realtime", "--progress", "plain", "--out"])
+        .arg(&dir)
+        .args(["--run-id", &id])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("fleet starts");
+    let mut err = BufReader::new(child.stderr.take().expect("piped"));
+    let mut line = String::new();
+    loop {
+        line.clear();
+        assert!(err.read_line(&mut line).expect("stderr readable") > 0, "fleet ended before making progress");
+        if line.contains("agents at goal") {
+            break;
+        }
+    }
+    (child, id, err)
+}
+
+#[test]
+fn ctrl_c_stops_every_process_of_the_run() {
+    let (mut child, id, _err) = start_realtime("ctrl_c");
+    assert!(processes_of(&id).len() >= 3, "world, monitor and agent are running");
+    // SAFETY: signalling our own child.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    assert_no_leftovers(&id);
+}
+
+#[test]
+fn a_crashed_world_ends_the_run_with_a_message_naming_it() {
+    let (mut child, id, mut err) = start_realtime("world_crash");
+    let world = processes_of(&id).into_iter().find(|(_, cmd)| cmd.contains(" world ")).expect("a world process");
+    // SAFETY: killing a process of our own test run.
+    unsafe {
+        libc::kill(world.0, libc::SIGKILL);
+    }
+    let status = child.wait().unwrap();
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    assert_eq!(status.code(), Some(2), "{rest}");
+    assert!(rest.contains("world crashed (signal 9)"), "{rest}");
+    assert_no_leftovers(&id);
+}
