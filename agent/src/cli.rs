@@ -37,7 +37,10 @@ pub fn main_with(args: AgentArgs) -> ExitCode {
         Ok(())
     })();
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => {
+            ipc_types::logging::log_peak_memory();
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("agent {}: error: {e:#}", args.id);
             ExitCode::from(2)

@@ -13,6 +13,7 @@
 pub mod cli;
 pub mod executor;
 pub mod node;
+pub mod perception;
 pub mod planner;
 pub mod run;
 pub mod tracking;

@@ -77,10 +77,9 @@ pub enum AgentStartError {
 impl Agent {
     /// Starts agent `id` of `scenario`.
     pub fn start(scenario: &Scenario, id: u32) -> Result<Self, AgentStartError> {
-        let spec = scenario
-            .agent(id)
-            .cloned()
-            .ok_or_else(|| AgentStartError::UnknownId(id, scenario.agents.iter().map(|a| a.id).collect()))?;
+        let spec = scenario.agent(id).cloned().ok_or_else(|| {
+            AgentStartError::UnknownId(id, scenario.agents.iter().map(|a| a.id).collect())
+        })?;
         let mut points = vec![[spec.start.x, spec.start.y]];
         match &spec.route {
             Some(route) => points.extend(route.iter().copied()),
@@ -118,7 +117,11 @@ impl Agent {
 
     fn event(&self, kind: EventKind, input: &TickInput) -> AgentEvent {
         AgentEvent {
-            header: Header { sim_time: input.time, tick: input.tick, ..Header::default() },
+            header: Header {
+                sim_time: input.time,
+                tick: input.tick,
+                ..Header::default()
+            },
             agent: self.spec.id,
             kind: kind as u32,
             x: input.state.x,
@@ -129,12 +132,26 @@ impl Agent {
         }
     }
 
-    fn trajectory(&self, input: &TickInput, points: &[TrajectoryPoint], extra_flags: u32) -> Trajectory {
+    fn trajectory(
+        &self,
+        input: &TickInput,
+        points: &[TrajectoryPoint],
+        extra_flags: u32,
+    ) -> Trajectory {
         let mut t = Trajectory {
-            header: Header { sim_time: input.time, tick: input.tick, ..Header::default() },
+            header: Header {
+                sim_time: input.time,
+                tick: input.tick,
+                ..Header::default()
+            },
             agent: self.spec.id,
             priority: self.spec.priority,
-            flags: extra_flags | if self.scripted { Trajectory::SCRIPTED } else { 0 },
+            flags: extra_flags
+                | if self.scripted {
+                    Trajectory::SCRIPTED
+                } else {
+                    0
+                },
             length: self.spec.vehicle.length,
             width: self.spec.vehicle.width,
             rear_overhang: self.spec.vehicle.rear_overhang,
@@ -155,7 +172,11 @@ impl Agent {
             self.started = true;
             let mut e = self.event(EventKind::Started, input);
             e.value = if self.scripted { 0.0 } else { 1.0 };
-            e.set_text(if self.scripted { "tracking its route" } else { "tracking the segment to its goal" });
+            e.set_text(if self.scripted {
+                "tracking its route"
+            } else {
+                "tracking the segment to its goal"
+            });
             out.events.push(e);
         }
         let s = input.state;
@@ -169,7 +190,13 @@ impl Agent {
             if self.on_goal == OnGoal::Leave {
                 out.events.push(self.event(EventKind::Left, input));
             }
-            let here = [TrajectoryPoint { t: input.time, x: s.x, y: s.y, theta: s.theta, v: 0.0 }];
+            let here = [TrajectoryPoint {
+                t: input.time,
+                x: s.x,
+                y: s.y,
+                theta: s.theta,
+                v: 0.0,
+            }];
             out.trajectory = Some(self.trajectory(input, &here, Trajectory::FINISHED));
             out.finished = true;
             return out;

@@ -14,8 +14,8 @@ use ipc_types::msg::Message;
 use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
 use ipc_types::{
-    is_plan_tick, AgentEvent, ClockTick, Command, Header, Inbox, Outbox, RobotState, RunPhase, StateFlags, Trajectory,
-    WaitOutcome,
+    is_plan_tick, AgentEvent, ClockTick, Command, Header, Inbox, Outbox, RobotState, RunPhase,
+    StateFlags, Trajectory, WaitOutcome,
 };
 use scenarios::Scenario;
 use std::time::Duration;
@@ -57,7 +57,13 @@ fn receive_logged<T: Message>(inbox: &Inbox<T>, ids: &[u32]) -> Option<T> {
 }
 
 /// Runs agent `id` of `scenario` on run `run` until it is done.
-pub fn run(scenario: &Scenario, run: &RunId, id: u32, clock_mode: AgentClock, mut agent: Agent) -> Result<AgentExit, BusError> {
+pub fn run(
+    scenario: &Scenario,
+    run: &RunId,
+    id: u32,
+    clock_mode: AgentClock,
+    mut agent: Agent,
+) -> Result<AgentExit, BusError> {
     let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
     let bus = Bus::open(run, ids.len(), &format!("agent-{id}"))?;
     let states: Inbox<RobotState> = bus.inbox(&run.robot_state(id), buffer::STATE)?;
@@ -65,15 +71,20 @@ pub fn run(scenario: &Scenario, run: &RunId, id: u32, clock_mode: AgentClock, mu
     let mut commands: Outbox<Command> = bus.outbox(&run.robot_command(id), id)?;
     let mut trajectory: Outbox<Trajectory> = bus.outbox(&run.agent_trajectory(id), id)?;
     let mut events: Outbox<AgentEvent> = bus.outbox(&run.agent_event(id), id)?;
-    commands.send(&Command { robot: id, flags: Command::HELLO, ..Command::default() })?;
+    commands.send(&Command {
+        robot: id,
+        flags: Command::HELLO,
+        ..Command::default()
+    })?;
     tracing::info!(agent = id, run = %run, "agent ready");
 
+    let waiter = bus.waiter(&[&states, &clock])?;
     let (control_hz, plan_hz) = (scenario.timing.control_hz, scenario.timing.plan_hz);
     // Set once the agent said DONE: it lingers until the world has moved past that tick, so the
     // world has certainly taken the DONE command before this process (and its ports) go away.
     let mut finished_at: Option<u64> = None;
     loop {
-        if bus.wait(&[&states, &clock], Duration::from_secs(1))? == WaitOutcome::Terminate {
+        if waiter.wait(Duration::from_secs(1))? == WaitOutcome::Terminate {
             return Ok(AgentExit::Terminated);
         }
         let mut queued = Vec::new();
@@ -98,7 +109,13 @@ pub fn run(scenario: &Scenario, run: &RunId, id: u32, clock_mode: AgentClock, mu
             let input = TickInput {
                 tick: s.header.tick,
                 time: s.header.sim_time,
-                state: CarState { x: s.x, y: s.y, theta: s.theta, v: s.v, delta: s.delta },
+                state: CarState {
+                    x: s.x,
+                    y: s.y,
+                    theta: s.theta,
+                    v: s.v,
+                    delta: s.delta,
+                },
                 plan_due: is_plan_tick(s.header.tick, control_hz, plan_hz),
             };
             let out = agent.process(&input);
@@ -108,9 +125,18 @@ pub fn run(scenario: &Scenario, run: &RunId, id: u32, clock_mode: AgentClock, mu
             if let Some(t) = &out.trajectory {
                 trajectory.send(t)?;
             }
-            let header = Header { sim_time: input.time, tick: input.tick, ..Header::default() };
+            let header = Header {
+                sim_time: input.time,
+                tick: input.tick,
+                ..Header::default()
+            };
             if out.finished {
-                commands.send(&Command { header, robot: id, flags: Command::DONE, ..Command::default() })?;
+                commands.send(&Command {
+                    header,
+                    robot: id,
+                    flags: Command::DONE,
+                    ..Command::default()
+                })?;
                 finished_at = Some(input.tick);
                 continue;
             }
@@ -127,7 +153,11 @@ pub fn run(scenario: &Scenario, run: &RunId, id: u32, clock_mode: AgentClock, mu
         }
         while let Some(c) = receive_logged(&clock, &ids) {
             if c.phase() == Some(RunPhase::Finished) {
-                return Ok(if finished_at.is_some() { AgentExit::GoalReached } else { AgentExit::RunFinished });
+                return Ok(if finished_at.is_some() {
+                    AgentExit::GoalReached
+                } else {
+                    AgentExit::RunFinished
+                });
             }
         }
     }

@@ -1,14 +1,17 @@
 //! Route tracking: the car follows a fixed reference path with its closed loop.
 //!
 //! Every planning tick the reference is re-rooted at the car's projection onto the route and the
-//! speed profile (SPEC 4) is re-planned over the distance that remains, from the car's measured
-//! speed, so the reference always brakes to rest at the route's end whatever the car did since.
+//! speed profile (SPEC 4) is re-planned over the distance that remains, so the reference always
+//! brakes to rest at the route's end whatever the car did since. The new profile starts from the
+//! reference speed the old one gave at that point (the measured speed only on the first plan):
+//! restarting from the measured speed would turn every small speed error into a new ramp whose
+//! feed-forward acceleration overshoots, a 5 Hz chatter of the speed.
 //! The committed trajectory is the closed loop simulated forward on the agent's own prediction
 //! model until the car is at rest.
 
 use control::{
-    AnyGuidance, AnySpeedController, ClosedLoop, ConfigError, ControlStep, Fuzzy, FuzzyConfig, FuzzyRules, Los,
-    LosConfig, Pi, PiGains, PurePursuit, RefPath, SpeedProfile,
+    AnyGuidance, AnySpeedController, ClosedLoop, ConfigError, ControlStep, Fuzzy, FuzzyConfig,
+    FuzzyRules, Los, LosConfig, Pi, PiGains, PurePursuit, RefPath, SpeedProfile,
 };
 use ipc_types::{TrajectoryPoint, TRAJECTORY_CAPACITY};
 use scenarios::{AgentSpec, ControlSettings, ControllerKind, GuidanceKind};
@@ -18,19 +21,40 @@ use vehicle::{CarState, Plant, VehicleParams};
 const END_TOLERANCE: f64 = 0.05;
 
 /// The steering law and speed controller an agent's spec asks for.
-pub fn controllers(spec: &AgentSpec, settings: &ControlSettings) -> Result<(AnyGuidance, AnySpeedController), ConfigError> {
+pub fn controllers(
+    spec: &AgentSpec,
+    settings: &ControlSettings,
+) -> Result<(AnyGuidance, AnySpeedController), ConfigError> {
     let p = &spec.vehicle;
     let guidance: AnyGuidance = match spec.guidance {
         GuidanceKind::PurePursuit => PurePursuit::new(p, settings.anchor)?.into(),
-        GuidanceKind::Los => {
-            Los::new(p, LosConfig { n: settings.los_factor, acceptance_radius: settings.los_switch_radius })?.into()
-        }
+        GuidanceKind::Los => Los::new(
+            p,
+            LosConfig {
+                n: settings.los_factor,
+                acceptance_radius: settings.los_switch_radius,
+            },
+        )?
+        .into(),
     };
     let speed: AnySpeedController = match spec.controller {
-        ControllerKind::Pi => Pi::new(p, PiGains { kp: settings.kp, ki: settings.ki, ..PiGains::default() })?.into(),
-        ControllerKind::Fuzzy => {
-            Fuzzy::new(p, FuzzyConfig { rules: FuzzyRules(settings.fuzzy_rules), ..FuzzyConfig::default() })?.into()
-        }
+        ControllerKind::Pi => Pi::new(
+            p,
+            PiGains {
+                kp: settings.kp,
+                ki: settings.ki,
+                ..PiGains::default()
+            },
+        )?
+        .into(),
+        ControllerKind::Fuzzy => Fuzzy::new(
+            p,
+            FuzzyConfig {
+                rules: FuzzyRules(settings.fuzzy_rules),
+                ..FuzzyConfig::default()
+            },
+        )?
+        .into(),
     };
     Ok((guidance, speed))
 }
@@ -50,6 +74,8 @@ pub struct RouteTracker {
     physics_dt: f64,
     min_coast_time: f64,
     hint: usize,
+    /// The reference speed of the latest command, where the next profile starts.
+    last_v_ref: Option<f64>,
 }
 
 impl RouteTracker {
@@ -63,9 +89,24 @@ impl RouteTracker {
     ) -> Result<Self, TrackerError> {
         let route = RefPath::new(points).map_err(|e| TrackerError::Route(e.to_string()))?;
         let (guidance, speed) = controllers(spec, settings)?;
-        let profile = SpeedProfile::plan(0.0, 0.0, spec.vehicle.max_speed, 1.0, 1.0, settings.min_coast_time);
+        let profile = SpeedProfile::plan(
+            0.0,
+            0.0,
+            spec.vehicle.max_speed,
+            1.0,
+            1.0,
+            settings.min_coast_time,
+        );
         let closed_loop = ClosedLoop::new(guidance, speed, route.clone(), profile, control_dt)?;
-        Ok(Self { route, closed_loop, params: spec.vehicle, physics_dt, min_coast_time: settings.min_coast_time, hint: 0 })
+        Ok(Self {
+            route,
+            closed_loop,
+            params: spec.vehicle,
+            physics_dt,
+            min_coast_time: settings.min_coast_time,
+            hint: 0,
+            last_v_ref: None,
+        })
     }
 
     /// The whole route.
@@ -86,9 +127,12 @@ impl RouteTracker {
         self.hint = p.segment;
         let remaining = (self.route.length() - p.s).max(0.0);
         let mut points = vec![p.point];
-        points.extend(self.route.points()[p.segment + 1..].iter().copied().filter(|q| {
-            (q[0] - p.point[0]).hypot(q[1] - p.point[1]) > 1e-6
-        }));
+        points.extend(
+            self.route.points()[p.segment + 1..]
+                .iter()
+                .copied()
+                .filter(|q| (q[0] - p.point[0]).hypot(q[1] - p.point[1]) > 1e-6),
+        );
         let (path, distance) = if remaining < END_TOLERANCE || points.len() < 2 {
             // At the end: hold a short stub along the last direction and a profile of rest.
             let d = self.route.direction(self.route.segment_count() - 1);
@@ -98,13 +142,22 @@ impl RouteTracker {
         };
         let Ok(path) = RefPath::new(path) else { return };
         let (a_accel, a_decel) = profile_limits(&self.params);
-        let profile = SpeedProfile::plan(distance, state.v, self.params.max_speed, a_accel, a_decel, self.min_coast_time);
+        let profile = SpeedProfile::plan(
+            distance,
+            self.last_v_ref.unwrap_or(state.v),
+            self.params.max_speed,
+            a_accel,
+            a_decel,
+            self.min_coast_time,
+        );
         self.closed_loop.set_reference(path, profile);
     }
 
     /// One control tick.
     pub fn command(&mut self, state: &CarState) -> ControlStep {
-        self.closed_loop.command(state)
+        let step = self.closed_loop.command(state);
+        self.last_v_ref = Some(step.v_ref);
+        step
     }
 
     /// The committed trajectory from `state` at time `t0`: the closed loop simulated on the
@@ -131,7 +184,13 @@ impl RouteTracker {
 }
 
 fn point(s: &CarState, t: f64) -> TrajectoryPoint {
-    TrajectoryPoint { t, x: s.x, y: s.y, theta: s.theta, v: s.v }
+    TrajectoryPoint {
+        t,
+        x: s.x,
+        y: s.y,
+        theta: s.theta,
+        v: s.v,
+    }
 }
 
 /// Why a tracker could not be built.

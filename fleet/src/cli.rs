@@ -32,6 +32,35 @@ pub enum FleetCommand {
     },
     /// List the built-in scenarios.
     List,
+    /// Redraw every plot of a run directory (paths.svg, speed.svg) from its recording.bin.
+    ///
+    /// Exit status: 0 drawn; 2 the directory, its recording or a plot file is unusable.
+    Plot {
+        /// The run directory (what `fleet run --out` wrote).
+        dir: PathBuf,
+    },
+    /// Run one of the paper's experiments and write its tables and figures.
+    ///
+    /// `tracking`: PI and fuzzy speed control, each with pure pursuit and LOS guidance (Table 4,
+    /// Figs 8 to 10). Exit status: 0 every run reached the end without a collision; 3 a
+    /// collision; 4 a run did not reach the end; 2 bad input or a failed run; 130 interrupted.
+    Experiment(crate::experiment::ExperimentArgs),
+    /// Benchmarks that print a table (`fleet bench bus`).
+    #[command(subcommand)]
+    Bench(BenchCommand),
+    /// One peer of `fleet bench bus` (started by it).
+    #[command(hide = true)]
+    BenchPeer {
+        /// Run id of the benchmark.
+        #[arg(long)]
+        run_id: String,
+        /// This peer's robot id.
+        #[arg(long)]
+        id: u32,
+        /// Peers in the benchmark.
+        #[arg(long)]
+        agents: usize,
+    },
     /// The world process (started by `fleet run`).
     #[command(hide = true)]
     World(world::cli::WorldArgs),
@@ -41,6 +70,27 @@ pub enum FleetCommand {
     /// The monitor: `fleet monitor --run-id ID` attaches to a running run and streams collisions
     /// as JSON lines.
     Monitor(monitor::cli::MonitorArgs),
+}
+
+/// `fleet bench ...`.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Bus latency (state world->agent, trajectory agent->all), lockstep speed, resident and
+    /// shared memory, with 4 and with 16 agents.
+    Bus {
+        /// Agent counts to measure.
+        #[arg(long, value_delimiter = ',', default_value = "4,16")]
+        agents: Vec<usize>,
+        /// State ticks sent per agent count for the latency figures.
+        #[arg(long, default_value_t = 2000)]
+        ticks: u64,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Where the benchmark's runs are written (default: a temp dir).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// `fleet run`.
@@ -88,10 +138,16 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         None => fresh_run_id(),
     };
     if !(args.agent_timeout.is_finite() && args.agent_timeout > 0.0) {
-        eprintln!("fleet: error: --agent-timeout must be a positive number of seconds, got {}", args.agent_timeout);
+        eprintln!(
+            "fleet: error: --agent-timeout must be a positive number of seconds, got {}",
+            args.agent_timeout
+        );
         return ExitCode::from(exit::BAD_INPUT);
     }
-    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", scenario.name, run_id)));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", scenario.name, run_id)));
     let options = LaunchOptions {
         scenario,
         out,
@@ -105,7 +161,10 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         Ok(result) => {
             match &result.report {
                 Some(report) => print!("{}", crate::summary::render(report)),
-                None => eprintln!("fleet: no report was written ({} missing)", result.report_path.display()),
+                None => eprintln!(
+                    "fleet: no report was written ({} missing)",
+                    result.report_path.display()
+                ),
             }
             for (name, status) in &result.crashed {
                 eprintln!("fleet: {name} crashed ({status})");
@@ -144,6 +203,29 @@ fn check(name: &str) -> ExitCode {
     }
 }
 
+/// `fleet plot DIR`.
+fn plot_dir(dir: &std::path::Path) -> ExitCode {
+    if !dir.is_dir() {
+        eprintln!(
+            "fleet: error: {}: not a run directory (it does not exist or is not a directory)",
+            dir.display()
+        );
+        return ExitCode::from(exit::BAD_INPUT);
+    }
+    match monitor::plot::redraw(dir) {
+        Ok(files) => {
+            for f in files {
+                println!("{}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("fleet: error: {e}");
+            ExitCode::from(exit::BAD_INPUT)
+        }
+    }
+}
+
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
     let args = FleetArgs::parse();
@@ -156,6 +238,35 @@ pub fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        FleetCommand::Bench(BenchCommand::Bus {
+            agents,
+            ticks,
+            json,
+            out,
+        }) => {
+            if agents.iter().any(|n| *n == 0 || *n > 64) {
+                eprintln!("fleet: error: --agents takes counts from 1 to 64, got {agents:?}");
+                return ExitCode::from(exit::BAD_INPUT);
+            }
+            match crate::bench::bus(&agents, ticks, json, out) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("fleet: error: {e:#}");
+                    ExitCode::from(exit::BAD_INPUT)
+                }
+            }
+        }
+        FleetCommand::BenchPeer { run_id, id, agents } => {
+            match crate::bench::peer(&run_id, id, agents) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("fleet bench-peer {id}: error: {e:#}");
+                    ExitCode::from(exit::BAD_INPUT)
+                }
+            }
+        }
+        FleetCommand::Plot { dir } => plot_dir(&dir),
+        FleetCommand::Experiment(a) => crate::experiment::main_with(&a),
         FleetCommand::World(a) => world::cli::main_with(a),
         FleetCommand::Agent(a) => agent::cli::main_with(a),
         FleetCommand::Monitor(a) => monitor::cli::main_with(a),

@@ -85,9 +85,18 @@ struct Child {
     status: Option<ExitStatus>,
 }
 
+/// Where the signal thread sends SIGINT/SIGTERM: the launch under way, if any.
+static SIGNAL_SINK: std::sync::Mutex<Option<Sender<Msg>>> = std::sync::Mutex::new(None);
+
 /// Blocks SIGINT and SIGTERM in this thread (and so in threads spawned after) and turns them into
-/// messages from a dedicated thread; children get them unblocked again before `exec`.
+/// messages to the current launch, from one thread started once per process (a process that
+/// launches several runs, like `fleet experiment`, must not leave a stale thread that swallows
+/// the next signal); children get the signals unblocked again before `exec`.
 fn forward_signals(tx: Sender<Msg>) {
+    static STARTED: std::sync::Once = std::sync::Once::new();
+    if let Ok(mut sink) = SIGNAL_SINK.lock() {
+        *sink = Some(tx);
+    }
     // SAFETY: plain POSIX signal-mask calls on a zeroed, then filled, sigset_t.
     unsafe {
         let mut set: libc::sigset_t = std::mem::zeroed();
@@ -95,11 +104,17 @@ fn forward_signals(tx: Sender<Msg>) {
         libc::sigaddset(&mut set, libc::SIGINT);
         libc::sigaddset(&mut set, libc::SIGTERM);
         libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut());
-        std::thread::spawn(move || loop {
-            let mut sig: libc::c_int = 0;
-            if libc::sigwait(&set, &mut sig) == 0 && tx.send(Msg::Signal(sig)).is_err() {
-                return;
-            }
+        STARTED.call_once(|| {
+            std::thread::spawn(move || loop {
+                let mut sig: libc::c_int = 0;
+                if libc::sigwait(&set, &mut sig) == 0 {
+                    if let Ok(sink) = SIGNAL_SINK.lock() {
+                        if let Some(tx) = sink.as_ref() {
+                            let _ = tx.send(Msg::Signal(sig));
+                        }
+                    }
+                }
+            });
         });
     }
 }
@@ -114,9 +129,13 @@ struct Processes {
 impl Processes {
     fn spawn(&mut self, name: &str, args: &[String]) -> anyhow::Result<usize> {
         let log = self.log_dir.join(format!("{}.log", name.replace(' ', "-")));
-        let log_file = std::fs::File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
+        let log_file = std::fs::File::create(&log)
+            .with_context(|| format!("cannot create {}", log.display()))?;
         let mut cmd = Command::new(&self.exe);
-        cmd.args(args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::from(log_file));
+        cmd.args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::from(log_file));
         // SAFETY: only async-signal-safe calls between fork and exec.
         unsafe {
             cmd.pre_exec(|| {
@@ -130,7 +149,9 @@ impl Processes {
                 Ok(())
             });
         }
-        let mut child = cmd.spawn().with_context(|| format!("cannot start {name} ({})", self.exe.display()))?;
+        let mut child = cmd
+            .spawn()
+            .with_context(|| format!("cannot start {name} ({})", self.exe.display()))?;
         let idx = self.children.len();
         let stdout = child.stdout.take();
         let tx = self.tx.clone();
@@ -151,7 +172,12 @@ impl Processes {
                 let _ = tx.send(Msg::Exited(idx, status));
             }
         });
-        self.children.push(Child { name: name.to_string(), pid, log, status: None });
+        self.children.push(Child {
+            name: name.to_string(),
+            pid,
+            log,
+            status: None,
+        });
         Ok(idx)
     }
 
@@ -211,7 +237,12 @@ fn describe(status: &ExitStatus) -> String {
 }
 
 /// Waits for child `idx` to print `ready` (plain or as a JSON line).
-fn await_ready(procs: &mut Processes, rx: &Receiver<Msg>, idx: usize, timeout: Duration) -> anyhow::Result<()> {
+fn await_ready(
+    procs: &mut Processes,
+    rx: &Receiver<Msg>,
+    idx: usize,
+    timeout: Duration,
+) -> anyhow::Result<()> {
     let deadline = Instant::now() + timeout;
     loop {
         let left = deadline.saturating_duration_since(Instant::now());
@@ -233,8 +264,13 @@ fn await_ready(procs: &mut Processes, rx: &Receiver<Msg>, idx: usize, timeout: D
                 );
             }
             Ok(Msg::Signal(_)) => bail!("interrupted during start-up"),
-            Err(RecvTimeoutError::Timeout) => bail!("{} did not start within {timeout:?}", procs.children[idx].name),
-            Err(RecvTimeoutError::Disconnected) => bail!("lost contact with {}", procs.children[idx].name),
+            Err(RecvTimeoutError::Timeout) => bail!(
+                "{} did not start within {timeout:?}",
+                procs.children[idx].name
+            ),
+            Err(RecvTimeoutError::Disconnected) => {
+                bail!("lost contact with {}", procs.children[idx].name)
+            }
         }
     }
 }
@@ -251,12 +287,19 @@ impl Progress {
         let terminal = std::io::stderr().is_terminal();
         let bar = (mode == ProgressMode::Auto && terminal).then(|| {
             let bar = ProgressBar::new((duration * 10.0).round() as u64);
-            if let Ok(style) = ProgressStyle::with_template("{spinner} sim {msg} [{bar:30}] {elapsed_precise}") {
+            if let Ok(style) =
+                ProgressStyle::with_template("{spinner} sim {msg} [{bar:30}] {elapsed_precise}")
+            {
                 bar.set_style(style.progress_chars("=> "));
             }
             bar
         });
-        Self { bar, plain: mode == ProgressMode::Plain || (mode == ProgressMode::Auto && !terminal), next_plain: 0.0, agents }
+        Self {
+            bar,
+            plain: mode == ProgressMode::Plain || (mode == ProgressMode::Auto && !terminal),
+            next_plain: 0.0,
+            agents,
+        }
     }
 
     fn update(&mut self, time: f64, at_goal: u64) {
@@ -265,7 +308,10 @@ impl Progress {
             bar.set_message(format!("{time:7.1} s, at goal {at_goal}/{}", self.agents));
         } else if self.plain && time + 1e-9 >= self.next_plain {
             self.next_plain = time + 10.0;
-            eprintln!("fleet: t = {time:7.1} s, {at_goal}/{} agents at goal", self.agents);
+            eprintln!(
+                "fleet: t = {time:7.1} s, {at_goal}/{} agents at goal",
+                self.agents
+            );
         }
     }
 
@@ -288,15 +334,24 @@ impl Progress {
 }
 
 fn narrate(progress: &mut Progress, line: &str) {
-    let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else { return };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else {
+        return;
+    };
     match v["type"].as_str() {
-        Some("progress") => progress.update(v["time"].as_f64().unwrap_or(0.0), v["at_goal"].as_u64().unwrap_or(0)),
+        Some("progress") => progress.update(
+            v["time"].as_f64().unwrap_or(0.0),
+            v["at_goal"].as_u64().unwrap_or(0),
+        ),
         Some("collision") => progress.say(&format!(
             "fleet: COLLISION at t = {:.2} s: agent {} with {} {} at ({:.2}, {:.2})",
             v["time"].as_f64().unwrap_or(0.0),
             v["agent"],
             v["other"]["kind"].as_str().unwrap_or("?"),
-            if v["other"]["id"].is_null() { String::new() } else { v["other"]["id"].to_string() },
+            if v["other"]["id"].is_null() {
+                String::new()
+            } else {
+                v["other"]["id"].to_string()
+            },
             v["x"].as_f64().unwrap_or(0.0),
             v["y"].as_f64().unwrap_or(0.0),
         )),
@@ -307,7 +362,11 @@ fn narrate(progress: &mut Progress, line: &str) {
                     "fleet: {kind} at t = {:.2} s: agent {}{} {}",
                     v["time"].as_f64().unwrap_or(0.0),
                     v["agent"],
-                    if v["other"].is_null() { String::new() } else { format!(" (other: agent {})", v["other"]) },
+                    if v["other"].is_null() {
+                        String::new()
+                    } else {
+                        format!(" (other: agent {})", v["other"])
+                    },
                     v["text"].as_str().unwrap_or("")
                 ));
             }
@@ -320,18 +379,22 @@ fn narrate(progress: &mut Progress, line: &str) {
 pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     let scenario = &options.scenario;
     let run = &options.run_id;
-    std::fs::create_dir_all(&options.out).with_context(|| format!("cannot create {}", options.out.display()))?;
+    std::fs::create_dir_all(&options.out)
+        .with_context(|| format!("cannot create {}", options.out.display()))?;
     let log_dir = options.out.join("logs");
-    std::fs::create_dir_all(&log_dir).with_context(|| format!("cannot create {}", log_dir.display()))?;
+    std::fs::create_dir_all(&log_dir)
+        .with_context(|| format!("cannot create {}", log_dir.display()))?;
     // The children read the scenario from the run's own copy, so the run is self-contained and a
     // built-in name resolves the same way everywhere.
     let scenario_path = options.out.join("scenario.toml");
-    std::fs::write(&scenario_path, &scenario.text).with_context(|| format!("cannot write {}", scenario_path.display()))?;
+    std::fs::write(&scenario_path, &scenario.text)
+        .with_context(|| format!("cannot write {}", scenario_path.display()))?;
     let registered = registered_scenario(run);
     if let Some(dir) = registered.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    std::fs::write(&registered, &scenario.text).with_context(|| format!("cannot write {}", registered.display()))?;
+    std::fs::write(&registered, &scenario.text)
+        .with_context(|| format!("cannot write {}", registered.display()))?;
     let result = launch_registered(options, &scenario_path, &log_dir);
     if let Some(dir) = registered.parent() {
         let _ = std::fs::remove_dir_all(dir);
@@ -340,13 +403,22 @@ pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     result
 }
 
-fn launch_registered(options: &LaunchOptions, scenario_path: &Path, log_dir: &Path) -> anyhow::Result<LaunchResult> {
+fn launch_registered(
+    options: &LaunchOptions,
+    scenario_path: &Path,
+    log_dir: &Path,
+) -> anyhow::Result<LaunchResult> {
     let scenario = &options.scenario;
     let run = options.run_id.as_str().to_string();
     let (tx, rx) = channel();
     forward_signals(tx.clone());
     let exe = std::env::current_exe().context("cannot find the fleet executable")?;
-    let mut procs = Processes { children: Vec::new(), tx, exe, log_dir: log_dir.to_path_buf() };
+    let mut procs = Processes {
+        children: Vec::new(),
+        tx,
+        exe,
+        log_dir: log_dir.to_path_buf(),
+    };
     let scenario_arg = scenario_path.display().to_string();
     let clock = match (options.world, options.clock) {
         (WorldSource::External, _) | (_, world::ClockMode::Realtime) => "realtime",
@@ -355,11 +427,22 @@ fn launch_registered(options: &LaunchOptions, scenario_path: &Path, log_dir: &Pa
     let startup = Duration::from_secs(60);
 
     let world_idx = if options.world == WorldSource::Sim {
-        let mut args: Vec<String> = ["world", "--scenario", &scenario_arg, "--run-id", &run, "--clock", clock]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        args.extend(["--agent-timeout".to_string(), options.agent_timeout.to_string()]);
+        let mut args: Vec<String> = [
+            "world",
+            "--scenario",
+            &scenario_arg,
+            "--run-id",
+            &run,
+            "--clock",
+            clock,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        args.extend([
+            "--agent-timeout".to_string(),
+            options.agent_timeout.to_string(),
+        ]);
         if clock == "lockstep" {
             args.push("--monitor-sync".into());
         }
@@ -370,12 +453,27 @@ fn launch_registered(options: &LaunchOptions, scenario_path: &Path, log_dir: &Pa
         None
     };
     let out_arg = options.out.display().to_string();
-    let source = if options.world == WorldSource::Sim { "truth" } else { "states" };
-    let mut args: Vec<String> =
-        ["monitor", "--run-id", &run, "--scenario", &scenario_arg, "--out", &out_arg, "--source", source, "--clock", clock]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+    let source = if options.world == WorldSource::Sim {
+        "truth"
+    } else {
+        "states"
+    };
+    let mut args: Vec<String> = [
+        "monitor",
+        "--run-id",
+        &run,
+        "--scenario",
+        &scenario_arg,
+        "--out",
+        &out_arg,
+        "--source",
+        source,
+        "--clock",
+        clock,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     if clock == "lockstep" && world_idx.is_some() {
         args.push("--sync".into());
     }
@@ -383,10 +481,20 @@ fn launch_registered(options: &LaunchOptions, scenario_path: &Path, log_dir: &Pa
     await_ready(&mut procs, &rx, monitor_idx, startup)?;
     for a in &scenario.agents {
         let id = a.id.to_string();
-        let args: Vec<String> = ["agent", "--scenario", &scenario_arg, "--id", &id, "--run-id", &run, "--clock", clock]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let args: Vec<String> = [
+            "agent",
+            "--scenario",
+            &scenario_arg,
+            "--id",
+            &id,
+            "--run-id",
+            &run,
+            "--clock",
+            clock,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
         procs.spawn(&format!("agent {id}"), &args)?;
     }
 
@@ -444,8 +552,15 @@ fn launch_registered(options: &LaunchOptions, scenario_path: &Path, log_dir: &Pa
     }
     progress.finish();
     let report_path = options.out.join("report.json");
-    let report = std::fs::read_to_string(&report_path).ok().and_then(|t| serde_json::from_str(&t).ok());
-    Ok(LaunchResult { report, report_path, crashed, interrupted })
+    let report = std::fs::read_to_string(&report_path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    Ok(LaunchResult {
+        report,
+        report_path,
+        crashed,
+        interrupted,
+    })
 }
 
 /// A fresh run id: `f<pid>-<microseconds since the epoch, last 9 digits>`.
@@ -467,8 +582,13 @@ pub fn exit_code(result: &LaunchResult) -> std::process::ExitCode {
     if result.interrupted {
         return std::process::ExitCode::from(exit::INTERRUPTED);
     }
-    let Some(report) = &result.report else { return std::process::ExitCode::from(exit::BAD_INPUT) };
-    let infra_crash = result.crashed.iter().any(|(name, _)| name == "world" || name == "monitor");
+    let Some(report) = &result.report else {
+        return std::process::ExitCode::from(exit::BAD_INPUT);
+    };
+    let infra_crash = result
+        .crashed
+        .iter()
+        .any(|(name, _)| name == "world" || name == "monitor");
     if infra_crash {
         return std::process::ExitCode::from(exit::BAD_INPUT);
     }

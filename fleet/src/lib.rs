@@ -3,10 +3,14 @@
 //! `fleet run SCENARIO` starts the world, the monitor and one agent process per robot (each a
 //! separate OS process: the `fleet` executable itself, called as `fleet world`, `fleet monitor`,
 //! `fleet agent`), shows progress, waits, prints the summary and exits with a status that says
-//! how the run went ([`exit`]). `fleet check SCENARIO` only validates.
+//! how the run went ([`exit`]). `fleet check SCENARIO` only validates. `fleet plot DIR` redraws a
+//! run's plots from its recording (`monitor::plot`); `fleet experiment tracking` runs the paper's
+//! PI-versus-fuzzy comparison and writes its Table 4 and Figs 8 to 10 ([`experiment`]).
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod cli;
 pub mod exit;
+pub mod experiment;
 pub mod launcher;
 pub mod summary;

@@ -24,7 +24,11 @@ pub fn render(report: &Value) -> String {
         report["sim_time"].as_f64().unwrap_or(0.0),
         report["wall_time"].as_f64().unwrap_or(0.0),
     );
-    let _ = writeln!(s, "{:>5} {:>4} {:<8} {:>7} {:>9} {:>9} {:>7} {:>5}", "agent", "prio", "mode", "reached", "time [s]", "path [m]", "e-stops", "dead");
+    let _ = writeln!(
+        s,
+        "{:>5} {:>4} {:<8} {:>7} {:>9} {:>9} {:>7} {:>5}",
+        "agent", "prio", "mode", "reached", "time [s]", "path [m]", "e-stops", "dead"
+    );
     for a in report["agents"].as_array().into_iter().flatten() {
         let _ = writeln!(
             s,
@@ -32,18 +36,32 @@ pub fn render(report: &Value) -> String {
             a["id"].to_string(),
             a["priority"].to_string(),
             a["mode"].as_str().unwrap_or("?"),
-            if a["reached_goal"].as_bool() == Some(true) { "yes" } else { "NO" },
+            if a["reached_goal"].as_bool() == Some(true) {
+                "yes"
+            } else {
+                "NO"
+            },
             num(&a["time_to_goal"], 2),
             num(&a["path_length"], 2),
             a["emergency_stops"].to_string(),
-            if a["dead"].as_bool() == Some(true) { "DEAD" } else { "" },
+            if a["dead"].as_bool() == Some(true) {
+                "DEAD"
+            } else {
+                ""
+            },
         );
     }
     let sep = &report["min_separation"];
     let separation = if sep.is_null() {
         "-".to_string()
     } else {
-        format!("{} m (agents {} and {}, t = {} s)", num(&sep["distance"], 2), sep["agent"], sep["other"]["id"], num(&sep["time"], 2))
+        format!(
+            "{} m (agents {} and {}, t = {} s)",
+            num(&sep["distance"], 2),
+            sep["agent"],
+            sep["other"]["id"],
+            num(&sep["time"], 2)
+        )
     };
     let _ = writeln!(
         s,
@@ -66,7 +84,11 @@ pub fn render(report: &Value) -> String {
             c["tick"],
             c["agent"],
             other["kind"].as_str().unwrap_or("?"),
-            if other["id"].is_null() { String::new() } else { format!(" {}", other["id"]) },
+            if other["id"].is_null() {
+                String::new()
+            } else {
+                format!(" {}", other["id"])
+            },
             num(&c["x"], 2),
             num(&c["y"], 2),
         );
@@ -80,13 +102,21 @@ pub fn render(report: &Value) -> String {
             num(&e["x"], 2),
             num(&e["y"], 2),
             num(&e["v"], 2),
-            if e["other"].is_null() { String::new() } else { format!(", for agent {}", e["other"]) },
+            if e["other"].is_null() {
+                String::new()
+            } else {
+                format!(", for agent {}", e["other"])
+            },
             e["text"].as_str().unwrap_or(""),
         );
     }
     if let Some(dead) = report["dead_agents"].as_array().filter(|d| !d.is_empty()) {
         let ids: Vec<String> = dead.iter().map(|d| d.to_string()).collect();
-        let _ = writeln!(s, "dead agents (their cars were braked by the world): {}", ids.join(", "));
+        let _ = writeln!(
+            s,
+            "dead agents (their cars were braked by the world): {}",
+            ids.join(", ")
+        );
     }
     s
 }

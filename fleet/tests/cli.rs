@@ -3,7 +3,10 @@
 use std::process::Command;
 
 fn fleet(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_fleet")).args(args).output().expect("fleet runs")
+    Command::new(env!("CARGO_BIN_EXE_fleet"))
+        .args(args)
+        .output()
+        .expect("fleet runs")
 }
 
 #[test]
@@ -12,7 +15,10 @@ fn list_names_every_built_in_scenario() {
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     for name in scenarios::builtin_names() {
-        assert!(text.lines().any(|l| l == name), "{name} missing from {text}");
+        assert!(
+            text.lines().any(|l| l == name),
+            "{name} missing from {text}"
+        );
     }
 }
 
@@ -23,7 +29,11 @@ fn check_accepts_a_built_in_scenario_by_name_from_any_directory() {
         .current_dir(std::env::temp_dir())
         .output()
         .expect("fleet runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(String::from_utf8_lossy(&out.stdout).contains("4 agents"));
 }
 
@@ -32,12 +42,22 @@ fn an_unknown_scenario_name_exits_2_and_lists_the_built_ins() {
     let out = fleet(&["run", "no_such_scenario", "--progress", "off"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("no_such_scenario") && err.contains("four_routes"), "{err}");
+    assert!(
+        err.contains("no_such_scenario") && err.contains("four_routes"),
+        "{err}"
+    );
 }
 
 #[test]
 fn a_bad_run_id_exits_2_naming_the_flag() {
-    let out = fleet(&["run", "one_route", "--run-id", "bad/id", "--progress", "off"]);
+    let out = fleet(&[
+        "run",
+        "one_route",
+        "--run-id",
+        "bad/id",
+        "--progress",
+        "off",
+    ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--run-id"));
 }

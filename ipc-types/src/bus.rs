@@ -14,7 +14,9 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe as pubsub_factory};
+use iceoryx2::service::port_factory::{
+    event as event_factory, publish_subscribe as pubsub_factory,
+};
 
 /// The iceoryx2 service variant fleet uses: shared memory between processes.
 pub type Ipc = ipc::Service;
@@ -100,15 +102,42 @@ pub fn remove_run_files(run: &RunId) -> usize {
     let mut removed = 0;
     let config = Config::default();
     let root = String::from_utf8_lossy(config.global.root_path().as_bytes()).into_owned();
-    for dir in ["/dev/shm".to_string(), format!("{root}nodes"), format!("{root}services")] {
-        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
+    for dir in [
+        "/dev/shm".to_string(),
+        format!("{root}nodes"),
+        format!("{root}services"),
+    ] {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
         for entry in entries.flatten() {
-            if entry.file_name().to_string_lossy().starts_with(&prefix) && std::fs::remove_file(entry.path()).is_ok() {
+            if entry.file_name().to_string_lossy().starts_with(&prefix)
+                && std::fs::remove_file(entry.path()).is_ok()
+            {
                 removed += 1;
             }
         }
     }
     removed
+}
+
+/// Bytes of shared memory the run's files hold in `/dev/shm` right now (allocated blocks), and
+/// how many files.
+pub fn run_shared_memory(run: &RunId) -> (u64, usize) {
+    use std::os::unix::fs::MetadataExt;
+    let prefix = run.file_prefix();
+    let mut total = (0, 0);
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for entry in entries.flatten() {
+            if entry.file_name().to_string_lossy().starts_with(&prefix) {
+                if let Ok(meta) = entry.metadata() {
+                    total.0 += meta.blocks() * 512;
+                    total.1 += 1;
+                }
+            }
+        }
+    }
+    total
 }
 
 /// How a wait ended.
@@ -122,6 +151,12 @@ pub enum WaitOutcome {
     Terminate,
 }
 
+/// A publish-subscribe service with its paired event service.
+type ServicePair<T> = (
+    pubsub_factory::PortFactory<Ipc, T, ()>,
+    event_factory::PortFactory<Ipc>,
+);
+
 /// A process's connection to one run's bus.
 pub struct Bus {
     node: Node<Ipc>,
@@ -133,15 +168,25 @@ pub struct Bus {
 impl Bus {
     /// Creates the node `name` of run `run`, with limits for `agents` robots.
     pub fn open(run: &RunId, agents: usize, name: &str) -> Result<Self, BusError> {
-        let node_err = |detail: String| BusError::Node { name: name.to_string(), detail };
+        let node_err = |detail: String| BusError::Node {
+            name: name.to_string(),
+            detail,
+        };
         let node_name = NodeName::new(name).map_err(|e| node_err(format!("{e:?}")))?;
         let node = NodeBuilder::new()
             .name(&node_name)
             .config(&config_for_run(run))
             .create::<Ipc>()
             .map_err(|e| node_err(format!("{e:?}")))?;
-        let waitset = WaitSetBuilder::new().create::<Ipc>().map_err(|e| node_err(format!("{e:?}")))?;
-        Ok(Self { node, waitset, run: run.clone(), qos: Qos::for_agents(agents) })
+        let waitset = WaitSetBuilder::new()
+            .create::<Ipc>()
+            .map_err(|e| node_err(format!("{e:?}")))?;
+        Ok(Self {
+            node,
+            waitset,
+            run: run.clone(),
+            qos: Qos::for_agents(agents),
+        })
     }
 
     /// The run this bus belongs to.
@@ -154,11 +199,11 @@ impl Bus {
         self.qos
     }
 
-    fn services<T: Message>(
-        &self,
-        service: &str,
-    ) -> Result<(pubsub_factory::PortFactory<Ipc, T, ()>, event_factory::PortFactory<Ipc>), BusError> {
-        let err = |detail: String| BusError::Service { service: service.to_string(), detail };
+    fn services<T: Message>(&self, service: &str) -> Result<ServicePair<T>, BusError> {
+        let err = |detail: String| BusError::Service {
+            service: service.to_string(),
+            detail,
+        };
         let name = ServiceName::new(service).map_err(|e| err(format!("{e:?}")))?;
         let q = self.qos;
         let data = self
@@ -188,54 +233,82 @@ impl Bus {
     /// Opens (or creates) `service` for sending `T`; `sender` goes into every header.
     pub fn outbox<T: Message>(&self, service: &str, sender: u32) -> Result<Outbox<T>, BusError> {
         let (data, event) = self.services::<T>(service)?;
-        let err = |detail: String| BusError::Port { service: service.to_string(), detail };
-        let publisher = data.publisher_builder().create().map_err(|e| err(format!("{e:?}")))?;
-        let notifier = event.notifier_builder().create().map_err(|e| err(format!("{e:?}")))?;
-        Ok(Outbox { publisher, notifier, _data: data, _event: event, service: service.to_string(), sender, seq: 0 })
+        let err = |detail: String| BusError::Port {
+            service: service.to_string(),
+            detail,
+        };
+        let publisher = data
+            .publisher_builder()
+            .create()
+            .map_err(|e| err(format!("{e:?}")))?;
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| err(format!("{e:?}")))?;
+        Ok(Outbox {
+            publisher,
+            notifier,
+            _data: data,
+            _event: event,
+            service: service.to_string(),
+            sender,
+            seq: 0,
+        })
     }
 
     /// Opens (or creates) `service` for receiving `T`, keeping up to `buffer` samples.
     pub fn inbox<T: Message>(&self, service: &str, buffer: usize) -> Result<Inbox<T>, BusError> {
         let (data, event) = self.services::<T>(service)?;
-        let err = |detail: String| BusError::Port { service: service.to_string(), detail };
+        let err = |detail: String| BusError::Port {
+            service: service.to_string(),
+            detail,
+        };
         let subscriber = data
             .subscriber_builder()
             .buffer_size(buffer.min(self.qos.max_buffer))
             .create()
             .map_err(|e| err(format!("{e:?}")))?;
-        let listener = event.listener_builder().create().map_err(|e| err(format!("{e:?}")))?;
-        Ok(Inbox { subscriber, listener, _data: data, _event: event, service: service.to_string() })
+        let listener = event
+            .listener_builder()
+            .create()
+            .map_err(|e| err(format!("{e:?}")))?;
+        Ok(Inbox {
+            subscriber,
+            listener,
+            _data: data,
+            _event: event,
+            service: service.to_string(),
+        })
+    }
+
+    /// A [`Waiter`] on `inboxes`: they stay attached to this bus's wait set for the waiter's
+    /// life, so each wait costs one `epoll` call, not an attach and detach per inbox.
+    pub fn waiter<'a>(&'a self, inboxes: &[&'a dyn Wakeable]) -> Result<Waiter<'a>, BusError> {
+        let mut guards = Vec::with_capacity(inboxes.len());
+        for inbox in inboxes {
+            guards.push(
+                self.waitset
+                    .attach_notification(inbox.listener())
+                    .map_err(|e| BusError::Wait {
+                        detail: format!("{e:?}"),
+                    })?,
+            );
+        }
+        Ok(Waiter {
+            waitset: &self.waitset,
+            guards,
+            inboxes: inboxes.to_vec(),
+        })
     }
 
     /// Sleeps until one of `inboxes` is notified, `timeout` passes, or a termination signal
-    /// arrives. Pending notifications of all `inboxes` are consumed before returning, so the
-    /// caller then drains them with [`Inbox::receive`].
-    pub fn wait(&self, inboxes: &[&dyn Wakeable], timeout: Duration) -> Result<WaitOutcome, BusError> {
-        let wait_err = |detail: String| BusError::Wait { detail };
-        let mut guards = Vec::with_capacity(inboxes.len());
-        for inbox in inboxes {
-            guards.push(self.waitset.attach_notification(inbox.listener()).map_err(|e| wait_err(format!("{e:?}")))?);
-        }
-        let mut notified = false;
-        let result = self
-            .waitset
-            .wait_and_process_once_with_timeout(
-                |_| {
-                    notified = true;
-                    CallbackProgression::Continue
-                },
-                timeout,
-            )
-            .map_err(|e| wait_err(format!("{e:?}")))?;
-        drop(guards);
-        for inbox in inboxes {
-            inbox.consume_notifications();
-        }
-        Ok(match result {
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => WaitOutcome::Terminate,
-            _ if notified => WaitOutcome::Notified,
-            _ => WaitOutcome::Timeout,
-        })
+    /// arrives (a one-off [`Bus::waiter`]).
+    pub fn wait(
+        &self,
+        inboxes: &[&dyn Wakeable],
+        timeout: Duration,
+    ) -> Result<WaitOutcome, BusError> {
+        self.waiter(inboxes)?.wait(timeout)
     }
 
     /// Sleeps `duration` (real-time pacing), returning `Terminate` if a signal arrived.
@@ -253,6 +326,57 @@ impl Bus {
 }
 
 use iceoryx2::waitset::WaitSetRunResult;
+
+/// Inboxes attached to a bus's wait set, to sleep on again and again.
+///
+/// [`Waiter::wait`] consumes the pending notifications of all its inboxes before returning, so
+/// the caller must drain every inbox it cares about after each wait, and should drain before it
+/// waits: a message whose notification an earlier wait consumed is found only by draining.
+pub struct Waiter<'a> {
+    waitset: &'a WaitSet<Ipc>,
+    guards: Vec<iceoryx2::waitset::WaitSetGuard<'a, 'a, Ipc>>,
+    inboxes: Vec<&'a dyn Wakeable>,
+}
+
+impl Waiter<'_> {
+    /// Sleeps until an inbox is notified, `timeout` passes, or SIGINT/SIGTERM arrives. Only the
+    /// notifications of the inboxes that woke it are consumed (one receive each): the others
+    /// wake the next wait.
+    pub fn wait(&self, timeout: Duration) -> Result<WaitOutcome, BusError> {
+        let mut notified = false;
+        let mut woken = [false; 64];
+        let result = self
+            .waitset
+            .wait_and_process_once_with_timeout(
+                |id| {
+                    notified = true;
+                    for (i, guard) in self.guards.iter().enumerate() {
+                        if id.has_event_from(guard) {
+                            match woken.get_mut(i) {
+                                Some(w) => *w = true,
+                                None => self.inboxes[i].consume_notifications(),
+                            }
+                        }
+                    }
+                    CallbackProgression::Continue
+                },
+                timeout,
+            )
+            .map_err(|e| BusError::Wait {
+                detail: format!("{e:?}"),
+            })?;
+        for (inbox, _) in self.inboxes.iter().zip(woken).filter(|(_, w)| *w) {
+            inbox.consume_notifications();
+        }
+        Ok(match result {
+            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
+                WaitOutcome::Terminate
+            }
+            _ if notified => WaitOutcome::Notified,
+            _ => WaitOutcome::Timeout,
+        })
+    }
+}
 
 /// Something [`Bus::wait`] can sleep on.
 pub trait Wakeable {
@@ -278,8 +402,14 @@ pub struct Outbox<T: Message> {
 impl<T: Message> Outbox<T> {
     /// Sends `msg` after stamping its header's `sender` and `seq`, then notifies.
     pub fn send(&mut self, msg: &T) -> Result<(), BusError> {
-        let err = |detail: String| BusError::Send { service: self.service.clone(), detail };
-        let sample = self.publisher.loan_uninit().map_err(|e| err(format!("{e:?}")))?;
+        let err = |detail: String| BusError::Send {
+            service: self.service.clone(),
+            detail,
+        };
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| err(format!("{e:?}")))?;
         let mut sample = sample.write_payload(*msg);
         let header = sample.payload_mut().header_mut();
         header.sender = self.sender;
@@ -311,7 +441,10 @@ impl<T: Message> Inbox<T> {
         match self.subscriber.receive() {
             Ok(Some(sample)) => Ok(Some(*sample.payload())),
             Ok(None) => Ok(None),
-            Err(e) => Err(BusError::Receive { service: self.service.clone(), detail: format!("{e:?}") }),
+            Err(e) => Err(BusError::Receive {
+                service: self.service.clone(),
+                detail: format!("{e:?}"),
+            }),
         }
     }
 
@@ -321,7 +454,10 @@ impl<T: Message> Inbox<T> {
         match self.receive_raw()? {
             Some(msg) => match msg.validate(known_ids) {
                 Ok(()) => Ok(Some(msg)),
-                Err(error) => Err(BusError::Invalid { service: self.service.clone(), error }),
+                Err(error) => Err(BusError::Invalid {
+                    service: self.service.clone(),
+                    error,
+                }),
             },
             None => Ok(None),
         }
@@ -368,15 +504,26 @@ mod tests {
         let bus = Bus::open(&run, 2, "test").unwrap();
         let inbox: Inbox<RobotState> = bus.inbox(&run.robot_state(1), 4).unwrap();
         let mut outbox: Outbox<RobotState> = bus.outbox(&run.robot_state(1), 0).unwrap();
-        let msg = RobotState { id: 1, x: 2.0, v: 1.5, ..Default::default() };
+        let msg = RobotState {
+            id: 1,
+            x: 2.0,
+            v: 1.5,
+            ..Default::default()
+        };
         outbox.send(&msg).unwrap();
         outbox.send(&msg).unwrap();
-        assert_eq!(bus.wait(&[&inbox], Duration::from_secs(5)).unwrap(), WaitOutcome::Notified);
+        assert_eq!(
+            bus.wait(&[&inbox], Duration::from_secs(5)).unwrap(),
+            WaitOutcome::Notified
+        );
         let first = inbox.receive(&[1, 2]).unwrap().unwrap();
         let second = inbox.receive(&[1, 2]).unwrap().unwrap();
         assert_eq!((first.x, first.header.seq, second.header.seq), (2.0, 0, 1));
         assert!(inbox.receive(&[1, 2]).unwrap().is_none());
-        assert_eq!(bus.wait(&[&inbox], Duration::from_millis(1)).unwrap(), WaitOutcome::Timeout);
+        assert_eq!(
+            bus.wait(&[&inbox], Duration::from_millis(1)).unwrap(),
+            WaitOutcome::Timeout
+        );
     }
 
     #[test]
@@ -385,13 +532,25 @@ mod tests {
         let bus = Bus::open(&run, 2, "test").unwrap();
         let inbox: Inbox<Trajectory> = bus.inbox(&run.agent_trajectory(1), 4).unwrap();
         let mut outbox: Outbox<Trajectory> = bus.outbox(&run.agent_trajectory(1), 1).unwrap();
-        let mut traj = Trajectory { agent: 1, length: 3.0, width: 1.6, ..Default::default() };
-        traj.set_points(&[TrajectoryPoint { t: 0.0, x: f64::NAN, ..Default::default() }]);
+        let mut traj = Trajectory {
+            agent: 1,
+            length: 3.0,
+            width: 1.6,
+            ..Default::default()
+        };
+        traj.set_points(&[TrajectoryPoint {
+            t: 0.0,
+            x: f64::NAN,
+            ..Default::default()
+        }]);
         outbox.send(&traj).unwrap();
         let err = inbox.receive(&[1]).unwrap_err().to_string();
         assert!(err.contains("points.x"), "{err}");
         // An unknown sender id is rejected too.
-        let traj = Trajectory { agent: 1, ..Default::default() };
+        let traj = Trajectory {
+            agent: 1,
+            ..Default::default()
+        };
         outbox.send(&traj).unwrap();
         assert!(inbox.receive(&[2]).is_err());
     }
@@ -405,7 +564,12 @@ mod tests {
         let name = "fleet/shared/robot/1/state";
         let inbox_b: Inbox<RobotState> = bus_b.inbox(name, 4).unwrap();
         let mut out_a: Outbox<RobotState> = bus_a.outbox(name, 0).unwrap();
-        out_a.send(&RobotState { id: 1, ..Default::default() }).unwrap();
+        out_a
+            .send(&RobotState {
+                id: 1,
+                ..Default::default()
+            })
+            .unwrap();
         assert!(inbox_b.receive(&[1]).unwrap().is_none());
     }
 
@@ -420,7 +584,11 @@ mod tests {
         let left = std::fs::read_dir("/dev/shm")
             .unwrap()
             .flatten()
-            .filter(|e| e.file_name().to_string_lossy().starts_with(&run.file_prefix()))
+            .filter(|e| {
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with(&run.file_prefix())
+            })
             .count();
         assert_eq!(left, 0);
     }

@@ -15,3 +15,19 @@ pub fn init() {
         .with_target(false)
         .try_init();
 }
+
+/// This process's peak resident memory (`VmHWM` of `/proc/self/status`), in KiB; `None` where the
+/// kernel does not say.
+pub fn peak_resident_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// Logs the peak resident memory at the end of a process, in the form `fleet bench bus` reads
+/// back from the run's logs: `peak resident memory: <KiB> KiB`.
+pub fn log_peak_memory() {
+    if let Some(kib) = peak_resident_kib() {
+        tracing::info!("peak resident memory: {kib} KiB");
+    }
+}

@@ -25,7 +25,9 @@ impl RunId {
     pub fn new(id: &str) -> Result<Self, RunIdError> {
         let ok = !id.is_empty()
             && id.len() <= MAX_RUN_ID_LEN
-            && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+            && id
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
         if ok {
             Ok(Self(id.to_string()))
         } else {
@@ -82,6 +84,15 @@ impl fmt::Display for RunId {
     }
 }
 
+/// Where the launcher leaves a copy of a running scenario, so `monitor --run-id ID` can attach
+/// without being told the scenario: `<temp dir>/fleet-runs/<run-id>/scenario.toml`.
+pub fn registered_scenario(run: &RunId) -> std::path::PathBuf {
+    std::env::temp_dir()
+        .join("fleet-runs")
+        .join(run.as_str())
+        .join("scenario.toml")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -102,10 +113,4 @@ mod tests {
         assert_eq!(r.agent_trajectory(12), "fleet/r1/agent/12/trajectory");
         assert_eq!(r.file_prefix(), "fleet_r1_");
     }
-}
-
-/// Where the launcher leaves a copy of a running scenario, so `monitor --run-id ID` can attach
-/// without being told the scenario: `<temp dir>/fleet-runs/<run-id>/scenario.toml`.
-pub fn registered_scenario(run: &RunId) -> std::path::PathBuf {
-    std::env::temp_dir().join("fleet-runs").join(run.as_str()).join("scenario.toml")
 }

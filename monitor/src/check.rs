@@ -67,24 +67,42 @@ impl Checker {
     /// Builds the shapes of `scenario` once.
     pub fn new(scenario: &Scenario) -> Self {
         Self {
-            footprints: scenario.agents.iter().map(|a| (a.id, Footprint::new(&a.vehicle))).collect(),
-            obstacles: scenario.obstacles.iter().map(ObstacleGeometry::new).collect(),
+            footprints: scenario
+                .agents
+                .iter()
+                .map(|a| (a.id, Footprint::new(&a.vehicle)))
+                .collect(),
+            obstacles: scenario
+                .obstacles
+                .iter()
+                .map(ObstacleGeometry::new)
+                .collect(),
             bounds: scenario.world.bounds,
         }
     }
 
     fn place(&self, car: &CarPose) -> Option<PlacedFootprint> {
-        self.footprints.iter().find(|(id, _)| *id == car.id).map(|(_, f)| f.at(car.x, car.y, car.theta))
+        self.footprints
+            .iter()
+            .find(|(id, _)| *id == car.id)
+            .map(|(_, f)| f.at(car.x, car.y, car.theta))
     }
 
     /// Checks every active car at time `t` against the others, the obstacles and the walls.
     pub fn check(&self, cars: &[CarPose], t: f64) -> TickCheck {
-        let placed: Vec<(u32, PlacedFootprint)> =
-            cars.iter().filter(|c| c.active).filter_map(|c| self.place(c).map(|p| (c.id, p))).collect();
+        let placed: Vec<(u32, PlacedFootprint)> = cars
+            .iter()
+            .filter(|c| c.active)
+            .filter_map(|c| self.place(c).map(|p| (c.id, p)))
+            .collect();
         let mut out = TickCheck::default();
         for (i, (a, fa)) in placed.iter().enumerate() {
             for (b, fb) in &placed[i + 1..] {
-                let d = if fa.intersects(fb) { 0.0 } else { fa.distance(fb) };
+                let d = if fa.intersects(fb) {
+                    0.0
+                } else {
+                    fa.distance(fb)
+                };
                 if d <= 0.0 {
                     let (ca, cb) = (fa.center(), fb.center());
                     out.contacts.push(Contact {
@@ -98,16 +116,28 @@ impl Checker {
                 }
             }
             for o in &self.obstacles {
-                let d = if o.intersects(fa, t) { 0.0 } else { o.distance(fa, t) };
+                let d = if o.intersects(fa, t) {
+                    0.0
+                } else {
+                    o.distance(fa, t)
+                };
                 if d <= 0.0 {
-                    out.contacts.push(Contact { agent: *a, other: Other::Obstacle(o.id()), at: fa.center() });
+                    out.contacts.push(Contact {
+                        agent: *a,
+                        other: Other::Obstacle(o.id()),
+                        at: fa.center(),
+                    });
                 }
                 if out.min_clearance.is_none_or(|(m, _, _)| d < m) {
                     out.min_clearance = Some((d, *a, o.id()));
                 }
             }
             if !fa.inside(&self.bounds) {
-                out.contacts.push(Contact { agent: *a, other: Other::Wall, at: fa.center() });
+                out.contacts.push(Contact {
+                    agent: *a,
+                    other: Other::Wall,
+                    at: fa.center(),
+                });
             }
         }
         out
@@ -150,7 +180,14 @@ goal = { x = 15.0, y = 5.0 }
     }
 
     fn car(id: u32, x: f64, y: f64, theta: f64) -> CarPose {
-        CarPose { id, x, y, theta, v: 0.0, active: true }
+        CarPose {
+            id,
+            x,
+            y,
+            theta,
+            v: 0.0,
+            active: true,
+        }
     }
 
     #[test]
@@ -160,7 +197,10 @@ goal = { x = 15.0, y = 5.0 }
         let r = c.check(&[car(1, 0.0, 0.0, 0.0), car(2, 0.0, 5.0, 0.0)], 0.0);
         assert!(r.contacts.is_empty());
         let (d, a, b) = r.min_separation.unwrap();
-        assert!((d - 3.4).abs() < 1e-9, "5 m between axles minus 1.6 m of width: {d}");
+        assert!(
+            (d - 3.4).abs() < 1e-9,
+            "5 m between axles minus 1.6 m of width: {d}"
+        );
         assert_eq!((a, b), (1, 2));
     }
 
@@ -169,7 +209,10 @@ goal = { x = 15.0, y = 5.0 }
         let c = Checker::new(&scenario());
         let r = c.check(&[car(2, 0.0, 1.0, 0.0), car(1, 0.0, 0.0, 0.0)], 0.0);
         assert_eq!(r.contacts.len(), 1);
-        assert_eq!((r.contacts[0].agent, r.contacts[0].other), (1, Other::Agent(2)));
+        assert_eq!(
+            (r.contacts[0].agent, r.contacts[0].other),
+            (1, Other::Agent(2))
+        );
         assert_eq!(r.min_separation.unwrap().0, 0.0);
     }
 
@@ -188,7 +231,10 @@ goal = { x = 15.0, y = 5.0 }
     fn a_footprint_over_the_bounds_touches_the_wall() {
         let c = Checker::new(&scenario());
         let r = c.check(&[car(1, 18.5, 0.0, 0.0), car(2, 0.0, 5.0, 0.0)], 0.0);
-        assert!(r.contacts.iter().any(|k| k.agent == 1 && k.other == Other::Wall));
+        assert!(r
+            .contacts
+            .iter()
+            .any(|k| k.agent == 1 && k.other == Other::Wall));
     }
 
     #[test]
@@ -196,6 +242,9 @@ goal = { x = 15.0, y = 5.0 }
         let c = Checker::new(&scenario());
         let mut gone = car(2, 0.0, 1.0, 0.0);
         gone.active = false;
-        assert!(c.check(&[car(1, 0.0, 0.0, 0.0), gone], 0.0).contacts.is_empty());
+        assert!(c
+            .check(&[car(1, 0.0, 0.0, 0.0), gone], 0.0)
+            .contacts
+            .is_empty());
     }
 }

@@ -2,7 +2,8 @@
 //!
 //! `monitor --run-id R` attaches to a run that is already going (its scenario is found where the
 //! launcher registered it) and prints collisions, events and progress as JSON lines until the run
-//! ends. The launcher's own monitor also gets `--sync` and `--out DIR` and writes `report.json`.
+//! ends. The launcher's own monitor also gets `--sync` and `--out DIR` and writes `report.json`,
+//! `recording.bin` and the plots (`paths.svg`, `speed.svg`, see [`crate::plot`]).
 
 use crate::run::{run, MonitorOptions, Source};
 use anyhow::Context;
@@ -21,7 +22,7 @@ pub struct MonitorArgs {
     /// Scenario file or built-in name; by default the one the launcher registered for the run.
     #[arg(long)]
     pub scenario: Option<String>,
-    /// Write `report.json` into this directory at the end.
+    /// Write `report.json`, `recording.bin` and the plots into this directory at the end.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Acknowledge every tick so a lockstep world waits for this monitor (the launcher's own
@@ -39,18 +40,15 @@ pub struct MonitorArgs {
     pub progress_every: f64,
 }
 
-fn init_logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
-}
-
 /// Runs with parsed arguments; exit 0 when the report was written (or the watch ended), 2 on
 /// bad input or a failed start.
 pub fn main_with(args: MonitorArgs) -> ExitCode {
-    init_logging();
+    ipc_types::logging::init();
     match run_args(&args) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => {
+            ipc_types::logging::log_peak_memory();
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("monitor: error: {e:#}");
             ExitCode::from(2)
@@ -88,11 +86,23 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("report.json");
         let text = serde_json::to_string_pretty(&report)?;
-        std::fs::write(&path, text + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+        std::fs::write(&path, text + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
         recording.write(&dir.join("recording.bin"))?;
-        println!("{}", serde_json::json!({"type": "finished", "report": path.display().to_string(), "complete": report.complete}));
+        // The report and the recording are what the run is judged by; a plot that cannot be
+        // drawn is a warning, and `fleet plot DIR` can draw it again from the recording.
+        if let Err(e) = crate::plot::write_run_plots(&recording, &scenario, dir) {
+            tracing::warn!("plots not written: {e}");
+        }
+        println!(
+            "{}",
+            serde_json::json!({"type": "finished", "report": path.display().to_string(), "complete": report.complete})
+        );
     } else {
-        println!("{}", serde_json::json!({"type": "finished", "report": null, "complete": report.complete}));
+        println!(
+            "{}",
+            serde_json::json!({"type": "finished", "report": null, "complete": report.complete})
+        );
     }
     Ok(())
 }

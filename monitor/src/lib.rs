@@ -4,14 +4,16 @@
 //! trajectory and events; checks every footprint against every other footprint, every obstacle
 //! (moving ones where they are at that tick) and the walls at every control tick; tracks the
 //! minimum separation; records emergency stops and warnings; streams collisions as JSON lines on
-//! stdout; and writes `report.json`.
+//! stdout; and writes `report.json`, `recording.bin` and the run's plots.
 //!
-//! [`check`] is the geometry of one tick, [`report`] the accumulated record, [`run`] the bus loop,
-//! [`cli`] the command line.
+//! [`check`] is the geometry of one tick, [`report`] the accumulated record, [`recording`] the
+//! file of everything seen, [`plot`] the SVG plots drawn from it, [`run`] the bus loop, [`cli`]
+//! the command line.
 #![warn(missing_docs)]
 
 pub mod check;
-pub mod recording;
 pub mod cli;
+pub mod plot;
+pub mod recording;
 pub mod report;
 pub mod run;

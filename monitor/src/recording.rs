@@ -156,7 +156,11 @@ impl Recording {
             cars: t
                 .valid_cars()
                 .iter()
-                .map(|c| CarRecord { id: c.id, flags: c.flags, state: [c.x, c.y, c.theta, c.v, c.delta] })
+                .map(|c| CarRecord {
+                    id: c.id,
+                    flags: c.flags,
+                    state: [c.x, c.y, c.theta, c.v, c.delta],
+                })
                 .collect(),
             obstacles: t.valid_obstacles().to_vec(),
         });
@@ -169,7 +173,11 @@ impl Recording {
             time: t.header.sim_time,
             agent: t.agent,
             flags: t.flags,
-            points: t.valid_points().iter().map(|p| [p.t, p.x, p.y, p.theta, p.v]).collect(),
+            points: t
+                .valid_points()
+                .iter()
+                .map(|p| [p.t, p.x, p.y, p.theta, p.v])
+                .collect(),
         });
     }
 
@@ -211,20 +219,39 @@ impl Recording {
 
     /// Writes the recording to `path`.
     pub fn write(&self, path: &Path) -> Result<(), RecordingError> {
-        let bytes = bincode::serde::encode_to_vec(self, bincode::config::standard())
-            .map_err(|e| RecordingError::Format { path: path.display().to_string(), detail: e.to_string() })?;
-        std::fs::write(path, bytes).map_err(|source| RecordingError::Io { path: path.display().to_string(), source })
+        let bytes =
+            bincode::serde::encode_to_vec(self, bincode::config::standard()).map_err(|e| {
+                RecordingError::Format {
+                    path: path.display().to_string(),
+                    detail: e.to_string(),
+                }
+            })?;
+        std::fs::write(path, bytes).map_err(|source| RecordingError::Io {
+            path: path.display().to_string(),
+            source,
+        })
     }
 
     /// Reads a recording from `path`.
     pub fn read(path: &Path) -> Result<Self, RecordingError> {
-        let bytes = std::fs::read(path).map_err(|source| RecordingError::Io { path: path.display().to_string(), source })?;
-        let (rec, _): (Recording, usize) = bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
-            .map_err(|e| RecordingError::Format { path: path.display().to_string(), detail: e.to_string() })?;
+        let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let (rec, _): (Recording, usize) =
+            bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).map_err(
+                |e| RecordingError::Format {
+                    path: path.display().to_string(),
+                    detail: e.to_string(),
+                },
+            )?;
         if rec.version != RECORDING_VERSION {
             return Err(RecordingError::Format {
                 path: path.display().to_string(),
-                detail: format!("layout version {}, this build reads {RECORDING_VERSION}", rec.version),
+                detail: format!(
+                    "layout version {}, this build reads {RECORDING_VERSION}",
+                    rec.version
+                ),
             });
         }
         Ok(rec)
@@ -239,13 +266,31 @@ mod tests {
     #[test]
     fn a_recording_round_trips_through_its_file() {
         let mut rec = Recording::new("r", "lockstep", "name = \"x\"");
-        let mut truth = Truth { n_cars: 1, ..Truth::default() };
-        truth.cars[0] = TruthCar { id: 1, x: 2.0, ..TruthCar::default() };
+        let mut truth = Truth {
+            n_cars: 1,
+            ..Truth::default()
+        };
+        truth.cars[0] = TruthCar {
+            id: 1,
+            x: 2.0,
+            ..TruthCar::default()
+        };
         rec.push_truth(&truth);
-        let mut traj = Trajectory { agent: 1, ..Trajectory::default() };
-        traj.set_points(&[TrajectoryPoint { t: 0.5, x: 1.0, ..TrajectoryPoint::default() }]);
+        let mut traj = Trajectory {
+            agent: 1,
+            ..Trajectory::default()
+        };
+        traj.set_points(&[TrajectoryPoint {
+            t: 0.5,
+            x: 1.0,
+            ..TrajectoryPoint::default()
+        }]);
         rec.push_trajectory(&traj);
-        rec.push_command(&Command { robot: 1, v_ref: 2.0, ..Command::default() });
+        rec.push_command(&Command {
+            robot: 1,
+            v_ref: 2.0,
+            ..Command::default()
+        });
         let dir = std::env::temp_dir().join(format!("fleet-rec-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("recording.bin");

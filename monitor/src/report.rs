@@ -190,7 +190,11 @@ impl Recorder {
             checker: Checker::new(scenario),
             scenario: scenario.clone(),
             touching: BTreeSet::new(),
-            tracks: scenario.agents.iter().map(|a| (a.id, AgentTrack::default())).collect(),
+            tracks: scenario
+                .agents
+                .iter()
+                .map(|a| (a.id, AgentTrack::default()))
+                .collect(),
             collisions: Vec::new(),
             events: Vec::new(),
             min_separation: None,
@@ -202,7 +206,13 @@ impl Recorder {
 
     /// Takes tick `tick` at time `t`; returns the collisions that began at this tick. `dead` lists
     /// the cars flagged dead by the world.
-    pub fn on_tick(&mut self, tick: u64, t: f64, cars: &[CarPose], dead: &[u32]) -> Vec<CollisionRecord> {
+    pub fn on_tick(
+        &mut self,
+        tick: u64,
+        t: f64,
+        cars: &[CarPose],
+        dead: &[u32],
+    ) -> Vec<CollisionRecord> {
         self.ticks += 1;
         self.sim_time = t;
         for car in cars {
@@ -222,15 +232,26 @@ impl Recorder {
         let check = self.checker.check(cars, t);
         if let Some((d, a, b)) = check.min_separation {
             if self.min_separation.as_ref().is_none_or(|m| d < m.distance) {
-                self.min_separation = Some(Separation { distance: d, agent: a, other: Other::Agent(b), time: t });
+                self.min_separation = Some(Separation {
+                    distance: d,
+                    agent: a,
+                    other: Other::Agent(b),
+                    time: t,
+                });
             }
         }
         if let Some((d, a, o)) = check.min_clearance {
             if self.min_clearance.as_ref().is_none_or(|m| d < m.distance) {
-                self.min_clearance = Some(Separation { distance: d, agent: a, other: Other::Obstacle(o), time: t });
+                self.min_clearance = Some(Separation {
+                    distance: d,
+                    agent: a,
+                    other: Other::Obstacle(o),
+                    time: t,
+                });
             }
         }
-        let now: BTreeSet<(u32, Other)> = check.contacts.iter().map(|c| (c.agent, c.other)).collect();
+        let now: BTreeSet<(u32, Other)> =
+            check.contacts.iter().map(|c| (c.agent, c.other)).collect();
         let mut started = Vec::new();
         for contact in &check.contacts {
             if !self.touching.contains(&(contact.agent, contact.other)) {
@@ -291,7 +312,10 @@ impl Recorder {
 
     /// Agents that reached their goal or are dead: nothing more will happen to them.
     pub fn agents_settled(&self) -> usize {
-        self.tracks.values().filter(|t| t.reached.is_some() || t.dead).count()
+        self.tracks
+            .values()
+            .filter(|t| t.reached.is_some() || t.dead)
+            .count()
     }
 
     /// Simulated time of the last tick.
@@ -328,7 +352,11 @@ impl Recorder {
         let mut events = self.events.clone();
         events.sort_by_key(|e| (e.tick, e.agent));
         let by_kind = |k: &[&str]| -> Vec<EventRecord> {
-            events.iter().filter(|e| k.contains(&e.kind)).cloned().collect()
+            events
+                .iter()
+                .filter(|e| k.contains(&e.kind))
+                .cloned()
+                .collect()
         };
         let emergency_stops = by_kind(&["emergency_stop"]);
         let warnings = by_kind(&["collision_warning", "stability_margin"]);
@@ -338,7 +366,14 @@ impl Recorder {
             success: all_reached && self.collisions.is_empty(),
             agents_at_goal: at_goal,
             agents: agents.len() as u32,
-            makespan: if all_reached { agents.iter().filter_map(|a| a.time_to_goal).reduce(f64::max) } else { None },
+            makespan: if all_reached {
+                agents
+                    .iter()
+                    .filter_map(|a| a.time_to_goal)
+                    .reduce(f64::max)
+            } else {
+                None
+            },
             sum_of_travel_times: agents.iter().filter_map(|a| a.time_to_goal).sum(),
             collisions: self.collisions.len() as u32,
             emergency_stops: emergency_stops.len() as u32,
@@ -395,20 +430,38 @@ goal = { x = 15.0, y = 5.0 }
     }
 
     fn car(id: u32, x: f64, y: f64) -> CarPose {
-        CarPose { id, x, y, theta: 0.0, v: 1.0, active: true }
+        CarPose {
+            id,
+            x,
+            y,
+            theta: 0.0,
+            v: 1.0,
+            active: true,
+        }
     }
 
     #[test]
     fn a_contact_lasting_several_ticks_is_one_collision_at_its_first_tick() {
         let mut r = recorder();
-        assert!(r.on_tick(0, 0.0, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]).is_empty());
+        assert!(r
+            .on_tick(0, 0.0, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[])
+            .is_empty());
         let first = r.on_tick(1, 0.04, &[car(1, 0.0, 0.0), car(2, 0.0, 1.0)], &[]);
         assert_eq!(first.len(), 1);
-        assert_eq!((first[0].tick, first[0].agent, first[0].other), (1, 1, Other::Agent(2)));
-        assert!(r.on_tick(2, 0.08, &[car(1, 0.0, 0.0), car(2, 0.0, 1.0)], &[]).is_empty());
+        assert_eq!(
+            (first[0].tick, first[0].agent, first[0].other),
+            (1, 1, Other::Agent(2))
+        );
+        assert!(r
+            .on_tick(2, 0.08, &[car(1, 0.0, 0.0), car(2, 0.0, 1.0)], &[])
+            .is_empty());
         // Apart, then touching again: a second collision.
         r.on_tick(3, 0.12, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]);
-        assert_eq!(r.on_tick(4, 0.16, &[car(1, 0.0, 0.0), car(2, 0.0, 1.0)], &[]).len(), 1);
+        assert_eq!(
+            r.on_tick(4, 0.16, &[car(1, 0.0, 0.0), car(2, 0.0, 1.0)], &[])
+                .len(),
+            1
+        );
         let report = r.finish("lockstep", "simulated", true, 0.0);
         assert_eq!(report.summary.collisions, 2);
         assert!(!report.summary.success);
@@ -420,7 +473,11 @@ goal = { x = 15.0, y = 5.0 }
         let mut r = recorder();
         r.on_tick(0, 0.0, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]);
         r.on_tick(1, 0.04, &[car(1, 3.0, 4.0), car(2, 0.0, 5.0)], &[]);
-        let mut e = AgentEvent { agent: 1, kind: EventKind::GoalReached as u32, ..Default::default() };
+        let mut e = AgentEvent {
+            agent: 1,
+            kind: EventKind::GoalReached as u32,
+            ..Default::default()
+        };
         e.header.sim_time = 0.04;
         r.on_event(&e);
         let report = r.finish("lockstep", "simulated", true, 1.0);

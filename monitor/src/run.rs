@@ -14,8 +14,8 @@ use ipc_types::msg::Message;
 use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
 use ipc_types::{
-    AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox, RobotState, RunPhase, StateFlags, Trajectory,
-    Truth, WaitOutcome,
+    AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox, RobotState,
+    RunPhase, StateFlags, Trajectory, Truth, WaitOutcome,
 };
 use scenarios::Scenario;
 use serde_json::json;
@@ -71,26 +71,52 @@ fn receive_logged<T: Message>(inbox: &Inbox<T>, ids: &[u32]) -> Option<T> {
 
 /// Watches run `run` of `scenario` until it ends (or a termination signal); returns the report
 /// and the recording of everything seen.
-pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result<(Report, Recording), BusError> {
+pub fn run(
+    scenario: &Scenario,
+    run: &RunId,
+    options: &MonitorOptions,
+) -> Result<(Report, Recording), BusError> {
     let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
-    let name = if options.sync { "monitor" } else { "monitor-observer" };
+    let name = if options.sync {
+        "monitor"
+    } else {
+        "monitor-observer"
+    };
     let bus = Bus::open(run, ids.len(), name)?;
     let truth: Inbox<Truth> = bus.inbox(&run.world_truth(), buffer::TRUTH)?;
     let clock: Inbox<ClockTick> = bus.inbox(&run.clock(), buffer::CLOCK)?;
     let states: Vec<Inbox<RobotState>> = match options.source {
-        Source::States => ids.iter().map(|id| bus.inbox(&run.robot_state(*id), buffer::STATE)).collect::<Result<_, _>>()?,
+        Source::States => ids
+            .iter()
+            .map(|id| bus.inbox(&run.robot_state(*id), buffer::STATE))
+            .collect::<Result<_, _>>()?,
         Source::Truth => Vec::new(),
     };
-    let events: Vec<Inbox<AgentEvent>> =
-        ids.iter().map(|id| bus.inbox(&run.agent_event(*id), buffer::EVENT)).collect::<Result<_, _>>()?;
-    let trajectories: Vec<Inbox<Trajectory>> =
-        ids.iter().map(|id| bus.inbox(&run.agent_trajectory(*id), buffer::TRAJECTORY)).collect::<Result<_, _>>()?;
-    let commands: Vec<Inbox<Command>> =
-        ids.iter().map(|id| bus.inbox(&run.robot_command(*id), buffer::COMMAND)).collect::<Result<_, _>>()?;
+    let events: Vec<Inbox<AgentEvent>> = ids
+        .iter()
+        .map(|id| bus.inbox(&run.agent_event(*id), buffer::EVENT))
+        .collect::<Result<_, _>>()?;
+    let trajectories: Vec<Inbox<Trajectory>> = ids
+        .iter()
+        .map(|id| bus.inbox(&run.agent_trajectory(*id), buffer::TRAJECTORY))
+        .collect::<Result<_, _>>()?;
+    let commands: Vec<Inbox<Command>> = ids
+        .iter()
+        .map(|id| bus.inbox(&run.robot_command(*id), buffer::COMMAND))
+        .collect::<Result<_, _>>()?;
     let mut recording = Recording::new(run.as_str(), &options.clock, &scenario.text);
-    let mut ack: Option<Outbox<MonitorAck>> = if options.sync { Some(bus.outbox(&run.monitor_ack(), 0)?) } else { None };
+    let mut ack: Option<Outbox<MonitorAck>> = if options.sync {
+        Some(bus.outbox(&run.monitor_ack(), 0)?)
+    } else {
+        None
+    };
     if let Some(ack) = ack.as_mut() {
-        ack.send(&MonitorAck { header: Header { tick: HELLO_TICK, ..Header::default() } })?;
+        ack.send(&MonitorAck {
+            header: Header {
+                tick: HELLO_TICK,
+                ..Header::default()
+            },
+        })?;
     }
     emit(json!({"type": "ready", "run_id": run.as_str()}));
     tracing::info!(run = %run, sync = options.sync, source = ?options.source, "monitor ready");
@@ -98,6 +124,7 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
     let mut wakers: Vec<&dyn Wakeable> = vec![&truth, &clock];
     wakers.extend(events.iter().map(|e| e as &dyn Wakeable));
     wakers.extend(states.iter().map(|e| e as &dyn Wakeable));
+    let waiter = bus.waiter(&wakers)?;
 
     let started = Instant::now();
     let mut recorder = Recorder::new(scenario);
@@ -113,7 +140,12 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
                 if let Some(record) = recorder.on_event(&e) {
                     if matches!(
                         e.kind(),
-                        Some(EventKind::EmergencyStop | EventKind::CollisionWarning | EventKind::GoalReached | EventKind::StabilityMargin)
+                        Some(
+                            EventKind::EmergencyStop
+                                | EventKind::CollisionWarning
+                                | EventKind::GoalReached
+                                | EventKind::StabilityMargin
+                        )
                     ) {
                         let mut line = serde_json::to_value(&record).unwrap_or_default();
                         line["type"] = json!("event");
@@ -151,13 +183,38 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
                     let cars: Vec<CarPose> = t
                         .valid_cars()
                         .iter()
-                        .map(|c| CarPose { id: c.id, x: c.x, y: c.y, theta: c.theta, v: c.v, active: c.flags & StateFlags::ACTIVE != 0 })
+                        .map(|c| CarPose {
+                            id: c.id,
+                            x: c.x,
+                            y: c.y,
+                            theta: c.theta,
+                            v: c.v,
+                            active: c.flags & StateFlags::ACTIVE != 0,
+                        })
                         .collect();
-                    let dead: Vec<u32> =
-                        t.valid_cars().iter().filter(|c| c.flags & StateFlags::DEAD != 0).map(|c| c.id).collect();
-                    observe_tick(&mut recorder, t.header.tick, t.header.sim_time, &cars, &dead, options, &mut next_progress);
+                    let dead: Vec<u32> = t
+                        .valid_cars()
+                        .iter()
+                        .filter(|c| c.flags & StateFlags::DEAD != 0)
+                        .map(|c| c.id)
+                        .collect();
+                    observe_tick(
+                        &mut recorder,
+                        t.header.tick,
+                        t.header.sim_time,
+                        &cars,
+                        &dead,
+                        options,
+                        &mut next_progress,
+                    );
                     if let Some(ack) = ack.as_mut() {
-                        ack.send(&MonitorAck { header: Header { tick: t.header.tick, sim_time: t.header.sim_time, ..Header::default() } })?;
+                        ack.send(&MonitorAck {
+                            header: Header {
+                                tick: t.header.tick,
+                                sim_time: t.header.sim_time,
+                                ..Header::default()
+                            },
+                        })?;
                     }
                 }
             }
@@ -176,15 +233,35 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
                         last_tick = Some(tick);
                         let cars: Vec<CarPose> = latest_states
                             .values()
-                            .map(|s| CarPose { id: s.id, x: s.x, y: s.y, theta: s.theta, v: s.v, active: s.flags & StateFlags::ACTIVE != 0 })
+                            .map(|s| CarPose {
+                                id: s.id,
+                                x: s.x,
+                                y: s.y,
+                                theta: s.theta,
+                                v: s.v,
+                                active: s.flags & StateFlags::ACTIVE != 0,
+                            })
                             .collect();
-                        let dead: Vec<u32> =
-                            latest_states.values().filter(|s| s.flags & StateFlags::DEAD != 0).map(|s| s.id).collect();
-                        observe_tick(&mut recorder, tick, t, &cars, &dead, options, &mut next_progress);
+                        let dead: Vec<u32> = latest_states
+                            .values()
+                            .filter(|s| s.flags & StateFlags::DEAD != 0)
+                            .map(|s| s.id)
+                            .collect();
+                        observe_tick(
+                            &mut recorder,
+                            tick,
+                            t,
+                            &cars,
+                            &dead,
+                            options,
+                            &mut next_progress,
+                        );
                     }
                 }
                 // Without a world's clock the monitor ends the run itself.
-                if recorder.agents_settled() == ids.len() || recorder.sim_time() >= scenario.duration {
+                if recorder.agents_settled() == ids.len()
+                    || recorder.sim_time() >= scenario.duration
+                {
                     complete = true;
                     break;
                 }
@@ -196,7 +273,7 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
                 break;
             }
         }
-        if bus.wait(&wakers, Duration::from_secs(1))? == WaitOutcome::Terminate {
+        if waiter.wait(Duration::from_secs(1))? == WaitOutcome::Terminate {
             break;
         }
     }
@@ -226,7 +303,15 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &MonitorOptions) -> Result
         Source::Truth => "simulated",
         Source::States => "external",
     };
-    Ok((recorder.finish(&options.clock, world, complete, started.elapsed().as_secs_f64()), recording))
+    Ok((
+        recorder.finish(
+            &options.clock,
+            world,
+            complete,
+            started.elapsed().as_secs_f64(),
+        ),
+        recording,
+    ))
 }
 
 fn observe_tick(
@@ -245,6 +330,8 @@ fn observe_tick(
     }
     if options.progress_every > 0.0 && t + 1e-9 >= *next_progress {
         *next_progress = t + options.progress_every;
-        emit(json!({"type": "progress", "time": t, "tick": tick, "at_goal": recorder.agents_at_goal(), "agents": cars.len()}));
+        emit(
+            json!({"type": "progress", "time": t, "tick": tick, "at_goal": recorder.agents_at_goal(), "agents": cars.len()}),
+        );
     }
 }

@@ -770,7 +770,11 @@ fn timing_rules_are_checked() {
     let e = bad(&base_with(&["[timing]", "physics_dt = 0.007"]));
     assert_at(&e, 11, 14, "timing.physics_dt");
     assert!(e.message.contains("whole steps"), "{e}");
-    let e = bad(&base_with(&["[timing]", "control_hz = 200.0", "plan_hz = 10.0"]));
+    let e = bad(&base_with(&[
+        "[timing]",
+        "control_hz = 200.0",
+        "plan_hz = 10.0",
+    ]));
     assert_at(&e, 11, 14, "timing.physics_dt");
     assert!(e.message.contains("must not exceed"), "{e}");
     let e = bad(&base_with(&["[timing]", "physics_dt = 0.02"]));

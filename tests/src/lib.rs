@@ -12,7 +12,10 @@ use std::process::{Command, Output};
 /// crate is tested it is built here once.
 pub fn fleet_exe() -> PathBuf {
     let exe = std::env::current_exe().expect("the test binary knows its path");
-    let profile_dir = exe.parent().and_then(Path::parent).expect("test binaries live in target/<profile>/deps");
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("test binaries live in target/<profile>/deps");
     let fleet = profile_dir.join("fleet");
     if !fleet.exists() {
         let release = profile_dir.ends_with("release");
@@ -29,7 +32,11 @@ pub fn fleet_exe() -> PathBuf {
 
 /// A unique run id for a test: its name and this process's id.
 pub fn run_id(test: &str) -> String {
-    let short: String = test.chars().filter(|c| c.is_ascii_alphanumeric()).take(16).collect();
+    let short: String = test
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .take(16)
+        .collect();
     format!("t{}-{short}", std::process::id())
 }
 
@@ -72,7 +79,9 @@ impl RunOutcome {
 
     /// The parsed report; panics with the transcript if there is none.
     pub fn report(&self) -> &serde_json::Value {
-        self.report.as_ref().unwrap_or_else(|| panic!("no report.json:\n{}", self.transcript()))
+        self.report
+            .as_ref()
+            .unwrap_or_else(|| panic!("no report.json:\n{}", self.transcript()))
     }
 }
 
@@ -87,32 +96,59 @@ pub fn run(test: &str, scenario: &str, extra: &[&str]) -> RunOutcome {
         .args(extra)
         .output()
         .expect("fleet starts");
-    let report = std::fs::read_to_string(dir.join("report.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+    let report = std::fs::read_to_string(dir.join("report.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
     assert_no_leftovers(&id);
-    RunOutcome { dir, run_id: id, output, report }
+    RunOutcome {
+        dir,
+        run_id: id,
+        output,
+        report,
+    }
 }
 
 /// No process of run `id` is alive and no shared-memory file of it is left.
 pub fn assert_no_leftovers(id: &str) {
     let prefix = format!("fleet_{id}_");
     let files: Vec<String> = std::fs::read_dir("/dev/shm")
-        .map(|d| d.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n.starts_with(&prefix)).collect())
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix))
+                .collect()
+        })
         .unwrap_or_default();
-    assert!(files.is_empty(), "shared-memory files of run {id} left behind: {files:?}");
+    assert!(
+        files.is_empty(),
+        "shared-memory files of run {id} left behind: {files:?}"
+    );
     let alive = processes_of(id);
-    assert!(alive.is_empty(), "processes of run {id} still alive: {alive:?}");
+    assert!(
+        alive.is_empty(),
+        "processes of run {id} still alive: {alive:?}"
+    );
 }
 
 /// Pids (and command lines) of live processes whose command line names run `id`.
 pub fn processes_of(id: &str) -> Vec<(i32, String)> {
     let mut found = Vec::new();
-    let Ok(entries) = std::fs::read_dir("/proc") else { return found };
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return found;
+    };
     for e in entries.flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else { continue };
-        let Ok(raw) = std::fs::read(e.path().join("cmdline")) else { continue };
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(raw) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
         let cmdline = String::from_utf8_lossy(&raw).replace('\0', " ");
         // Zombies have an empty command line; a process being reaped is not alive.
-        if cmdline.contains("--run-id") && cmdline.split_whitespace().any(|w| w == id) && !is_zombie(&e.path()) {
+        if cmdline.contains("--run-id")
+            && cmdline.split_whitespace().any(|w| w == id)
+            && !is_zombie(&e.path())
+        {
             found.push((pid, cmdline));
         }
     }
@@ -121,7 +157,11 @@ pub fn processes_of(id: &str) -> Vec<(i32, String)> {
 
 fn is_zombie(proc_dir: &Path) -> bool {
     std::fs::read_to_string(proc_dir.join("stat"))
-        .map(|s| s.rsplit(')').next().is_some_and(|rest| rest.trim_start().starts_with('Z')))
+        .map(|s| {
+            s.rsplit(')')
+                .next()
+                .is_some_and(|rest| rest.trim_start().starts_with('Z'))
+        })
         .unwrap_or(false)
 }
 

@@ -4,7 +4,9 @@ use monitor::recording::Recording;
 use scenarios::geometry::Footprint;
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
-use tests::{assert_no_leftovers, fleet_exe, processes_of, run, run_id, test_dir, without_wall_clock};
+use tests::{
+    assert_no_leftovers, fleet_exe, processes_of, run, run_id, test_dir, without_wall_clock,
+};
 
 #[test]
 fn one_car_on_a_route_reaches_its_goal() {
@@ -25,9 +27,15 @@ fn four_cars_on_separate_routes_all_reach_their_goals_as_separate_processes() {
     assert_eq!(report["summary"]["collisions"], 0);
     assert!(report["min_separation"]["distance"].as_f64().unwrap() > 2.0);
     // One log per process: each wrote its own.
-    for name in ["world", "monitor", "agent-1", "agent-2", "agent-3", "agent-4"] {
-        let log = std::fs::read_to_string(r.dir.join("logs").join(format!("{name}.log"))).unwrap_or_default();
-        assert!(log.contains("ready") || log.contains("stopped") || log.contains("finished"), "{name}.log: {log}");
+    for name in [
+        "world", "monitor", "agent-1", "agent-2", "agent-3", "agent-4",
+    ] {
+        let log = std::fs::read_to_string(r.dir.join("logs").join(format!("{name}.log")))
+            .unwrap_or_default();
+        assert!(
+            log.contains("ready") || log.contains("stopped") || log.contains("finished"),
+            "{name}.log: {log}"
+        );
     }
     let stdout = String::from_utf8_lossy(&r.output.stdout);
     assert!(stdout.contains("at goal 4/4"), "summary: {stdout}");
@@ -51,27 +59,50 @@ fn footprints_touch(rec: &Recording, frame: usize, scenario: &scenarios::Scenari
 fn crossing_cars_collide_and_the_monitor_reports_it_at_the_first_tick_of_contact() {
     let r = run("crossing", "crossing", &[]);
     assert_eq!(r.code(), Some(3), "{}", r.transcript());
-    let collisions = r.report()["collisions"].as_array().expect("collision list").clone();
-    let cars: Vec<_> = collisions.iter().filter(|c| c["other"]["kind"] == "agent").collect();
+    let collisions = r.report()["collisions"]
+        .as_array()
+        .expect("collision list")
+        .clone();
+    let cars: Vec<_> = collisions
+        .iter()
+        .filter(|c| c["other"]["kind"] == "agent")
+        .collect();
     assert_eq!(cars.len(), 1, "{collisions:?}");
-    assert_eq!((cars[0]["agent"].as_u64(), cars[0]["other"]["id"].as_u64()), (Some(1), Some(2)));
+    assert_eq!(
+        (cars[0]["agent"].as_u64(), cars[0]["other"]["id"].as_u64()),
+        (Some(1), Some(2))
+    );
     // Independently of the monitor: the footprints are apart one tick before the reported tick
     // and overlap at it.
     let rec = Recording::read(&r.dir.join("recording.bin")).expect("recording");
-    let scenario = scenarios::load_str(&rec.scenario, "recording").expect("recorded scenario loads");
+    let scenario =
+        scenarios::load_str(&rec.scenario, "recording").expect("recorded scenario loads");
     let tick = cars[0]["tick"].as_u64().unwrap();
-    let at = rec.frames.iter().position(|f| f.tick == tick).expect("the frame of the collision is recorded");
-    assert!(at > 0 && !footprints_touch(&rec, at - 1, &scenario), "already touching a tick earlier");
+    let at = rec
+        .frames
+        .iter()
+        .position(|f| f.tick == tick)
+        .expect("the frame of the collision is recorded");
+    assert!(
+        at > 0 && !footprints_touch(&rec, at - 1, &scenario),
+        "already touching a tick earlier"
+    );
     assert!(footprints_touch(&rec, at, &scenario));
     let stdout = String::from_utf8_lossy(&r.output.stdout);
-    assert!(stdout.contains("collision at t ="), "the summary lists it: {stdout}");
+    assert!(
+        stdout.contains("collision at t ="),
+        "the summary lists it: {stdout}"
+    );
 }
 
 #[test]
 fn the_same_scenario_twice_in_lockstep_gives_the_same_report() {
     let a = run("determinism_a", "four_routes", &[]);
     let b = run("determinism_b", "four_routes", &[]);
-    assert_eq!(without_wall_clock(a.report()), without_wall_clock(b.report()));
+    assert_eq!(
+        without_wall_clock(a.report()),
+        without_wall_clock(b.report())
+    );
     let (mut ra, mut rb) = (
         Recording::read(&a.dir.join("recording.bin")).unwrap(),
         Recording::read(&b.dir.join("recording.bin")).unwrap(),
@@ -103,7 +134,10 @@ fn two_runs_at_once_with_different_run_ids_do_not_interfere() {
         serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap()
     };
     let (ra, rb) = (read(&dir_a), read(&dir_b));
-    assert_eq!((ra["scenario"].as_str(), rb["scenario"].as_str()), (Some("four-routes"), Some("crossing")));
+    assert_eq!(
+        (ra["scenario"].as_str(), rb["scenario"].as_str()),
+        (Some("four-routes"), Some("crossing"))
+    );
     assert_eq!(ra["agents"].as_array().unwrap().len(), 4);
     assert_eq!(rb["agents"].as_array().unwrap().len(), 2);
     assert_eq!(ra["summary"]["collisions"], 0);
@@ -113,11 +147,25 @@ fn two_runs_at_once_with_different_run_ids_do_not_interfere() {
 
 /// Starts a real-time run and returns it once the monitor reported progress (the processes are
 /// all up and ticking), with its stderr reader.
-fn start_realtime(test: &str) -> (std::process::Child, String, BufReader<std::process::ChildStderr>) {
+fn start_realtime(
+    test: &str,
+) -> (
+    std::process::Child,
+    String,
+    BufReader<std::process::ChildStderr>,
+) {
     let dir = test_dir(test).join("run");
     let id = run_id(test);
     let mut child = Command::new(fleet_exe())
-        .args(["run", "one_route", "--clock", "realtime", "--progress", "plain", "--out"])
+        .args([
+            "run",
+            "one_route",
+            "--clock",
+            "realtime",
+            "--progress",
+            "plain",
+            "--out",
+        ])
         .arg(&dir)
         .args(["--run-id", &id])
         .stdout(Stdio::null())
@@ -128,7 +176,10 @@ fn start_realtime(test: &str) -> (std::process::Child, String, BufReader<std::pr
     let mut line = String::new();
     loop {
         line.clear();
-        assert!(err.read_line(&mut line).expect("stderr readable") > 0, "fleet ended before making progress");
+        assert!(
+            err.read_line(&mut line).expect("stderr readable") > 0,
+            "fleet ended before making progress"
+        );
         if line.contains("agents at goal") {
             break;
         }
@@ -139,7 +190,10 @@ fn start_realtime(test: &str) -> (std::process::Child, String, BufReader<std::pr
 #[test]
 fn ctrl_c_stops_every_process_of_the_run() {
     let (mut child, id, _err) = start_realtime("ctrl_c");
-    assert!(processes_of(&id).len() >= 3, "world, monitor and agent are running");
+    assert!(
+        processes_of(&id).len() >= 3,
+        "world, monitor and agent are running"
+    );
     // SAFETY: signalling our own child.
     unsafe {
         libc::kill(child.id() as i32, libc::SIGINT);
@@ -152,7 +206,10 @@ fn ctrl_c_stops_every_process_of_the_run() {
 #[test]
 fn a_crashed_world_ends_the_run_with_a_message_naming_it() {
     let (mut child, id, mut err) = start_realtime("world_crash");
-    let world = processes_of(&id).into_iter().find(|(_, cmd)| cmd.contains(" world ")).expect("a world process");
+    let world = processes_of(&id)
+        .into_iter()
+        .find(|(_, cmd)| cmd.contains(" world "))
+        .expect("a world process");
     // SAFETY: killing a process of our own test run.
     unsafe {
         libc::kill(world.0, libc::SIGKILL);
@@ -162,5 +219,60 @@ fn a_crashed_world_ends_the_run_with_a_message_naming_it() {
     std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
     assert_eq!(status.code(), Some(2), "{rest}");
     assert!(rest.contains("world crashed (signal 9)"), "{rest}");
+    assert_no_leftovers(&id);
+}
+
+#[test]
+fn an_attached_monitor_streams_the_collision_of_a_running_run_as_json_lines() {
+    let dir = test_dir("attach").join("run");
+    let id = run_id("attach");
+    let mut run = Command::new(fleet_exe())
+        .args([
+            "run",
+            "crossing",
+            "--clock",
+            "realtime",
+            "--progress",
+            "plain",
+            "--out",
+        ])
+        .arg(&dir)
+        .args(["--run-id", &id])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("fleet starts");
+    let mut err = BufReader::new(run.stderr.take().expect("piped"));
+    let mut line = String::new();
+    while !line.contains("agents at goal") {
+        line.clear();
+        assert!(
+            err.read_line(&mut line).unwrap() > 0,
+            "the run ended before it made progress"
+        );
+    }
+    // The run is ticking: attach an observer by run id alone (it finds the registered scenario).
+    let observer = Command::new(fleet_exe())
+        .args(["monitor", "--run-id", &id, "--progress-every", "0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("the observer starts");
+    let output = observer.wait_with_output().unwrap();
+    assert_eq!(run.wait().unwrap().code(), Some(3));
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let collisions: Vec<serde_json::Value> = stdout
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["type"] == "collision")
+        .collect();
+    assert!(!collisions.is_empty(), "no collision line in: {stdout}");
+    assert_eq!(
+        (
+            collisions[0]["agent"].as_u64(),
+            collisions[0]["other"]["id"].as_u64()
+        ),
+        (Some(1), Some(2))
+    );
     assert_no_leftovers(&id);
 }

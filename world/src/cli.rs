@@ -32,7 +32,10 @@ pub struct WorldArgs {
 }
 
 fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
-    anyhow::ensure!(value.is_finite() && value > 0.0, "--{name} must be a positive number of seconds, got {value}");
+    anyhow::ensure!(
+        value.is_finite() && value > 0.0,
+        "--{name} must be a positive number of seconds, got {value}"
+    );
     Ok(Duration::from_secs_f64(value))
 }
 
@@ -40,7 +43,10 @@ fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
 pub fn main_with(args: WorldArgs) -> ExitCode {
     ipc_types::logging::init();
     match run_args(&args) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => {
+            ipc_types::logging::log_peak_memory();
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("world: error: {e:#}");
             ExitCode::from(2)

@@ -10,13 +10,13 @@
 
 use crate::sim::Sim;
 use crate::ClockMode;
-use ipc_types::bus::{Bus, BusError, Wakeable};
+use ipc_types::bus::{Bus, BusError, Waiter, Wakeable};
+use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
 use ipc_types::{
-    is_plan_tick, AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox, Perception, RobotState,
-    RunPhase, Truth, WaitOutcome,
+    is_plan_tick, AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox,
+    Perception, RobotState, RunPhase, Truth, WaitOutcome,
 };
-use ipc_types::names::RunId;
 use scenarios::Scenario;
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
@@ -72,11 +72,14 @@ pub struct WorldSummary {
     pub interrupted: bool,
 }
 
-struct Ports {
+struct Outputs {
     clock: Outbox<ClockTick>,
     states: Vec<Outbox<RobotState>>,
     perception: Vec<Outbox<Perception>>,
     truth: Outbox<Truth>,
+}
+
+struct Ports {
     commands: Vec<Inbox<Command>>,
     events: Vec<Inbox<AgentEvent>>,
     ack: Inbox<MonitorAck>,
@@ -86,16 +89,34 @@ struct Ports {
 pub const HELLO_TICK: u64 = u64::MAX;
 
 /// Runs the world for `scenario` on run `run` until the run ends.
-pub fn run(scenario: &Scenario, run: &RunId, options: &WorldOptions) -> Result<WorldSummary, WorldError> {
+pub fn run(
+    scenario: &Scenario,
+    run: &RunId,
+    options: &WorldOptions,
+) -> Result<WorldSummary, WorldError> {
     let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
     let bus = Bus::open(run, ids.len(), "world")?;
-    let mut ports = Ports {
+    let mut out = Outputs {
         clock: bus.outbox(&run.clock(), 0)?,
-        states: ids.iter().map(|id| bus.outbox(&run.robot_state(*id), 0)).collect::<Result<_, _>>()?,
-        perception: ids.iter().map(|id| bus.outbox(&run.robot_perception(*id), 0)).collect::<Result<_, _>>()?,
+        states: ids
+            .iter()
+            .map(|id| bus.outbox(&run.robot_state(*id), 0))
+            .collect::<Result<_, _>>()?,
+        perception: ids
+            .iter()
+            .map(|id| bus.outbox(&run.robot_perception(*id), 0))
+            .collect::<Result<_, _>>()?,
         truth: bus.outbox(&run.world_truth(), 0)?,
-        commands: ids.iter().map(|id| bus.inbox(&run.robot_command(*id), buffer::COMMAND)).collect::<Result<_, _>>()?,
-        events: ids.iter().map(|id| bus.inbox(&run.agent_event(*id), buffer::EVENT)).collect::<Result<_, _>>()?,
+    };
+    let ports = Ports {
+        commands: ids
+            .iter()
+            .map(|id| bus.inbox(&run.robot_command(*id), buffer::COMMAND))
+            .collect::<Result<_, _>>()?,
+        events: ids
+            .iter()
+            .map(|id| bus.inbox(&run.agent_event(*id), buffer::EVENT))
+            .collect::<Result<_, _>>()?,
         ack: bus.inbox(&run.monitor_ack(), buffer::ACK)?,
     };
     // The launcher starts the others only after this line: every subscriber of ours exists now,
@@ -103,11 +124,25 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &WorldOptions) -> Result<W
     println!("ready");
     tracing::info!(run = %run, agents = ids.len(), clock = ?options.clock, "world ready");
 
+    let mut wakers: Vec<&dyn Wakeable> =
+        ports.commands.iter().map(|c| c as &dyn Wakeable).collect();
+    wakers.extend(ports.events.iter().map(|e| e as &dyn Wakeable));
+    wakers.push(&ports.ack);
+    let waiter = bus.waiter(&wakers)?;
+
     let mut sim = Sim::new(scenario);
-    if !await_hellos(&bus, &ports, &ids, options)? {
-        return Ok(WorldSummary { ticks: 0, sim_time: 0.0, dead: vec![], interrupted: true });
+    if !await_hellos(&waiter, &ports, &ids, options)? {
+        return Ok(WorldSummary {
+            ticks: 0,
+            sim_time: 0.0,
+            dead: vec![],
+            interrupted: true,
+        });
     }
 
+    // Every process of the run has opened its ports by now: this is what the run holds.
+    let (bytes, files) = ipc_types::bus::run_shared_memory(run);
+    tracing::info!("shared memory of the run: {bytes} bytes in {files} files");
     let control_dt = scenario.control_period();
     let mut perception = Box::<Perception>::default();
     let mut truth = Box::<Truth>::default();
@@ -118,41 +153,49 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &WorldOptions) -> Result<W
         let tick = sim.tick();
         let finished = sim.driven().is_empty() || sim.time() >= scenario.duration - 1e-9;
         let clock = ClockTick {
-            header: Header { sim_time: sim.time(), tick, ..Header::default() },
-            phase: if finished { RunPhase::Finished } else { RunPhase::Running } as u32,
+            header: Header {
+                sim_time: sim.time(),
+                tick,
+                ..Header::default()
+            },
+            phase: if finished {
+                RunPhase::Finished
+            } else {
+                RunPhase::Running
+            } as u32,
             live_agents: sim.driven().len() as u32,
             control_dt,
         };
-        ports.clock.send(&clock)?;
+        out.clock.send(&clock)?;
         if is_plan_tick(tick, scenario.timing.control_hz, scenario.timing.plan_hz) {
             for (i, id) in ids.iter().enumerate() {
                 sim.perception(*id, &mut perception);
-                ports.perception[i].send(&perception)?;
+                out.perception[i].send(&perception)?;
             }
         }
         for (i, state) in sim.states().iter().enumerate() {
-            ports.states[i].send(state)?;
+            out.states[i].send(state)?;
         }
         sim.truth(&mut truth);
-        ports.truth.send(&truth)?;
+        out.truth.send(&truth)?;
         if finished {
             // The monitor records the last tick too.
             if options.monitor_sync && options.clock == ClockMode::Lockstep {
-                await_ack(&bus, &ports, tick, options)?;
+                await_ack(&waiter, &ports, tick, options)?;
             }
             break;
         }
 
         match options.clock {
             ClockMode::Lockstep => {
-                let outcome = collect_lockstep(&bus, &mut ports, &mut sim, &ids, tick, options)?;
+                let outcome = collect_lockstep(&waiter, &ports, &mut sim, &ids, tick, options)?;
                 dead.extend(outcome.newly_dead);
                 if outcome.terminate {
                     interrupted = true;
                     break;
                 }
                 if options.monitor_sync {
-                    await_ack(&bus, &ports, tick, options)?;
+                    await_ack(&waiter, &ports, tick, options)?;
                 }
             }
             ClockMode::Realtime => {
@@ -170,24 +213,36 @@ pub fn run(scenario: &Scenario, run: &RunId, options: &WorldOptions) -> Result<W
     }
     if interrupted {
         let clock = ClockTick {
-            header: Header { sim_time: sim.time(), tick: sim.tick(), ..Header::default() },
+            header: Header {
+                sim_time: sim.time(),
+                tick: sim.tick(),
+                ..Header::default()
+            },
             phase: RunPhase::Finished as u32,
             live_agents: 0,
             control_dt,
         };
-        ports.clock.send(&clock)?;
+        out.clock.send(&clock)?;
     }
-    Ok(WorldSummary { ticks: sim.tick(), sim_time: sim.time(), dead, interrupted })
+    Ok(WorldSummary {
+        ticks: sim.tick(),
+        sim_time: sim.time(),
+        dead,
+        interrupted,
+    })
 }
 
 /// Waits for every agent's hello (and the monitor's, with `monitor_sync`). False on a
 /// termination signal.
-fn await_hellos(bus: &Bus, ports: &Ports, ids: &[u32], options: &WorldOptions) -> Result<bool, WorldError> {
+fn await_hellos(
+    waiter: &Waiter,
+    ports: &Ports,
+    ids: &[u32],
+    options: &WorldOptions,
+) -> Result<bool, WorldError> {
     let deadline = Instant::now() + options.startup_timeout;
     let mut waiting: BTreeSet<u32> = ids.iter().copied().collect();
     let mut monitor_waiting = options.monitor_sync;
-    let mut wakers: Vec<&dyn Wakeable> = ports.commands.iter().map(|c| c as &dyn Wakeable).collect();
-    wakers.push(&ports.ack);
     while !waiting.is_empty() || monitor_waiting {
         for (i, id) in ids.iter().enumerate() {
             while let Some(cmd) = receive_logged(&ports.commands[i], ids) {
@@ -207,11 +262,17 @@ fn await_hellos(bus: &Bus, ports: &Ports, ids: &[u32], options: &WorldOptions) -
         let now = Instant::now();
         if now >= deadline {
             if !waiting.is_empty() {
-                return Err(WorldError::Startup { missing: waiting.into_iter().collect(), timeout: options.startup_timeout });
+                return Err(WorldError::Startup {
+                    missing: waiting.into_iter().collect(),
+                    timeout: options.startup_timeout,
+                });
             }
-            return Err(WorldError::Monitor { tick: 0, timeout: options.startup_timeout });
+            return Err(WorldError::Monitor {
+                tick: 0,
+                timeout: options.startup_timeout,
+            });
         }
-        if bus.wait(&wakers, deadline - now)? == WaitOutcome::Terminate {
+        if waiter.wait(deadline - now)? == WaitOutcome::Terminate {
             return Ok(false);
         }
     }
@@ -225,8 +286,8 @@ struct LockstepOutcome {
 
 /// Collects every driven car's command for `tick`; agents silent past the timeout are killed.
 fn collect_lockstep(
-    bus: &Bus,
-    ports: &mut Ports,
+    waiter: &Waiter,
+    ports: &Ports,
     sim: &mut Sim,
     ids: &[u32],
     tick: u64,
@@ -234,32 +295,55 @@ fn collect_lockstep(
 ) -> Result<LockstepOutcome, WorldError> {
     let mut answered = BTreeSet::new();
     let deadline = Instant::now() + options.agent_timeout;
-    let wakers: Vec<&dyn Wakeable> = ports.commands.iter().map(|c| c as &dyn Wakeable).collect();
     loop {
         drain_commands(ports, sim, ids, tick, &mut answered);
         // An agent that finished says so with its last command; it is not waited for again.
         drain_events(ports, sim, ids);
-        let missing: Vec<u32> = sim.driven().into_iter().filter(|id| !answered.contains(id)).collect();
+        let missing: Vec<u32> = sim
+            .driven()
+            .into_iter()
+            .filter(|id| !answered.contains(id))
+            .collect();
         if missing.is_empty() {
-            return Ok(LockstepOutcome { newly_dead: vec![], terminate: false });
+            return Ok(LockstepOutcome {
+                newly_dead: vec![],
+                terminate: false,
+            });
         }
         let now = Instant::now();
         if now >= deadline {
             for id in &missing {
-                tracing::warn!(agent = id, tick, "agent silent for {:?}: declared dead, braking its car", options.agent_timeout);
+                tracing::warn!(
+                    agent = id,
+                    tick,
+                    "agent silent for {:?}: declared dead, braking its car",
+                    options.agent_timeout
+                );
                 sim.kill(*id);
             }
-            return Ok(LockstepOutcome { newly_dead: missing, terminate: false });
+            return Ok(LockstepOutcome {
+                newly_dead: missing,
+                terminate: false,
+            });
         }
-        if bus.wait(&wakers, deadline - now)? == WaitOutcome::Terminate {
-            return Ok(LockstepOutcome { newly_dead: vec![], terminate: true });
+        if waiter.wait(deadline - now)? == WaitOutcome::Terminate {
+            return Ok(LockstepOutcome {
+                newly_dead: vec![],
+                terminate: true,
+            });
         }
     }
 }
 
 /// Applies every queued command. Commands for an older tick are stale in lockstep and only
 /// update the car in real time; `answered` collects the agents that commanded `tick`.
-fn drain_commands(ports: &Ports, sim: &mut Sim, ids: &[u32], tick: u64, answered: &mut BTreeSet<u32>) {
+fn drain_commands(
+    ports: &Ports,
+    sim: &mut Sim,
+    ids: &[u32],
+    tick: u64,
+    answered: &mut BTreeSet<u32>,
+) {
     for (i, id) in ids.iter().enumerate() {
         while let Some(cmd) = receive_logged(&ports.commands[i], ids) {
             if cmd.robot != *id || cmd.flags & Command::HELLO != 0 {
@@ -274,7 +358,13 @@ fn drain_commands(ports: &Ports, sim: &mut Sim, ids: &[u32], tick: u64, answered
                 answered.insert(*id);
             }
             if cmd.header.tick <= tick {
-                sim.command(*id, Actuation { steer: cmd.steer, throttle: cmd.throttle });
+                sim.command(
+                    *id,
+                    Actuation {
+                        steer: cmd.steer,
+                        throttle: cmd.throttle,
+                    },
+                );
             }
         }
     }
@@ -291,7 +381,12 @@ fn drain_events(ports: &Ports, sim: &mut Sim, ids: &[u32]) {
     }
 }
 
-fn await_ack(bus: &Bus, ports: &Ports, tick: u64, options: &WorldOptions) -> Result<(), WorldError> {
+fn await_ack(
+    waiter: &Waiter,
+    ports: &Ports,
+    tick: u64,
+    options: &WorldOptions,
+) -> Result<(), WorldError> {
     let deadline = Instant::now() + options.agent_timeout;
     loop {
         while let Some(ack) = receive_logged(&ports.ack, &[]) {
@@ -301,9 +396,12 @@ fn await_ack(bus: &Bus, ports: &Ports, tick: u64, options: &WorldOptions) -> Res
         }
         let now = Instant::now();
         if now >= deadline {
-            return Err(WorldError::Monitor { tick, timeout: options.agent_timeout });
+            return Err(WorldError::Monitor {
+                tick,
+                timeout: options.agent_timeout,
+            });
         }
-        if bus.wait(&[&ports.ack], deadline - now)? == WaitOutcome::Terminate {
+        if waiter.wait(deadline - now)? == WaitOutcome::Terminate {
             return Ok(());
         }
     }

@@ -1,8 +1,8 @@
 //! The simulation itself, without the bus: cars, obstacles, sensing, watchdog.
 
 use ipc_types::{
-    Header, ObstacleKind, ObstacleMsg, Perception, RobotState, StateFlags, Truth, TruthCar, MAX_AGENTS, MAX_OBSTACLES,
-    MAX_POLYGON_VERTICES,
+    Header, ObstacleKind, ObstacleMsg, Perception, RobotState, StateFlags, Truth, TruthCar,
+    MAX_AGENTS, MAX_OBSTACLES, MAX_POLYGON_VERTICES,
 };
 use scenarios::{Obstacle, ObstacleShape, OnGoal, Scenario};
 use vehicle::{Actuation, CarState, Plant};
@@ -60,7 +60,13 @@ impl Sim {
             .agents
             .iter()
             .map(|a| {
-                let state = CarState { x: a.start.x, y: a.start.y, theta: a.start.theta, v: a.start.speed, delta: 0.0 };
+                let state = CarState {
+                    x: a.start.x,
+                    y: a.start.y,
+                    theta: a.start.theta,
+                    v: a.start.speed,
+                    delta: 0.0,
+                };
                 let mut plant = Plant::new(a.vehicle, state, dt);
                 // A car that starts moving keeps its speed until its agent speaks, not a dead time's
                 // worth of braking.
@@ -68,7 +74,10 @@ impl Sim {
                 Car {
                     id: a.id,
                     plant,
-                    command: Actuation { steer: 0.0, throttle: vehicle::throttle_for_accel(&a.vehicle, a.start.speed, 0.0) },
+                    command: Actuation {
+                        steer: 0.0,
+                        throttle: vehicle::throttle_for_accel(&a.vehicle, a.start.speed, 0.0),
+                    },
                     command_time: None,
                     status: CarStatus::Driven,
                     watchdog: false,
@@ -122,7 +131,11 @@ impl Sim {
         let leave = self.on_goal == OnGoal::Leave;
         if let Some(car) = self.car_mut(id) {
             if matches!(car.status, CarStatus::Driven) {
-                car.status = if leave { CarStatus::Left } else { CarStatus::Parked };
+                car.status = if leave {
+                    CarStatus::Left
+                } else {
+                    CarStatus::Parked
+                };
             }
         }
     }
@@ -138,7 +151,11 @@ impl Sim {
 
     /// Ids of cars still driven by a live agent.
     pub fn driven(&self) -> Vec<u32> {
-        self.cars.iter().filter(|c| c.status == CarStatus::Driven).map(|c| c.id).collect()
+        self.cars
+            .iter()
+            .filter(|c| c.status == CarStatus::Driven)
+            .map(|c| c.id)
+            .collect()
     }
 
     /// Integrates one control period and moves to the next tick. A car whose latest command is
@@ -179,7 +196,11 @@ impl Sim {
     }
 
     fn header(&self) -> Header {
-        Header { sim_time: self.time(), tick: self.tick, ..Header::default() }
+        Header {
+            sim_time: self.time(),
+            tick: self.tick,
+            ..Header::default()
+        }
     }
 
     /// The state message of every car.
@@ -209,7 +230,9 @@ impl Sim {
         out.robot = id;
         out.sensing_range = self.sensing_range.unwrap_or(-1.0);
         out.count = 0;
-        let Some(car) = self.cars.iter().find(|c| c.id == id) else { return };
+        let Some(car) = self.cars.iter().find(|c| c.id == id) else {
+            return;
+        };
         let s = car.plant.state();
         let t = self.time();
         for o in &self.obstacles {
@@ -232,7 +255,15 @@ impl Sim {
         out.n_cars = self.cars.len().min(MAX_AGENTS) as u32;
         for (slot, car) in out.cars.iter_mut().zip(&self.cars) {
             let s = car.plant.state();
-            *slot = TruthCar { id: car.id, flags: Self::flags(car), x: s.x, y: s.y, theta: s.theta, v: s.v, delta: s.delta };
+            *slot = TruthCar {
+                id: car.id,
+                flags: Self::flags(car),
+                x: s.x,
+                y: s.y,
+                theta: s.theta,
+                v: s.v,
+                delta: s.delta,
+            };
         }
         let t = self.time();
         out.n_obstacles = self.obstacles.len().min(MAX_OBSTACLES) as u32;
@@ -245,7 +276,12 @@ impl Sim {
 /// The bus form of obstacle `o` at time `t`.
 pub fn obstacle_msg(o: &Obstacle, t: f64) -> ObstacleMsg {
     let shift = [o.velocity[0] * t, o.velocity[1] * t];
-    let mut msg = ObstacleMsg { id: o.id, center: o.center_at(t), velocity: o.velocity, ..ObstacleMsg::default() };
+    let mut msg = ObstacleMsg {
+        id: o.id,
+        center: o.center_at(t),
+        velocity: o.velocity,
+        ..ObstacleMsg::default()
+    };
     match &o.shape {
         ObstacleShape::Circle { radius, .. } => {
             msg.kind = ObstacleKind::Circle as u32;
@@ -306,7 +342,13 @@ goal = {{ x = 40.0, y = 0.0 }}
     #[test]
     fn a_car_without_commands_is_braked_by_the_watchdog() {
         let mut sim = Sim::new(&scenario(""));
-        sim.command(1, Actuation { steer: 0.0, throttle: 0.0 });
+        sim.command(
+            1,
+            Actuation {
+                steer: 0.0,
+                throttle: 0.0,
+            },
+        );
         let v0 = sim.states()[0].v;
         // 0.2 s of fresh commands would keep it going; beyond that the watchdog brakes.
         for _ in 0..20 {

@@ -56,7 +56,11 @@ impl Validate for ClockTick {
         self.header.validate("ClockTick", known_ids)?;
         finite("ClockTick", "control_dt", self.control_dt)?;
         if self.phase().is_none() {
-            return Err(MessageError::Unknown { message: "ClockTick", field: "phase", value: self.phase as u64 });
+            return Err(MessageError::Unknown {
+                message: "ClockTick",
+                field: "phase",
+                value: self.phase as u64,
+            });
         }
         Ok(())
     }
@@ -82,7 +86,13 @@ mod tests {
     #[test]
     fn plan_ticks_follow_the_planner_clock() {
         let ticks: Vec<u64> = (0..13).filter(|k| is_plan_tick(*k, 25.0, 10.0)).collect();
-        assert_eq!(ticks, vec![0, 3, 5, 8, 10, 13].into_iter().filter(|k| *k < 13).collect::<Vec<_>>());
+        assert_eq!(
+            ticks,
+            vec![0, 3, 5, 8, 10, 13]
+                .into_iter()
+                .filter(|k| *k < 13)
+                .collect::<Vec<_>>()
+        );
         assert!((0..10).all(|k| is_plan_tick(k, 10.0, 10.0)));
         assert_eq!((0..100).filter(|k| is_plan_tick(*k, 25.0, 5.0)).count(), 20);
     }

@@ -49,7 +49,11 @@ impl Validate for Command {
         const M: &str = "Command";
         self.header.validate(M, known_ids)?;
         known(M, "robot", self.robot, known_ids)?;
-        for (field, value) in [("steer", self.steer), ("throttle", self.throttle), ("v_ref", self.v_ref)] {
+        for (field, value) in [
+            ("steer", self.steer),
+            ("throttle", self.throttle),
+            ("v_ref", self.v_ref),
+        ] {
             finite(M, field, value)?;
         }
         Ok(())

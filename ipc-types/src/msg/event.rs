@@ -43,9 +43,18 @@ impl EventKind {
     /// The kind for a number, if known.
     pub fn from_u32(v: u32) -> Option<Self> {
         use EventKind::*;
-        [GoalReached, Left, EmergencyStop, CollisionWarning, StaleTrajectory, StabilityMargin, Replan, Started]
-            .into_iter()
-            .find(|k| *k as u32 == v)
+        [
+            GoalReached,
+            Left,
+            EmergencyStop,
+            CollisionWarning,
+            StaleTrajectory,
+            StabilityMargin,
+            Replan,
+            Started,
+        ]
+        .into_iter()
+        .find(|k| *k as u32 == v)
     }
 
     /// The name used in reports and JSON lines.
@@ -145,7 +154,11 @@ impl AgentEvent {
 
     /// The text, up to the first NUL; invalid UTF-8 is replaced.
     pub fn text(&self) -> String {
-        let end = self.text.iter().position(|b| *b == 0).unwrap_or(EVENT_TEXT_LEN);
+        let end = self
+            .text
+            .iter()
+            .position(|b| *b == 0)
+            .unwrap_or(EVENT_TEXT_LEN);
         String::from_utf8_lossy(&self.text[..end]).into_owned()
     }
 }
@@ -156,7 +169,11 @@ impl Validate for AgentEvent {
         self.header.validate(M, known_ids)?;
         known(M, "agent", self.agent, known_ids)?;
         if self.kind().is_none() {
-            return Err(MessageError::Unknown { message: M, field: "kind", value: self.kind as u64 });
+            return Err(MessageError::Unknown {
+                message: M,
+                field: "kind",
+                value: self.kind as u64,
+            });
         }
         if self.other != 0 {
             known(M, "other", self.other, known_ids)?;

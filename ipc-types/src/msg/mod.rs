@@ -120,34 +120,67 @@ macro_rules! impl_message {
         }
     )*};
 }
-impl_message!(ClockTick, RobotState, Perception, Command, Trajectory, AgentEvent, Truth, MonitorAck);
+impl_message!(
+    ClockTick, RobotState, Perception, Command, Trajectory, AgentEvent, Truth, MonitorAck
+);
 
-pub(crate) fn finite(message: &'static str, field: &'static str, value: f64) -> Result<(), MessageError> {
+pub(crate) fn finite(
+    message: &'static str,
+    field: &'static str,
+    value: f64,
+) -> Result<(), MessageError> {
     if value.is_finite() {
         Ok(())
     } else {
-        Err(MessageError::NotFinite { message, field, value })
+        Err(MessageError::NotFinite {
+            message,
+            field,
+            value,
+        })
     }
 }
 
-pub(crate) fn known(message: &'static str, field: &'static str, id: u32, known_ids: &[u32]) -> Result<(), MessageError> {
+pub(crate) fn known(
+    message: &'static str,
+    field: &'static str,
+    id: u32,
+    known_ids: &[u32],
+) -> Result<(), MessageError> {
     if known_ids.contains(&id) {
         Ok(())
     } else {
-        Err(MessageError::Unknown { message, field, value: id as u64 })
+        Err(MessageError::Unknown {
+            message,
+            field,
+            value: id as u64,
+        })
     }
 }
 
-pub(crate) fn within(message: &'static str, field: &'static str, value: usize, capacity: usize) -> Result<(), MessageError> {
+pub(crate) fn within(
+    message: &'static str,
+    field: &'static str,
+    value: usize,
+    capacity: usize,
+) -> Result<(), MessageError> {
     if value <= capacity {
         Ok(())
     } else {
-        Err(MessageError::OverCapacity { message, field, value: value as u64, capacity: capacity as u64 })
+        Err(MessageError::OverCapacity {
+            message,
+            field,
+            value: value as u64,
+            capacity: capacity as u64,
+        })
     }
 }
 
 impl Header {
-    pub(crate) fn validate(&self, message: &'static str, known_ids: &[u32]) -> Result<(), MessageError> {
+    pub(crate) fn validate(
+        &self,
+        message: &'static str,
+        known_ids: &[u32],
+    ) -> Result<(), MessageError> {
         finite(message, "header.sim_time", self.sim_time)?;
         if self.sender != 0 {
             known(message, "header.sender", self.sender, known_ids)?;
@@ -177,12 +210,22 @@ mod layout_tests {
         assert_eq!(size_of::<TrajectoryPoint>(), 40);
         assert_eq!(size_of::<Trajectory>(), 72 + 40 * TRAJECTORY_CAPACITY);
         assert_eq!(size_of::<ObstacleMsg>(), 80 + 16 * MAX_POLYGON_VERTICES);
-        assert_eq!(size_of::<Perception>(), 48 + size_of::<ObstacleMsg>() * MAX_OBSTACLES);
+        assert_eq!(
+            size_of::<Perception>(),
+            48 + size_of::<ObstacleMsg>() * MAX_OBSTACLES
+        );
         assert_eq!(size_of::<AgentEvent>(), 104 + EVENT_TEXT_LEN);
         assert_eq!(size_of::<TruthCar>(), 48);
-        assert_eq!(size_of::<Truth>(), 40 + 48 * MAX_AGENTS + 16 * MAX_OBSTACLES);
+        assert_eq!(
+            size_of::<Truth>(),
+            40 + 48 * MAX_AGENTS + 16 * MAX_OBSTACLES
+        );
         assert_eq!(size_of::<MonitorAck>(), 32);
-        for a in [align_of::<Trajectory>(), align_of::<Perception>(), align_of::<Truth>()] {
+        for a in [
+            align_of::<Trajectory>(),
+            align_of::<Perception>(),
+            align_of::<Truth>(),
+        ] {
             assert_eq!(a, 8);
         }
     }

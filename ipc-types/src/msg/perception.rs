@@ -77,9 +77,11 @@ impl ObstacleMsg {
 
     fn validate(&self) -> Result<(), MessageError> {
         const M: &str = "Perception";
-        let kind = self
-            .kind()
-            .ok_or(MessageError::Unknown { message: M, field: "obstacles.kind", value: self.kind as u64 })?;
+        let kind = self.kind().ok_or(MessageError::Unknown {
+            message: M,
+            field: "obstacles.kind",
+            value: self.kind as u64,
+        })?;
         for (field, value) in [
             ("obstacles.center", self.center[0]),
             ("obstacles.center", self.center[1]),
@@ -96,9 +98,18 @@ impl ObstacleMsg {
                 finite(M, "obstacles.angle", self.angle)
             }
             ObstacleKind::Polygon => {
-                within(M, "obstacles.n_vertices", self.n_vertices as usize, MAX_POLYGON_VERTICES)?;
+                within(
+                    M,
+                    "obstacles.n_vertices",
+                    self.n_vertices as usize,
+                    MAX_POLYGON_VERTICES,
+                )?;
                 if self.n_vertices < 3 {
-                    return Err(MessageError::OutOfRange { message: M, field: "obstacles.n_vertices", value: self.n_vertices as f64 });
+                    return Err(MessageError::OutOfRange {
+                        message: M,
+                        field: "obstacles.n_vertices",
+                        value: self.n_vertices as f64,
+                    });
                 }
                 for v in &self.vertices[..self.n_vertices as usize] {
                     finite(M, "obstacles.vertices", v[0])?;
@@ -115,7 +126,11 @@ fn positive(message: &'static str, field: &'static str, value: f64) -> Result<()
     if value > 0.0 {
         Ok(())
     } else {
-        Err(MessageError::OutOfRange { message, field, value })
+        Err(MessageError::OutOfRange {
+            message,
+            field,
+            value,
+        })
     }
 }
 
@@ -170,6 +185,8 @@ impl Validate for Perception {
         known(M, "robot", self.robot, known_ids)?;
         within(M, "count", self.count as usize, MAX_OBSTACLES)?;
         finite(M, "sensing_range", self.sensing_range)?;
-        self.valid_obstacles().iter().try_for_each(ObstacleMsg::validate)
+        self.valid_obstacles()
+            .iter()
+            .try_for_each(ObstacleMsg::validate)
     }
 }

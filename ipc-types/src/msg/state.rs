@@ -59,11 +59,21 @@ impl Validate for RobotState {
         const M: &str = "RobotState";
         self.header.validate(M, known_ids)?;
         known(M, "id", self.id, known_ids)?;
-        for (field, value) in [("x", self.x), ("y", self.y), ("theta", self.theta), ("v", self.v), ("delta", self.delta)] {
+        for (field, value) in [
+            ("x", self.x),
+            ("y", self.y),
+            ("theta", self.theta),
+            ("v", self.v),
+            ("delta", self.delta),
+        ] {
             finite(M, field, value)?;
         }
         if self.v < -1e-9 {
-            return Err(MessageError::OutOfRange { message: M, field: "v", value: self.v });
+            return Err(MessageError::OutOfRange {
+                message: M,
+                field: "v",
+                value: self.v,
+            });
         }
         Ok(())
     }

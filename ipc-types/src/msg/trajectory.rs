@@ -113,19 +113,37 @@ impl Validate for Trajectory {
         self.header.validate(M, known_ids)?;
         known(M, "agent", self.agent, known_ids)?;
         within(M, "count", self.count as usize, TRAJECTORY_CAPACITY)?;
-        for (field, value) in [("length", self.length), ("width", self.width), ("rear_overhang", self.rear_overhang)] {
+        for (field, value) in [
+            ("length", self.length),
+            ("width", self.width),
+            ("rear_overhang", self.rear_overhang),
+        ] {
             finite(M, field, value)?;
             if value < 0.0 {
-                return Err(MessageError::OutOfRange { message: M, field, value });
+                return Err(MessageError::OutOfRange {
+                    message: M,
+                    field,
+                    value,
+                });
             }
         }
         let mut last_t = f64::NEG_INFINITY;
         for p in self.valid_points() {
-            for (field, value) in [("points.t", p.t), ("points.x", p.x), ("points.y", p.y), ("points.theta", p.theta), ("points.v", p.v)] {
+            for (field, value) in [
+                ("points.t", p.t),
+                ("points.x", p.x),
+                ("points.y", p.y),
+                ("points.theta", p.theta),
+                ("points.v", p.v),
+            ] {
                 finite(M, field, value)?;
             }
             if p.t < last_t {
-                return Err(MessageError::OutOfRange { message: M, field: "points.t", value: p.t });
+                return Err(MessageError::OutOfRange {
+                    message: M,
+                    field: "points.t",
+                    value: p.t,
+                });
             }
             last_t = p.t;
         }

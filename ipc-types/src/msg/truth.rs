@@ -83,7 +83,13 @@ impl Validate for Truth {
         within(M, "n_obstacles", self.n_obstacles as usize, MAX_OBSTACLES)?;
         for c in self.valid_cars() {
             known(M, "cars.id", c.id, known_ids)?;
-            for (field, value) in [("cars.x", c.x), ("cars.y", c.y), ("cars.theta", c.theta), ("cars.v", c.v), ("cars.delta", c.delta)] {
+            for (field, value) in [
+                ("cars.x", c.x),
+                ("cars.y", c.y),
+                ("cars.theta", c.theta),
+                ("cars.v", c.v),
+                ("cars.delta", c.delta),
+            ] {
                 finite(M, field, value)?;
             }
         }

@@ -1,0 +1,349 @@
+//! `fleet bench bus`: what the bus and the processes cost, as a table.
+//!
+//! * Latency: this process plays the world and publishes states to N peer processes (`fleet
+//!   bench-peer`, hidden), each of which also publishes trajectories that all the others receive.
+//!   Every message carries its send time (CLOCK_MONOTONIC, shared by all processes of the
+//!   machine) in `header.sim_time`; receivers measure one-way latency, woken by the paired event
+//!   service as in a real run.
+//! * Lockstep speed, resident memory and shared memory: a real `fleet run` of N cars on parallel
+//!   routes, read back from its report and its processes' logs.
+//!
+//! Targets (issue 2): state latency p99 under 0.2 ms at 16 agents; lockstep at least 50
+//! simulated seconds per wall second for four cars; an agent process under 32 MiB resident. They
+//! are printed next to the figures; nothing here asserts on time (the machine is shared).
+
+use crate::launcher::{fresh_run_id, launch, LaunchOptions, ProgressMode, WorldSource};
+use anyhow::{bail, Context};
+use ipc_types::bus::Bus;
+use ipc_types::names::RunId;
+use ipc_types::{Header, Inbox, Outbox, RobotState, Trajectory, TrajectoryPoint, WaitOutcome};
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+/// Monotonic time in seconds, comparable between processes of one machine.
+fn now() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own.
+    unsafe {
+        libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// A state with this flag ends the peers.
+const STOP_FLAG: u32 = 1 << 31;
+
+/// One latency measurement.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Latency {
+    /// Agents in the run.
+    pub agents: usize,
+    /// Samples.
+    pub samples: usize,
+    /// Median, microseconds.
+    pub p50_us: f64,
+    /// 99th percentile, microseconds.
+    pub p99_us: f64,
+}
+
+fn percentiles(agents: usize, mut v: Vec<f64>) -> Latency {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v[((v.len() - 1) as f64 * q).round() as usize] * 1e6
+        }
+    };
+    Latency {
+        agents,
+        samples: v.len(),
+        p50_us: at(0.5),
+        p99_us: at(0.99),
+    }
+}
+
+/// The peer side (`fleet bench-peer`): receives states, publishes a trajectory when it is its
+/// turn, receives the others' trajectories, prints its latencies as one JSON line at the end.
+pub fn peer(run: &str, id: u32, agents: usize) -> anyhow::Result<()> {
+    let run = RunId::new(run)?;
+    let ids: Vec<u32> = (1..=agents as u32).collect();
+    let bus = Bus::open(&run, agents, &format!("bench-peer-{id}"))?;
+    let states: Inbox<RobotState> = bus.inbox(&run.robot_state(id), 8)?;
+    let mut mine: Outbox<Trajectory> = bus.outbox(&run.agent_trajectory(id), id)?;
+    let others: Vec<Inbox<Trajectory>> = ids
+        .iter()
+        .filter(|o| **o != id)
+        .map(|o| bus.inbox(&run.agent_trajectory(*o), 8))
+        .collect::<Result<_, _>>()?;
+    println!("ready");
+    let mut traj = Trajectory {
+        agent: id,
+        length: 3.0,
+        width: 1.6,
+        ..Trajectory::default()
+    };
+    traj.set_points(&[TrajectoryPoint::default(); 250]);
+    let (mut state_lat, mut traj_lat) = (Vec::new(), Vec::new());
+    let mut wakers: Vec<&dyn ipc_types::bus::Wakeable> = vec![&states];
+    wakers.extend(others.iter().map(|o| o as &dyn ipc_types::bus::Wakeable));
+    let waiter = bus.waiter(&wakers)?;
+    'run: loop {
+        if waiter.wait(Duration::from_secs(10))? != WaitOutcome::Notified {
+            break;
+        }
+        while let Some(s) = states.receive(&ids)? {
+            let t = now();
+            if s.flags & STOP_FLAG != 0 {
+                break 'run;
+            }
+            state_lat.push(t - s.header.sim_time);
+            // Every 5th tick one agent, in turn, publishes a full-size trajectory to all others.
+            if s.header.tick % 5 == 0 && (s.header.tick / 5) % agents as u64 == (id - 1) as u64 {
+                traj.header = Header {
+                    sim_time: now(),
+                    tick: s.header.tick,
+                    ..Header::default()
+                };
+                mine.send(&traj)?;
+            }
+        }
+        for o in &others {
+            while let Some(t) = o.receive(&ids)? {
+                traj_lat.push(now() - t.header.sim_time);
+            }
+        }
+    }
+    println!(
+        "{}",
+        serde_json::json!({"state": state_lat, "trajectory": traj_lat})
+    );
+    Ok(())
+}
+
+/// Latency of states (world to agent) and trajectories (agent to all others) with `agents` peers.
+fn latency(agents: usize, ticks: u64) -> anyhow::Result<(Latency, Latency)> {
+    let run = fresh_run_id();
+    let ids: Vec<u32> = (1..=agents as u32).collect();
+    let exe = std::env::current_exe().context("cannot find the fleet executable")?;
+    let bus = Bus::open(&run, agents, "bench-world")?;
+    let mut outs: Vec<Outbox<RobotState>> = ids
+        .iter()
+        .map(|id| bus.outbox(&run.robot_state(*id), 0))
+        .collect::<Result<_, _>>()?;
+    let mut peers = Vec::new();
+    for id in &ids {
+        let mut child = Command::new(&exe)
+            .args([
+                "bench-peer",
+                "--run-id",
+                run.as_str(),
+                "--id",
+                &id.to_string(),
+                "--agents",
+                &agents.to_string(),
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .context("cannot start a bench peer")?;
+        let mut out = BufReader::new(child.stdout.take().context("peer stdout")?);
+        let mut line = String::new();
+        out.read_line(&mut line)?;
+        if line.trim() != "ready" {
+            bail!("bench peer {id} did not start: {line}");
+        }
+        peers.push((child, out));
+    }
+    for tick in 0..ticks {
+        for (i, out) in outs.iter_mut().enumerate() {
+            let msg = RobotState {
+                header: Header {
+                    sim_time: now(),
+                    tick,
+                    ..Header::default()
+                },
+                id: ids[i],
+                flags: 1,
+                ..RobotState::default()
+            };
+            out.send(&msg)?;
+        }
+        // Pacing at 1 kHz, well above the 25 Hz of a run, so the run is short; the peers are
+        // woken by events, not by this interval.
+        if bus.sleep(Duration::from_millis(1)) == WaitOutcome::Terminate {
+            bail!("interrupted");
+        }
+    }
+    for (i, out) in outs.iter_mut().enumerate() {
+        out.send(&RobotState {
+            id: ids[i],
+            flags: STOP_FLAG,
+            ..RobotState::default()
+        })?;
+    }
+    let (mut state, mut traj) = (Vec::new(), Vec::new());
+    for (mut child, mut out) in peers {
+        let mut line = String::new();
+        out.read_line(&mut line)?;
+        let v: serde_json::Value = serde_json::from_str(&line).context("bench peer report")?;
+        state.extend(
+            v["state"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|x| x.as_f64()),
+        );
+        traj.extend(
+            v["trajectory"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|x| x.as_f64()),
+        );
+        child.wait()?;
+    }
+    drop(outs);
+    drop(bus);
+    ipc_types::bus::remove_run_files(&run);
+    Ok((percentiles(agents, state), percentiles(agents, traj)))
+}
+
+/// `agents` cars on parallel straight routes 5 m apart, 40 m long.
+fn lanes_scenario(agents: usize) -> String {
+    let mut s = format!(
+        "name = \"bench-{agents}-lanes\"\nseed = 1\nduration = 60.0\n\n[world]\nbounds = [-10.0, -10.0, 60.0, {}]\n",
+        5.0 * agents as f64 + 5.0
+    );
+    for i in 0..agents {
+        let y = 5.0 * i as f64;
+        s.push_str(&format!(
+            "\n[[agent]]\nid = {}\nstart = {{ x = 0.0, y = {y}, theta = 0.0 }}\ngoal = {{ x = 40.0, y = {y} }}\nroute = [[40.0, {y}]]\n",
+            i + 1
+        ));
+    }
+    s
+}
+
+/// What a real lockstep run of `agents` cars costs.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunCost {
+    /// Agents.
+    pub agents: usize,
+    /// Simulated seconds per wall-clock second (the monitor's wall time).
+    pub sim_per_wall: f64,
+    /// Peak resident memory of the world, KiB.
+    pub world_kib: u64,
+    /// Peak resident memory of the monitor, KiB.
+    pub monitor_kib: u64,
+    /// Largest peak resident memory of an agent, KiB.
+    pub agent_kib: u64,
+    /// Shared memory the run held once every process was up, bytes.
+    pub shm_bytes: u64,
+}
+
+fn peak_from_log(path: &Path) -> u64 {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .filter_map(|l| l.split("peak resident memory: ").nth(1))
+        .filter_map(|rest| rest.split_whitespace().next()?.parse().ok())
+        .max()
+        .unwrap_or(0)
+}
+
+fn run_cost(agents: usize, dir: &Path) -> anyhow::Result<RunCost> {
+    let text = lanes_scenario(agents);
+    let scenario = scenarios::load_str(&text, &format!("bench-{agents}-lanes"))?;
+    let out = dir.join(format!("lanes-{agents}"));
+    let options = LaunchOptions {
+        scenario,
+        out: out.clone(),
+        clock: world::ClockMode::Lockstep,
+        run_id: fresh_run_id(),
+        world: WorldSource::Sim,
+        progress: ProgressMode::Off,
+        agent_timeout: 10.0,
+    };
+    let result = launch(&options)?;
+    let report = result.report.context("the bench run wrote no report")?;
+    let logs = out.join("logs");
+    let world_log = std::fs::read_to_string(logs.join("world.log")).unwrap_or_default();
+    let shm_bytes = world_log
+        .lines()
+        .filter_map(|l| l.split("shared memory of the run: ").nth(1))
+        .filter_map(|rest| rest.split_whitespace().next()?.parse().ok())
+        .next()
+        .unwrap_or(0);
+    Ok(RunCost {
+        agents,
+        sim_per_wall: report["sim_time"].as_f64().unwrap_or(0.0)
+            / report["wall_time"].as_f64().unwrap_or(f64::NAN),
+        world_kib: peak_from_log(&logs.join("world.log")),
+        monitor_kib: peak_from_log(&logs.join("monitor.log")),
+        agent_kib: (1..=agents)
+            .map(|i| peak_from_log(&logs.join(format!("agent-{i}.log"))))
+            .max()
+            .unwrap_or(0),
+        shm_bytes,
+    })
+}
+
+/// Runs the bus benchmark and prints its table (or JSON).
+pub fn bus(
+    agent_counts: &[usize],
+    ticks: u64,
+    json: bool,
+    dir: Option<PathBuf>,
+) -> anyhow::Result<()> {
+    let dir = dir.unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("fleet-bench-{}", std::process::id()))
+    });
+    let mut rows = Vec::new();
+    for &n in agent_counts {
+        let (state, traj) = latency(n, ticks)?;
+        let cost = run_cost(n, &dir)?;
+        rows.push((state, traj, cost));
+    }
+    if json {
+        let v: Vec<_> = rows
+            .iter()
+            .map(|(s, t, c)| serde_json::json!({"state_latency": s, "trajectory_latency": t, "run": c}))
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("fleet bench bus ({ticks} state ticks per agent count; targets in brackets)");
+    println!(
+        "{:>6} | {:>22} | {:>22} | {:>14} | {:>8} {:>8} {:>13} | {:>9}",
+        "agents",
+        "state p50/p99 [us]",
+        "traj p50/p99 [us]",
+        "lockstep [x]",
+        "world",
+        "monitor",
+        "agent [MiB]",
+        "shm [MiB]"
+    );
+    for (s, t, c) in &rows {
+        println!(
+            "{:>6} | {:>10.1} / {:>9.1} | {:>10.1} / {:>9.1} | {:>14.0} | {:>8.1} {:>8.1} {:>13.1} | {:>9.1}",
+            s.agents,
+            s.p50_us,
+            s.p99_us,
+            t.p50_us,
+            t.p99_us,
+            c.sim_per_wall,
+            c.world_kib as f64 / 1024.0,
+            c.monitor_kib as f64 / 1024.0,
+            c.agent_kib as f64 / 1024.0,
+            c.shm_bytes as f64 / (1024.0 * 1024.0),
+        );
+    }
+    println!("targets: state p99 < 200 us at 16 agents; lockstep >= 50x for 4 cars; agent < 32 MiB resident");
+    Ok(())
+}

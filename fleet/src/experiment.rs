@@ -1,0 +1,1322 @@
+//! `fleet experiment tracking`: the paper's PI-versus-fuzzy comparison (SPEC 3 end, SPEC 8;
+//! the paper's Table 4 and Figs 8 to 10).
+//!
+//! # What runs
+//!
+//! One car starts at (10, 0), heading pi/3, steering 0, speed 1 m/s, and follows the reference
+//! route of the built-in `tracking` scenario (straight parts and turns); the run ends when the
+//! car is within [`END_RADIUS`] of the route's end. The scenario is run four times, once per
+//! [`VARIANTS`] entry (PI and fuzzy speed control, each with pure pursuit and with LOS
+//! guidance): the variant is made by editing the scenario text's `controller` and `guidance`
+//! keys ([`variant_text`]), written to `DIR/<run>/scenario.toml` and launched through the real
+//! processes (world, monitor, agent; lockstep clock) with [`crate::launcher::launch`]. Every
+//! figure below comes from the run's `recording.bin` alone.
+//!
+//! # The numbers (Table 4), defined
+//!
+//! Samples are the truth frames (one per control tick, 0.04 s) of the car while it is active,
+//! from t = 0 to the end time `t_end` (the first sample within [`END_RADIUS`] of the route's end;
+//! the last sample if it never got there). `v_ref` is the reference speed of the command that
+//! answered the same tick.
+//! - reached: some sample is within [`END_RADIUS`] of the route's end; time: `t_end`.
+//! - distance from the reference: `control::RefPath::distance_to` of the rear axle to the
+//!   route polyline including the start point; max and RMS over the samples.
+//! - the step: the car starts at `v0` (the start speed) and is asked for the coast speed `v_c`,
+//!   the coast speed of the accelerate-coast-brake profile the tracker plans over the whole
+//!   route at t = 0 (SPEC 4; `control::SpeedProfile::plan` with the tracker's limits). The coast
+//!   phase is `[t_cs, t_ce]`, the first and the last tick whose commanded `v_ref` is `v_c`;
+//!   braking starts after `t_ce`, so the step response is judged on `[0, t_ce]` only.
+//! - peak speed `v_pk`: the largest speed on `[0, t_ce]`. overshoot: `(v_pk - v_c) / (v_c - v0)`
+//!   (0 if negative), the fraction of the step as in `control::metrics`.
+//! - rise time: from the first sample at or above `v0 + 10 %` of the step to the first at or above
+//!   `v0 + 90 %` (`control::metrics::step_response`).
+//! - settling time: the earliest time after which every sample up to `t_ce` stays within
+//!   +-2 % of `v_c` (none if the last one is outside).
+//! - steady-state error: the mean of `|v - v_c|` over the second half of the coast phase; ripple:
+//!   the largest minus the smallest speed there.
+//! - smoothness: RMS longitudinal acceleration, RMS jerk and RMS steering rate over `[0, t_end]`,
+//!   by forward differences of the sampled speed and steering angle (the actual angle, not the
+//!   command).
+//!
+//! # The supplement: the controllers' laws alone
+//!
+//! In the process runs the agent re-plans its speed profile from the measured speed every
+//! planning cycle and feeds the profile's acceleration forward to the speed controller, so the
+//! feed-forward, not the PI or fuzzy law, does most of the work. To compare the two laws as the
+//! paper does, the same four variants are also simulated offline ([`offline_samples`]): the
+//! closed loop of `control` on a `vehicle::Plant` with the scenario's car, the whole route as
+//! one reference, one profile planned at t = 0, no re-planning and no feed-forward. Its numbers
+//! are computed the same way and reported in a second table.
+//!
+//! # What it writes (`DIR`)
+//!
+//! `DIR/<run>/` for each run (the run's own directory: `scenario.toml`, `report.json`,
+//! `recording.bin`, `paths.svg`, `speed.svg`, `logs/`, and `tracking.csv` with the samples);
+//! `table4.json` and `table4.md` with the numbers; `fig8_paths.svg` (every run's driven path over
+//! the reference route, equal aspect), `fig9_speed.svg` (speed and commanded `v_ref` against
+//! time), `fig10_distance.svg` (distance from the reference route against time) and
+//! `supplement_speed.svg` (the offline runs' speed against time).
+
+use crate::exit;
+use crate::launcher::{fresh_run_id, launch, LaunchOptions, ProgressMode, WorldSource};
+use anyhow::{bail, Context};
+use control::RefPath;
+use ipc_types::names::RunId;
+use ipc_types::StateFlags;
+use monitor::plot::{
+    self, Aspect, Figure, LegendEntry, LineStyle, MarkerKind, Rgba, Shape, Swatch,
+};
+use monitor::recording::Recording;
+use scenarios::{ControllerKind, GuidanceKind, Scenario};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// The run ends when the car's rear axle is this close to the route's end, m (SPEC 3).
+pub const END_RADIUS: f64 = 1.5;
+/// The settling band, as a fraction of the coast speed.
+pub const SETTLING_BAND: f64 = 0.02;
+
+/// The experiments `fleet experiment` knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExperimentName {
+    /// The paper's tracking comparison: PI and fuzzy, each with pure pursuit and LOS.
+    Tracking,
+}
+
+/// `fleet experiment`.
+#[derive(Debug, clap::Args)]
+pub struct ExperimentArgs {
+    /// Which experiment.
+    #[arg(value_enum)]
+    pub name: ExperimentName,
+    /// Output directory (default: runs/experiment-tracking-ID, ID the run id prefix).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run id prefix (default: a fresh one); each run's id is `<prefix>-<variant>`, at most 32
+    /// characters in all.
+    #[arg(long)]
+    pub run_id: Option<String>,
+    /// The base scenario (file or built-in name): one agent with a route.
+    #[arg(long, default_value = "tracking")]
+    pub scenario: String,
+}
+
+/// One run of the comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Variant {
+    /// Directory name, e.g. `pi_pure_pursuit`.
+    pub name: &'static str,
+    /// Run id suffix, short (run ids have at most 32 characters).
+    pub id_suffix: &'static str,
+    /// Speed controller.
+    pub controller: ControllerKind,
+    /// Guidance law.
+    pub guidance: GuidanceKind,
+}
+
+impl Variant {
+    /// `pi + pure pursuit`, as tables and legends name it.
+    pub fn label(&self) -> String {
+        format!(
+            "{} + {}",
+            controller_name(self.controller),
+            guidance_name(self.guidance).replace('_', " ")
+        )
+    }
+}
+
+/// The four runs, in the order of the table.
+pub const VARIANTS: [Variant; 4] = [
+    Variant {
+        name: "pi_pure_pursuit",
+        id_suffix: "pi-pp",
+        controller: ControllerKind::Pi,
+        guidance: GuidanceKind::PurePursuit,
+    },
+    Variant {
+        name: "fuzzy_pure_pursuit",
+        id_suffix: "fz-pp",
+        controller: ControllerKind::Fuzzy,
+        guidance: GuidanceKind::PurePursuit,
+    },
+    Variant {
+        name: "pi_los",
+        id_suffix: "pi-los",
+        controller: ControllerKind::Pi,
+        guidance: GuidanceKind::Los,
+    },
+    Variant {
+        name: "fuzzy_los",
+        id_suffix: "fz-los",
+        controller: ControllerKind::Fuzzy,
+        guidance: GuidanceKind::Los,
+    },
+];
+
+/// The scenario-file value of a controller.
+pub fn controller_name(c: ControllerKind) -> &'static str {
+    match c {
+        ControllerKind::Pi => "pi",
+        ControllerKind::Fuzzy => "fuzzy",
+    }
+}
+
+/// The scenario-file value of a guidance law.
+pub fn guidance_name(g: GuidanceKind) -> &'static str {
+    match g {
+        GuidanceKind::PurePursuit => "pure_pursuit",
+        GuidanceKind::Los => "los",
+    }
+}
+
+/// Why a scenario's text could not be edited into a variant.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum VariantEditError {
+    /// The experiment drives one car; the text has this many `[[agent]]` tables.
+    AgentCount(usize),
+}
+
+impl std::fmt::Display for VariantEditError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::AgentCount(n) => write!(
+                f,
+                "the experiment needs exactly one [[agent]] table, found {n}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for VariantEditError {}
+
+/// The text before a `#` comment that is not inside a string (TOML basic or literal strings on
+/// one line).
+fn strip_comment(line: &str) -> &str {
+    let mut quote: Option<char> = None;
+    for (i, c) in line.char_indices() {
+        match (quote, c) {
+            (None, '#') => return &line[..i],
+            (None, '"' | '\'') => quote = Some(c),
+            (Some(q), c) if c == q => quote = None,
+            _ => {}
+        }
+    }
+    line
+}
+
+/// Whether a line is a table header (`[x]`, `[[x]]`, `[a.b]`), not the continuation of a
+/// multi-line array (`[0, 1],`, `[[12.0, 5.0], ...]`).
+fn is_header(line: &str) -> bool {
+    let t = strip_comment(line).trim();
+    let inner = t.trim_start_matches('[').trim_end_matches(']');
+    t.starts_with('[')
+        && t.ends_with(']')
+        && inner
+            .trim()
+            .starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+        && inner
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | ' ' | '"'))
+}
+
+/// `text` with `key = value` set in its only `[[agent]]` table: an existing `key = ...` line of
+/// that table is replaced (its comment kept), otherwise the line is added after the header.
+/// `value` is TOML (e.g. `"\"fuzzy\""`).
+pub fn set_agent_key(text: &str, key: &str, value: &str) -> Result<String, VariantEditError> {
+    let lines: Vec<&str> = text.lines().collect();
+    let headers: Vec<usize> = (0..lines.len()).filter(|&i| is_header(lines[i])).collect();
+    let agents: Vec<usize> = headers
+        .iter()
+        .copied()
+        .filter(|&i| strip_comment(lines[i]).trim() == "[[agent]]")
+        .collect();
+    let [start] = agents[..] else {
+        return Err(VariantEditError::AgentCount(agents.len()));
+    };
+    let end = headers
+        .iter()
+        .copied()
+        .find(|&i| i > start)
+        .unwrap_or(lines.len());
+    let is_key = |line: &str| {
+        let code = strip_comment(line);
+        code.split_once('=').is_some_and(|(k, _)| k.trim() == key)
+    };
+    let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    match (start + 1..end).find(|&i| is_key(lines[i])) {
+        Some(i) => {
+            let comment = &lines[i][strip_comment(lines[i]).len()..];
+            out[i] = if comment.is_empty() {
+                format!("{key} = {value}")
+            } else {
+                format!("{key} = {value}  {comment}")
+            };
+        }
+        None => out.insert(start + 1, format!("{key} = {value}")),
+    }
+    let mut s = out.join("\n");
+    if text.ends_with('\n') {
+        s.push('\n');
+    }
+    Ok(s)
+}
+
+/// The base scenario's text with the variant's `controller` and `guidance`.
+pub fn variant_text(base: &str, v: &Variant) -> Result<String, VariantEditError> {
+    let text = set_agent_key(
+        base,
+        "controller",
+        &format!("\"{}\"", controller_name(v.controller)),
+    )?;
+    set_agent_key(
+        &text,
+        "guidance",
+        &format!("\"{}\"", guidance_name(v.guidance)),
+    )
+}
+
+/// One tick of the car.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sample {
+    /// Simulated time, s.
+    pub t: f64,
+    /// Rear-axle x, m.
+    pub x: f64,
+    /// Rear-axle y, m.
+    pub y: f64,
+    /// Heading, rad.
+    pub theta: f64,
+    /// Speed, m/s.
+    pub v: f64,
+    /// Steering angle, rad.
+    pub delta: f64,
+    /// The reference speed commanded at this tick, m/s (none after the agent finished).
+    pub v_ref: Option<f64>,
+    /// Distance from the reference route, m.
+    pub distance: f64,
+}
+
+/// The reference route of the scenario's only agent: its start, then its route.
+pub fn reference_route(scenario: &Scenario) -> anyhow::Result<RefPath> {
+    let [agent] = &scenario.agents[..] else {
+        bail!(
+            "{}: the experiment needs exactly one agent",
+            scenario.origin
+        )
+    };
+    let Some(route) = &agent.route else {
+        bail!(
+            "{}: agent {} has no route to track",
+            scenario.origin,
+            agent.id
+        )
+    };
+    let mut pts = vec![[agent.start.x, agent.start.y]];
+    pts.extend(route.iter().copied());
+    RefPath::new(pts).with_context(|| format!("{}: agent {}'s route", scenario.origin, agent.id))
+}
+
+/// The samples of agent `id` in a recording, with their distance from `route`.
+pub fn samples(rec: &Recording, id: u32, route: &RefPath) -> Vec<Sample> {
+    let v_ref: std::collections::BTreeMap<u64, f64> = rec
+        .commands
+        .iter()
+        .filter(|c| {
+            c.robot == id && c.flags & (ipc_types::Command::HELLO | ipc_types::Command::DONE) == 0
+        })
+        .map(|c| (c.tick, c.v_ref))
+        .collect();
+    rec.frames
+        .iter()
+        .filter_map(|f| {
+            let c = f
+                .cars
+                .iter()
+                .find(|c| c.id == id && c.flags & StateFlags::ACTIVE != 0)?;
+            let [x, y, theta, v, delta] = c.state;
+            Some(Sample {
+                t: f.time,
+                x,
+                y,
+                theta,
+                v,
+                delta,
+                v_ref: v_ref.get(&f.tick).copied(),
+                distance: route.distance_to(x, y),
+            })
+        })
+        .collect()
+}
+
+/// The index of the first sample within `radius` of `end`.
+pub fn end_index(samples: &[Sample], end: [f64; 2], radius: f64) -> Option<usize> {
+    samples
+        .iter()
+        .position(|s| (s.x - end[0]).hypot(s.y - end[1]) <= radius)
+}
+
+/// Root mean square (0 for none).
+pub fn rms(values: impl IntoIterator<Item = f64>) -> f64 {
+    let (n, sum) = values
+        .into_iter()
+        .fold((0usize, 0.0), |(n, s), x| (n + 1, s + x * x));
+    if n == 0 {
+        0.0
+    } else {
+        (sum / n as f64).sqrt()
+    }
+}
+
+/// Forward differences `(x[k+1] - x[k]) / (t[k+1] - t[k])`, at the earlier time; pairs with a
+/// non-positive time step are skipped.
+pub fn derivative(t: &[f64], x: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let mut times = Vec::with_capacity(t.len());
+    let mut rates = Vec::with_capacity(t.len());
+    for k in 0..t.len().min(x.len()).saturating_sub(1) {
+        let dt = t[k + 1] - t[k];
+        if dt > 0.0 {
+            times.push(t[k]);
+            rates.push((x[k + 1] - x[k]) / dt);
+        }
+    }
+    (times, rates)
+}
+
+/// The speed step's numbers (module doc). Times in seconds; `None` where undefined.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StepNumbers {
+    /// Largest speed before braking, m/s.
+    pub peak: f64,
+    /// `(peak - v_c) / (v_c - v0)`, at least 0.
+    pub overshoot: f64,
+    /// 10 % to 90 % of the step, s.
+    pub rise_time: Option<f64>,
+    /// Into +-2 % of `v_c` for good, s.
+    pub settling_time: Option<f64>,
+    /// Mean `|v - v_c|` over the second half of the coast phase, m/s.
+    pub steady_state_error: Option<f64>,
+    /// Largest minus smallest speed over the second half of the coast phase, m/s.
+    pub ripple: Option<f64>,
+}
+
+/// Step numbers of the speed trace `(t, v)` (uniformly sampled from t = 0) for a step from `v0`
+/// to `v_c`, with the coast phase `coast` = `[t_cs, t_ce]` (module doc). Samples after `t_ce`
+/// (braking) are not looked at.
+pub fn step_numbers(t: &[f64], v: &[f64], v0: f64, v_c: f64, coast: [f64; 2]) -> StepNumbers {
+    let n = t
+        .iter()
+        .take_while(|&&ti| ti <= coast[1] + 1e-9)
+        .count()
+        .min(v.len());
+    let (t, v) = (&t[..n], &v[..n]);
+    let dt = if n >= 2 {
+        (t[n - 1] - t[0]) / (n - 1) as f64
+    } else {
+        0.0
+    };
+    let step = v_c - v0;
+    let band = if step.abs() > 1e-9 {
+        SETTLING_BAND * v_c.abs() / step.abs()
+    } else {
+        SETTLING_BAND
+    };
+    let r = control::metrics::step_response(v, dt, v0, v_c, band);
+    let peak = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let half = 0.5 * (coast[0] + coast[1]);
+    let tail_v: Vec<f64> = t
+        .iter()
+        .zip(v)
+        .filter(|(&ti, _)| ti >= half)
+        .map(|(_, &vi)| vi)
+        .collect();
+    let tail: Vec<f64> = tail_v.iter().map(|vi| (vi - v_c).abs()).collect();
+    let ripple = tail_v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        - tail_v.iter().copied().fold(f64::INFINITY, f64::min);
+    StepNumbers {
+        peak: if peak.is_finite() { peak } else { 0.0 },
+        overshoot: if step.abs() > 1e-9 {
+            ((peak - v_c) / step.abs()).max(0.0)
+        } else {
+            0.0
+        },
+        rise_time: r.rise_time,
+        settling_time: if n > 0 {
+            r.settling_time.map(|s| s + t[0])
+        } else {
+            None
+        },
+        steady_state_error: (!tail.is_empty())
+            .then(|| tail.iter().sum::<f64>() / tail.len() as f64),
+        ripple: ripple.is_finite().then_some(ripple),
+    }
+}
+
+/// One line of Table 4.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunNumbers {
+    /// Run directory name.
+    pub run: String,
+    /// `pi` or `fuzzy`.
+    pub controller: String,
+    /// `pure_pursuit` or `los`.
+    pub guidance: String,
+    /// Got within [`END_RADIUS`] of the route's end.
+    pub reached_end: bool,
+    /// When, s (the last sample's time if not).
+    pub time: f64,
+    /// Largest distance from the reference route, m.
+    pub max_distance: f64,
+    /// RMS distance from the reference route, m.
+    pub rms_distance: f64,
+    /// Start speed, m/s.
+    pub v0: f64,
+    /// Coast speed asked for, m/s.
+    pub v_coast: f64,
+    /// Coast phase `[t_cs, t_ce]`, s (none if `v_ref` never reached `v_coast`).
+    pub coast_phase: Option<[f64; 2]>,
+    /// The speed step (none without a coast phase).
+    pub step: Option<StepNumbers>,
+    /// RMS longitudinal acceleration, m/s^2.
+    pub rms_accel: f64,
+    /// RMS jerk, m/s^3.
+    pub rms_jerk: f64,
+    /// RMS steering rate, rad/s.
+    pub rms_steer_rate: f64,
+    /// Collisions the monitor saw.
+    pub collisions: u64,
+}
+
+/// Table 4's numbers of one run's samples (module doc).
+pub fn run_numbers(
+    v: &Variant,
+    samples: &[Sample],
+    route: &RefPath,
+    v0: f64,
+    v_coast: f64,
+) -> RunNumbers {
+    let end = route.points().last().copied().unwrap_or([0.0, 0.0]);
+    let end_k = end_index(samples, end, END_RADIUS);
+    let used = &samples[..end_k.map_or(samples.len(), |k| k + 1)];
+    let t: Vec<f64> = used.iter().map(|s| s.t).collect();
+    let speed: Vec<f64> = used.iter().map(|s| s.v).collect();
+    let delta: Vec<f64> = used.iter().map(|s| s.delta).collect();
+    let coasting: Vec<f64> = samples
+        .iter()
+        .filter(|s| {
+            s.v_ref
+                .is_some_and(|r| r >= v_coast - 1e-6 * v_coast.max(1.0))
+        })
+        .map(|s| s.t)
+        .collect();
+    let coast_phase = match (coasting.first(), coasting.last()) {
+        (Some(&a), Some(&b)) => Some([a, b]),
+        _ => None,
+    };
+    let all_t: Vec<f64> = samples.iter().map(|s| s.t).collect();
+    let all_v: Vec<f64> = samples.iter().map(|s| s.v).collect();
+    let step = coast_phase.map(|c| step_numbers(&all_t, &all_v, v0, v_coast, c));
+    let (ta, accel) = derivative(&t, &speed);
+    let (_, jerk) = derivative(&ta, &accel);
+    let (_, steer_rate) = derivative(&t, &delta);
+    RunNumbers {
+        run: v.name.to_string(),
+        controller: controller_name(v.controller).to_string(),
+        guidance: guidance_name(v.guidance).to_string(),
+        reached_end: end_k.is_some(),
+        time: used.last().map_or(0.0, |s| s.t),
+        max_distance: used.iter().map(|s| s.distance).fold(0.0, f64::max),
+        rms_distance: rms(used.iter().map(|s| s.distance)),
+        v0,
+        v_coast,
+        coast_phase,
+        step,
+        rms_accel: rms(accel),
+        rms_jerk: rms(jerk),
+        rms_steer_rate: rms(steer_rate),
+        collisions: 0,
+    }
+}
+
+fn opt(x: Option<f64>, digits: usize) -> String {
+    x.map_or_else(|| "-".to_string(), |x| format!("{x:.digits$}"))
+}
+
+/// Table 4 as a Markdown table (also what the terminal shows).
+pub fn table_markdown(rows: &[RunNumbers]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "| run | reached | time [s] | max d [m] | RMS d [m] | v_pk [m/s] | overshoot [%] | rise [s] | settling [s] | ss error [m/s] | ripple [m/s] | RMS a [m/s^2] | RMS jerk [m/s^3] | RMS steer rate [rad/s] |"
+    );
+    let _ = writeln!(
+        s,
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for r in rows {
+        let step = r.step.as_ref();
+        let _ = writeln!(
+            s,
+            "| {} + {} | {} | {:.2} | {:.2} | {:.3} | {} | {} | {} | {} | {} | {} | {:.3} | {:.2} | {:.3} |",
+            r.controller,
+            r.guidance.replace('_', " "),
+            if r.reached_end { "yes" } else { "NO" },
+            r.time,
+            r.max_distance,
+            r.rms_distance,
+            opt(step.map(|s| s.peak), 3),
+            opt(step.map(|s| 100.0 * s.overshoot), 2),
+            opt(step.and_then(|s| s.rise_time), 2),
+            opt(step.and_then(|s| s.settling_time), 2),
+            opt(step.and_then(|s| s.steady_state_error), 4),
+            opt(step.and_then(|s| s.ripple), 3),
+            r.rms_accel,
+            r.rms_jerk,
+            r.rms_steer_rate,
+        );
+    }
+    s
+}
+
+/// `table4.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Table4 {
+    /// Base scenario.
+    pub scenario: String,
+    /// What each number means.
+    pub definitions: Vec<(&'static str, &'static str)>,
+    /// The runs through the processes.
+    pub runs: Vec<RunNumbers>,
+    /// The supplement's offline runs (module doc).
+    pub offline: Vec<RunNumbers>,
+}
+
+/// The definitions written into `table4.json` and `table4.md`.
+pub const DEFINITIONS: [(&str, &str); 9] = [
+    ("reached / time", "first sample with the rear axle within 1.5 m of the route's end, and its time"),
+    ("max d / RMS d", "distance of the rear axle from the reference route (start point included), sampled every control tick up to that time"),
+    ("v_c", "coast speed of the accelerate-coast-brake profile planned over the whole route at t = 0; the coast phase is from the first to the last tick whose commanded v_ref is v_c"),
+    ("v_pk", "largest speed from t = 0 to the end of the coast phase"),
+    ("overshoot", "(v_pk - v_c) / (v_c - v0), v0 the start speed; 0 if negative"),
+    ("rise", "time from 10 % to 90 % of the step v0 -> v_c"),
+    ("settling", "earliest time after which the speed stays within 2 % of v_c up to the end of the coast phase"),
+    ("ss error / ripple", "mean |v - v_c|, and largest minus smallest v, over the second half of the coast phase"),
+    ("RMS a / jerk / steer rate", "RMS of the forward differences of the sampled speed (a), of a (jerk) and of the actual steering angle, up to the end time"),
+];
+
+fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn samples_csv(samples: &[Sample]) -> String {
+    let mut s = String::from("t,x,y,theta,v,delta,v_ref,distance\n");
+    for p in samples {
+        let _ = writeln!(
+            s,
+            "{:.2},{:.4},{:.4},{:.5},{:.5},{:.5},{},{:.4}",
+            p.t,
+            p.x,
+            p.y,
+            p.theta,
+            p.v,
+            p.delta,
+            p.v_ref.map_or(String::new(), |v| format!("{v:.5}")),
+            p.distance
+        );
+    }
+    s
+}
+
+/// One finished run: its variant, samples and numbers.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    /// The variant.
+    pub variant: Variant,
+    /// Its samples.
+    pub samples: Vec<Sample>,
+    /// Its numbers.
+    pub numbers: RunNumbers,
+}
+
+/// Fig. 8: every run's driven path over the reference route, equal aspect.
+pub fn fig8(route: &RefPath, scenario: &Scenario, runs: &[RunData]) -> Figure {
+    let mut shapes = Vec::new();
+    let mut legend = Vec::new();
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    let driven = runs
+        .iter()
+        .flat_map(|r| r.samples.iter().map(|s| [s.x, s.y]));
+    for p in route.points().iter().copied().chain(driven) {
+        x0 = x0.min(p[0]);
+        y0 = y0.min(p[1]);
+        x1 = x1.max(p[0]);
+        y1 = y1.max(p[1]);
+    }
+    let end = route.points().last().copied().unwrap_or([0.0, 0.0]);
+    let reference = LineStyle::dashed(Rgba::BLACK, 2);
+    shapes.push(Shape::Line {
+        points: route.points().to_vec(),
+        style: reference,
+    });
+    for p in route.points() {
+        shapes.push(Shape::Marker {
+            at: *p,
+            kind: MarkerKind::Dot,
+            size: 4,
+            colour: Rgba::BLACK,
+        });
+    }
+    legend.push(LegendEntry::line("reference route", reference));
+    for (i, r) in runs.iter().enumerate() {
+        let style = run_style(i, &r.variant);
+        shapes.push(Shape::Line {
+            points: r.samples.iter().map(|s| [s.x, s.y]).collect(),
+            style,
+        });
+        legend.push(LegendEntry::line(r.variant.label(), style));
+    }
+    shapes.push(Shape::Area {
+        points: plot::circle_points(end, END_RADIUS),
+        fill: None,
+        outline: Some(LineStyle::solid(Rgba::DARK, 1)),
+    });
+    legend.push(LegendEntry {
+        label: format!("end region ({END_RADIUS} m)"),
+        swatch: Swatch::Area {
+            fill: None,
+            outline: Some(LineStyle::solid(Rgba::DARK, 1)),
+        },
+    });
+    if let [agent] = &scenario.agents[..] {
+        let fp = scenarios::geometry::Footprint::new(&agent.vehicle).at(
+            agent.start.x,
+            agent.start.y,
+            agent.start.theta,
+        );
+        shapes.push(Shape::Area {
+            points: fp.corners().to_vec(),
+            fill: Some(Rgba::GREY.alpha(0.4)),
+            outline: Some(LineStyle::solid(Rgba::BLACK, 1)),
+        });
+        legend.push(LegendEntry {
+            label: format!(
+                "start ({}, {}), {:.2} rad, {} m/s",
+                agent.start.x, agent.start.y, agent.start.theta, agent.start.speed
+            ),
+            swatch: Swatch::Area {
+                fill: Some(Rgba::GREY.alpha(0.4)),
+                outline: Some(LineStyle::solid(Rgba::BLACK, 1)),
+            },
+        });
+    }
+    let pad = 3.0;
+    Figure {
+        title: "Fig. 8: driven paths over the reference route".into(),
+        x_desc: "x [m]".into(),
+        y_desc: "y [m]".into(),
+        aspect: Aspect::Equal {
+            view: [x0 - pad, y0 - pad, x1 + pad, y1 + pad],
+        },
+        shapes,
+        legend,
+    }
+}
+
+/// How run `i` is drawn in the path and distance figures: PI solid and wide, fuzzy dashed and
+/// narrower, so a fuzzy run drawn over its PI twin still shows both.
+pub fn run_style(i: usize, v: &Variant) -> LineStyle {
+    match v.controller {
+        ControllerKind::Pi => LineStyle::solid(plot::series_colour(i), 3),
+        ControllerKind::Fuzzy => LineStyle::dashed(plot::series_colour(i), 2),
+    }
+}
+
+/// Fig. 9's panels: speed (solid) and commanded reference speed (dashed, thin) against time for
+/// every run: the whole run, then its start (the rise, `0..start_s` seconds), then `detail`, a
+/// window of the coast phase at a scale that shows the speed ripple.
+pub fn fig9(runs: &[RunData], title: &str, start_s: f64, detail: Option<[f64; 2]>) -> Vec<Figure> {
+    let mut shapes = Vec::new();
+    let mut legend = Vec::new();
+    let mut top: f64 = 0.5;
+    for (i, r) in runs.iter().enumerate() {
+        let colour = plot::series_colour(i);
+        let v_ref: Vec<[f64; 2]> = r
+            .samples
+            .iter()
+            .filter_map(|s| s.v_ref.map(|v| [s.t, v]))
+            .collect();
+        let v: Vec<[f64; 2]> = r.samples.iter().map(|s| [s.t, s.v]).collect();
+        top = v.iter().chain(&v_ref).map(|p| p[1]).fold(top, f64::max);
+        shapes.push(Shape::Line {
+            points: v_ref,
+            style: LineStyle::dashed(colour, 1),
+        });
+        shapes.push(Shape::Line {
+            points: v,
+            style: LineStyle::solid(colour, 2),
+        });
+        legend.push(LegendEntry::line(
+            format!("{}: v", r.variant.label()),
+            LineStyle::solid(colour, 2),
+        ));
+        legend.push(LegendEntry::line(
+            format!("{}: v_ref", r.variant.label()),
+            LineStyle::dashed(colour, 1),
+        ));
+    }
+    let t_end = runs
+        .iter()
+        .filter_map(|r| r.samples.last().map(|s| s.t))
+        .fold(1.0, f64::max);
+    let whole = Figure {
+        title: title.to_string(),
+        x_desc: "time t [s]".into(),
+        y_desc: "speed [m/s]".into(),
+        aspect: Aspect::Free {
+            plot_size: [900, 400],
+            x_range: Some([0.0, t_end]),
+            y_range: Some([0.0, 1.1 * top]),
+        },
+        shapes,
+        legend,
+    };
+    let mut panels = vec![whole.clone()];
+    panels.push(Figure {
+        title: format!("(b) the start, 0 to {start_s} s"),
+        aspect: Aspect::Free {
+            plot_size: [900, 300],
+            x_range: Some([0.0, start_s]),
+            y_range: Some([0.0, 1.1 * top]),
+        },
+        legend: Vec::new(),
+        ..whole.clone()
+    });
+    if let Some([a, b]) = detail {
+        let v_c = runs.first().map_or(top, |r| r.numbers.v_coast);
+        panels.push(Figure {
+            title: format!("(c) coast phase detail, {a} to {b} s"),
+            aspect: Aspect::Free {
+                plot_size: [900, 300],
+                x_range: Some([a, b]),
+                y_range: Some([v_c - 0.05 * v_c.max(1.0), v_c + 0.05 * v_c.max(1.0)]),
+            },
+            legend: Vec::new(),
+            ..whole
+        });
+    }
+    panels
+}
+
+/// Fig. 10: distance from the reference route against time, every run.
+pub fn fig10(runs: &[RunData]) -> Figure {
+    let mut shapes = Vec::new();
+    let mut legend = Vec::new();
+    let mut top: f64 = 0.1;
+    for (i, r) in runs.iter().enumerate() {
+        let style = run_style(i, &r.variant);
+        let d: Vec<[f64; 2]> = r.samples.iter().map(|s| [s.t, s.distance]).collect();
+        top = d.iter().map(|p| p[1]).fold(top, f64::max);
+        shapes.push(Shape::Line { points: d, style });
+        legend.push(LegendEntry::line(r.variant.label(), style));
+    }
+    let t_end = runs
+        .iter()
+        .filter_map(|r| r.samples.last().map(|s| s.t))
+        .fold(1.0, f64::max);
+    Figure {
+        title: "Fig. 10: distance from the reference route".into(),
+        x_desc: "time t [s]".into(),
+        y_desc: "distance [m]".into(),
+        aspect: Aspect::Free {
+            plot_size: [900, 440],
+            x_range: Some([0.0, t_end]),
+            y_range: Some([0.0, 1.1 * top]),
+        },
+        shapes,
+        legend,
+    }
+}
+
+/// The samples of a variant's car simulated offline (module doc, "The supplement"): from its
+/// start until it is at rest within [`END_RADIUS`] of the route's end, or for the scenario's
+/// duration.
+pub fn offline_samples(scenario: &Scenario, route: &RefPath) -> anyhow::Result<Vec<Sample>> {
+    let [spec] = &scenario.agents[..] else {
+        bail!(
+            "{}: the experiment needs exactly one agent",
+            scenario.origin
+        )
+    };
+    let (guidance, speed) = agent::tracking::controllers(spec, &scenario.control)
+        .with_context(|| format!("{}: agent {}", scenario.origin, spec.id))?;
+    let (a_accel, a_decel) = agent::tracking::profile_limits(&spec.vehicle);
+    let profile = control::SpeedProfile::plan(
+        route.length(),
+        spec.start.speed,
+        spec.vehicle.max_speed,
+        a_accel,
+        a_decel,
+        scenario.control.min_coast_time,
+    );
+    let dt = scenario.control_period();
+    let mut cl = control::ClosedLoop::new(guidance, speed, route.clone(), profile, dt)
+        .with_context(|| format!("{}: control period", scenario.origin))?
+        .with_accel_feedforward(false);
+    let start = vehicle::CarState {
+        x: spec.start.x,
+        y: spec.start.y,
+        theta: spec.start.theta,
+        v: spec.start.speed,
+        delta: 0.0,
+    };
+    let mut plant = vehicle::Plant::new(spec.vehicle, start, scenario.timing.physics_dt);
+    let end = route.points().last().copied().unwrap_or([0.0, 0.0]);
+    let steps = (scenario.duration / dt).ceil().max(1.0) as usize;
+    let mut out = Vec::with_capacity(steps);
+    let mut before = start;
+    control::simulate_with(&mut cl, &mut plant, steps, |after, step| {
+        // The command of tick k answers the state before it, as in the process runs.
+        let s = before;
+        out.push(Sample {
+            t: out.len() as f64 * dt,
+            x: s.x,
+            y: s.y,
+            theta: s.theta,
+            v: s.v,
+            delta: s.delta,
+            v_ref: Some(step.v_ref),
+            distance: route.distance_to(s.x, s.y),
+        });
+        before = *after;
+        let at_end = (after.x - end[0]).hypot(after.y - end[1]) <= END_RADIUS;
+        // Done at rest at the end, or at rest once the profile has come down to 0 (a loop
+        // without feed-forward can stop beyond the end region).
+        !((at_end || step.v_ref <= 0.0) && after.v < agent::node::AT_REST)
+    });
+    Ok(out)
+}
+
+/// How the experiment ended.
+#[derive(Debug)]
+pub struct ExperimentOutcome {
+    /// The runs through the processes, in [`VARIANTS`] order.
+    pub runs: Vec<RunData>,
+    /// The supplement's offline runs, in [`VARIANTS`] order.
+    pub offline: Vec<RunData>,
+    /// What the terminal shows: both tables.
+    pub table: String,
+    /// A run was cut short by SIGINT or SIGTERM.
+    pub interrupted: bool,
+}
+
+/// What one variant's launch gave.
+enum Launched {
+    /// The run finished; its data.
+    Done(Box<RunData>),
+    /// SIGINT or SIGTERM cut it short.
+    Interrupted,
+}
+
+/// The numbers every run is compared against.
+struct Reference {
+    route: RefPath,
+    id: u32,
+    v0: f64,
+    v_coast: f64,
+}
+
+/// Runs one variant through the processes into `dir` and reads its recording.
+fn launch_variant(
+    variant: &Variant,
+    scenario: Scenario,
+    dir: &Path,
+    run_id: RunId,
+    r: &Reference,
+) -> anyhow::Result<Launched> {
+    let options = LaunchOptions {
+        scenario,
+        out: dir.to_path_buf(),
+        clock: world::ClockMode::Lockstep,
+        run_id,
+        world: WorldSource::Sim,
+        progress: ProgressMode::Off,
+        agent_timeout: 10.0,
+    };
+    let result = launch(&options)?;
+    if result.interrupted {
+        return Ok(Launched::Interrupted);
+    }
+    if let Some((name, status)) = result
+        .crashed
+        .iter()
+        .find(|(n, _)| n == "world" || n == "monitor")
+    {
+        bail!(
+            "run {}: {name} crashed ({status}); see {}",
+            variant.name,
+            dir.join("logs").display()
+        );
+    }
+    let Some(report) = result.report else {
+        bail!(
+            "run {}: no report was written ({} missing)",
+            variant.name,
+            result.report_path.display()
+        )
+    };
+    let rec = Recording::read(&dir.join(plot::RECORDING_FILE))?;
+    let samples = samples(&rec, r.id, &r.route);
+    write_file(&dir.join("tracking.csv"), &samples_csv(&samples))?;
+    let mut numbers = run_numbers(variant, &samples, &r.route, r.v0, r.v_coast);
+    numbers.collisions = report["summary"]["collisions"].as_u64().unwrap_or(0);
+    Ok(Launched::Done(Box::new(RunData {
+        variant: *variant,
+        samples,
+        numbers,
+    })))
+}
+
+/// Runs the tracking experiment into `out` (module doc); `run_prefix` starts every run's id.
+pub fn run_tracking(
+    base: &Scenario,
+    out: &Path,
+    run_prefix: &str,
+) -> anyhow::Result<ExperimentOutcome> {
+    let route = reference_route(base)?;
+    let agent = &base.agents[0];
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let (a_accel, a_decel) = agent::tracking::profile_limits(&agent.vehicle);
+    let v0 = agent.start.speed;
+    let v_coast = control::SpeedProfile::plan(
+        route.length(),
+        v0,
+        agent.vehicle.max_speed,
+        a_accel,
+        a_decel,
+        base.control.min_coast_time,
+    )
+    .v_coast;
+    // Every run id is checked before anything runs.
+    let run_ids = VARIANTS
+        .iter()
+        .map(|v| {
+            let id = format!("{run_prefix}-{}", v.id_suffix);
+            RunId::new(&id).with_context(|| {
+                format!(
+                    "--run-id: {id} is not a usable run id (at most 32 letters, digits, - and _)"
+                )
+            })
+        })
+        .collect::<anyhow::Result<Vec<RunId>>>()?;
+    let reference = Reference {
+        route,
+        id: agent.id,
+        v0,
+        v_coast,
+    };
+    let mut runs = Vec::new();
+    let mut offline = Vec::new();
+    for (k, variant) in VARIANTS.iter().enumerate() {
+        let dir = out.join(variant.name);
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        let text = variant_text(&base.text, variant).with_context(|| {
+            format!("{}: cannot make the {} variant", base.origin, variant.name)
+        })?;
+        let path = dir.join("scenario.toml");
+        write_file(&path, &text)?;
+        let scenario = scenarios::load_str(&text, &path.display().to_string())?;
+        let spec = &scenario.agents[0];
+        anyhow::ensure!(
+            spec.controller == variant.controller && spec.guidance == variant.guidance,
+            "{}: the edited scenario does not select {}",
+            path.display(),
+            variant.label()
+        );
+        eprintln!(
+            "experiment: run {}/{}: {} ({})",
+            k + 1,
+            VARIANTS.len(),
+            variant.label(),
+            dir.display()
+        );
+        let alone = offline_samples(&scenario, &reference.route)?;
+        let numbers = run_numbers(variant, &alone, &reference.route, v0, v_coast);
+        offline.push(RunData {
+            variant: *variant,
+            samples: alone,
+            numbers,
+        });
+        match launch_variant(variant, scenario, &dir, run_ids[k].clone(), &reference)? {
+            Launched::Done(run) => runs.push(*run),
+            Launched::Interrupted => {
+                return Ok(ExperimentOutcome {
+                    runs,
+                    offline,
+                    table: String::new(),
+                    interrupted: true,
+                });
+            }
+        }
+    }
+    let rows: Vec<RunNumbers> = runs.iter().map(|r| r.numbers.clone()).collect();
+    let offline_rows: Vec<RunNumbers> = offline.iter().map(|r| r.numbers.clone()).collect();
+    let table = table_markdown(&rows);
+    let offline_table = table_markdown(&offline_rows);
+    let mut md = format!(
+        "# Table 4: PI and fuzzy speed control, pure pursuit and LOS guidance\n\n\
+         Scenario {} ({}): start ({}, {}), heading {:.4} rad, speed {} m/s; coast speed v_c = {:.3} m/s; \
+         route length {:.2} m. Every run: world, monitor and agent processes, lockstep clock.\n\n",
+        base.name,
+        base.origin,
+        agent.start.x,
+        agent.start.y,
+        agent.start.theta,
+        v0,
+        v_coast,
+        reference.route.length()
+    );
+    md.push_str(&table);
+    md.push_str(
+        "\n## Supplement: the speed controllers' laws alone\n\n\
+         The same variants simulated offline with the closed loop of `control`: one profile planned at t = 0, \
+         no re-planning, no acceleration feed-forward (see the doc of `fleet::experiment`).\n\n",
+    );
+    md.push_str(&offline_table);
+    md.push_str("\n## Definitions\n\n");
+    for (name, text) in DEFINITIONS {
+        let _ = writeln!(md, "- {name}: {text}");
+    }
+    write_file(&out.join("table4.md"), &md)?;
+    let json = Table4 {
+        scenario: base.origin.clone(),
+        definitions: DEFINITIONS.to_vec(),
+        runs: rows,
+        offline: offline_rows,
+    };
+    write_file(
+        &out.join("table4.json"),
+        &(serde_json::to_string_pretty(&json)? + "\n"),
+    )?;
+    plot::write_figure(
+        &fig8(&reference.route, base, &runs),
+        &out.join("fig8_paths.svg"),
+    )?;
+    let title = "Fig. 9: speed and commanded reference speed";
+    plot::write_panels(
+        &fig9(&runs, title, 6.0, Some([8.0, 10.0])),
+        &out.join("fig9_speed.svg"),
+    )?;
+    plot::write_figure(&fig10(&runs), &out.join("fig10_distance.svg"))?;
+    let title = "Supplement: speed, the controllers' laws alone (offline, no feed-forward)";
+    plot::write_panels(
+        &fig9(&offline, title, 10.0, None),
+        &out.join("supplement_speed.svg"),
+    )?;
+    let mut shown = format!("Table 4 (processes, lockstep):\n\n{table}");
+    let _ = write!(shown, "\nSupplement, the controllers' laws alone (offline, no re-planning, no feed-forward):\n\n{offline_table}");
+    let _ = writeln!(
+        shown,
+        "\nv_c = {v_coast:.3} m/s from v0 = {v0} m/s; definitions in {}",
+        out.join("table4.md").display()
+    );
+    Ok(ExperimentOutcome {
+        runs,
+        offline,
+        table: shown,
+        interrupted: false,
+    })
+}
+
+/// `fleet experiment`: runs it, prints Table 4, exits 0 when every run reached the end without
+/// a collision, 4 when one did not reach it, 3 on a collision, 2 on bad input or a failed run,
+/// 130 when interrupted.
+pub fn main_with(args: &ExperimentArgs) -> ExitCode {
+    match args.name {
+        ExperimentName::Tracking => {}
+    }
+    let base = match scenarios::load_named(&args.scenario) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("fleet: error: {e}");
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+    };
+    let prefix = match &args.run_id {
+        Some(p) => p.clone(),
+        None => fresh_run_id().as_str().to_string(),
+    };
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(format!("experiment-tracking-{prefix}")));
+    match run_tracking(&base, &out, &prefix) {
+        Ok(outcome) if outcome.interrupted => {
+            eprintln!("fleet: experiment interrupted");
+            ExitCode::from(exit::INTERRUPTED)
+        }
+        Ok(outcome) => {
+            print!("{}", outcome.table);
+            println!("figures: {}", out.display());
+            let collisions: u64 = outcome.runs.iter().map(|r| r.numbers.collisions).sum();
+            let all = outcome.runs.iter().all(|r| r.numbers.reached_end);
+            exit::for_outcome(collisions as u32, all)
+        }
+        Err(e) => {
+            eprintln!("fleet: error: {e:#}");
+            ExitCode::from(exit::BAD_INPUT)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_first_order_step_has_no_overshoot_and_the_textbook_rise_and_settling_times() {
+        // v = v0 + (v_c - v0)(1 - exp(-t / tau)), sampled every 1 ms for 20 tau.
+        let (v0, v_c, tau, dt) = (1.0, 4.0, 2.0, 0.001);
+        let t: Vec<f64> = (0..40_000).map(|k| k as f64 * dt).collect();
+        let v: Vec<f64> = t
+            .iter()
+            .map(|t| v0 + (v_c - v0) * (1.0 - (-t / tau).exp()))
+            .collect();
+        let n = step_numbers(&t, &v, v0, v_c, [10.0, 39.999]);
+        assert_eq!(n.overshoot, 0.0);
+        assert!(
+            (n.rise_time.unwrap_or(0.0) - tau * 9f64.ln()).abs() < 2e-3,
+            "{:?}",
+            n.rise_time
+        );
+        // Within 2 % of v_c = 0.08 m/s, 8/300 of the step: t = tau ln(300 / 8).
+        let settle = tau * (300.0f64 / 8.0).ln();
+        assert!(
+            (n.settling_time.unwrap_or(0.0) - settle).abs() < 2e-3,
+            "{:?} vs {settle}",
+            n.settling_time
+        );
+        assert!(n.steady_state_error.unwrap_or(1.0) < 1e-3);
+        assert!((n.peak - v_c).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_step_with_overshoot_and_ripple_gives_its_peak_and_its_mean_error() {
+        // Rise to 4.4 (10 % of the 4 m/s step over), then a +-0.1 m/s ripple about 4.0.
+        let t: Vec<f64> = (0..200).map(|k| k as f64 * 0.1).collect();
+        let v: Vec<f64> = t
+            .iter()
+            .map(|&t| {
+                if t < 2.0 {
+                    2.2 * t
+                } else if t < 4.0 {
+                    4.4
+                } else {
+                    4.0 + 0.1 * (t * 10.0).round().rem_euclid(2.0) * 2.0 - 0.1
+                }
+            })
+            .collect();
+        let n = step_numbers(&t, &v, 0.0, 4.0, [2.0, 19.9]);
+        assert!((n.peak - 4.4).abs() < 1e-12);
+        assert!((n.overshoot - 0.1).abs() < 1e-12);
+        assert!((n.steady_state_error.unwrap_or(0.0) - 0.1).abs() < 1e-9);
+        assert!((n.ripple.unwrap_or(0.0) - 0.2).abs() < 1e-9);
+        // A 0.1 m/s ripple is outside 2 % (0.08 m/s): it never settles.
+        assert_eq!(n.settling_time, None);
+    }
+
+    #[test]
+    fn samples_after_the_coast_phase_are_not_part_of_the_step() {
+        let t: Vec<f64> = (0..100).map(|k| k as f64 * 0.1).collect();
+        let v: Vec<f64> = t.iter().map(|&t| if t < 5.0 { 2.0 } else { 9.0 }).collect();
+        let n = step_numbers(&t, &v, 2.0, 2.0, [0.0, 4.9]);
+        assert_eq!(n.peak, 2.0);
+        assert_eq!(n.overshoot, 0.0);
+    }
+
+    #[test]
+    fn rms_and_derivatives_of_known_signals() {
+        assert_eq!(rms([3.0, -3.0, 3.0, -3.0]), 3.0);
+        assert_eq!(rms(std::iter::empty()), 0.0);
+        let t: Vec<f64> = (0..11).map(|k| k as f64 * 0.5).collect();
+        let x: Vec<f64> = t.iter().map(|t| 2.0 * t + 1.0).collect();
+        let (tt, dx) = derivative(&t, &x);
+        assert_eq!(tt.len(), 10);
+        assert!(dx.iter().all(|d| (d - 2.0).abs() < 1e-12));
+        let (_, ddx) = derivative(&tt, &dx);
+        assert!(ddx.iter().all(|d| d.abs() < 1e-12));
+    }
+
+    #[test]
+    fn the_agent_keys_are_replaced_in_place_or_added_and_comments_are_kept() {
+        let base = "name = \"x\"\n[control]\nfuzzy_rules = [\n  [0, 1],\n]\n[[agent]]\nid = 1\ncontroller = \"pi\"   # or \"fuzzy\"\nroute = [[1.0, 2.0]]\n[agent.vehicle]\nguidance_note = 1\n";
+        let out = set_agent_key(base, "controller", "\"fuzzy\"").expect("one agent");
+        assert!(
+            out.contains("controller = \"fuzzy\"  # or \"fuzzy\"\n"),
+            "{out}"
+        );
+        assert!(!out.contains("\"pi\""));
+        let out = set_agent_key(&out, "guidance", "\"los\"").expect("one agent");
+        assert!(
+            out.contains("[[agent]]\nguidance = \"los\"\nid = 1"),
+            "{out}"
+        );
+        assert!(out.ends_with("guidance_note = 1\n"));
+        let two = format!("{base}[[agent]]\nid = 2\n");
+        assert_eq!(
+            set_agent_key(&two, "controller", "\"pi\""),
+            Err(VariantEditError::AgentCount(2))
+        );
+    }
+
+    #[test]
+    fn every_variant_of_the_built_in_tracking_scenario_selects_its_controller_and_guidance() {
+        let base = scenarios::load_named("tracking").expect("built-in");
+        for v in VARIANTS {
+            let text = variant_text(&base.text, &v).expect("one agent");
+            let s = scenarios::load_str(&text, v.name).expect("still valid");
+            assert_eq!(
+                (s.agents[0].controller, s.agents[0].guidance),
+                (v.controller, v.guidance),
+                "{}",
+                v.name
+            );
+            assert_eq!(s.agents[0].route, base.agents[0].route);
+        }
+    }
+
+    #[test]
+    fn run_numbers_of_a_straight_drive_find_the_end_and_the_distance() {
+        let route = RefPath::new(vec![[0.0, 0.0], [10.0, 0.0]]).expect("valid");
+        let samples: Vec<Sample> = (0..=60)
+            .map(|k| {
+                let t = k as f64 * 0.2;
+                let x = t;
+                Sample {
+                    t,
+                    x,
+                    y: 0.5,
+                    theta: 0.0,
+                    v: 1.0,
+                    delta: 0.0,
+                    v_ref: Some(1.0),
+                    distance: route.distance_to(x, 0.5),
+                }
+            })
+            .collect();
+        let n = run_numbers(&VARIANTS[0], &samples, &route, 1.0, 1.0);
+        assert!(n.reached_end);
+        // First within 1.5 m of (10, 0) at y = 0.5: x >= 10 - sqrt(1.5^2 - 0.5^2) = 8.586.
+        assert!((n.time - 8.6).abs() < 1e-9, "{}", n.time);
+        assert!((n.max_distance - 0.5).abs() < 1e-12 && (n.rms_distance - 0.5).abs() < 1e-12);
+        assert_eq!(n.rms_accel, 0.0);
+        let [cs, ce] = n.coast_phase.expect("v_ref is v_c throughout");
+        assert!(cs == 0.0 && (ce - 12.0).abs() < 1e-9);
+    }
+}
