@@ -1,11 +1,11 @@
 //! Route tracking: the car follows a fixed reference path with its closed loop.
 //!
-//! Every planning tick the reference is re-rooted at the car's projection onto the route and the
-//! speed profile (SPEC 4) is re-planned over the distance that remains, so the reference always
-//! brakes to rest at the route's end whatever the car did since. The new profile starts from the
-//! reference speed the old one gave at that point (the measured speed only on the first plan):
-//! restarting from the measured speed would turn every small speed error into a new ramp whose
-//! feed-forward acceleration overshoots, a 5 Hz chatter of the speed.
+//! The speed profile (SPEC 4) is planned over the route from the car's speed and followed by arc
+//! length; when it has brought the reference to rest with the car still short of the route's end
+//! (the car lagged, or was held), the reference is re-rooted at the car's projection and a new
+//! profile planned over what remains. A profile that is still valid is kept: re-planning it
+//! every cycle from the measured speed turns every small speed error into a new ramp whose
+//! feed-forward acceleration overshoots (a 5 Hz chatter of the speed).
 //! The committed trajectory is the closed loop simulated forward on the agent's own prediction
 //! model until the car is at rest.
 
@@ -121,8 +121,17 @@ impl RouteTracker {
         (self.route.length() - p.s).max(0.0)
     }
 
-    /// Re-roots the reference at the car and re-plans the speed profile over what remains.
+    /// Keeps the reference while it still leads the car to the route's end; plans it anew (rooted
+    /// at the car, over what remains) on the first call and whenever the profile has ended with
+    /// the car still short of the end. Re-planning a profile that is still valid would only turn
+    /// small speed errors into new ramps.
     pub fn replan(&mut self, state: &CarState) {
+        if self.last_v_ref.is_some_and(|v| v > 0.0) {
+            return;
+        }
+        if self.last_v_ref.is_some() && self.remaining(state) < END_TOLERANCE {
+            return;
+        }
         let p = self.route.project(state.x, state.y, self.hint);
         self.hint = p.segment;
         let remaining = (self.route.length() - p.s).max(0.0);
