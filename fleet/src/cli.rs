@@ -29,6 +29,10 @@ pub enum FleetCommand {
     Check {
         /// Scenario file, or the name of a built-in scenario.
         scenario: String,
+        /// Also explain each agent's control: the PI closed-loop poles for the gains in use
+        /// (SPEC 3, eq. 19) and the pure-pursuit lookahead and stability margin (SPEC 2, eq. 12).
+        #[arg(long)]
+        explain: bool,
     },
     /// List the built-in scenarios.
     List,
@@ -179,9 +183,12 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
     }
 }
 
-fn check(name: &str) -> ExitCode {
+fn check(name: &str, explain: bool) -> ExitCode {
     match scenarios::load_named(name) {
         Ok(s) => {
+            if explain {
+                print!("{}", crate::explain::render(&s));
+            }
             let moving = s.obstacles.iter().filter(|o| o.is_moving()).count();
             let routes = s.agents.iter().filter(|a| a.route.is_some()).count();
             println!(
@@ -231,7 +238,7 @@ pub fn main() -> ExitCode {
     let args = FleetArgs::parse();
     match args.command {
         FleetCommand::Run(run) => run_scenario(&run),
-        FleetCommand::Check { scenario } => check(&scenario),
+        FleetCommand::Check { scenario, explain } => check(&scenario, explain),
         FleetCommand::List => {
             for name in scenarios::builtin_names() {
                 println!("{name}");

@@ -11,6 +11,7 @@
 pub mod bench;
 pub mod cli;
 pub mod exit;
+pub mod explain;
 pub mod experiment;
 pub mod launcher;
 pub mod summary;
