@@ -25,6 +25,7 @@
 //! | `robot/<id>/command` | [`Command`] | agent | world or robot driver | control rate |
 //! | `agent/<id>/trajectory` | [`Trajectory`] | agent | other agents, monitor | planner rate |
 //! | `agent/<id>/event` | [`AgentEvent`] | agent | monitor, world | when they happen |
+//! | `agent/<id>/stats` | [`PlanStats`] | planning agent | monitor | planner rate |
 //! | `world/truth` | [`Truth`] | world | monitor | control rate |
 //! | `monitor/ack` | [`MonitorAck`] | monitor | world | control rate, lockstep only |
 #![warn(missing_docs)]

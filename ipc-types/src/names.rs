@@ -64,6 +64,10 @@ impl RunId {
     pub fn agent_event(&self, id: u32) -> String {
         format!("fleet/{}/agent/{id}/event", self.0)
     }
+    /// `fleet/<run-id>/agent/<id>/stats`
+    pub fn agent_stats(&self, id: u32) -> String {
+        format!("fleet/{}/agent/{id}/stats", self.0)
+    }
     /// `fleet/<run-id>/world/truth`
     pub fn world_truth(&self) -> String {
         format!("fleet/{}/world/truth", self.0)

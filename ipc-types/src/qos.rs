@@ -61,6 +61,8 @@ pub mod buffer {
     pub const EVENT: usize = 256;
     /// Truth: the lockstep world waits for the monitor's ack, real time may queue.
     pub const TRUTH: usize = 64;
+    /// Planning statistics: the monitor sums them all.
+    pub const STATS: usize = 64;
     /// Acks.
     pub const ACK: usize = 16;
 }

@@ -6,7 +6,7 @@
 //! give the same report apart from those fields.
 
 use crate::check::{CarPose, Checker, Other};
-use ipc_types::{AgentEvent, EventKind};
+use ipc_types::{AgentEvent, EventKind, PlanStats};
 use scenarios::Scenario;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -66,6 +66,29 @@ pub struct Separation {
     pub time: f64,
 }
 
+/// A planning agent's cycles (from its `agent/<id>/stats` topic).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlanningReport {
+    /// Planning cycles.
+    pub cycles: u32,
+    /// Mean wall-clock time of a cycle, ms (wall clock: differs between identical runs).
+    pub mean_cycle_ms: f64,
+    /// 99th-percentile cycle time, ms (wall clock).
+    pub p99_cycle_ms: f64,
+    /// Tree extensions, all cycles.
+    pub extensions: u64,
+    /// Closed-loop steps simulated, all cycles.
+    pub steps_simulated: u64,
+    /// Largest tree.
+    pub max_tree_size: u32,
+    /// Tree size after the last cycle.
+    pub final_tree_size: u32,
+    /// Cycles in which newly sensed obstacles changed the plan.
+    pub replans_new_obstacles: u32,
+    /// Cycles that found no plan at all.
+    pub failed_cycles: u32,
+}
+
 /// One agent's line of the report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AgentReport {
@@ -73,7 +96,7 @@ pub struct AgentReport {
     pub id: u32,
     /// Priority (lower is more important).
     pub priority: u32,
-    /// `route` (tracks its scripted route) or `goal` (drives to its goal).
+    /// `route` (tracks its scripted route) or `planner` (plans with CL-RRT).
     pub mode: &'static str,
     /// Whether it reached its goal region.
     pub reached_goal: bool,
@@ -93,6 +116,8 @@ pub struct AgentReport {
     pub final_goal_distance: f64,
     /// Trajectories it published (one per planning cycle).
     pub trajectories: u64,
+    /// Its planner's figures, if it plans.
+    pub planning: Option<PlanningReport>,
 }
 
 /// The run as a whole, the figures of the paper's Tables 5 and 6.
@@ -167,6 +192,7 @@ struct AgentTrack {
     warnings: u32,
     dead: bool,
     trajectories: u64,
+    stats: Vec<PlanStats>,
 }
 
 /// Accumulates a run.
@@ -305,6 +331,13 @@ impl Recorder {
         }
     }
 
+    /// Takes one planning cycle's figures.
+    pub fn on_stats(&mut self, s: &PlanStats) {
+        if let Some(track) = self.tracks.get_mut(&s.agent) {
+            track.stats.push(*s);
+        }
+    }
+
     /// Agents at their goal so far.
     pub fn agents_at_goal(&self) -> usize {
         self.tracks.values().filter(|t| t.reached.is_some()).count()
@@ -334,7 +367,7 @@ impl Recorder {
                 AgentReport {
                     id: a.id,
                     priority: a.priority,
-                    mode: if a.route.is_some() { "route" } else { "goal" },
+                    mode: if a.route.is_some() { "route" } else { "planner" },
                     reached_goal: t.reached.is_some(),
                     time_to_goal: t.reached,
                     path_length: t.path_length,
@@ -344,6 +377,7 @@ impl Recorder {
                     final_pose: t.pose,
                     final_goal_distance: (t.pose[0] - a.goal.x).hypot(t.pose[1] - a.goal.y),
                     trajectories: t.trajectories,
+                    planning: planning(&t.stats),
                 }
             })
             .collect();
@@ -400,6 +434,26 @@ impl Recorder {
             min_obstacle_clearance: self.min_clearance.clone(),
         }
     }
+}
+
+fn planning(stats: &[PlanStats]) -> Option<PlanningReport> {
+    if stats.is_empty() {
+        return None;
+    }
+    let mut times: Vec<f64> = stats.iter().map(|s| s.cycle_time * 1e3).collect();
+    times.sort_by(f64::total_cmp);
+    let p99 = times[((times.len() - 1) as f64 * 0.99).round() as usize];
+    Some(PlanningReport {
+        cycles: stats.len() as u32,
+        mean_cycle_ms: times.iter().sum::<f64>() / times.len() as f64,
+        p99_cycle_ms: p99,
+        extensions: stats.iter().map(|s| u64::from(s.extensions)).sum(),
+        steps_simulated: stats.iter().map(|s| s.steps_simulated).sum(),
+        max_tree_size: stats.iter().map(|s| s.tree_size).max().unwrap_or(0),
+        final_tree_size: stats.last().map(|s| s.tree_size).unwrap_or(0),
+        replans_new_obstacles: stats.iter().filter(|s| s.replanned != 0).count() as u32,
+        failed_cycles: stats.iter().filter(|s| s.status == 1).count() as u32,
+    })
 }
 
 #[cfg(test)]

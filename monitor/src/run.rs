@@ -14,7 +14,7 @@ use ipc_types::msg::Message;
 use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
 use ipc_types::{
-    AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox, RobotState,
+    AgentEvent, ClockTick, Command, EventKind, PlanStats, Header, Inbox, MonitorAck, Outbox, RobotState,
     RunPhase, StateFlags, Trajectory, Truth, WaitOutcome,
 };
 use scenarios::Scenario;
@@ -100,6 +100,10 @@ pub fn run(
         .iter()
         .map(|id| bus.inbox(&run.agent_trajectory(*id), buffer::TRAJECTORY))
         .collect::<Result<_, _>>()?;
+    let stats: Vec<Inbox<PlanStats>> = ids
+        .iter()
+        .map(|id| bus.inbox(&run.agent_stats(*id), buffer::STATS))
+        .collect::<Result<_, _>>()?;
     let commands: Vec<Inbox<Command>> = ids
         .iter()
         .map(|id| bus.inbox(&run.robot_command(*id), buffer::COMMAND))
@@ -158,6 +162,11 @@ pub fn run(
             while let Some(t) = receive_logged(inbox, &ids) {
                 recorder.on_trajectory(*id);
                 recording.push_trajectory(&t);
+            }
+        }
+        for inbox in &stats {
+            while let Some(st) = receive_logged(inbox, &ids) {
+                recorder.on_stats(&st);
             }
         }
         for inbox in &commands {
@@ -288,6 +297,11 @@ pub fn run(
         while let Some(t) = receive_logged(inbox, &ids) {
             recorder.on_trajectory(*id);
             recording.push_trajectory(&t);
+        }
+    }
+    for inbox in &stats {
+        while let Some(st) = receive_logged(inbox, &ids) {
+            recorder.on_stats(&st);
         }
     }
     for inbox in &commands {

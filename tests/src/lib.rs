@@ -173,5 +173,12 @@ pub fn without_wall_clock(report: &serde_json::Value) -> serde_json::Value {
         obj.remove("wall_time");
         obj.remove("origin");
     }
+    // Planning cycle times are wall clock too.
+    for a in r["agents"].as_array_mut().into_iter().flatten() {
+        if let Some(p) = a["planning"].as_object_mut() {
+            p.remove("mean_cycle_ms");
+            p.remove("p99_cycle_ms");
+        }
+    }
     r
 }

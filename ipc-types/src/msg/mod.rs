@@ -10,6 +10,7 @@ mod command;
 mod event;
 mod perception;
 mod state;
+mod stats;
 mod trajectory;
 mod truth;
 
@@ -19,6 +20,7 @@ pub use command::Command;
 pub use event::{AgentEvent, EventKind, EVENT_TEXT_LEN};
 pub use perception::{ObstacleKind, ObstacleMsg, Perception, MAX_OBSTACLES, MAX_POLYGON_VERTICES};
 pub use state::{RobotState, StateFlags};
+pub use stats::PlanStats;
 pub use trajectory::{Trajectory, TrajectoryPoint, TRAJECTORY_CAPACITY};
 pub use truth::{Truth, TruthCar};
 
@@ -121,7 +123,8 @@ macro_rules! impl_message {
     )*};
 }
 impl_message!(
-    ClockTick, RobotState, Perception, Command, Trajectory, AgentEvent, Truth, MonitorAck
+    ClockTick, RobotState, Perception, Command, Trajectory, AgentEvent, Truth, MonitorAck,
+    PlanStats
 );
 
 pub(crate) fn finite(
@@ -221,6 +224,9 @@ mod layout_tests {
             40 + 48 * MAX_AGENTS + 16 * MAX_OBSTACLES
         );
         assert_eq!(size_of::<MonitorAck>(), 32);
+        assert_eq!(size_of::<PlanStats>(), 88);
+        assert_eq!(offset_of!(PlanStats, steps_simulated), 56);
+        assert_eq!(offset_of!(PlanStats, cycle_time), 72);
         for a in [
             align_of::<Trajectory>(),
             align_of::<Perception>(),

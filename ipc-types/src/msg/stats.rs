@@ -1,0 +1,67 @@
+//! `fleet/<run-id>/agent/<id>/stats`: one planning cycle's figures.
+//!
+//! Publisher: a planning agent (one), once per planning cycle. Subscribers: the monitor, which
+//! sums them into the report (cycles, mean and p99 cycle time, extensions, tree size, replans
+//! caused by new obstacles).
+
+use super::{finite, known, Header, MessageError, Validate};
+use iceoryx2::prelude::ZeroCopySend;
+
+/// One planning cycle.
+///
+/// | offset | field | type | meaning |
+/// |---|---|---|---|
+/// | 0 | `header` | [`Header`] | the planning tick |
+/// | 32 | `agent` | u32 | robot id |
+/// | 36 | `status` | u32 | 1 invalid start, 2 timeout, 3 approximate, 4 exact solution |
+/// | 40 | `extensions` | u32 | tree extensions this cycle |
+/// | 44 | `tree_size` | u32 | nodes after the cycle |
+/// | 48 | `pruned` | u32 | nodes pruned by the re-check |
+/// | 52 | `new_obstacles` | u32 | obstacles sensed for the first time this cycle |
+/// | 56 | `steps_simulated` | u64 | closed-loop steps simulated |
+/// | 64 | `steps_checked` | u64 | states checked for validity |
+/// | 72 | `cycle_time` | f64 | wall-clock seconds the cycle took |
+/// | 80 | `replanned` | u32 | 1 if new obstacles changed the plan |
+/// | 84 | `reaches_goal` | u32 | 1 if the committed plan ends in the goal region |
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("fleet::PlanStats")]
+#[repr(C)]
+pub struct PlanStats {
+    /// Header.
+    pub header: Header,
+    /// Robot id.
+    pub agent: u32,
+    /// Planner status (1 invalid start, 2 timeout, 3 approximate, 4 exact).
+    pub status: u32,
+    /// Extensions this cycle.
+    pub extensions: u32,
+    /// Tree nodes after the cycle.
+    pub tree_size: u32,
+    /// Nodes pruned by the re-check.
+    pub pruned: u32,
+    /// Obstacles sensed for the first time.
+    pub new_obstacles: u32,
+    /// Closed-loop steps simulated.
+    pub steps_simulated: u64,
+    /// States checked.
+    pub steps_checked: u64,
+    /// Wall-clock seconds of the cycle.
+    pub cycle_time: f64,
+    /// 1 if new obstacles changed the plan.
+    pub replanned: u32,
+    /// 1 if the committed plan ends in the goal region.
+    pub reaches_goal: u32,
+}
+
+impl Validate for PlanStats {
+    fn validate(&self, known_ids: &[u32]) -> Result<(), MessageError> {
+        const M: &str = "PlanStats";
+        self.header.validate(M, known_ids)?;
+        known(M, "agent", self.agent, known_ids)?;
+        finite(M, "cycle_time", self.cycle_time)?;
+        if !(1..=4).contains(&self.status) {
+            return Err(MessageError::Unknown { message: M, field: "status", value: self.status as u64 });
+        }
+        Ok(())
+    }
+}
