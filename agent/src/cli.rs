@@ -1,6 +1,6 @@
 //! The `agent` command line: `agent --scenario S --id N --run-id R [--clock lockstep|realtime]`.
 
-use crate::node::Agent;
+use crate::node::{Agent, Budget};
 use crate::run::{run, AgentClock};
 use clap::Parser;
 use ipc_types::names::RunId;
@@ -31,7 +31,8 @@ pub fn main_with(args: AgentArgs) -> ExitCode {
     let result = (|| -> anyhow::Result<()> {
         let scenario = scenarios::load_named(&args.scenario)?;
         let run_id = RunId::new(&args.run_id)?;
-        let agent = Agent::start(&scenario, args.id)?;
+        let budget = Budget::for_scenario(&scenario, args.clock == AgentClock::Lockstep);
+        let agent = Agent::start(&scenario, args.id, budget)?;
         let exit = run(&scenario, &run_id, args.id, args.clock, agent)?;
         tracing::info!(agent = args.id, ?exit, "agent stopped");
         Ok(())

@@ -3,17 +3,51 @@
 //! The bus loop ([`crate::run`]) feeds [`Agent::process`] one [`TickInput`] per state message and
 //! sends what the [`TickOutput`] holds. Time is whatever the input says, so lockstep, real time
 //! and replay drive the same code.
+//!
+//! An agent with a `route` tracks it ([`crate::tracking`]); one without plans with CL-RRT
+//! ([`crate::planner`]) on every planning tick and drives the committed plan with the
+//! [`PlanExecutor`]. Each cycle is rooted where the committed plan puts the car at the next
+//! planning tick, so the new plan takes over exactly there; when no safe continuation remains
+//! the car brakes along its committed path and an emergency-stop event says why.
 
-use crate::tracking::{RouteTracker, TrackerError};
-use ipc_types::{AgentEvent, EventKind, Header, Trajectory, TrajectoryPoint};
-use scenarios::{AgentSpec, OnGoal, Scenario};
+use crate::executor::PlanExecutor;
+use crate::planner::{
+    ClRrt, CycleResult, ExtensionBudget, Knowledge, PlanState, PlannerError, PlannerStatus,
+    TerminationCondition, WallClockBudget,
+};
+use crate::tracking::{controllers, RouteTracker, TrackerError};
+use ipc_types::{
+    is_plan_tick, AgentEvent, EventKind, Header, PlanStats, Trajectory, TrajectoryPoint,
+};
+use scenarios::{AgentSpec, Obstacle, OnGoal, Scenario};
+use std::time::Duration;
 use vehicle::{Actuation, CarState};
 
 /// Below this speed a car in its goal region counts as stopped there.
 pub const AT_REST: f64 = 0.05;
 
+/// How much planning a cycle may do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Budget {
+    /// A fixed number of extensions (lockstep: reproducible).
+    Extensions(u32),
+    /// A wall-clock budget (real time).
+    WallClock(Duration),
+}
+
+impl Budget {
+    /// The scenario's budget for a clock mode: extensions in lockstep, `budget_ms` in real time.
+    pub fn for_scenario(scenario: &Scenario, lockstep: bool) -> Self {
+        if lockstep {
+            Budget::Extensions(scenario.planner.extensions)
+        } else {
+            Budget::WallClock(Duration::from_secs_f64(scenario.planner.budget_ms / 1e3))
+        }
+    }
+}
+
 /// What one tick brings.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct TickInput {
     /// The control tick.
     pub tick: u64,
@@ -23,6 +57,8 @@ pub struct TickInput {
     pub state: CarState,
     /// Whether this is a planning tick.
     pub plan_due: bool,
+    /// Obstacles sensed since the last tick, positioned at the given time.
+    pub perception: Option<(Vec<Obstacle>, f64)>,
 }
 
 /// What one tick decides.
@@ -34,24 +70,42 @@ pub struct TickOutput {
     pub trajectory: Option<Trajectory>,
     /// Events to publish.
     pub events: Vec<AgentEvent>,
+    /// The planning cycle's figures, on planning ticks of a planning agent.
+    pub stats: Option<PlanStats>,
     /// The agent is done: it has reached its goal and will command no more.
     pub finished: bool,
 }
 
+/// A planning agent's parts.
+#[derive(Debug)]
+struct Planning {
+    planner: ClRrt,
+    executor: PlanExecutor,
+    knowledge: Knowledge,
+    budget: Budget,
+    /// Set after the first cycle: later cycles root on the committed plan.
+    planned: bool,
+    /// The car is braking on an emergency stop.
+    stopping: bool,
+}
+
 /// How the agent drives.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 enum Mode {
-    /// Follows its route (the scenario's `route`, or the straight segment to the goal).
-    Route(RouteTracker),
+    /// Follows its route (the scenario's `route`).
+    Route(Box<RouteTracker>),
+    /// Plans with CL-RRT.
+    Plan(Box<Planning>),
 }
 
 /// One robot.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Agent {
     spec: AgentSpec,
     on_goal: OnGoal,
     mode: Mode,
-    scripted: bool,
+    control_dt: f64,
+    rates: (f64, f64),
     started: bool,
     finished: bool,
     margin_warned: bool,
@@ -72,32 +126,61 @@ pub enum AgentStartError {
         /// Why.
         source: TrackerError,
     },
+    /// Its planner could not be built.
+    #[error("agent {id}: {source}")]
+    Planner {
+        /// The agent.
+        id: u32,
+        /// Why.
+        source: PlannerError,
+    },
 }
 
 impl Agent {
-    /// Starts agent `id` of `scenario`.
-    pub fn start(scenario: &Scenario, id: u32) -> Result<Self, AgentStartError> {
+    /// Starts agent `id` of `scenario`, planning with `budget` if it has no route.
+    pub fn start(scenario: &Scenario, id: u32, budget: Budget) -> Result<Self, AgentStartError> {
         let spec = scenario.agent(id).cloned().ok_or_else(|| {
             AgentStartError::UnknownId(id, scenario.agents.iter().map(|a| a.id).collect())
         })?;
-        let mut points = vec![[spec.start.x, spec.start.y]];
-        match &spec.route {
-            Some(route) => points.extend(route.iter().copied()),
-            None => points.push([spec.goal.x, spec.goal.y]),
-        }
-        let tracker = RouteTracker::new(
-            &spec,
-            &scenario.control,
-            points,
-            scenario.control_period(),
-            scenario.timing.physics_dt,
-        )
-        .map_err(|source| AgentStartError::Tracker { id, source })?;
+        let mode = match &spec.route {
+            Some(route) => {
+                let mut points = vec![[spec.start.x, spec.start.y]];
+                points.extend(route.iter().copied());
+                let tracker = RouteTracker::new(
+                    &spec,
+                    &scenario.control,
+                    points,
+                    scenario.control_period(),
+                    scenario.timing.physics_dt,
+                )
+                .map_err(|source| AgentStartError::Tracker { id, source })?;
+                Mode::Route(Box::new(tracker))
+            }
+            None => {
+                let planner = ClRrt::new(&spec, scenario)
+                    .map_err(|source| AgentStartError::Planner { id, source })?;
+                let (guidance, speed) = controllers(&spec, &scenario.control).map_err(|e| {
+                    AgentStartError::Tracker {
+                        id,
+                        source: TrackerError::Config(e),
+                    }
+                })?;
+                Mode::Plan(Box::new(Planning {
+                    planner,
+                    executor: PlanExecutor::new(guidance, speed, scenario.control_period()),
+                    knowledge: Knowledge::new(scenario.world.bounds),
+                    budget,
+                    planned: false,
+                    stopping: false,
+                }))
+            }
+        };
         Ok(Self {
-            scripted: spec.route.is_some(),
             spec,
             on_goal: scenario.on_goal,
-            mode: Mode::Route(tracker),
+            mode,
+            control_dt: scenario.control_period(),
+            rates: (scenario.timing.control_hz, scenario.timing.plan_hz),
             started: false,
             finished: false,
             margin_warned: false,
@@ -113,6 +196,19 @@ impl Agent {
     /// True once it reached its goal.
     pub fn finished(&self) -> bool {
         self.finished
+    }
+
+    /// Whether it plans (no route) rather than tracks.
+    pub fn plans(&self) -> bool {
+        matches!(self.mode, Mode::Plan(_))
+    }
+
+    /// The planner's current tree as line segments (empty for a route tracker), for drawing.
+    pub fn tree_edges(&self) -> Vec<([f64; 2], [f64; 2])> {
+        match &self.mode {
+            Mode::Plan(p) => p.planner.tree_edges(),
+            Mode::Route(_) => Vec::new(),
+        }
     }
 
     fn event(&self, kind: EventKind, input: &TickInput) -> AgentEvent {
@@ -138,6 +234,7 @@ impl Agent {
         points: &[TrajectoryPoint],
         extra_flags: u32,
     ) -> Trajectory {
+        let scripted = matches!(self.mode, Mode::Route(_));
         let mut t = Trajectory {
             header: Header {
                 sim_time: input.time,
@@ -146,12 +243,7 @@ impl Agent {
             },
             agent: self.spec.id,
             priority: self.spec.priority,
-            flags: extra_flags
-                | if self.scripted {
-                    Trajectory::SCRIPTED
-                } else {
-                    0
-                },
+            flags: extra_flags | if scripted { Trajectory::SCRIPTED } else { 0 },
             length: self.spec.vehicle.length,
             width: self.spec.vehicle.width,
             rear_overhang: self.spec.vehicle.rear_overhang,
@@ -159,6 +251,16 @@ impl Agent {
         };
         t.set_points(points);
         t
+    }
+
+    /// The time of the first planning tick after `tick`.
+    fn next_plan_time(&self, tick: u64) -> f64 {
+        let (control_hz, plan_hz) = self.rates;
+        let mut k = tick + 1;
+        while !is_plan_tick(k, control_hz, plan_hz) {
+            k += 1;
+        }
+        k as f64 * self.control_dt
     }
 
     /// Processes one tick.
@@ -171,11 +273,12 @@ impl Agent {
         if !self.started {
             self.started = true;
             let mut e = self.event(EventKind::Started, input);
-            e.value = if self.scripted { 0.0 } else { 1.0 };
-            e.set_text(if self.scripted {
-                "tracking its route"
+            let plans = self.plans();
+            e.value = if plans { 1.0 } else { 0.0 };
+            e.set_text(if plans {
+                "planning with CL-RRT"
             } else {
-                "tracking the segment to its goal"
+                "tracking its route"
             });
             out.events.push(e);
         }
@@ -201,16 +304,53 @@ impl Agent {
             out.finished = true;
             return out;
         }
-        let Mode::Route(tracker) = &mut self.mode;
-        if input.plan_due {
-            tracker.replan(&s);
-            let mut buffer = std::mem::take(&mut self.buffer);
-            tracker.predict(&s, input.time, &mut buffer);
-            out.trajectory = Some(self.trajectory(input, &buffer, 0));
-            self.buffer = buffer;
+        let next_plan_time = self.next_plan_time(input.tick);
+        let mut buffer = std::mem::take(&mut self.buffer);
+        let mut publish: Option<u32> = None;
+        let mut events = Vec::new();
+        let step = match &mut self.mode {
+            Mode::Route(tracker) => {
+                if input.plan_due {
+                    tracker.replan(&s);
+                    tracker.predict(&s, input.time, &mut buffer);
+                    publish = Some(0);
+                }
+                tracker.command(&s)
+            }
+            Mode::Plan(p) => {
+                if input.plan_due {
+                    let new_obstacles = match &input.perception {
+                        Some((obstacles, t)) => p.knowledge.set_obstacles(obstacles.clone(), *t),
+                        None => 0,
+                    };
+                    let result = plan_cycle(p, input, next_plan_time);
+                    events = cycle_events(p, &result, input, new_obstacles);
+                    let replanned = new_obstacles > 0 && result.stats.pruned > 0;
+                    buffer = p.executor.committed_trajectory_from(input.time);
+                    publish = Some(if p.stopping { Trajectory::EMERGENCY } else { 0 });
+                    out.stats = Some(stats_message(
+                        self.spec.id,
+                        input,
+                        &result,
+                        new_obstacles,
+                        replanned,
+                    ));
+                }
+                p.executor.command(input.time, &s)
+            }
+        };
+        if let Some(flags) = publish {
+            out.trajectory = Some(self.trajectory(input, &buffer, flags));
         }
-        let Mode::Route(tracker) = &mut self.mode;
-        let step = tracker.command(&s);
+        self.buffer = buffer;
+        for (kind, other, text, at) in events {
+            let mut e = self.event(kind, input);
+            e.other = other;
+            e.set_text(&text);
+            e.value = at[0];
+            e.value2 = at[1];
+            out.events.push(e);
+        }
         match step.margin {
             Some(m) if !self.margin_warned => {
                 self.margin_warned = true;
@@ -225,5 +365,111 @@ impl Agent {
         }
         out.command = Some((step.actuation, step.v_ref));
         out
+    }
+}
+
+/// One CL-RRT cycle: rooted at the measured state the first time, then where the committed plan
+/// puts the car at the next planning tick; commits the plan, or brakes along the committed path.
+fn plan_cycle(p: &mut Planning, input: &TickInput, next_plan_time: f64) -> CycleResult {
+    let s = input.state;
+    let measured = PlanState {
+        x: s.x,
+        y: s.y,
+        theta: s.theta,
+        v: s.v,
+        delta: s.delta,
+        t: input.time,
+    };
+    let (root, memory) = match (p.planned, p.executor.predicted_state_at(next_plan_time)) {
+        (true, Some(predicted)) => (predicted, None),
+        _ => (measured, Some(p.executor.controller_snapshot())),
+    };
+    let budget: Box<dyn TerminationCondition> = match p.budget {
+        Budget::Extensions(n) => Box::new(ExtensionBudget(n)),
+        Budget::WallClock(d) => Box::new(WallClockBudget(d)),
+    };
+    let result = p
+        .planner
+        .cycle_from(root, memory.as_ref(), &p.knowledge, budget.as_ref());
+    p.planned = true;
+    match &result.plan {
+        Some(plan) if !result.needs_emergency_stop() => {
+            p.executor.commit(plan.clone());
+            p.stopping = false;
+        }
+        _ => {
+            let stop = p.planner.emergency_stop_plan(measured);
+            p.executor.commit(stop);
+            p.stopping = true;
+        }
+    }
+    result
+}
+
+/// Events of a cycle: an emergency stop when it found nothing safe (once per stop), a replan
+/// when new obstacles invalidated part of the tree.
+fn cycle_events(
+    p: &Planning,
+    result: &CycleResult,
+    input: &TickInput,
+    new_obstacles: usize,
+) -> Vec<(EventKind, u32, String, [f64; 2])> {
+    let mut events = Vec::new();
+    if p.stopping && result.needs_emergency_stop() {
+        let end = p
+            .executor
+            .committed_trajectory_from(input.time)
+            .last()
+            .map(|q| [q.x, q.y])
+            .unwrap_or([0.0; 2]);
+        let why = match result.status {
+            PlannerStatus::InvalidStart => "no safe continuation: the predicted start collides",
+            _ => "no safe continuation found",
+        };
+        events.push((EventKind::EmergencyStop, 0, why.to_string(), end));
+    }
+    if new_obstacles > 0 && result.stats.pruned > 0 {
+        events.push((
+            EventKind::Replan,
+            0,
+            format!(
+                "{new_obstacles} new obstacle(s) pruned {} node(s)",
+                result.stats.pruned
+            ),
+            [new_obstacles as f64, result.stats.pruned as f64],
+        ));
+    }
+    events
+}
+
+fn stats_message(
+    agent: u32,
+    input: &TickInput,
+    r: &CycleResult,
+    new_obstacles: usize,
+    replanned: bool,
+) -> PlanStats {
+    PlanStats {
+        header: Header {
+            sim_time: input.time,
+            tick: input.tick,
+            ..Header::default()
+        },
+        agent,
+        status: match r.status {
+            PlannerStatus::InvalidStart => 1,
+            PlannerStatus::Timeout => 2,
+            PlannerStatus::ApproximateSolution => 3,
+            PlannerStatus::ExactSolution => 4,
+        },
+        extensions: r.stats.extensions,
+        tree_size: r.stats.tree_size as u32,
+        pruned: r.stats.pruned as u32,
+        new_obstacles: new_obstacles as u32,
+        steps_simulated: r.stats.steps_simulated,
+        steps_checked: r.stats.steps_checked,
+        cycle_time: r.stats.elapsed.as_secs_f64(),
+        replanned: u32::from(replanned),
+        reaches_goal: u32::from(r.plan.as_ref().is_some_and(|pl| pl.reaches_goal)),
     }
 }

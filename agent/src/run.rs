@@ -14,8 +14,8 @@ use ipc_types::msg::Message;
 use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
 use ipc_types::{
-    is_plan_tick, AgentEvent, ClockTick, Command, Header, Inbox, Outbox, RobotState, RunPhase,
-    StateFlags, Trajectory, WaitOutcome,
+    is_plan_tick, AgentEvent, ClockTick, Command, Header, Inbox, Outbox, Perception, PlanStats,
+    RobotState, RunPhase, StateFlags, Trajectory, WaitOutcome,
 };
 use scenarios::Scenario;
 use std::time::Duration;
@@ -68,6 +68,8 @@ pub fn run(
     let bus = Bus::open(run, ids.len(), &format!("agent-{id}"))?;
     let states: Inbox<RobotState> = bus.inbox(&run.robot_state(id), buffer::STATE)?;
     let clock: Inbox<ClockTick> = bus.inbox(&run.clock(), buffer::CLOCK)?;
+    let perception: Inbox<Perception> = bus.inbox(&run.robot_perception(id), buffer::PERCEPTION)?;
+    let mut stats: Outbox<PlanStats> = bus.outbox(&run.agent_stats(id), id)?;
     let mut commands: Outbox<Command> = bus.outbox(&run.robot_command(id), id)?;
     let mut trajectory: Outbox<Trajectory> = bus.outbox(&run.agent_trajectory(id), id)?;
     let mut events: Outbox<AgentEvent> = bus.outbox(&run.agent_event(id), id)?;
@@ -83,6 +85,8 @@ pub fn run(
     // Set once the agent said DONE: it lingers until the world has moved past that tick, so the
     // world has certainly taken the DONE command before this process (and its ports) go away.
     let mut finished_at: Option<u64> = None;
+    // The newest perception not yet handed to a planning tick.
+    let mut sensed: Option<(Vec<scenarios::Obstacle>, f64)> = None;
     loop {
         if waiter.wait(Duration::from_secs(1))? == WaitOutcome::Terminate {
             return Ok(AgentExit::Terminated);
@@ -91,6 +95,12 @@ pub fn run(
         while let Some(s) = receive_logged(&states, &ids) {
             if s.id == id {
                 queued.push(s);
+            }
+        }
+        // Perception of a tick is published before its state, so it is here by now.
+        while let Some(p) = receive_logged(&perception, &ids) {
+            if p.robot == id {
+                sensed = Some((crate::perception::obstacles(&p), p.header.sim_time));
             }
         }
         if clock_mode == AgentClock::Realtime && queued.len() > 1 {
@@ -117,13 +127,21 @@ pub fn run(
                     delta: s.delta,
                 },
                 plan_due: is_plan_tick(s.header.tick, control_hz, plan_hz),
+                perception: None,
             };
+            let mut input = input;
+            if input.plan_due {
+                input.perception = sensed.take();
+            }
             let out = agent.process(&input);
             for e in &out.events {
                 events.send(e)?;
             }
             if let Some(t) = &out.trajectory {
                 trajectory.send(t)?;
+            }
+            if let Some(st) = &out.stats {
+                stats.send(st)?;
             }
             let header = Header {
                 sim_time: input.time,

@@ -95,6 +95,17 @@ pub enum BenchCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// CL-RRT alone (one core, no bus): success rate, time to a first path, steps per second.
+    Planner {
+        /// Scenario files or built-in names (default: clutter, slalom, moving_obstacles).
+        scenarios: Vec<String>,
+        /// Seeds per scenario.
+        #[arg(long, default_value_t = 20)]
+        seeds: u64,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// `fleet run`.
@@ -121,10 +132,17 @@ pub struct RunArgs {
     /// Lockstep: seconds an agent may stay silent before it is declared dead.
     #[arg(long, default_value_t = 10.0)]
     pub agent_timeout: f64,
+    /// Run with this seed instead of the scenario's (each agent derives its own from it).
+    #[arg(long)]
+    pub seed: Option<u64>,
 }
 
 fn run_scenario(args: &RunArgs) -> ExitCode {
-    let scenario = match scenarios::load_named(&args.scenario) {
+    let loaded = scenarios::load_named(&args.scenario).and_then(|s| match args.seed {
+        Some(seed) => s.with_seed(seed),
+        None => Ok(s),
+    });
+    let scenario = match loaded {
         Ok(s) => s,
         Err(e) => {
             eprintln!("fleet: error: {e}");
@@ -263,6 +281,17 @@ pub fn main() -> ExitCode {
                 }
             }
         }
+        FleetCommand::Bench(BenchCommand::Planner {
+            scenarios,
+            seeds,
+            json,
+        }) => match crate::bench_planner::planner(&scenarios, seeds.max(1), json) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("fleet: error: {e:#}");
+                ExitCode::from(exit::BAD_INPUT)
+            }
+        },
         FleetCommand::BenchPeer { run_id, id, agents } => {
             match crate::bench::peer(&run_id, id, agents) {
                 Ok(()) => ExitCode::SUCCESS,

@@ -30,16 +30,29 @@ pub fn render(s: &Scenario) -> String {
             a.id,
             a.controller,
             a.guidance,
-            if a.route.is_some() { "tracks its route" } else { "drives to its goal" }
+            if a.route.is_some() {
+                "tracks its route"
+            } else {
+                "drives to its goal"
+            }
         );
         for v in [0.0, p.max_speed] {
             if a.controller == ControllerKind::Pi {
                 let poles = pi_closed_loop_poles(p, c.kp, c.ki, v);
                 let text: Vec<String> = poles
                     .iter()
-                    .map(|z| if z.im.abs() < 1e-12 { format!("{:.4}", z.re) } else { format!("{:.4} {:+.4}i", z.re, z.im) })
+                    .map(|z| {
+                        if z.im.abs() < 1e-12 {
+                            format!("{:.4}", z.re)
+                        } else {
+                            format!("{:.4} {:+.4}i", z.re, z.im)
+                        }
+                    })
                     .collect();
-                let zeta = poles.iter().map(|z| damping(z.re, z.im)).fold(f64::INFINITY, f64::min);
+                let zeta = poles
+                    .iter()
+                    .map(|z| damping(z.re, z.im))
+                    .fold(f64::INFINITY, f64::min);
                 let _ = writeln!(
                     out,
                     "  v = {v:.2} m/s: Kn = {:.3}; PI poles (kp = {}, ki = {}) {}; damping {:.3}",

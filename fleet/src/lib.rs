@@ -9,9 +9,10 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod bench_planner;
 pub mod cli;
 pub mod exit;
-pub mod explain;
 pub mod experiment;
+pub mod explain;
 pub mod launcher;
 pub mod summary;

@@ -10,10 +10,17 @@ const BUILTINS: &[(&str, &str)] = &[
         "contract_example",
         include_str!("../builtin/contract_example.toml"),
     ),
+    ("clutter", include_str!("../builtin/clutter.toml")),
     ("crossing", include_str!("../builtin/crossing.toml")),
     ("four_routes", include_str!("../builtin/four_routes.toml")),
+    (
+        "moving_obstacles",
+        include_str!("../builtin/moving_obstacles.toml"),
+    ),
     ("one_route", include_str!("../builtin/one_route.toml")),
+    ("slalom", include_str!("../builtin/slalom.toml")),
     ("tracking", include_str!("../builtin/tracking.toml")),
+    ("unknown_map", include_str!("../builtin/unknown_map.toml")),
 ];
 
 /// The names of the built-in scenarios, sorted.

@@ -47,6 +47,30 @@ pub struct Scenario {
 }
 
 impl Scenario {
+    /// The same scenario with another seed: its text's top-level `seed` line is rewritten (so
+    /// the copy a run saves, and every process reading it, has the new seed) and re-loaded.
+    pub fn with_seed(&self, seed: u64) -> Result<Scenario, crate::ScenarioError> {
+        let mut out = Vec::new();
+        let mut done = false;
+        for line in self.text.lines() {
+            let trimmed = line.trim_start();
+            if trimmed.starts_with('[') {
+                done = true;
+            }
+            let is_seed = trimmed
+                .strip_prefix("seed")
+                .is_some_and(|rest| rest.trim_start().starts_with('='));
+            if !done && is_seed {
+                out.push(format!("seed = {seed}"));
+                done = true;
+            } else {
+                out.push(line.to_string());
+            }
+        }
+        let text = out.join("\n") + "\n";
+        crate::load_str(&text, &self.origin)
+    }
+
     /// The agent with this id.
     pub fn agent(&self, id: u32) -> Option<&AgentSpec> {
         self.agents.iter().find(|a| a.id == id)

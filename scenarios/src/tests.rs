@@ -976,3 +976,16 @@ fn a_loaded_scenario_serializes() {
     let text = toml::to_string(&s).expect("serializes");
     assert!(text.contains("shape = \"polygon\""), "{text}");
 }
+
+#[test]
+fn a_scenario_can_be_given_another_seed() {
+    let s = crate::load_named("one_route").expect("built-in");
+    let t = s.with_seed(42).expect("same scenario, new seed");
+    assert_eq!(t.seed, 42);
+    assert!(t.text.contains("seed = 42"));
+    assert_eq!(t.agents, s.agents);
+    assert_eq!(
+        t.with_seed(s.seed).expect("and back").text.trim_end(),
+        s.text.trim_end()
+    );
+}

@@ -1,1 +1,409 @@
-//! CL-RRT (being written).
+//! CL-RRT: closed-loop rapidly-exploring random trees, one tree per agent (SPEC 5).
+//!
+//! # The idea
+//!
+//! The tree does not grow in the space of controls but in the space of *references*: every
+//! extension hands the car's own closed loop (guidance + speed controller + speed profile, SPEC
+//! 2-4) a straight reference segment from a tree node to a sample, forward-simulates that loop on
+//! the agent's prediction model (a [`vehicle::Plant`]) at the control rate, and keeps the
+//! collision-free part. Because the executor later drives the very same references with the very
+//! same controllers, the car does what the tree predicted (exactly, when the plant equals the
+//! model). This is Kuwata et al.'s CL-RRT, which the paper uses.
+//!
+//! # The seams (OMPL's decomposition, as Rust traits)
+//!
+//! | OMPL | here | implementation |
+//! |---|---|---|
+//! | state | [`PlanState`] `{x, y, theta, v, delta, t}` | |
+//! | `StatePropagator` | [`StatePropagator`] | [`ClosedLoopPropagator`]: `control::simulate_with` on a `Plant` |
+//! | `StateValidityChecker`, `MotionValidator` | [`StateValidityChecker`] | [`KnowledgeChecker`] over a [`Knowledge`] |
+//! | `ValidStateSampler` | [`PointSampler`] | [`GaussianSampler`] (eq. 35, goal and uniform mix) |
+//! | `PlannerTerminationCondition` | [`TerminationCondition`] | [`ExtensionBudget`], [`WallClockBudget`], [`FirstSolution`], [`AnyOf`] |
+//! | `Planner::solve` | [`Planner`] | [`ClRrt`] |
+//!
+//! A planning outcome is a [`PlannerStatus`] inside a [`CycleResult`]; `Err` is kept for real
+//! failures (a car or controller that cannot be built, [`PlannerError`]).
+//!
+//! # Controller memory travels with the nodes
+//!
+//! A node stores the full memory of the closed loop at its instant: the prediction plant (state
+//! and dead-time delay line), the steering law's state and the speed controller's state
+//! ([`NodeMemory`]). A branch from a node starts a *new leg*: like the executor switching legs
+//! (`ClosedLoop::set_reference`), it keeps the speed controller's memory and resets the steering
+//! law's. Continuing a node's own leg keeps both. So a continuation from any node is
+//! deterministic and equals what the executor does at that tick; storing the memory costs a few
+//! hundred bytes per node, far less than re-simulating from the root.
+//!
+//! # One cycle ([`ClRrt::cycle`], SPEC 5)
+//!
+//! 1. **Root.** The caller gives the predicted state at the tick the new plan will start
+//!    (normally [`crate::executor::PlanExecutor::predicted_state_at`]). If it lies on the plan
+//!    this planner committed last, its full memory is re-derived by re-simulating that plan up to
+//!    the root tick, and the tree is *re-rooted* there: the part of the tree the car can still
+//!    take (the committed node at the root tick and its subtree, or the subtree after it) is kept,
+//!    the rest dropped. A root at rest after the end of the committed plan keeps the resting
+//!    node's whole subtree, shifted in time. Any other root starts a fresh tree with fresh
+//!    controllers (or the memory given to [`ClRrt::cycle_from`]).
+//! 2. **Re-check.** Every kept edge is checked again when the knowledge changed (static part:
+//!    the full check; moving obstacles and other agents only: the time-indexed check), and
+//!    subtrees that now collide are pruned.
+//! 3. **Grow** until the [`TerminationCondition`]: sample ([`GaussianSampler`]), pick a node
+//!    among the k nearest in a kiddo k-d tree by a cost-to-go heuristic (below), simulate the
+//!    leg node -> sample with a [`control::SpeedProfile`] that brakes to rest at the sample, keep
+//!    an intermediate node every [`NODE_SPACING_TICKS`] control ticks (so later extensions
+//!    branch from moving states) and a *rest node* where the car has stopped (the reference
+//!    asks for rest, or it brakes and the car stands still). A leg stops at its first colliding
+//!    tick and keeps what came before; the tree grows up to 200 s ahead of the root, further than
+//!    one plan holds, so distant goals are found too.
+//! 4. **Connect to the goal**: goal samples (the `goal_bias` share) and, if the goal is not
+//!    reached yet, one more leg from the most promising node near it that has not tried it.
+//! 5. **Select** the plan end, which is always a state at rest that stays clear for a second
+//!    after arriving (moving obstacles and other agents included):
+//!    - if the tree holds a path to the goal region (at rest in it; with `on_goal = "leave"`,
+//!      entering it), the one of least arrival time; if it fits one plan ([`PLAN_CAPACITY`]
+//!      points) the plan is all of it, otherwise the plan follows it as far as it can and ends
+//!      with a *stop branch* (a short leg braking to rest straight ahead, simulated and checked
+//!      like any other) from the latest node of the path that leaves room for one;
+//!    - otherwise the rest node nearest the goal, or a stop branch from one of the few moving
+//!      nodes nearer still, or the root itself when it is at rest (hold).
+//!
+//!    The previously committed end is kept unless the new best is clearly better (0.2 s earlier
+//!    or 0.5 m nearer): no dithering.
+//! 6. **Commit**: the path root -> end becomes a [`Plan`] (legs for the executor, the predicted
+//!    timed trajectory for everyone else).
+//!
+//! Every plan ends at rest (SPEC 4's invariant): a car that loses its plan stops on its
+//! committed path. When nothing safe remains (the root collides or no safe end exists) the result
+//! has no plan; the caller then brakes along the committed path
+//! ([`ClRrt::emergency_stop_plan`]) and raises an emergency stop. A plan the agent rejects
+//! instead of committing is forgotten with [`ClRrt::discard_last_plan`].
+//!
+//! # Node selection
+//!
+//! The k-d tree returns the [`NEAREST_CANDIDATES`] nodes nearest the sample (Euclidean, rear
+//! axle). Each is scored by the estimated time at which the car would reach the sample from it:
+//! the node's time from the root plus the time to drive `d + R_min |alpha|` (`d` the distance,
+//! `alpha` the bearing of the sample off the node's heading, `R_min = L / tan(delta_max)` the
+//! tightest turn) accelerating from the node's speed to `v_max`. This cost-to-go favours
+//! branching from early, fast nodes over the slow ends of legs that are braking. Nodes whose
+//! sample lies inside one of their minimum turning circles (unreachable without reversing) are
+//! skipped, and for goal samples also nodes too fast to stop before the goal. Among the scored
+//! candidates the best one whose straight reference line is clear of static obstacles (the
+//! footprint slid along it every metre) is extended, or the best one if none is clear.
+//!
+//! # Costs
+//!
+//! A control tick of the closed loop is four RK4 steps of the plant plus the controllers and a
+//! validity check; the plant dominates. Nothing is allocated per tick; a node (about 600 bytes
+//! with its memory) every five ticks.
+//!
+//! # Example
+//!
+//! ```
+//! use agent::planner::{ClRrt, ExtensionBudget, Knowledge, PlanState, PlannerStatus};
+//!
+//! let scenario = scenarios::load_str(r#"
+//! name = "doc"
+//! seed = 1
+//! duration = 60.0
+//! [world]
+//! bounds = [0.0, -10.0, 40.0, 10.0]
+//! [[agent]]
+//! id = 1
+//! start = { x = 3.0, y = 0.0, theta = 0.0 }
+//! goal = { x = 30.0, y = 0.0 }
+//! "#, "doc.toml").expect("valid scenario");
+//! let spec = &scenario.agents[0];
+//! let mut planner = ClRrt::new(spec, &scenario).expect("planner");
+//! let knowledge = Knowledge::new(scenario.world.bounds);
+//! let root = PlanState { x: 3.0, y: 0.0, ..PlanState::default() };
+//! let mut result = planner.cycle(root, &knowledge, &ExtensionBudget(200));
+//! for _ in 0..10 {
+//!     if result.status == PlannerStatus::ExactSolution {
+//!         break;
+//!     }
+//!     result = planner.cycle(root, &knowledge, &ExtensionBudget(200));
+//! }
+//! let plan = result.plan.expect("a plan");
+//! assert!(plan.reaches_goal);
+//! assert_eq!(plan.trajectory.last().map(|p| p.v), Some(0.0)); // ends at rest
+//! ```
+
+mod bench;
+mod cl_rrt;
+mod knowledge;
+mod propagator;
+mod sampler;
+mod termination;
+mod tree;
+mod validity;
+
+#[cfg(test)]
+pub(crate) mod tests;
+
+pub use bench::{bench_first_solution, cluttered_scenario, slalom_scenario, BenchSample};
+pub use cl_rrt::{ClRrt, PlannerError, NEAREST_CANDIDATES, NODE_SPACING_TICKS, PLAN_CAPACITY};
+pub use knowledge::{Knowledge, OtherTrajectory};
+pub(crate) use propagator::brake_override;
+pub use propagator::{ClosedLoopPropagator, NodeMemory, PropagationEnd, Rollout, StatePropagator};
+pub use sampler::{GaussianSampler, PlannerRng, PointSampler, Sample, SampleKind};
+pub use termination::{
+    AnyOf, ExtensionBudget, FirstSolution, Progress, TerminationCondition, WallClockBudget,
+    SAMPLES_PER_EXTENSION,
+};
+pub use validity::{KnowledgeChecker, StateValidityChecker};
+
+use control::{AnyGuidance, AnySpeedController, RefPath, SpeedProfile};
+use ipc_types::TrajectoryPoint;
+use vehicle::CarState;
+
+/// A state of the tree: the car's five states and the absolute time (s) at which it holds.
+///
+/// Time is the simulation's clock, the same as obstacles' and other agents' trajectories, so
+/// moving things are checked where they are at `t`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlanState {
+    /// Rear-axle x, m.
+    pub x: f64,
+    /// Rear-axle y, m.
+    pub y: f64,
+    /// Heading, rad.
+    pub theta: f64,
+    /// Speed, m/s.
+    pub v: f64,
+    /// Steering angle, rad.
+    pub delta: f64,
+    /// Absolute time, s.
+    pub t: f64,
+}
+
+impl PlanState {
+    /// The state of a car at time `t`.
+    pub fn from_car(s: &CarState, t: f64) -> Self {
+        Self {
+            x: s.x,
+            y: s.y,
+            theta: s.theta,
+            v: s.v,
+            delta: s.delta,
+            t,
+        }
+    }
+
+    /// The car's five states (without the time).
+    pub fn car(&self) -> CarState {
+        CarState {
+            x: self.x,
+            y: self.y,
+            theta: self.theta,
+            v: self.v,
+            delta: self.delta,
+        }
+    }
+
+    /// The timed point published in trajectories (without the steering angle).
+    pub fn point(&self) -> TrajectoryPoint {
+        TrajectoryPoint {
+            t: self.t,
+            x: self.x,
+            y: self.y,
+            theta: self.theta,
+            v: self.v,
+        }
+    }
+
+    /// Whether every number is finite.
+    pub fn is_finite(&self) -> bool {
+        [self.x, self.y, self.theta, self.v, self.delta, self.t]
+            .iter()
+            .all(|c| c.is_finite())
+    }
+}
+
+/// The controllers' memory, without the car: what the executor's closed loop carries from one
+/// tick to the next (see [`crate::executor::PlanExecutor::controller_snapshot`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerMemory {
+    /// The steering law and its state.
+    pub guidance: AnyGuidance,
+    /// The speed controller and its state.
+    pub speed: AnySpeedController,
+}
+
+/// One reference the executor drives: a path, its speed profile, and how long.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Leg {
+    /// The reference path (a segment node -> sample for planned legs).
+    pub path: RefPath,
+    /// The reference speed along it (ends at rest at the path's end).
+    pub profile: SpeedProfile,
+    /// Control ticks on this leg before switching to the next; `None` for the last leg, which
+    /// runs until the car is at rest.
+    pub steps: Option<usize>,
+    /// Full braking (emergency stop): the throttle is overridden by
+    /// [`vehicle::FULL_BRAKE_THROTTLE`] while the steering law keeps following the path.
+    pub full_brake: bool,
+}
+
+/// A committed plan: what the executor drives and what the agent publishes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The legs in driving order; empty for a plan that holds the car where it stands.
+    pub legs: Vec<Leg>,
+    /// The predicted timed trajectory, one point per control period, starting at the root (the
+    /// instant the plan takes over) and ending at rest; at most [`PLAN_CAPACITY`] points, so a
+    /// publisher can prepend the few ticks before the plan starts and stay within
+    /// [`ipc_types::TRAJECTORY_CAPACITY`].
+    pub trajectory: Vec<TrajectoryPoint>,
+    /// The predicted steering angle at each trajectory point (rad), which the published points
+    /// do not carry but the next root needs.
+    pub steering: Vec<f64>,
+    /// Whether the plan reaches the goal region (at rest in it; with `on_goal = "leave"`,
+    /// entering it suffices).
+    pub reaches_goal: bool,
+}
+
+impl Plan {
+    /// When the plan takes over (its first point's time), if it has points.
+    pub fn start_time(&self) -> Option<f64> {
+        self.trajectory.first().map(|p| p.t)
+    }
+
+    /// The predicted state at trajectory index `k` (clamped to the last point).
+    pub fn state(&self, k: usize) -> Option<PlanState> {
+        let k = k.min(self.trajectory.len().checked_sub(1)?);
+        let p = self.trajectory.get(k)?;
+        Some(PlanState {
+            x: p.x,
+            y: p.y,
+            theta: p.theta,
+            v: p.v,
+            delta: self.steering.get(k).copied().unwrap_or(0.0),
+            t: p.t,
+        })
+    }
+
+    /// Length of the predicted trajectory, m.
+    pub fn length(&self) -> f64 {
+        self.trajectory
+            .windows(2)
+            .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y))
+            .sum()
+    }
+
+    /// Duration of the predicted trajectory, s.
+    pub fn duration(&self) -> f64 {
+        match (self.trajectory.first(), self.trajectory.last()) {
+            (Some(a), Some(b)) => b.t - a.t,
+            _ => 0.0,
+        }
+    }
+}
+
+/// What one cycle cost and did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CycleStats {
+    /// Extensions: legs simulated (toward samples, to the goal), whether or not they reached
+    /// rest.
+    pub extensions: u32,
+    /// Samples drawn (and direct goal legs considered), including those that gave no leg.
+    pub samples: u32,
+    /// Nodes in the tree after the cycle.
+    pub tree_size: usize,
+    /// Nodes removed this cycle because they collide with the new knowledge (with their
+    /// descendants).
+    pub pruned: usize,
+    /// Control ticks simulated (closed-loop steps on the prediction model).
+    pub steps_simulated: u64,
+    /// States checked for validity (new steps and re-checks of kept ones).
+    pub steps_checked: u64,
+    /// Wall-clock time of the cycle.
+    pub elapsed: std::time::Duration,
+}
+
+/// How a cycle ended, as OMPL's planner status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlannerStatus {
+    /// The root collides (or is not a finite state): there is no plan; brake along the
+    /// committed path.
+    InvalidStart,
+    /// No path to the goal is known and the best plan does not end nearer to it than the root;
+    /// the plan, if any, is the best safe one (it may hold the car or continue the committed
+    /// plan). No plan at all means nothing safe remains: brake along the committed path.
+    Timeout,
+    /// No path to the goal is known yet, but the plan ends at least 0.5 m nearer to it than the
+    /// root.
+    ApproximateSolution,
+    /// The tree holds a feasible path to the goal region and the plan follows it: all the way
+    /// when it fits one plan ([`Plan::reaches_goal`]), otherwise as far as a plan reaches,
+    /// ending in a verified stop ([`CycleResult::goal_path`] describes the whole path).
+    ExactSolution,
+}
+
+/// The path to the goal a plan follows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GoalPath {
+    /// Its length from the root, m.
+    pub length: f64,
+    /// Time from the root to the arrival in the goal region, s.
+    pub duration: f64,
+    /// Whether the plan holds all of it (else the plan is its first part).
+    pub fits_one_plan: bool,
+}
+
+/// The outcome of one cycle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CycleResult {
+    /// How it ended.
+    pub status: PlannerStatus,
+    /// The plan to commit, if any safe plan exists.
+    pub plan: Option<Plan>,
+    /// What the cycle cost.
+    pub stats: CycleStats,
+    /// With [`PlannerStatus::ExactSolution`]: the path to the goal the plan follows.
+    pub goal_path: Option<GoalPath>,
+}
+
+impl CycleResult {
+    /// True when there is no safe plan: the caller must brake along its committed path and
+    /// raise an emergency stop.
+    pub fn needs_emergency_stop(&self) -> bool {
+        self.plan.is_none()
+    }
+}
+
+/// A motion planner with the cycle of SPEC 5: the seam another planner drops into.
+pub trait Planner {
+    /// One planning cycle from `root` (the state at the tick the new plan will take over).
+    fn cycle(
+        &mut self,
+        root: PlanState,
+        knowledge: &Knowledge,
+        budget: &dyn TerminationCondition,
+    ) -> CycleResult;
+
+    /// Repeats cycles from the same root (the car standing still while it thinks) until the
+    /// goal is reached, the start is invalid, or `max_cycles` cycles ran; returns the last
+    /// result.
+    fn solve(
+        &mut self,
+        root: PlanState,
+        knowledge: &Knowledge,
+        budget: &dyn TerminationCondition,
+        max_cycles: u32,
+    ) -> Option<CycleResult> {
+        let mut last = None;
+        for _ in 0..max_cycles {
+            let result = self.cycle(root, knowledge, budget);
+            let done = matches!(
+                result.status,
+                PlannerStatus::ExactSolution | PlannerStatus::InvalidStart
+            );
+            last = Some(result);
+            if done {
+                break;
+            }
+        }
+        last
+    }
+}

@@ -1,0 +1,469 @@
+//! What an agent knows about its surroundings: sensed obstacles (static and moving), the world
+//! bounds, and the other agents' timed trajectories; with the broad phase the checker uses.
+//!
+//! Static obstacles sit in a uniform grid over the bounds (compressed rows: one offset array and
+//! one index array, no allocation per query). Each obstacle is registered in every cell its
+//! axis-aligned box, grown by [`GRID_MARGIN`], touches, so a car footprint whose bounding disc is
+//! at most that margin needs only the one cell under its centre. Moving obstacles and other
+//! agents are few and time-indexed: they are tested one by one, each first by bounding discs.
+
+use scenarios::geometry::{Footprint, ObstacleGeometry, PlacedFootprint};
+use scenarios::{Bounds, Obstacle, ObstacleShape, VehicleParams};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// How far (m) each static obstacle's box is grown when registered in the grid: a footprint
+/// whose bounding disc is at most this is looked up in a single cell.
+pub const GRID_MARGIN: f64 = 2.5;
+
+/// Smallest grid cell, m.
+const MIN_CELL: f64 = 4.0;
+
+/// Most grid cells; a larger world gets larger cells.
+const MAX_CELLS: f64 = 262_144.0;
+
+/// Revisions are unique across all `Knowledge` values, so a planner can tell "the same
+/// knowledge as last cycle" without comparing it.
+static NEXT_REVISION: AtomicU64 = AtomicU64::new(1);
+
+fn next_revision() -> u64 {
+    NEXT_REVISION.fetch_add(1, Ordering::Relaxed)
+}
+
+/// Another agent's committed trajectory, as received on the bus, with its footprint and the
+/// distance to keep from it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OtherTrajectory {
+    /// Timed rear-axle poses in time order (absolute time).
+    pub points: Vec<ipc_types::TrajectoryPoint>,
+    /// Footprint length, m.
+    pub length: f64,
+    /// Footprint width, m.
+    pub width: f64,
+    /// Rear bumper to rear axle, m.
+    pub rear_overhang: f64,
+    /// Footprints closer than this (m) at the same time conflict (SPEC 6).
+    pub safety_distance: f64,
+}
+
+/// An other agent ready for time-indexed queries.
+#[derive(Debug, Clone)]
+pub(crate) struct PreparedOther {
+    points: Vec<ipc_types::TrajectoryPoint>,
+    footprint: Footprint,
+    safety: f64,
+}
+
+impl PreparedOther {
+    /// Keeps the finite points in time order; `None` when none is left.
+    fn new(traj: OtherTrajectory) -> Option<Self> {
+        let mut points: Vec<_> = traj
+            .points
+            .into_iter()
+            .filter(|p| [p.t, p.x, p.y, p.theta, p.v].iter().all(|c| c.is_finite()))
+            .collect();
+        if points.is_empty() {
+            return None;
+        }
+        points.sort_by(|a, b| a.t.total_cmp(&b.t));
+        let size = |x: f64| if x.is_finite() && x > 0.0 { x } else { 0.0 };
+        let length = size(traj.length);
+        let params = VehicleParams {
+            length,
+            width: size(traj.width),
+            rear_overhang: size(traj.rear_overhang).min(length),
+            ..VehicleParams::default()
+        };
+        Some(Self {
+            points,
+            footprint: Footprint::new(&params),
+            safety: size(traj.safety_distance),
+        })
+    }
+
+    /// The rear-axle pose at `t`: interpolated between points, the first point before the
+    /// trajectory starts and the last one after it ends (the agent stays where it stopped).
+    pub(crate) fn pose_at(&self, t: f64) -> [f64; 3] {
+        let pts = &self.points;
+        let (first, last) = (pts[0], pts[pts.len() - 1]);
+        if t.is_nan() || t <= first.t {
+            return [first.x, first.y, first.theta];
+        }
+        if t >= last.t {
+            return [last.x, last.y, last.theta];
+        }
+        // Points are (nearly always) evenly spaced: guess, then walk to the right interval.
+        let n = pts.len();
+        let guess = ((t - first.t) / (last.t - first.t) * (n - 1) as f64) as usize;
+        let mut i = guess.min(n - 2);
+        while i > 0 && pts[i].t > t {
+            i -= 1;
+        }
+        while i + 2 < n && pts[i + 1].t <= t {
+            i += 1;
+        }
+        let (a, b) = (pts[i], pts[i + 1]);
+        let span = b.t - a.t;
+        let s = if span > 0.0 {
+            ((t - a.t) / span).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let dtheta = vehicle::wrap_angle(b.theta - a.theta);
+        [
+            a.x + s * (b.x - a.x),
+            a.y + s * (b.y - a.y),
+            a.theta + s * dtheta,
+        ]
+    }
+
+    /// Whether `fp` (bounding disc about `c` of radius `r`) keeps the safety distance from this
+    /// agent at time `t`.
+    #[inline]
+    pub(crate) fn clear_of(&self, fp: &PlacedFootprint, c: [f64; 2], r: f64, t: f64) -> bool {
+        let [x, y, theta] = self.pose_at(t);
+        let (s, co) = theta.sin_cos();
+        let off = self.footprint.offset();
+        let oc = [x + off * co, y + off * s];
+        let reach = r + self.footprint.bounding_radius() + self.safety;
+        let (dx, dy) = (c[0] - oc[0], c[1] - oc[1]);
+        if dx * dx + dy * dy > reach * reach {
+            return true;
+        }
+        let other = self.footprint.at(x, y, theta);
+        if self.safety > 0.0 {
+            // distance() is 0 for overlapping footprints, so this also rules out overlap.
+            fp.distance(&other) >= self.safety
+        } else {
+            !fp.intersects(&other)
+        }
+    }
+}
+
+/// A uniform grid of static-obstacle indices in compressed rows.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Grid {
+    origin: [f64; 2],
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    /// `items[offsets[c]..offsets[c + 1]]` are the obstacles of cell `c = iy * nx + ix`.
+    offsets: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl Grid {
+    fn build(bounds: &Bounds, obstacles: &[ObstacleGeometry]) -> Self {
+        let (w, h) = (bounds.width().max(1e-6), bounds.height().max(1e-6));
+        let cell = MIN_CELL.max((w * h / MAX_CELLS).sqrt());
+        let nx = ((w / cell).ceil() as usize).max(1);
+        let ny = ((h / cell).ceil() as usize).max(1);
+        let origin = [bounds.xmin, bounds.ymin];
+        let mut grid = Self {
+            origin,
+            cell,
+            nx,
+            ny,
+            offsets: vec![0; nx * ny + 1],
+            items: Vec::new(),
+        };
+        if !(w.is_finite() && h.is_finite()) {
+            return grid;
+        }
+        let ranges: Vec<_> = obstacles
+            .iter()
+            .map(|o| {
+                let b = o.aabb_at(0.0);
+                let (x0, y0) = grid.cell_of(b[0] - GRID_MARGIN, b[1] - GRID_MARGIN);
+                let (x1, y1) = grid.cell_of(b[2] + GRID_MARGIN, b[3] + GRID_MARGIN);
+                (x0, y0, x1, y1)
+            })
+            .collect();
+        // Two passes (count, then fill) give the compressed rows without per-cell vectors.
+        let mut counts = vec![0u32; nx * ny];
+        for &(x0, y0, x1, y1) in &ranges {
+            for iy in y0..=y1 {
+                for ix in x0..=x1 {
+                    counts[iy * nx + ix] += 1;
+                }
+            }
+        }
+        let mut acc = 0u32;
+        for (c, n) in counts.iter().enumerate() {
+            grid.offsets[c] = acc;
+            acc += n;
+        }
+        grid.offsets[nx * ny] = acc;
+        grid.items = vec![0; acc as usize];
+        let mut fill: Vec<u32> = grid.offsets[..nx * ny].to_vec();
+        for (i, &(x0, y0, x1, y1)) in ranges.iter().enumerate() {
+            for iy in y0..=y1 {
+                for ix in x0..=x1 {
+                    let c = iy * nx + ix;
+                    grid.items[fill[c] as usize] = i as u32;
+                    fill[c] += 1;
+                }
+            }
+        }
+        grid
+    }
+
+    /// The cell of a point, clamped to the grid (NaN maps to cell 0).
+    #[inline]
+    fn cell_of(&self, x: f64, y: f64) -> (usize, usize) {
+        let clamp = |v: f64, n: usize| {
+            if v > 0.0 {
+                (v as usize).min(n - 1)
+            } else {
+                0
+            }
+        };
+        (
+            clamp((x - self.origin[0]) / self.cell, self.nx),
+            clamp((y - self.origin[1]) / self.cell, self.ny),
+        )
+    }
+
+    /// Calls `f` with every obstacle that may touch a disc about `c` of radius `r` (some more
+    /// than once when `r` exceeds the margin); stops and returns `false` as soon as `f` does.
+    #[inline]
+    fn all_clear(&self, c: [f64; 2], r: f64, mut f: impl FnMut(u32) -> bool) -> bool {
+        if self.items.is_empty() {
+            return true;
+        }
+        let extra = (r - GRID_MARGIN).max(0.0);
+        let (x0, y0) = self.cell_of(c[0] - extra, c[1] - extra);
+        let (x1, y1) = self.cell_of(c[0] + extra, c[1] + extra);
+        for iy in y0..=y1 {
+            for ix in x0..=x1 {
+                let cell = iy * self.nx + ix;
+                let (a, b) = (self.offsets[cell] as usize, self.offsets[cell + 1] as usize);
+                for &i in &self.items[a..b] {
+                    if !f(i) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
+    }
+}
+
+/// A known obstacle: as sensed (with positions moved back to t = 0) and its geometry.
+#[derive(Debug, Clone)]
+struct Known {
+    obstacle: Obstacle,
+    geometry: ObstacleGeometry,
+}
+
+/// What the agent knows (SPEC 5 step 1): the obstacles its sensing has revealed (kept once seen;
+/// moving ones extrapolated along their straight line), the world bounds (walls), and the other
+/// agents' timed trajectories (time-indexed obstacles, the coordination hook).
+///
+/// All times are absolute (the simulation clock).
+#[derive(Debug, Clone)]
+pub struct Knowledge {
+    bounds: Bounds,
+    known: BTreeMap<u32, Known>,
+    statics: Vec<ObstacleGeometry>,
+    moving: Vec<ObstacleGeometry>,
+    grid: Grid,
+    others: BTreeMap<u32, PreparedOther>,
+    static_revision: u64,
+    dynamic_revision: u64,
+}
+
+impl Knowledge {
+    /// Knows only the bounds: unknown space is free.
+    pub fn new(bounds: Bounds) -> Self {
+        let mut k = Self {
+            bounds,
+            known: BTreeMap::new(),
+            statics: Vec::new(),
+            moving: Vec::new(),
+            grid: Grid::default(),
+            others: BTreeMap::new(),
+            static_revision: next_revision(),
+            dynamic_revision: next_revision(),
+        };
+        k.grid = Grid::build(&bounds, &[]);
+        k
+    }
+
+    /// Merges sensed obstacles, whose positions are as seen at `t_sensed` (absolute time) and
+    /// which keep their velocities; returns how many ids were not known before.
+    ///
+    /// Obstacles not in `obstacles` stay known (out of sensing range is not gone); one with a
+    /// known id replaces the old record (a moving obstacle's track is re-anchored). Obstacles
+    /// with non-finite numbers are ignored, as is a non-finite `t_sensed` for moving ones.
+    pub fn set_obstacles(&mut self, obstacles: Vec<Obstacle>, t_sensed: f64) -> usize {
+        let mut new = 0;
+        let (mut static_changed, mut moving_changed) = (false, false);
+        for o in obstacles {
+            if !obstacle_is_finite(&o) {
+                continue;
+            }
+            let anchored = if o.is_moving() {
+                if !t_sensed.is_finite() {
+                    continue;
+                }
+                translated(&o, [-o.velocity[0] * t_sensed, -o.velocity[1] * t_sensed])
+            } else {
+                o
+            };
+            match self.known.get(&anchored.id) {
+                Some(k) if k.obstacle == anchored => continue,
+                Some(k) => {
+                    static_changed |= !k.obstacle.is_moving() || !anchored.is_moving();
+                    moving_changed |= k.obstacle.is_moving() || anchored.is_moving();
+                }
+                None => {
+                    new += 1;
+                    static_changed |= !anchored.is_moving();
+                    moving_changed |= anchored.is_moving();
+                }
+            }
+            let geometry = ObstacleGeometry::new(&anchored);
+            self.known.insert(
+                anchored.id,
+                Known {
+                    obstacle: anchored,
+                    geometry,
+                },
+            );
+        }
+        if static_changed {
+            self.statics = self
+                .known
+                .values()
+                .filter(|k| !k.obstacle.is_moving())
+                .map(|k| k.geometry.clone())
+                .collect();
+            self.grid = Grid::build(&self.bounds, &self.statics);
+            self.static_revision = next_revision();
+        }
+        if moving_changed {
+            self.moving = self
+                .known
+                .values()
+                .filter(|k| k.obstacle.is_moving())
+                .map(|k| k.geometry.clone())
+                .collect();
+            self.dynamic_revision = next_revision();
+        }
+        new
+    }
+
+    /// Replaces agent `id`'s trajectory; one without a finite point is removed instead.
+    pub fn set_other(&mut self, id: u32, traj: OtherTrajectory) {
+        match PreparedOther::new(traj) {
+            Some(p) => {
+                self.others.insert(id, p);
+            }
+            None => {
+                self.others.remove(&id);
+            }
+        }
+        self.dynamic_revision = next_revision();
+    }
+
+    /// Forgets agent `id` (it left, or its trajectory went stale).
+    pub fn remove_other(&mut self, id: u32) {
+        if self.others.remove(&id).is_some() {
+            self.dynamic_revision = next_revision();
+        }
+    }
+
+    /// The world bounds.
+    pub fn bounds(&self) -> &Bounds {
+        &self.bounds
+    }
+
+    /// The known obstacles, by id, with positions at t = 0 (a moving one's `center_at(t)` is
+    /// where it is at absolute time `t`).
+    pub fn obstacles(&self) -> impl Iterator<Item = &Obstacle> {
+        self.known.values().map(|k| &k.obstacle)
+    }
+
+    /// Ids of the agents whose trajectories are known.
+    pub fn other_ids(&self) -> impl Iterator<Item = u32> + '_ {
+        self.others.keys().copied()
+    }
+
+    /// Whether anything known moves (moving obstacles or other agents).
+    pub fn has_time_dependence(&self) -> bool {
+        !self.moving.is_empty() || !self.others.is_empty()
+    }
+
+    /// Changes whenever the static part (static obstacles) changes; unique across all
+    /// `Knowledge` values.
+    pub fn static_revision(&self) -> u64 {
+        self.static_revision
+    }
+
+    /// Changes whenever the time-dependent part (moving obstacles, other agents) changes.
+    pub fn dynamic_revision(&self) -> u64 {
+        self.dynamic_revision
+    }
+
+    pub(crate) fn grid_clear(
+        &self,
+        c: [f64; 2],
+        r: f64,
+        mut f: impl FnMut(&ObstacleGeometry) -> bool,
+    ) -> bool {
+        self.grid
+            .all_clear(c, r, |i| self.statics.get(i as usize).is_none_or(&mut f))
+    }
+
+    pub(crate) fn moving(&self) -> &[ObstacleGeometry] {
+        &self.moving
+    }
+
+    pub(crate) fn others(&self) -> impl Iterator<Item = &PreparedOther> {
+        self.others.values()
+    }
+}
+
+fn obstacle_is_finite(o: &Obstacle) -> bool {
+    let shape_ok = match &o.shape {
+        ObstacleShape::Circle { center, radius } => {
+            center.iter().all(|c| c.is_finite()) && radius.is_finite()
+        }
+        ObstacleShape::Rect {
+            center,
+            size,
+            angle,
+        } => center.iter().chain(size.iter()).all(|c| c.is_finite()) && angle.is_finite(),
+        ObstacleShape::Polygon { points } => points.iter().flatten().all(|c| c.is_finite()),
+    };
+    shape_ok && o.velocity.iter().all(|c| c.is_finite())
+}
+
+/// The obstacle moved by `d`.
+fn translated(o: &Obstacle, d: [f64; 2]) -> Obstacle {
+    let mv = |p: [f64; 2]| [p[0] + d[0], p[1] + d[1]];
+    let shape = match &o.shape {
+        ObstacleShape::Circle { center, radius } => ObstacleShape::Circle {
+            center: mv(*center),
+            radius: *radius,
+        },
+        ObstacleShape::Rect {
+            center,
+            size,
+            angle,
+        } => ObstacleShape::Rect {
+            center: mv(*center),
+            size: *size,
+            angle: *angle,
+        },
+        ObstacleShape::Polygon { points } => ObstacleShape::Polygon {
+            points: points.iter().map(|p| mv(*p)).collect(),
+        },
+    };
+    Obstacle {
+        id: o.id,
+        shape,
+        velocity: o.velocity,
+    }
+}

@@ -1,0 +1,916 @@
+//! Tests of the planner: validity against hand-computed cases, the propagator against the world's
+//! plant, planning on small hand-made problems (driven in closed loop with the executor on a
+//! plant, as the world would), properties of every committed plan, and the benchmark.
+
+use super::*;
+use crate::executor::PlanExecutor;
+use proptest::prelude::*;
+use scenarios::geometry::ObstacleGeometry;
+use scenarios::{Bounds, Obstacle, ObstacleShape, Scenario};
+use std::time::Duration;
+use vehicle::{Actuation, Plant, VehicleParams};
+
+pub(crate) fn load(text: &str) -> Scenario {
+    match scenarios::load_str(text, "test.toml") {
+        Ok(s) => s,
+        Err(e) => panic!("test scenario does not load: {e}"),
+    }
+}
+
+/// A scenario with one agent from `start` (heading east) to `goal`, in `bounds`, with extra
+/// TOML (obstacles) appended.
+pub(crate) fn one_agent(
+    bounds: [f64; 4],
+    start: [f64; 2],
+    goal: [f64; 2],
+    extra: &str,
+) -> Scenario {
+    load(&format!(
+        "name = \"t\"\nseed = 3\nduration = 60.0\n[world]\nbounds = [{}, {}, {}, {}]\n\
+         [[agent]]\nid = 1\nstart = {{ x = {}, y = {}, theta = 0.0 }}\ngoal = {{ x = {}, y = {} }}\n{extra}",
+        bounds[0], bounds[1], bounds[2], bounds[3], start[0], start[1], goal[0], goal[1]
+    ))
+}
+
+fn bounds(xmin: f64, ymin: f64, xmax: f64, ymax: f64) -> Bounds {
+    Bounds {
+        xmin,
+        ymin,
+        xmax,
+        ymax,
+    }
+}
+
+fn circle(id: u32, center: [f64; 2], radius: f64, velocity: [f64; 2]) -> Obstacle {
+    Obstacle {
+        id,
+        shape: ObstacleShape::Circle { center, radius },
+        velocity,
+    }
+}
+
+fn rect(id: u32, center: [f64; 2], size: [f64; 2]) -> Obstacle {
+    Obstacle {
+        id,
+        shape: ObstacleShape::Rect {
+            center,
+            size,
+            angle: 0.0,
+        },
+        velocity: [0.0, 0.0],
+    }
+}
+
+fn at(x: f64, y: f64, theta: f64, t: f64) -> PlanState {
+    PlanState {
+        x,
+        y,
+        theta,
+        v: 0.0,
+        delta: 0.0,
+        t,
+    }
+}
+
+/// The default car's checker: 3.0 x 1.6 with the rear axle 0.5 from the rear bumper, so at the
+/// origin facing +x it covers x in [-0.5, 2.5], y in [-0.8, 0.8].
+fn checker(k: &Knowledge) -> KnowledgeChecker<'_> {
+    KnowledgeChecker::new(
+        k,
+        scenarios::geometry::Footprint::new(&VehicleParams::default()),
+    )
+}
+
+fn field() -> Knowledge {
+    Knowledge::new(bounds(-50.0, -50.0, 50.0, 50.0))
+}
+
+// ---- validity ----
+
+#[test]
+fn a_rectangle_obstacle_touching_the_footprint_is_invalid_and_one_just_apart_is_valid() {
+    let mut k = field();
+    k.set_obstacles(vec![rect(0, [3.5, 0.0], [2.0, 2.0])], 0.0);
+    assert!(!checker(&k).is_valid(&at(0.0, 0.0, 0.0, 0.0)));
+    let mut k = field();
+    k.set_obstacles(vec![rect(0, [3.51, 0.0], [2.0, 2.0])], 0.0);
+    assert!(checker(&k).is_valid(&at(0.0, 0.0, 0.0, 0.0)));
+    // Turned to face north the car's front is at y = 2.5 and the square is beside it.
+    assert!(checker(&k).is_valid(&at(0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0)));
+}
+
+#[test]
+fn a_circle_obstacle_touching_the_footprint_is_invalid_and_one_just_apart_is_valid() {
+    let mut k = field();
+    k.set_obstacles(vec![circle(0, [3.5, 0.0], 1.0, [0.0, 0.0])], 0.0);
+    assert!(!checker(&k).is_valid(&at(0.0, 0.0, 0.0, 0.0)));
+    let mut k = field();
+    k.set_obstacles(vec![circle(0, [3.51, 0.0], 1.0, [0.0, 0.0])], 0.0);
+    assert!(checker(&k).is_valid(&at(0.0, 0.0, 0.0, 0.0)));
+    // Off the front left corner (2.5, 0.8) along the diagonal: touching at distance 1.
+    let d = 1.0 / 2f64.sqrt();
+    let mut k = field();
+    k.set_obstacles(
+        vec![circle(0, [2.5 + d, 0.8 + d], 1.0 - 1e-9, [0.0, 0.0])],
+        0.0,
+    );
+    assert!(checker(&k).is_valid(&at(0.0, 0.0, 0.0, 0.0)));
+    let mut k = field();
+    k.set_obstacles(
+        vec![circle(0, [2.5 + d, 0.8 + d], 1.0 + 1e-9, [0.0, 0.0])],
+        0.0,
+    );
+    assert!(!checker(&k).is_valid(&at(0.0, 0.0, 0.0, 0.0)));
+}
+
+#[test]
+fn a_polygon_obstacle_is_tested_exactly_not_by_its_bounding_box() {
+    // The triangle's corner (2.5, -1) lies 0.2 below the car's front right corner (2.5, -0.8);
+    // its hypotenuse passes below the front edge: apart, although the boxes overlap.
+    let tri = |dx: f64| Obstacle {
+        id: 0,
+        shape: ObstacleShape::Polygon {
+            points: vec![[2.5 + dx, -1.0], [5.0 + dx, -1.0], [5.0 + dx, 1.0]],
+        },
+        velocity: [0.0, 0.0],
+    };
+    let mut k = field();
+    k.set_obstacles(vec![tri(0.0)], 0.0);
+    assert!(checker(&k).is_valid(&at(0.0, 0.0, 0.0, 0.0)));
+    let mut k = field();
+    k.set_obstacles(vec![tri(-0.5)], 0.0);
+    assert!(!checker(&k).is_valid(&at(0.0, 0.0, 0.0, 0.0)));
+}
+
+#[test]
+fn a_moving_obstacle_is_in_the_way_only_while_it_passes_and_is_anchored_in_absolute_time() {
+    // A disc of radius 1 rising along x = 1 at 1 m/s, sensed at t = 5 at (1, -5): at absolute
+    // time t it is at (1, t - 10). It touches the car's right side (y = -0.8) at t = 8.2 and
+    // leaves its left side at t = 11.8.
+    let mut k = field();
+    assert_eq!(
+        k.set_obstacles(vec![circle(7, [1.0, -5.0], 1.0, [0.0, 1.0])], 5.0),
+        1
+    );
+    let c = checker(&k);
+    for (t, valid) in [
+        (0.0, true),
+        (8.19, true),
+        (8.21, false),
+        (10.0, false),
+        (11.79, false),
+        (11.81, true),
+    ] {
+        assert_eq!(c.is_valid(&at(0.0, 0.0, 0.0, t)), valid, "t = {t}");
+    }
+    // Sensed again later at its new place: the same track, not a new obstacle.
+    assert_eq!(
+        k.set_obstacles(vec![circle(7, [1.0, 2.0], 1.0, [0.0, 1.0])], 12.0),
+        0
+    );
+    assert!(!checker(&k).is_valid(&at(0.0, 0.0, 0.0, 10.0)));
+}
+
+#[test]
+fn an_other_agents_trajectory_is_in_the_way_only_at_some_times_and_stays_at_its_last_point() {
+    // The other car drives along y = 0 from x = -20 (t = 0) to x = 20 (t = 40) at 1 m/s.
+    let points: Vec<_> = (0..=40)
+        .map(|i| ipc_types::TrajectoryPoint {
+            t: i as f64,
+            x: -20.0 + i as f64,
+            y: 0.0,
+            theta: 0.0,
+            v: 1.0,
+        })
+        .collect();
+    let other = |points: Vec<ipc_types::TrajectoryPoint>| OtherTrajectory {
+        points,
+        length: 3.0,
+        width: 1.6,
+        rear_overhang: 0.5,
+        safety_distance: 2.0,
+    };
+    let mut k = field();
+    k.set_other(2, other(points.clone()));
+    // Our car at y = 3: its right side y = 2.2 is 1.4 from the other's left side y = 0.8.
+    let c = checker(&k);
+    assert!(c.is_valid(&at(0.0, 3.0, 0.0, 0.0)), "far away at t = 0");
+    assert!(
+        !c.is_valid(&at(0.0, 3.0, 0.0, 20.0)),
+        "alongside at t = 20, closer than 2 m"
+    );
+    assert!(
+        c.is_valid(&at(0.0, 3.0, 0.0, 45.0)),
+        "stays at x = 20 after its end"
+    );
+    // Just beyond and just within the safety distance when alongside.
+    // (At y = 3.6 our right side y = 2.8 is exactly 2 m from theirs.)
+    assert!(c.is_valid(&at(0.0, 3.6 + 0.01, 0.0, 20.0)));
+    assert!(!c.is_valid(&at(0.0, 3.6 - 0.01, 0.0, 20.0)));
+    // A trajectory that ends at x = 0 (t = 20) blocks the spot for ever after.
+    k.set_other(2, other(points[..=20].to_vec()));
+    assert!(!checker(&k).is_valid(&at(0.0, 3.0, 0.0, 100.0)));
+    k.remove_other(2);
+    assert!(checker(&k).is_valid(&at(0.0, 3.0, 0.0, 100.0)));
+}
+
+#[test]
+fn the_bounds_are_walls_no_footprint_may_cross() {
+    let k = Knowledge::new(bounds(0.0, -5.0, 20.0, 5.0));
+    let c = checker(&k);
+    assert!(
+        c.is_valid(&at(0.5, 0.0, 0.0, 0.0)),
+        "rear bumper touching the wall at x = 0"
+    );
+    assert!(!c.is_valid(&at(0.49, 0.0, 0.0, 0.0)));
+    assert!(c.is_valid(&at(10.0, 4.2, 0.0, 0.0)));
+    assert!(!c.is_valid(&at(10.0, 4.21, 0.0, 0.0)));
+    assert!(
+        !c.is_valid(&at(10.0, 3.8, 0.5, 0.0)),
+        "turned, a corner pokes out"
+    );
+    assert!(!c.is_valid(&at(f64::NAN, 0.0, 0.0, 0.0)));
+}
+
+#[test]
+fn set_obstacles_counts_only_new_ids_and_keeps_obstacles_out_of_range() {
+    let mut k = field();
+    assert_eq!(
+        k.set_obstacles(
+            vec![
+                circle(1, [10.0, 0.0], 1.0, [0.0, 0.0]),
+                circle(2, [20.0, 0.0], 1.0, [0.0, 0.0])
+            ],
+            0.0
+        ),
+        2
+    );
+    let rev = k.static_revision();
+    assert_eq!(
+        k.set_obstacles(vec![circle(1, [10.0, 0.0], 1.0, [0.0, 0.0])], 1.0),
+        0
+    );
+    assert_eq!(k.static_revision(), rev, "nothing changed");
+    assert_eq!(
+        k.obstacles().count(),
+        2,
+        "obstacle 2 is out of range, not gone"
+    );
+    assert_eq!(
+        k.set_obstacles(vec![circle(3, [f64::NAN, 0.0], 1.0, [0.0, 0.0])], 1.0),
+        0,
+        "garbage is ignored"
+    );
+}
+
+// ---- propagator ----
+
+#[test]
+fn the_propagator_matches_the_worlds_plant_under_the_same_commands_over_five_seconds() {
+    let scenario = one_agent([0.0, -20.0, 60.0, 20.0], [2.0, 0.0], [50.0, 0.0], "");
+    let spec = &scenario.agents[0];
+    let (guidance, speed) = match crate::tracking::controllers(spec, &scenario.control) {
+        Ok(c) => c,
+        Err(e) => panic!("{e}"),
+    };
+    let dt = scenario.control_period();
+    let prop = ClosedLoopPropagator::new(
+        spec.vehicle,
+        ControllerMemory { guidance, speed },
+        dt,
+        scenario.timing.physics_dt,
+        0.5,
+    );
+    let root = PlanState {
+        x: 2.0,
+        y: 0.0,
+        theta: 0.3,
+        v: 1.0,
+        delta: 0.1,
+        t: 0.0,
+    };
+    let mut memory = prop.fresh_memory(&root);
+    let Some(leg) = prop.leg_to([2.0, 0.0], [30.0, 8.0], 1.0) else {
+        panic!("a leg")
+    };
+    let mut predicted = Vec::new();
+    let mut commands = Vec::new();
+    let ticks = (5.0 / dt).round() as usize;
+    let end = prop.propagate(&mut memory, &leg, true, ticks, &mut |s, step| {
+        predicted.push(*s);
+        commands.push(step.actuation);
+        true
+    });
+    assert_eq!(end.ticks, ticks);
+    // The world: its own plant, the same commands, held for its substeps.
+    let mut world = Plant::new(spec.vehicle, root.car(), scenario.timing.physics_dt);
+    let substeps = scenario.physics_steps_per_control();
+    for (cmd, want) in commands.iter().zip(&predicted) {
+        for _ in 0..substeps {
+            world.step(*cmd);
+        }
+        let got = world.state();
+        let err = [
+            got.x - want.x,
+            got.y - want.y,
+            got.theta - want.theta,
+            got.v - want.v,
+            got.delta - want.delta,
+        ]
+        .iter()
+        .fold(0.0f64, |m, e| m.max(e.abs()));
+        assert!(err <= 1e-9, "world and prediction differ by {err}");
+    }
+    assert!(
+        world.state().x > 10.0,
+        "the car drove: x = {}",
+        world.state().x
+    );
+    assert_eq!(memory.state(), world.state());
+}
+
+// ---- closed-loop driving: planner + executor + a plant as the world ----
+
+/// What a drive did.
+pub(crate) struct Drive {
+    pub(crate) reached: bool,
+    pub(crate) time: f64,
+    /// The smallest clearance of the true car from the true obstacles and walls (0 on contact).
+    pub(crate) collided: bool,
+    pub(crate) plans: usize,
+    pub(crate) statuses: Vec<PlannerStatus>,
+    /// Ticks where the executed state differed from the committed prediction by more than 1e-9.
+    pub(crate) mismatches: usize,
+}
+
+/// Drives agent 1 of `scenario` to its goal: each planning tick the planner roots at the
+/// executor's prediction a planning period ahead (the measured state on the first cycle), with
+/// every obstacle sensed at its current place; the world integrates a plant from the commands.
+pub(crate) fn drive(scenario: &Scenario, budget: u32, max_time: f64) -> Drive {
+    let spec = &scenario.agents[0];
+    let mut planner = match ClRrt::new(spec, scenario) {
+        Ok(p) => p,
+        Err(e) => panic!("{e}"),
+    };
+    let (guidance, speed) = match crate::tracking::controllers(spec, &scenario.control) {
+        Ok(c) => c,
+        Err(e) => panic!("{e}"),
+    };
+    let dt = scenario.control_period();
+    let mut executor = PlanExecutor::new(guidance, speed, dt);
+    let start = vehicle::CarState {
+        x: spec.start.x,
+        y: spec.start.y,
+        theta: spec.start.theta,
+        ..Default::default()
+    };
+    let mut world = Plant::new(spec.vehicle, start, scenario.timing.physics_dt);
+    let substeps = scenario.physics_steps_per_control();
+    let mut knowledge = Knowledge::new(scenario.world.bounds);
+    let footprint = scenarios::geometry::Footprint::new(&spec.vehicle);
+    let geometry: Vec<ObstacleGeometry> = scenario
+        .obstacles
+        .iter()
+        .map(ObstacleGeometry::new)
+        .collect();
+    let mut out = Drive {
+        reached: false,
+        time: 0.0,
+        collided: false,
+        plans: 0,
+        statuses: Vec::new(),
+        mismatches: 0,
+    };
+    let ticks = (max_time / dt).round() as u64;
+    for tick in 0..ticks {
+        let t = tick as f64 * dt;
+        let s = world.state();
+        if let Some(p) = executor.predicted_state_at(t) {
+            if executor.current_plan().is_some() {
+                let err = (p.x - s.x)
+                    .abs()
+                    .max((p.y - s.y).abs())
+                    .max((p.v - s.v).abs());
+                if err > 1e-9 {
+                    out.mismatches += 1;
+                }
+            }
+        }
+        let fp = footprint.at(s.x, s.y, s.theta);
+        if !fp.inside(&scenario.world.bounds) || geometry.iter().any(|o| o.intersects(&fp, t)) {
+            out.collided = true;
+        }
+        let g = &spec.goal;
+        if (s.x - g.x).hypot(s.y - g.y) <= g.radius && s.v < 0.05 {
+            out.reached = true;
+            out.time = t;
+            break;
+        }
+        if ipc_types::is_plan_tick(tick, scenario.timing.control_hz, scenario.timing.plan_hz) {
+            let sensed: Vec<Obstacle> = scenario
+                .obstacles
+                .iter()
+                .map(|o| {
+                    let c = o.center_at(t);
+                    let d = [c[0] - o.shape.center()[0], c[1] - o.shape.center()[1]];
+                    moved(o, d)
+                })
+                .collect();
+            knowledge.set_obstacles(sensed, t);
+            let root = executor
+                .predicted_state_at(t + scenario.plan_period())
+                .unwrap_or_else(|| PlanState::from_car(&s, t));
+            let result = planner.cycle(root, &knowledge, &ExtensionBudget(budget));
+            out.statuses.push(result.status);
+            match result.plan {
+                Some(plan) => {
+                    check_plan(&plan, &root, &knowledge, &spec.vehicle);
+                    executor.commit(plan);
+                    out.plans += 1;
+                }
+                None => {
+                    let plan = planner.emergency_stop_plan(PlanState::from_car(&s, t));
+                    executor.commit(plan);
+                }
+            }
+        }
+        let step = executor.command(t, &s);
+        for _ in 0..substeps {
+            world.step(step.actuation);
+        }
+    }
+    out
+}
+
+fn moved(o: &Obstacle, d: [f64; 2]) -> Obstacle {
+    let mv = |p: [f64; 2]| [p[0] + d[0], p[1] + d[1]];
+    let shape = match &o.shape {
+        ObstacleShape::Circle { center, radius } => ObstacleShape::Circle {
+            center: mv(*center),
+            radius: *radius,
+        },
+        ObstacleShape::Rect {
+            center,
+            size,
+            angle,
+        } => ObstacleShape::Rect {
+            center: mv(*center),
+            size: *size,
+            angle: *angle,
+        },
+        ObstacleShape::Polygon { points } => ObstacleShape::Polygon {
+            points: points.iter().map(|p| mv(*p)).collect(),
+        },
+    };
+    Obstacle {
+        id: o.id,
+        shape,
+        velocity: o.velocity,
+    }
+}
+
+/// The invariants of a committed plan, checked independently of the planner's checker: it
+/// starts at the root, is a tick apart, fits the capacity, ends at rest, and every footprint is
+/// inside the bounds and clear of every known obstacle at its time.
+pub(crate) fn check_plan(
+    plan: &Plan,
+    root: &PlanState,
+    knowledge: &Knowledge,
+    car: &VehicleParams,
+) {
+    let traj = &plan.trajectory;
+    assert!(
+        !traj.is_empty() && traj.len() <= PLAN_CAPACITY,
+        "{} points",
+        traj.len()
+    );
+    assert_eq!(traj.len(), plan.steering.len());
+    let first = traj[0];
+    assert!(
+        (first.t - root.t).abs() < 1e-9 && first.x == root.x && first.y == root.y,
+        "starts at the root"
+    );
+    assert_eq!(traj[traj.len() - 1].v, 0.0, "ends at rest");
+    for w in traj.windows(2) {
+        assert!((w[1].t - w[0].t - 0.04).abs() < 1e-6, "a tick apart");
+    }
+    let footprint = scenarios::geometry::Footprint::new(car);
+    let geometry: Vec<ObstacleGeometry> =
+        knowledge.obstacles().map(ObstacleGeometry::new).collect();
+    for p in traj.iter().skip(1) {
+        let fp = footprint.at(p.x, p.y, p.theta);
+        assert!(fp.inside(knowledge.bounds()), "leaves the bounds at {p:?}");
+        for o in &geometry {
+            assert!(!o.intersects(&fp, p.t), "hits obstacle {} at {p:?}", o.id());
+        }
+    }
+    if let Some(legs_end) = plan.legs.last() {
+        assert_eq!(legs_end.steps, None, "the last leg runs to rest");
+    }
+    let ticks: usize = plan.legs.iter().filter_map(|l| l.steps).sum();
+    assert!(ticks < traj.len().max(1), "leg steps fit the trajectory");
+}
+
+#[test]
+fn a_car_in_an_open_field_plans_and_drives_to_its_goal() {
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
+    let d = drive(&scenario, 100, 40.0);
+    assert!(d.reached, "statuses {:?}", d.statuses);
+    assert!(!d.collided);
+    assert_eq!(d.mismatches, 0, "the car did what was predicted");
+    assert!(d.time < 25.0, "took {} s", d.time);
+}
+
+#[test]
+fn a_car_finds_the_gap_in_a_wall_and_drives_through_it() {
+    // A wall across the field at x = 25 with a 5 m gap from y = 4 to y = 9, off the straight
+    // line from the start to the goal.
+    let wall = "[[obstacle]]\nshape = \"rect\"\ncenter = [25.0, -5.5]\nsize = [1.0, 19.0]\n\
+                [[obstacle]]\nshape = \"rect\"\ncenter = [25.0, 12.0]\nsize = [1.0, 6.0]\n";
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 0.0], wall);
+    let d = drive(&scenario, 100, 60.0);
+    assert!(d.reached, "statuses {:?}", d.statuses);
+    assert!(!d.collided);
+    assert_eq!(d.mismatches, 0);
+}
+
+#[test]
+fn a_car_lets_a_crossing_obstacle_pass_or_goes_around_it() {
+    // A disc of radius 1.5 crossing the straight line at x = 25 at 1.5 m/s, on the line at
+    // t = 8 s, about when the car would get there.
+    let crossing = "[[obstacle]]\nshape = \"circle\"\ncenter = [25.0, -12.0]\nradius = 1.5\nvelocity = [0.0, 1.5]\n";
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 0.0], crossing);
+    let d = drive(&scenario, 100, 60.0);
+    assert!(d.reached, "statuses {:?}", d.statuses);
+    assert!(!d.collided);
+    assert_eq!(d.mismatches, 0);
+}
+
+#[test]
+fn a_goal_further_than_one_plan_reaches_is_driven_to_plan_by_plan() {
+    // 130 m at 4 m/s is more than the 20 s a trajectory holds.
+    let scenario = one_agent([0.0, -10.0, 140.0, 10.0], [3.0, 0.0], [133.0, 0.0], "");
+    let d = drive(&scenario, 100, 90.0);
+    assert!(d.reached, "statuses {:?}", d.statuses);
+    assert!(!d.collided);
+    assert_eq!(d.mismatches, 0);
+}
+
+// ---- cycle semantics ----
+
+pub(crate) fn planner_for(scenario: &Scenario) -> ClRrt {
+    match ClRrt::new(&scenario.agents[0], scenario) {
+        Ok(p) => p,
+        Err(e) => panic!("{e}"),
+    }
+}
+
+pub(crate) fn start_of(scenario: &Scenario) -> PlanState {
+    let s = scenario.agents[0].start;
+    PlanState {
+        x: s.x,
+        y: s.y,
+        theta: s.theta,
+        v: s.speed,
+        delta: 0.0,
+        t: 0.0,
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_plans_and_another_seed_other_ones() {
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
+    let k = Knowledge::new(scenario.world.bounds);
+    let run = |seed: u64| {
+        let Ok(mut p) = ClRrt::with_seed(&scenario.agents[0], &scenario, seed) else {
+            panic!("planner")
+        };
+        (0..3)
+            .map(|_| p.cycle(start_of(&scenario), &k, &ExtensionBudget(60)).plan)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(5), run(5));
+    assert_ne!(run(5), run(6));
+}
+
+#[test]
+fn with_no_extensions_the_committed_plan_survives_the_next_cycle() {
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
+    let k = Knowledge::new(scenario.world.bounds);
+    let mut planner = planner_for(&scenario);
+    let first = planner.cycle(start_of(&scenario), &k, &ExtensionBudget(200));
+    let Some(plan) = first.plan else {
+        panic!("no first plan: {:?}", first.status)
+    };
+    // Root three ticks on, where the car will be; nothing new is grown.
+    let Some(root) = plan.state(3) else {
+        panic!("short plan")
+    };
+    let second = planner.cycle(root, &k, &ExtensionBudget(0));
+    let Some(next) = second.plan else {
+        panic!("the plan did not survive: {:?}", second.status)
+    };
+    assert_eq!(next.trajectory.as_slice(), &plan.trajectory[3..]);
+    assert_eq!(second.stats.pruned, 0);
+}
+
+#[test]
+fn a_new_obstacle_on_the_committed_path_is_pruned_and_the_next_plan_avoids_it() {
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [30.0, 0.0], "");
+    let mut k = Knowledge::new(scenario.world.bounds);
+    let mut planner = planner_for(&scenario);
+    let mut plan = None;
+    for _ in 0..10 {
+        let r = planner.cycle(start_of(&scenario), &k, &ExtensionBudget(200));
+        if r.status == PlannerStatus::ExactSolution {
+            plan = r.plan;
+            break;
+        }
+    }
+    let Some(plan) = plan else {
+        panic!("no plan to the goal")
+    };
+    // A disc right on the committed trajectory, halfway.
+    let mid = plan.trajectory[plan.trajectory.len() / 2];
+    k.set_obstacles(vec![circle(9, [mid.x, mid.y], 1.0, [0.0, 0.0])], 0.0);
+    let Some(root) = plan.state(3) else {
+        panic!("short plan")
+    };
+    let r = planner.cycle(root, &k, &ExtensionBudget(200));
+    assert!(r.stats.pruned > 0, "nothing was pruned");
+    let Some(next) = r.plan else {
+        panic!("no plan around the new obstacle: {:?}", r.status)
+    };
+    check_plan(&next, &root, &k, &scenario.agents[0].vehicle);
+}
+
+#[test]
+fn a_root_inside_an_obstacle_is_an_invalid_start_without_a_plan() {
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 0.0], "");
+    let mut k = Knowledge::new(scenario.world.bounds);
+    k.set_obstacles(vec![circle(0, [4.0, 0.0], 1.0, [0.0, 0.0])], 0.0);
+    let mut planner = planner_for(&scenario);
+    let r = planner.cycle(start_of(&scenario), &k, &ExtensionBudget(50));
+    assert_eq!(r.status, PlannerStatus::InvalidStart);
+    assert!(r.needs_emergency_stop());
+    let r = planner.cycle(
+        PlanState {
+            x: f64::NAN,
+            ..start_of(&scenario)
+        },
+        &k,
+        &ExtensionBudget(50),
+    );
+    assert_eq!(r.status, PlannerStatus::InvalidStart);
+}
+
+#[test]
+fn a_car_boxed_in_at_rest_holds_where_it_stands() {
+    // Walls all around, a little more than the car's size.
+    // The car covers x in [1, 4], y in [-0.8, 0.8]; the walls leave 0.2 m all round.
+    let box_walls = "[[obstacle]]\nshape = \"rect\"\ncenter = [3.0, 1.5]\nsize = [6.0, 1.0]\n\
+                     [[obstacle]]\nshape = \"rect\"\ncenter = [3.0, -1.5]\nsize = [6.0, 1.0]\n\
+                     [[obstacle]]\nshape = \"rect\"\ncenter = [4.7, 0.0]\nsize = [1.0, 2.0]\n";
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [1.5, 0.0], [50.0, 0.0], box_walls);
+    let mut k = Knowledge::new(scenario.world.bounds);
+    k.set_obstacles(scenario.obstacles.clone(), 0.0);
+    let mut planner = planner_for(&scenario);
+    let r = planner.cycle(start_of(&scenario), &k, &ExtensionBudget(100));
+    let Some(plan) = r.plan else {
+        panic!("no hold plan: {:?}", r.status)
+    };
+    assert_eq!(r.status, PlannerStatus::Timeout);
+    assert!(plan.legs.is_empty(), "it holds");
+    assert_eq!(plan.trajectory.len(), 1);
+}
+
+#[test]
+fn an_extension_budget_and_a_wall_clock_budget_both_end_a_cycle() {
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
+    let k = Knowledge::new(scenario.world.bounds);
+    let mut planner = planner_for(&scenario);
+    let r = planner.cycle(start_of(&scenario), &k, &ExtensionBudget(17));
+    assert!(
+        (17..=18).contains(&r.stats.extensions),
+        "{} extensions",
+        r.stats.extensions
+    );
+    let budget = WallClockBudget(Duration::from_millis(30));
+    let r = planner.cycle(start_of(&scenario), &k, &budget);
+    assert!(
+        r.stats.elapsed < Duration::from_millis(500),
+        "took {:?}",
+        r.stats.elapsed
+    );
+    assert!(r.stats.extensions > 0);
+    let r = planner.cycle(
+        start_of(&scenario),
+        &k,
+        &AnyOf(ExtensionBudget(1_000_000), FirstSolution),
+    );
+    assert_eq!(r.status, PlannerStatus::ExactSolution);
+}
+
+#[test]
+fn widening_the_sampler_spreads_its_angles_and_shortens_its_radii() {
+    let settings = scenarios::PlannerSettings {
+        goal_bias: 0.0,
+        uniform_share: 0.0,
+        ..Default::default()
+    };
+    let goal = scenarios::Goal {
+        x: 50.0,
+        y: 0.0,
+        radius: 1.5,
+    };
+    let mut sampler = GaussianSampler::new(&settings, goal, bounds(-100.0, -100.0, 100.0, 100.0));
+    let origin = PlanState::default();
+    let spread = |sampler: &mut GaussianSampler| {
+        let mut rng = PlannerRng::new(1, 1);
+        let samples: Vec<Sample> = (0..4000)
+            .map(|_| sampler.sample(&mut rng, &origin))
+            .collect();
+        let angle = samples
+            .iter()
+            .map(|s| s.point[1].atan2(s.point[0]).abs())
+            .sum::<f64>()
+            / 4000.0;
+        let radius = samples
+            .iter()
+            .map(|s| s.point[0].hypot(s.point[1]))
+            .sum::<f64>()
+            / 4000.0;
+        assert!(samples.iter().all(|s| s.kind == SampleKind::Gaussian));
+        (angle, radius)
+    };
+    let (a0, r0) = spread(&mut sampler);
+    // E|sigma n| = sigma sqrt(2 / pi); E r = sigma_r sqrt(2 / pi) + r0.
+    assert!(
+        (a0 - 0.6 * (2.0 / std::f64::consts::PI).sqrt()).abs() < 0.05,
+        "mean |angle| {a0}"
+    );
+    assert!(
+        (r0 - (8.0 * (2.0 / std::f64::consts::PI).sqrt() + 2.0)).abs() < 0.4,
+        "mean radius {r0}"
+    );
+    sampler.widen(2.0, 0.5);
+    let (a1, r1) = spread(&mut sampler);
+    assert!(a1 > 1.6 * a0 && (r1 - 0.5 * r0).abs() < 0.3, "{a1} {r1}");
+    sampler.widen(1.0, 1.0);
+    assert_eq!(spread(&mut sampler), (a0, r0));
+}
+
+#[test]
+fn goal_and_uniform_samples_come_in_their_shares() {
+    let settings = scenarios::PlannerSettings {
+        goal_bias: 0.2,
+        uniform_share: 0.3,
+        ..Default::default()
+    };
+    let goal = scenarios::Goal {
+        x: 50.0,
+        y: 0.0,
+        radius: 2.0,
+    };
+    let b = bounds(0.0, -10.0, 60.0, 10.0);
+    let mut sampler = GaussianSampler::new(&settings, goal, b);
+    let mut rng = PlannerRng::new(1, 2);
+    let samples: Vec<Sample> = (0..5000)
+        .map(|_| sampler.sample(&mut rng, &PlanState::default()))
+        .collect();
+    let share = |k: SampleKind| samples.iter().filter(|s| s.kind == k).count() as f64 / 5000.0;
+    assert!((share(SampleKind::Goal) - 0.2).abs() < 0.03);
+    assert!((share(SampleKind::Uniform) - 0.3).abs() < 0.03);
+    for s in &samples {
+        match s.kind {
+            SampleKind::Goal => assert!((s.point[0] - 50.0).hypot(s.point[1]) <= 1.0 + 1e-9),
+            SampleKind::Uniform => assert!(b.contains(s.point[0], s.point[1])),
+            SampleKind::Gaussian => {}
+        }
+    }
+    // A clone continues the same stream.
+    let mut a = PlannerRng::new(3, 4);
+    let _ = a.uniform();
+    let mut b2 = a.clone();
+    assert_eq!(a.uniform(), b2.uniform());
+}
+
+// ---- properties of every committed plan ----
+
+/// A small random scenario: a 40 m by 30 m field, a few discs (one of them perhaps moving), a
+/// goal somewhere on the right.
+fn small_scenario(
+    discs: &[(f64, f64, f64)],
+    moving: Option<(f64, f64, f64)>,
+    goal: (f64, f64),
+) -> Option<Scenario> {
+    let mut extra = String::new();
+    for (x, y, r) in discs {
+        extra += &format!("[[obstacle]]\nshape = \"circle\"\ncenter = [{x}, {y}]\nradius = {r}\n");
+    }
+    if let Some((x, vy, r)) = moving {
+        extra += &format!("[[obstacle]]\nshape = \"circle\"\ncenter = [{x}, -12.0]\nradius = {r}\nvelocity = [0.0, {vy}]\n");
+    }
+    let text = format!(
+        "name = \"p\"\nseed = 9\nduration = 60.0\n[world]\nbounds = [0.0, -15.0, 40.0, 15.0]\n\
+         [[agent]]\nid = 1\nstart = {{ x = 3.0, y = 0.0, theta = 0.0 }}\ngoal = {{ x = {}, y = {} }}\n{extra}",
+        goal.0, goal.1
+    );
+    scenarios::load_str(&text, "p.toml").ok()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
+
+    #[test]
+    fn every_committed_trajectory_ends_at_rest_and_is_clear_of_what_was_known(
+        discs in proptest::collection::vec((8.0f64..38.0, -13.0f64..13.0, 0.5f64..2.5), 0..5),
+        moving in proptest::option::of((10.0f64..35.0, 0.5f64..2.0, 0.5f64..1.5)),
+        goal in (25.0f64..37.0, -10.0f64..10.0),
+    ) {
+        let Some(scenario) = small_scenario(&discs, moving, goal) else {
+            return Err(TestCaseError::reject("the scenario does not validate"));
+        };
+        // drive() checks every committed plan (check_plan) against the knowledge it was made
+        // with: starts at the root, a tick apart, within the capacity, at rest at its end, and
+        // every footprint inside the walls and clear of every known obstacle at its time.
+        let d = drive(&scenario, 60, 12.0);
+        prop_assert!(d.plans > 0);
+        prop_assert_eq!(d.mismatches, 0);
+    }
+}
+
+// ---- helpers shared with the executor's tests ----
+
+pub(crate) fn executor_for(scenario: &Scenario) -> PlanExecutor {
+    match crate::tracking::controllers(&scenario.agents[0], &scenario.control) {
+        Ok((g, s)) => PlanExecutor::new(g, s, scenario.control_period()),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+pub(crate) fn world_for(scenario: &Scenario, s: &PlanState) -> Plant {
+    Plant::new(
+        scenario.agents[0].vehicle,
+        s.car(),
+        scenario.timing.physics_dt,
+    )
+}
+
+pub(crate) fn tick(world: &mut Plant, scenario: &Scenario, a: Actuation) {
+    for _ in 0..scenario.physics_steps_per_control() {
+        world.step(a);
+    }
+}
+
+pub(crate) fn first_plan(scenario: &Scenario, k: &Knowledge, planner: &mut ClRrt) -> Plan {
+    for _ in 0..10 {
+        let r = planner.cycle(start_of(scenario), k, &ExtensionBudget(200));
+        if let (PlannerStatus::ExactSolution, Some(p)) = (r.status, r.plan) {
+            return p;
+        }
+    }
+    panic!("no plan to the goal");
+}
+
+#[test]
+fn a_rejected_plan_can_be_discarded_and_the_older_one_continues_exactly() {
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [45.0, 5.0], "");
+    let k = Knowledge::new(scenario.world.bounds);
+    let mut planner = planner_for(&scenario);
+    let a = first_plan(&scenario, &k, &mut planner);
+    let dt = scenario.control_period();
+    let mut exec = executor_for(&scenario);
+    let mut world = world_for(&scenario, &start_of(&scenario));
+    exec.commit(a.clone());
+    // Plan B is made on A but rejected (never committed to the executor).
+    let Some(root_b) = a.state(3) else {
+        panic!("short")
+    };
+    let b = planner.cycle(root_b, &k, &ExtensionBudget(100));
+    assert!(b.plan.is_some());
+    planner.discard_last_plan();
+    for i in 0..5 {
+        let step = exec.command(i as f64 * dt, &world.state());
+        tick(&mut world, &scenario, step.actuation);
+    }
+    let Some(root_c) = exec.predicted_state_at(5.0 * dt) else {
+        panic!("no prediction")
+    };
+    let r = planner.cycle(root_c, &k, &ExtensionBudget(100));
+    let Some(c) = r.plan else { panic!("no plan") };
+    exec.commit(c.clone());
+    for i in 5..5 + c.trajectory.len() - 1 {
+        let step = exec.command(i as f64 * dt, &world.state());
+        tick(&mut world, &scenario, step.actuation);
+        let (s, Some(want)) = (world.state(), c.state(i + 1 - 5)) else {
+            panic!("short")
+        };
+        assert!(
+            (s.x - want.x).abs() < 1e-9
+                && (s.y - want.y).abs() < 1e-9
+                && (s.v - want.v).abs() < 1e-9,
+            "tick {i}"
+        );
+    }
+}

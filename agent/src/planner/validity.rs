@@ -1,0 +1,97 @@
+//! The validity checker: is the car's footprint at a state clear of everything it knows?
+//!
+//! Cheap tests first, exact ones only when they cannot decide: the walls by the footprint's
+//! bounding disc (then its corners), static obstacles through the grid broad phase and bounding
+//! discs (then parry's exact footprint test, [`scenarios::geometry`]), moving obstacles at the
+//! state's time, and other agents at the state's time with their safety distance. Touching
+//! counts as colliding, as in the monitor.
+
+use super::knowledge::Knowledge;
+use super::PlanState;
+use scenarios::geometry::{Footprint, PlacedFootprint};
+
+/// Decides whether states (and motions, as sequences of states) are valid, OMPL's
+/// `StateValidityChecker` and `MotionValidator` in one.
+pub trait StateValidityChecker {
+    /// Whether the car at `s` (at time `s.t`) collides with nothing.
+    fn is_valid(&self, s: &PlanState) -> bool;
+
+    /// The index of the first invalid state of a motion, `None` if all are valid.
+    fn first_invalid(&self, motion: &[PlanState]) -> Option<usize> {
+        motion.iter().position(|s| !self.is_valid(s))
+    }
+}
+
+/// The checker of one car's footprint against a [`Knowledge`].
+#[derive(Debug, Clone, Copy)]
+pub struct KnowledgeChecker<'a> {
+    knowledge: &'a Knowledge,
+    footprint: Footprint,
+}
+
+impl<'a> KnowledgeChecker<'a> {
+    /// Checks `footprint` against `knowledge`.
+    pub fn new(knowledge: &'a Knowledge, footprint: Footprint) -> Self {
+        Self {
+            knowledge,
+            footprint,
+        }
+    }
+
+    /// What it checks against.
+    pub fn knowledge(&self) -> &'a Knowledge {
+        self.knowledge
+    }
+
+    /// The car's footprint.
+    pub fn footprint(&self) -> &Footprint {
+        &self.footprint
+    }
+
+    /// Whether the rear-axle pose `(x, y, theta)` is valid at time `t`.
+    #[inline]
+    pub fn pose_valid(&self, x: f64, y: f64, theta: f64, t: f64) -> bool {
+        let fp = self.footprint.at(x, y, theta);
+        self.static_valid(&fp) && self.dynamic_valid(&fp, t)
+    }
+
+    /// Whether the placed footprint is inside the walls and clear of the static obstacles (a
+    /// non-finite pose is not).
+    #[inline]
+    pub fn static_valid(&self, fp: &PlacedFootprint) -> bool {
+        let c = fp.center();
+        let r = fp.bounding_radius();
+        let b = self.knowledge.bounds();
+        let disc_inside =
+            c[0] - r >= b.xmin && c[0] + r <= b.xmax && c[1] - r >= b.ymin && c[1] + r <= b.ymax;
+        // A NaN centre fails the disc test, and inside() refuses non-finite poses.
+        if !disc_inside && !fp.inside(b) {
+            return false;
+        }
+        self.knowledge.grid_clear(c, r, |o| !o.intersects(fp, 0.0))
+    }
+
+    /// Whether the placed footprint is clear, at time `t`, of the moving obstacles and of the
+    /// other agents (by their safety distance).
+    #[inline]
+    pub fn dynamic_valid(&self, fp: &PlacedFootprint, t: f64) -> bool {
+        let moving = self.knowledge.moving();
+        if !moving.is_empty() && moving.iter().any(|o| o.intersects(fp, t)) {
+            return false;
+        }
+        let c = fp.center();
+        let r = fp.bounding_radius();
+        self.knowledge.others().all(|o| o.clear_of(fp, c, r, t))
+    }
+
+    /// Whether the time-dependent part matters at all (something moves).
+    pub fn has_time_dependence(&self) -> bool {
+        self.knowledge.has_time_dependence()
+    }
+}
+
+impl StateValidityChecker for KnowledgeChecker<'_> {
+    fn is_valid(&self, s: &PlanState) -> bool {
+        s.t.is_finite() && self.pose_valid(s.x, s.y, s.theta, s.t)
+    }
+}
