@@ -10,7 +10,6 @@
 
 use crate::node::{Agent, TickInput};
 use ipc_types::bus::{Bus, BusError};
-use ipc_types::msg::Message;
 use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
 use ipc_types::{
@@ -41,19 +40,6 @@ pub enum AgentClock {
     Lockstep,
     /// Answer the newest state only.
     Realtime,
-}
-
-fn receive_logged<T: Message>(inbox: &Inbox<T>, ids: &[u32]) -> Option<T> {
-    loop {
-        match inbox.receive(ids) {
-            Ok(msg) => return msg,
-            Err(e @ BusError::Invalid { .. }) => tracing::warn!("{e}"),
-            Err(e) => {
-                tracing::warn!("{e}");
-                return None;
-            }
-        }
-    }
 }
 
 /// Runs agent `id` of `scenario` on run `run` until it is done.
@@ -92,13 +78,13 @@ pub fn run(
             return Ok(AgentExit::Terminated);
         }
         let mut queued = Vec::new();
-        while let Some(s) = receive_logged(&states, &ids) {
+        while let Some(s) = states.next_valid(&ids) {
             if s.id == id {
                 queued.push(s);
             }
         }
         // Perception of a tick is published before its state, so it is here by now.
-        while let Some(p) = receive_logged(&perception, &ids) {
+        while let Some(p) = perception.next_valid(&ids) {
             if p.robot == id {
                 sensed = Some((crate::perception::obstacles(&p), p.header.sim_time));
             }
@@ -169,7 +155,7 @@ pub fn run(
                 })?;
             }
         }
-        while let Some(c) = receive_logged(&clock, &ids) {
+        while let Some(c) = clock.next_valid(&ids) {
             if c.phase() == Some(RunPhase::Finished) {
                 return Ok(if finished_at.is_some() {
                     AgentExit::GoalReached

@@ -463,6 +463,22 @@ impl<T: Message> Inbox<T> {
         }
     }
 
+    /// The next valid message, if any: an invalid one is logged (with its service and field)
+    /// and skipped, a receive failure is logged and ends the drain. The way every fleet process
+    /// drains its inboxes.
+    pub fn next_valid(&self, known_ids: &[u32]) -> Option<T> {
+        loop {
+            match self.receive(known_ids) {
+                Ok(msg) => return msg,
+                Err(e @ BusError::Invalid { .. }) => tracing::warn!("{e}"),
+                Err(e) => {
+                    tracing::warn!("{e}");
+                    return None;
+                }
+            }
+        }
+    }
+
     /// The service name.
     pub fn service(&self) -> &str {
         &self.service

@@ -367,7 +367,11 @@ impl Recorder {
                 AgentReport {
                     id: a.id,
                     priority: a.priority,
-                    mode: if a.route.is_some() { "route" } else { "planner" },
+                    mode: if a.route.is_some() {
+                        "route"
+                    } else {
+                        "planner"
+                    },
                     reached_goal: t.reached.is_some(),
                     time_to_goal: t.reached,
                     path_length: t.path_length,

@@ -10,12 +10,11 @@ use crate::check::CarPose;
 use crate::recording::Recording;
 use crate::report::{Recorder, Report};
 use ipc_types::bus::{Bus, BusError, Wakeable};
-use ipc_types::msg::Message;
 use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
 use ipc_types::{
-    AgentEvent, ClockTick, Command, EventKind, PlanStats, Header, Inbox, MonitorAck, Outbox, RobotState,
-    RunPhase, StateFlags, Trajectory, Truth, WaitOutcome,
+    AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox, PlanStats,
+    RobotState, RunPhase, StateFlags, Trajectory, Truth, WaitOutcome,
 };
 use scenarios::Scenario;
 use serde_json::json;
@@ -53,20 +52,6 @@ fn emit(line: serde_json::Value) {
     // A closed stdout (the launcher went away) must not kill the monitor before it writes the report.
     let _ = writeln!(out, "{line}");
     let _ = out.flush();
-}
-
-/// Receives the next valid message, logging and skipping invalid ones.
-fn receive_logged<T: Message>(inbox: &Inbox<T>, ids: &[u32]) -> Option<T> {
-    loop {
-        match inbox.receive(ids) {
-            Ok(msg) => return msg,
-            Err(e @ BusError::Invalid { .. }) => tracing::warn!("{e}"),
-            Err(e) => {
-                tracing::warn!("{e}");
-                return None;
-            }
-        }
-    }
 }
 
 /// Watches run `run` of `scenario` until it ends (or a termination signal); returns the report
@@ -108,6 +93,12 @@ pub fn run(
         .iter()
         .map(|id| bus.inbox(&run.robot_command(*id), buffer::COMMAND))
         .collect::<Result<_, _>>()?;
+    let agents = AgentStreams {
+        events,
+        trajectories,
+        stats,
+        commands,
+    };
     let mut recording = Recording::new(run.as_str(), &options.clock, &scenario.text);
     let mut ack: Option<Outbox<MonitorAck>> = if options.sync {
         Some(bus.outbox(&run.monitor_ack(), 0)?)
@@ -126,7 +117,7 @@ pub fn run(
     tracing::info!(run = %run, sync = options.sync, source = ?options.source, "monitor ready");
 
     let mut wakers: Vec<&dyn Wakeable> = vec![&truth, &clock];
-    wakers.extend(events.iter().map(|e| e as &dyn Wakeable));
+    wakers.extend(agents.events.iter().map(|e| e as &dyn Wakeable));
     wakers.extend(states.iter().map(|e| e as &dyn Wakeable));
     let waiter = bus.waiter(&wakers)?;
 
@@ -138,52 +129,15 @@ pub fn run(
     let mut latest_states: BTreeMap<u32, RobotState> = BTreeMap::new();
     let mut complete = false;
     loop {
-        for inbox in &events {
-            while let Some(e) = receive_logged(inbox, &ids) {
-                recording.push_event(&e);
-                if let Some(record) = recorder.on_event(&e) {
-                    if matches!(
-                        e.kind(),
-                        Some(
-                            EventKind::EmergencyStop
-                                | EventKind::CollisionWarning
-                                | EventKind::GoalReached
-                                | EventKind::StabilityMargin
-                        )
-                    ) {
-                        let mut line = serde_json::to_value(&record).unwrap_or_default();
-                        line["type"] = json!("event");
-                        emit(line);
-                    }
-                }
-            }
-        }
-        for (inbox, id) in trajectories.iter().zip(&ids) {
-            while let Some(t) = receive_logged(inbox, &ids) {
-                recorder.on_trajectory(*id);
-                recording.push_trajectory(&t);
-            }
-        }
-        for inbox in &stats {
-            while let Some(st) = receive_logged(inbox, &ids) {
-                recorder.on_stats(&st);
-            }
-        }
-        for inbox in &commands {
-            while let Some(c) = receive_logged(inbox, &ids) {
-                if c.flags & Command::HELLO == 0 {
-                    recording.push_command(&c);
-                }
-            }
-        }
-        while let Some(c) = receive_logged(&clock, &ids) {
+        drain_agents(&agents, &ids, &mut recorder, &mut recording);
+        while let Some(c) = clock.next_valid(&ids) {
             if c.phase() == Some(RunPhase::Finished) {
                 finished_at = Some(c.header.tick);
             }
         }
         match options.source {
             Source::Truth => {
-                while let Some(t) = receive_logged(&truth, &ids) {
+                while let Some(t) = truth.next_valid(&ids) {
                     if last_tick.is_some_and(|l| t.header.tick <= l) {
                         continue;
                     }
@@ -230,7 +184,7 @@ pub fn run(
             Source::States => {
                 let mut newest: Option<(u64, f64)> = None;
                 for inbox in &states {
-                    while let Some(s) = receive_logged(inbox, &ids) {
+                    while let Some(s) = inbox.next_valid(&ids) {
                         if newest.is_none_or(|(k, _)| s.header.tick > k) {
                             newest = Some((s.header.tick, s.header.sim_time));
                         }
@@ -287,30 +241,7 @@ pub fn run(
         }
     }
     // Events, trajectories and commands sent just before the end are still queued.
-    for inbox in &events {
-        while let Some(e) = receive_logged(inbox, &ids) {
-            recording.push_event(&e);
-            recorder.on_event(&e);
-        }
-    }
-    for (inbox, id) in trajectories.iter().zip(&ids) {
-        while let Some(t) = receive_logged(inbox, &ids) {
-            recorder.on_trajectory(*id);
-            recording.push_trajectory(&t);
-        }
-    }
-    for inbox in &stats {
-        while let Some(st) = receive_logged(inbox, &ids) {
-            recorder.on_stats(&st);
-        }
-    }
-    for inbox in &commands {
-        while let Some(c) = receive_logged(inbox, &ids) {
-            if c.flags & Command::HELLO == 0 {
-                recording.push_command(&c);
-            }
-        }
-    }
+    drain_agents(&agents, &ids, &mut recorder, &mut recording);
     recording.normalise();
     tracing::info!(ticks = recording.frames.len(), complete, "monitor finished");
     let world = match options.source {
@@ -347,5 +278,61 @@ fn observe_tick(
         emit(
             json!({"type": "progress", "time": t, "tick": tick, "at_goal": recorder.agents_at_goal(), "agents": cars.len()}),
         );
+    }
+}
+
+/// Every agent's streams the monitor records.
+struct AgentStreams {
+    events: Vec<Inbox<AgentEvent>>,
+    trajectories: Vec<Inbox<Trajectory>>,
+    stats: Vec<Inbox<PlanStats>>,
+    commands: Vec<Inbox<Command>>,
+}
+
+/// Drains every agent stream into the recorder and the recording; events worth a line go to
+/// stdout.
+fn drain_agents(
+    agents: &AgentStreams,
+    ids: &[u32],
+    recorder: &mut Recorder,
+    recording: &mut Recording,
+) {
+    for inbox in &agents.events {
+        while let Some(e) = inbox.next_valid(ids) {
+            recording.push_event(&e);
+            if let Some(record) = recorder.on_event(&e) {
+                if matches!(
+                    e.kind(),
+                    Some(
+                        EventKind::EmergencyStop
+                            | EventKind::CollisionWarning
+                            | EventKind::GoalReached
+                            | EventKind::StabilityMargin
+                    )
+                ) {
+                    let mut line = serde_json::to_value(&record).unwrap_or_default();
+                    line["type"] = json!("event");
+                    emit(line);
+                }
+            }
+        }
+    }
+    for (inbox, id) in agents.trajectories.iter().zip(ids) {
+        while let Some(t) = inbox.next_valid(ids) {
+            recorder.on_trajectory(*id);
+            recording.push_trajectory(&t);
+        }
+    }
+    for inbox in &agents.stats {
+        while let Some(st) = inbox.next_valid(ids) {
+            recorder.on_stats(&st);
+        }
+    }
+    for inbox in &agents.commands {
+        while let Some(c) = inbox.next_valid(ids) {
+            if c.flags & Command::HELLO == 0 {
+                recording.push_command(&c);
+            }
+        }
     }
 }

@@ -245,13 +245,13 @@ fn await_hellos(
     let mut monitor_waiting = options.monitor_sync;
     while !waiting.is_empty() || monitor_waiting {
         for (i, id) in ids.iter().enumerate() {
-            while let Some(cmd) = receive_logged(&ports.commands[i], ids) {
+            while let Some(cmd) = ports.commands[i].next_valid(ids) {
                 if cmd.flags & Command::HELLO != 0 {
                     waiting.remove(id);
                 }
             }
         }
-        while let Some(ack) = receive_logged(&ports.ack, ids) {
+        while let Some(ack) = ports.ack.next_valid(ids) {
             if ack.header.tick == HELLO_TICK {
                 monitor_waiting = false;
             }
@@ -345,7 +345,7 @@ fn drain_commands(
     answered: &mut BTreeSet<u32>,
 ) {
     for (i, id) in ids.iter().enumerate() {
-        while let Some(cmd) = receive_logged(&ports.commands[i], ids) {
+        while let Some(cmd) = ports.commands[i].next_valid(ids) {
             if cmd.robot != *id || cmd.flags & Command::HELLO != 0 {
                 continue;
             }
@@ -373,7 +373,7 @@ fn drain_commands(
 /// Handles agent events the world acts on: a car that reached its goal is parked or removed.
 fn drain_events(ports: &Ports, sim: &mut Sim, ids: &[u32]) {
     for inbox in &ports.events {
-        while let Some(event) = receive_logged(inbox, ids) {
+        while let Some(event) = inbox.next_valid(ids) {
             if event.kind() == Some(EventKind::GoalReached) {
                 sim.finish(event.agent);
             }
@@ -389,7 +389,7 @@ fn await_ack(
 ) -> Result<(), WorldError> {
     let deadline = Instant::now() + options.agent_timeout;
     loop {
-        while let Some(ack) = receive_logged(&ports.ack, &[]) {
+        while let Some(ack) = ports.ack.next_valid(&[]) {
             if ack.header.tick == tick {
                 return Ok(());
             }
@@ -403,21 +403,6 @@ fn await_ack(
         }
         if waiter.wait(deadline - now)? == WaitOutcome::Terminate {
             return Ok(());
-        }
-    }
-}
-
-/// Receives the next valid message, logging and skipping invalid ones.
-fn receive_logged<T: ipc_types::msg::Message>(inbox: &Inbox<T>, ids: &[u32]) -> Option<T> {
-    loop {
-        match inbox.receive(ids) {
-            Ok(msg) => return msg,
-            // The invalid sample was consumed: log it and look at the next one.
-            Err(e @ BusError::Invalid { .. }) => tracing::warn!("{e}"),
-            Err(e) => {
-                tracing::warn!("{e}");
-                return None;
-            }
         }
     }
 }

@@ -54,7 +54,11 @@
 //!    branch from moving states) and a *rest node* where the car has stopped (the reference
 //!    asks for rest, or it brakes and the car stands still). A leg stops at its first colliding
 //!    tick and keeps what came before; the tree grows up to 200 s ahead of the root, further than
-//!    one plan holds, so distant goals are found too.
+//!    one plan holds, so distant goals are found too. A sample that gives no leg (outside the
+//!    bounds, already next to a node, a target the car does not fit at) is not an extension:
+//!    [`ExtensionBudget`] counts legs simulated (and caps samples at
+//!    [`SAMPLES_PER_EXTENSION`] per extension). A root at rest in the goal region grows
+//!    nothing.
 //! 4. **Connect to the goal**: goal samples (the `goal_bias` share) and, if the goal is not
 //!    reached yet, one more leg from the most promising node near it that has not tried it.
 //! 5. **Select** the plan end, which is always a state at rest that stays clear for a second
@@ -64,8 +68,10 @@
 //!      points) the plan is all of it, otherwise the plan follows it as far as it can and ends
 //!      with a *stop branch* (a short leg braking to rest straight ahead, simulated and checked
 //!      like any other) from the latest node of the path that leaves room for one;
-//!    - otherwise the rest node nearest the goal, or a stop branch from one of the few moving
-//!      nodes nearer still, or the root itself when it is at rest (hold).
+//!    - otherwise the rest node nearest the goal (or a stop branch from one of the few moving
+//!      nodes nearer still) that is not a dead end: straight ahead or a quarter turn either way
+//!      must be clear, since the car cannot reverse out of a pocket; failing that the root holds
+//!      if it is at rest.
 //!
 //!    The previously committed end is kept unless the new best is clearly better (0.2 s earlier
 //!    or 0.5 m nearer): no dithering.

@@ -60,7 +60,11 @@ impl Validate for PlanStats {
         known(M, "agent", self.agent, known_ids)?;
         finite(M, "cycle_time", self.cycle_time)?;
         if !(1..=4).contains(&self.status) {
-            return Err(MessageError::Unknown { message: M, field: "status", value: self.status as u64 });
+            return Err(MessageError::Unknown {
+                message: M,
+                field: "status",
+                value: self.status as u64,
+            });
         }
         Ok(())
     }
