@@ -149,6 +149,7 @@ fn two_runs_at_once_with_different_run_ids_do_not_interfere() {
 /// all up and ticking), with its stderr reader.
 fn start_realtime(
     test: &str,
+    scenario: &str,
 ) -> (
     std::process::Child,
     String,
@@ -159,7 +160,7 @@ fn start_realtime(
     let mut child = Command::new(fleet_exe())
         .args([
             "run",
-            "one_route",
+            scenario,
             "--clock",
             "realtime",
             "--progress",
@@ -189,7 +190,7 @@ fn start_realtime(
 
 #[test]
 fn ctrl_c_stops_every_process_of_the_run() {
-    let (mut child, id, _err) = start_realtime("ctrl_c");
+    let (mut child, id, _err) = start_realtime("ctrl_c", "one_route");
     assert!(
         processes_of(&id).len() >= 3,
         "world, monitor and agent are running"
@@ -205,7 +206,7 @@ fn ctrl_c_stops_every_process_of_the_run() {
 
 #[test]
 fn a_crashed_world_ends_the_run_with_a_message_naming_it() {
-    let (mut child, id, mut err) = start_realtime("world_crash");
+    let (mut child, id, mut err) = start_realtime("world_crash", "one_route");
     let world = processes_of(&id)
         .into_iter()
         .find(|(_, cmd)| cmd.contains(" world "))
@@ -224,33 +225,7 @@ fn a_crashed_world_ends_the_run_with_a_message_naming_it() {
 
 #[test]
 fn an_attached_monitor_streams_the_collision_of_a_running_run_as_json_lines() {
-    let dir = test_dir("attach").join("run");
-    let id = run_id("attach");
-    let mut run = Command::new(fleet_exe())
-        .args([
-            "run",
-            "crossing",
-            "--clock",
-            "realtime",
-            "--progress",
-            "plain",
-            "--out",
-        ])
-        .arg(&dir)
-        .args(["--run-id", &id])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("fleet starts");
-    let mut err = BufReader::new(run.stderr.take().expect("piped"));
-    let mut line = String::new();
-    while !line.contains("agents at goal") {
-        line.clear();
-        assert!(
-            err.read_line(&mut line).unwrap() > 0,
-            "the run ended before it made progress"
-        );
-    }
+    let (mut run, id, _err) = start_realtime("attach", "crossing");
     // The run is ticking: attach an observer by run id alone (it finds the registered scenario).
     let observer = Command::new(fleet_exe())
         .args(["monitor", "--run-id", &id, "--progress-every", "0"])
