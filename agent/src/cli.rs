@@ -22,6 +22,9 @@ pub struct AgentArgs {
     /// Lockstep answers every tick; real time answers the newest.
     #[arg(long, value_enum, default_value = "lockstep")]
     pub clock: AgentClock,
+    /// Write this agent's final planner tree to `DIR/tree-<id>.json` when it stops.
+    #[arg(long)]
+    pub tree_out: Option<std::path::PathBuf>,
 }
 
 /// Runs with parsed arguments; exit 0 when the agent ended normally, 2 on bad input or a
@@ -33,7 +36,19 @@ pub fn main_with(args: AgentArgs) -> ExitCode {
         let run_id = RunId::new(&args.run_id)?;
         let budget = Budget::for_scenario(&scenario, args.clock == AgentClock::Lockstep);
         let agent = Agent::start(&scenario, args.id, budget)?;
-        let exit = run(&scenario, &run_id, args.id, args.clock, agent)?;
+        let mut agent = agent;
+        let exit = run(&scenario, &run_id, args.id, args.clock, &mut agent)?;
+        if let (Some(dir), true) = (&args.tree_out, agent.plans()) {
+            let edges: Vec<[f64; 4]> = agent
+                .tree_edges()
+                .iter()
+                .map(|(a, b)| [a[0], a[1], b[0], b[1]])
+                .collect();
+            let path = dir.join(format!("tree-{}.json", args.id));
+            let text = format!("{{\"agent\": {}, \"edges\": {:?}}}\n", args.id, edges);
+            std::fs::write(&path, text)
+                .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+        }
         tracing::info!(agent = args.id, ?exit, "agent stopped");
         Ok(())
     })();

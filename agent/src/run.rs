@@ -48,7 +48,7 @@ pub fn run(
     run: &RunId,
     id: u32,
     clock_mode: AgentClock,
-    mut agent: Agent,
+    agent: &mut Agent,
 ) -> Result<AgentExit, BusError> {
     let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
     let bus = Bus::open(run, ids.len(), &format!("agent-{id}"))?;

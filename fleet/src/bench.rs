@@ -268,6 +268,7 @@ fn run_cost(agents: usize, dir: &Path) -> anyhow::Result<RunCost> {
         world: WorldSource::Sim,
         progress: ProgressMode::Off,
         agent_timeout: 10.0,
+        draw_tree: false,
     };
     let result = launch(&options)?;
     let report = result.report.context("the bench run wrote no report")?;

@@ -135,6 +135,10 @@ pub struct RunArgs {
     /// Run with this seed instead of the scenario's (each agent derives its own from it).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Draw each planning agent's final CL-RRT tree under the paths in `paths.svg` (committed
+    /// paths over time are always drawn, thin).
+    #[arg(long)]
+    pub draw_tree: bool,
 }
 
 fn run_scenario(args: &RunArgs) -> ExitCode {
@@ -178,6 +182,7 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         world: args.world,
         progress: args.progress,
         agent_timeout: args.agent_timeout,
+        draw_tree: args.draw_tree,
     };
     match launch(&options) {
         Ok(result) => {

@@ -947,6 +947,7 @@ fn launch_variant(
         world: WorldSource::Sim,
         progress: ProgressMode::Off,
         agent_timeout: 10.0,
+        draw_tree: false,
     };
     let result = launch(&options)?;
     if result.interrupted {

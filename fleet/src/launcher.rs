@@ -57,6 +57,8 @@ pub struct LaunchOptions {
     pub progress: ProgressMode,
     /// Lockstep: seconds an agent may stay silent before the world declares it dead.
     pub agent_timeout: f64,
+    /// Planning agents write their final tree and `paths.svg` is redrawn with it.
+    pub draw_tree: bool,
 }
 
 /// How a run ended.
@@ -481,7 +483,7 @@ fn launch_registered(
     await_ready(&mut procs, &rx, monitor_idx, startup)?;
     for a in &scenario.agents {
         let id = a.id.to_string();
-        let args: Vec<String> = [
+        let mut args: Vec<String> = [
             "agent",
             "--scenario",
             &scenario_arg,
@@ -495,6 +497,9 @@ fn launch_registered(
         .iter()
         .map(|s| s.to_string())
         .collect();
+        if options.draw_tree {
+            args.extend(["--tree-out".to_string(), out_arg.clone()]);
+        }
         procs.spawn(&format!("agent {id}"), &args)?;
     }
 
@@ -551,6 +556,11 @@ fn launch_registered(
         }
     }
     progress.finish();
+    if options.draw_tree {
+        if let Err(e) = draw_trees(&options.out) {
+            eprintln!("fleet: cannot draw the trees: {e:#}");
+        }
+    }
     let report_path = options.out.join("report.json");
     let report = std::fs::read_to_string(&report_path)
         .ok()
@@ -561,6 +571,38 @@ fn launch_registered(
         crashed,
         interrupted,
     })
+}
+
+/// Redraws `paths.svg` of run directory `out` with the planning agents' final trees (the
+/// `tree-<id>.json` files they wrote at exit) under the paths.
+pub fn draw_trees(out: &Path) -> anyhow::Result<()> {
+    let recording_path = out.join("recording.bin");
+    let rec = monitor::recording::Recording::read(&recording_path)?;
+    let scenario = scenarios::load_str(&rec.scenario, &recording_path.display().to_string())?;
+    let mut extra = monitor::plot::PathsExtra::default();
+    for a in &scenario.agents {
+        let path = out.join(format!("tree-{}.json", a.id));
+        let Ok(text) = std::fs::read_to_string(&path) else {
+            continue;
+        };
+        let v: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("{}", path.display()))?;
+        let lines: Vec<Vec<[f64; 2]>> = v["edges"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|e| {
+                let c: Vec<f64> = e.as_array()?.iter().filter_map(|x| x.as_f64()).collect();
+                (c.len() == 4).then(|| vec![[c[0], c[1]], [c[2], c[3]]])
+            })
+            .collect();
+        extra.line_sets.push(monitor::plot::LineSet {
+            label: format!("CL-RRT tree, agent {}", a.id),
+            lines,
+        });
+    }
+    monitor::plot::paths_svg(&rec, &scenario, &out.join("paths.svg"), &extra)?;
+    Ok(())
 }
 
 /// A fresh run id: `f<pid>-<microseconds since the epoch, last 9 digits>`.

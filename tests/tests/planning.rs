@@ -115,3 +115,41 @@ fn in_an_unknown_map_the_car_replans_as_obstacles_come_into_view() {
         assert!(replans > 0, "seed {}: no replan event", r["seed"]);
     }
 }
+
+#[test]
+fn draw_tree_puts_the_planners_final_tree_into_paths_svg() {
+    let test = "draw_tree";
+    let dir = test_dir(test).join("run");
+    let id = run_id(test);
+    let output = Command::new(fleet_exe())
+        .args([
+            "run",
+            "moving_obstacles",
+            "--draw-tree",
+            "--progress",
+            "off",
+            "--run-id",
+            &id,
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .expect("fleet runs");
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let tree: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("tree-1.json")).expect("the agent wrote its tree"),
+    )
+    .expect("tree-1.json is JSON");
+    assert!(!tree["edges"].as_array().expect("edges").is_empty());
+    let svg = std::fs::read_to_string(dir.join("paths.svg")).expect("paths.svg");
+    assert!(
+        svg.contains("CL-RRT tree, agent 1"),
+        "the tree is in the legend"
+    );
+    assert_no_leftovers(&id);
+}
