@@ -45,9 +45,12 @@ const MIN_LEG: f64 = 0.5;
 /// A node needs this many ticks of room below the tree's time horizon to be worth extending.
 const MIN_LEG_TICKS: u32 = 25;
 
-/// Poses kept across a re-root (beyond them only the committed chain is kept), and the most a
-/// tree may hold while growing.
-const KEEP_POSES: usize = 80_000;
+/// A tree with more poses than `CROWDED_POSES` is pruned at the next re-root to its most
+/// promising `KEEP_POSES` (beyond them only the committed chain is kept); the gap between the
+/// two lets it grow for a few cycles before the next pruning. No tree holds more than
+/// `MAX_POSES` while growing.
+const CROWDED_POSES: usize = 80_000;
+const KEEP_POSES: usize = 50_000;
 const MAX_POSES: usize = 160_000;
 
 /// How far (in ticks from the root) the tree grows: ten plan capacities (200 s), so a path to a
@@ -423,7 +426,7 @@ impl ClRrt {
             Located::Parked { node: 0 } => !time_shift,
             _ => false,
         };
-        let crowded = self.tree.poses.len() > KEEP_POSES;
+        let crowded = self.tree.poses.len() > CROWDED_POSES;
         if same_root && !dynamic && !crowded {
             // The same root and nothing new to check against: the tree stands as it is.
             self.prev_endpoint = self.chain_end();

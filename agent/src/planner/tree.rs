@@ -4,7 +4,7 @@
 //! Nearest-node queries go through a kiddo k-d tree. kiddo's mutable tree trips an internal
 //! assertion when it rebuilds itself after many spatially correlated insertions (nodes along
 //! legs are exactly that), so the index is an immutable k-d tree over the older nodes, rebuilt
-//! when the newer ones, searched linearly, exceed a twelfth of it (amortised O(log n) per
+//! when the newer ones, searched linearly, exceed an eighth of it (amortised O(log n) per
 //! insertion, at most a few hundred linear distance tests per query).
 //!
 //! Node `0` is always the root. Each other node owns the control ticks simulated from its parent
@@ -105,8 +105,8 @@ struct Index {
     indexed: usize,
 }
 
-/// The linear tail is re-indexed once it exceeds this or a twelfth of the indexed nodes.
-const MIN_LINEAR_TAIL: usize = 256;
+/// The linear tail is re-indexed once it exceeds this or an eighth of the indexed nodes.
+const MIN_LINEAR_TAIL: usize = 512;
 
 impl Index {
     fn push(&mut self, p: [f64; 2]) {
@@ -117,7 +117,7 @@ impl Index {
             [f64::MAX, f64::MAX]
         };
         self.points.push(p);
-        if self.points.len() - self.indexed > MIN_LINEAR_TAIL.max(self.indexed / 12) {
+        if self.points.len() - self.indexed > MIN_LINEAR_TAIL.max(self.indexed / 8) {
             self.tree = ImmutableKdTree::new_from_slice(&self.points).ok();
             self.indexed = if self.tree.is_some() {
                 self.points.len()
@@ -294,6 +294,8 @@ impl Tree {
         } = how;
         let (offsets, list) = self.children();
         let mut out = Tree::with_root(root);
+        out.nodes.reserve(self.nodes.len());
+        out.poses.reserve(self.poses.len().min(max_poses));
         let mut remap = vec![NONE; self.nodes.len()];
         let mut leg_map = vec![NONE; self.legs.len()];
         let root_leg = out.nodes[0].leg;
