@@ -186,6 +186,34 @@ pub struct Obstacle {
 }
 
 impl Obstacle {
+    /// The same obstacle moved by `d` (its shape translated; id and velocity kept).
+    pub fn translated(&self, d: [f64; 2]) -> Obstacle {
+        let mv = |p: [f64; 2]| [p[0] + d[0], p[1] + d[1]];
+        let shape = match &self.shape {
+            ObstacleShape::Circle { center, radius } => ObstacleShape::Circle {
+                center: mv(*center),
+                radius: *radius,
+            },
+            ObstacleShape::Rect {
+                center,
+                size,
+                angle,
+            } => ObstacleShape::Rect {
+                center: mv(*center),
+                size: *size,
+                angle: *angle,
+            },
+            ObstacleShape::Polygon { points } => ObstacleShape::Polygon {
+                points: points.iter().map(|p| mv(*p)).collect(),
+            },
+        };
+        Obstacle {
+            id: self.id,
+            shape,
+            velocity: self.velocity,
+        }
+    }
+
     /// Whether it moves.
     pub fn is_moving(&self) -> bool {
         self.velocity != [0.0, 0.0]

@@ -307,7 +307,7 @@ impl Knowledge {
                 if !t_sensed.is_finite() {
                     continue;
                 }
-                translated(&o, [-o.velocity[0] * t_sensed, -o.velocity[1] * t_sensed])
+                o.translated([-o.velocity[0] * t_sensed, -o.velocity[1] * t_sensed])
             } else {
                 o
             };
@@ -438,32 +438,4 @@ fn obstacle_is_finite(o: &Obstacle) -> bool {
         ObstacleShape::Polygon { points } => points.iter().flatten().all(|c| c.is_finite()),
     };
     shape_ok && o.velocity.iter().all(|c| c.is_finite())
-}
-
-/// The obstacle moved by `d`.
-fn translated(o: &Obstacle, d: [f64; 2]) -> Obstacle {
-    let mv = |p: [f64; 2]| [p[0] + d[0], p[1] + d[1]];
-    let shape = match &o.shape {
-        ObstacleShape::Circle { center, radius } => ObstacleShape::Circle {
-            center: mv(*center),
-            radius: *radius,
-        },
-        ObstacleShape::Rect {
-            center,
-            size,
-            angle,
-        } => ObstacleShape::Rect {
-            center: mv(*center),
-            size: *size,
-            angle: *angle,
-        },
-        ObstacleShape::Polygon { points } => ObstacleShape::Polygon {
-            points: points.iter().map(|p| mv(*p)).collect(),
-        },
-    };
-    Obstacle {
-        id: o.id,
-        shape,
-        velocity: o.velocity,
-    }
 }

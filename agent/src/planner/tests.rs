@@ -413,7 +413,7 @@ pub(crate) fn drive(scenario: &Scenario, budget: u32, max_time: f64) -> Drive {
                 .map(|o| {
                     let c = o.center_at(t);
                     let d = [c[0] - o.shape.center()[0], c[1] - o.shape.center()[1]];
-                    moved(o, d)
+                    o.translated(d)
                 })
                 .collect();
             knowledge.set_obstacles(sensed, t);
@@ -440,33 +440,6 @@ pub(crate) fn drive(scenario: &Scenario, budget: u32, max_time: f64) -> Drive {
         }
     }
     out
-}
-
-fn moved(o: &Obstacle, d: [f64; 2]) -> Obstacle {
-    let mv = |p: [f64; 2]| [p[0] + d[0], p[1] + d[1]];
-    let shape = match &o.shape {
-        ObstacleShape::Circle { center, radius } => ObstacleShape::Circle {
-            center: mv(*center),
-            radius: *radius,
-        },
-        ObstacleShape::Rect {
-            center,
-            size,
-            angle,
-        } => ObstacleShape::Rect {
-            center: mv(*center),
-            size: *size,
-            angle: *angle,
-        },
-        ObstacleShape::Polygon { points } => ObstacleShape::Polygon {
-            points: points.iter().map(|p| mv(*p)).collect(),
-        },
-    };
-    Obstacle {
-        id: o.id,
-        shape,
-        velocity: o.velocity,
-    }
 }
 
 /// The invariants of a committed plan, checked independently of the planner's checker: it
