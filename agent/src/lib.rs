@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod coordination;
 pub mod executor;
 pub mod node;
 pub mod perception;

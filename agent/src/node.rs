@@ -10,6 +10,7 @@
 //! planning tick, so the new plan takes over exactly there; when no safe continuation remains
 //! the car brakes along its committed path and an emergency-stop event says why.
 
+use crate::coordination::{Coordinator, Flags, Motion, Note, StopCall};
 use crate::executor::PlanExecutor;
 use crate::planner::{
     ClRrt, CycleResult, ExtensionBudget, Knowledge, PlanState, PlannerError, PlannerStatus,
@@ -17,7 +18,7 @@ use crate::planner::{
 };
 use crate::tracking::{controllers, RouteTracker, TrackerError};
 use ipc_types::{
-    is_plan_tick, AgentEvent, EventKind, Header, PlanStats, Trajectory, TrajectoryPoint,
+    is_plan_tick, AgentEvent, EventKind, Header, PlanStats, StopReason, Trajectory, TrajectoryPoint,
 };
 use scenarios::{AgentSpec, Obstacle, OnGoal, Scenario};
 use std::time::Duration;
@@ -82,11 +83,14 @@ struct Planning {
     planner: ClRrt,
     executor: PlanExecutor,
     knowledge: Knowledge,
+    coordinator: Coordinator,
     budget: Budget,
     /// Set after the first cycle: later cycles root on the committed plan.
     planned: bool,
     /// The car is braking on an emergency stop.
     stopping: bool,
+    /// The coordination flags raised by the last cycle.
+    flags: Flags,
 }
 
 /// How the agent drives.
@@ -165,13 +169,18 @@ impl Agent {
                         source: TrackerError::Config(e),
                     }
                 })?;
+                let coordinator = Coordinator::new(scenario, id).ok_or_else(|| {
+                    AgentStartError::UnknownId(id, scenario.agents.iter().map(|a| a.id).collect())
+                })?;
                 Mode::Plan(Box::new(Planning {
                     planner,
                     executor: PlanExecutor::new(guidance, speed, scenario.control_period()),
                     knowledge: Knowledge::new(scenario.world.bounds),
+                    coordinator,
                     budget,
                     planned: false,
                     stopping: false,
+                    flags: Flags::Down,
                 }))
             }
         };
@@ -201,6 +210,14 @@ impl Agent {
     /// Whether it plans (no route) rather than tracks.
     pub fn plans(&self) -> bool {
         matches!(self.mode, Mode::Plan(_))
+    }
+
+    /// Takes another agent's published trajectory (validated by the caller). A route tracker
+    /// ignores it: scripted traffic neither yields nor stops.
+    pub fn hear(&mut self, trajectory: &Trajectory) {
+        if let Mode::Plan(p) = &mut self.mode {
+            p.coordinator.hear(trajectory);
+        }
     }
 
     /// The planner's current tree as line segments (empty for a route tracker), for drawing.
@@ -323,11 +340,39 @@ impl Agent {
                         Some((obstacles, t)) => p.knowledge.set_obstacles(obstacles.clone(), *t),
                         None => 0,
                     };
-                    let result = plan_cycle(p, input, next_plan_time);
-                    events = cycle_events(p, &result, input, new_obstacles);
+                    let notes = p.coordinator.refresh(input.time, &mut p.knowledge);
+                    let was_stopping = p.stopping;
+                    let (result, stop, warnings) = plan_cycle(p, &self.spec, input, next_plan_time);
+                    events = cycle_events(&result, new_obstacles);
+                    // One emergency stop (and its warnings) per stop, not one per cycle.
+                    let (stop, warnings) = if was_stopping {
+                        (None, Vec::new())
+                    } else {
+                        (stop, warnings)
+                    };
+                    events.extend(coordination_events(p, input, &notes, stop, &warnings));
+                    if !p.stopping {
+                        let plan = Motion::new(
+                            p.executor.committed_trajectory_from(input.time),
+                            &self.spec.vehicle,
+                        );
+                        let yields = plan.map(|m| p.coordinator.yields(&m)).unwrap_or_default();
+                        for (other, after) in yields {
+                            events.push((
+                                EventKind::Yield,
+                                other,
+                                0,
+                                format!("gives way to agent {other}: passes {after:.1} s after it"),
+                                [after, 0.0, 0.0],
+                            ));
+                        }
+                    }
                     let replanned = new_obstacles > 0 && result.stats.pruned > 0;
                     buffer = p.executor.committed_trajectory_from(input.time);
-                    publish = Some(if p.stopping { Trajectory::EMERGENCY } else { 0 });
+                    publish = Some(
+                        p.flags.trajectory_bits()
+                            | if p.stopping { Trajectory::EMERGENCY } else { 0 },
+                    );
                     out.stats = Some(stats_message(
                         self.spec.id,
                         input,
@@ -343,12 +388,12 @@ impl Agent {
             out.trajectory = Some(self.trajectory(input, &buffer, flags));
         }
         self.buffer = buffer;
-        for (kind, other, text, at) in events {
+        for (kind, other, reason, text, values) in events {
             let mut e = self.event(kind, input);
             e.other = other;
+            e.reason = reason;
             e.set_text(&text);
-            e.value = at[0];
-            e.value2 = at[1];
+            [e.value, e.value2, e.value3] = values;
             out.events.push(e);
         }
         match step.margin {
@@ -369,8 +414,19 @@ impl Agent {
 }
 
 /// One CL-RRT cycle: rooted at the measured state the first time, then where the committed plan
-/// puts the car at the next planning tick; commits the plan, or brakes along the committed path.
-fn plan_cycle(p: &mut Planning, input: &TickInput, next_plan_time: f64) -> CycleResult {
+/// puts the car at the next planning tick. The new plan is checked against the other agents
+/// over the safety steps (SPEC 6) and committed, or rejected: then the car brakes along its
+/// committed path. Returns the cycle, why the car stops (if it does) and any collision warnings.
+fn plan_cycle(
+    p: &mut Planning,
+    spec: &AgentSpec,
+    input: &TickInput,
+    next_plan_time: f64,
+) -> (
+    CycleResult,
+    Option<StopCall>,
+    Vec<crate::coordination::Warning>,
+) {
     let s = input.state;
     let measured = PlanState {
         x: s.x,
@@ -392,51 +448,124 @@ fn plan_cycle(p: &mut Planning, input: &TickInput, next_plan_time: f64) -> Cycle
         .planner
         .cycle_from(root, memory.as_ref(), &p.knowledge, budget.as_ref());
     p.planned = true;
-    match &result.plan {
+    let mut warnings = Vec::new();
+    let stop = match &result.plan {
         Some(plan) if !result.needs_emergency_stop() => {
+            // The executor holds the current plan up to the new one's start: check the whole
+            // motion from now on, as the others will see it.
+            let previous = p.executor.clone();
             p.executor.commit(plan.clone());
-            p.stopping = false;
+            let own = Motion::new(
+                p.executor.committed_trajectory_from(input.time),
+                &spec.vehicle,
+            );
+            let verdict = own.map(|m| p.coordinator.assess(&m, input.time));
+            let verdict = verdict.unwrap_or_default();
+            p.flags = verdict.flags;
+            warnings = verdict.warnings;
+            if verdict.stop.is_some() {
+                p.planner.discard_last_plan();
+                p.executor = previous;
+            }
+            verdict.stop
         }
-        _ => {
-            let stop = p.planner.emergency_stop_plan(measured);
-            p.executor.commit(stop);
+        _ => Some(StopCall {
+            other: 0,
+            reason: StopReason::NoSafePlan,
+            conflict_in: 0.0,
+        }),
+    };
+    let (sigma_theta, r) = p.flags.sampling_factors();
+    p.planner.sampler_mut().widen(sigma_theta, r);
+    match stop {
+        Some(_) => {
+            let plan = p.planner.emergency_stop_plan(measured);
+            p.executor.commit(plan);
             p.stopping = true;
         }
+        None => p.stopping = false,
     }
-    result
+    (result, stop, warnings)
 }
 
-/// Events of a cycle: an emergency stop when it found nothing safe (once per stop), a replan
-/// when new obstacles invalidated part of the tree.
-fn cycle_events(
-    p: &Planning,
-    result: &CycleResult,
-    input: &TickInput,
-    new_obstacles: usize,
-) -> Vec<(EventKind, u32, String, [f64; 2])> {
+/// A replan event when new obstacles invalidated part of the tree.
+fn cycle_events(result: &CycleResult, new_obstacles: usize) -> Vec<EventParts> {
     let mut events = Vec::new();
-    if p.stopping && result.needs_emergency_stop() {
-        let end = p
-            .executor
-            .committed_trajectory_from(input.time)
-            .last()
-            .map(|q| [q.x, q.y])
-            .unwrap_or([0.0; 2]);
-        let why = match result.status {
-            PlannerStatus::InvalidStart => "no safe continuation: the predicted start collides",
-            _ => "no safe continuation found",
-        };
-        events.push((EventKind::EmergencyStop, 0, why.to_string(), end));
-    }
     if new_obstacles > 0 && result.stats.pruned > 0 {
         events.push((
             EventKind::Replan,
+            0,
             0,
             format!(
                 "{new_obstacles} new obstacle(s) pruned {} node(s)",
                 result.stats.pruned
             ),
-            [new_obstacles as f64, result.stats.pruned as f64],
+            [new_obstacles as f64, result.stats.pruned as f64, 0.0],
+        ));
+    }
+    events
+}
+
+/// An event's kind, other agent, reason code, text and numbers.
+type EventParts = (EventKind, u32, u32, String, [f64; 3]);
+
+/// Events of the coordination rules: stale trajectories, the emergency stop (once per stop:
+/// `stop` is given only when the car was not stopping already) and collision warnings.
+fn coordination_events(
+    p: &Planning,
+    input: &TickInput,
+    notes: &[Note],
+    stop: Option<StopCall>,
+    warnings: &[crate::coordination::Warning],
+) -> Vec<EventParts> {
+    let mut events = Vec::new();
+    for note in notes {
+        let Note::Stale { other, age } = *note;
+        events.push((
+            EventKind::StaleTrajectory,
+            other,
+            0,
+            format!("agent {other} silent for {age:.2} s: a standing obstacle"),
+            [age, 0.0, 0.0],
+        ));
+    }
+    if let Some(stop) = stop {
+        let end = p
+            .executor
+            .committed_trajectory_from(input.time)
+            .last()
+            .map(|q| [q.x, q.y])
+            .unwrap_or([input.state.x, input.state.y]);
+        let why = match stop.reason {
+            StopReason::NoSafePlan => "no safe continuation found".to_string(),
+            StopReason::InnerConflict => format!(
+                "agent {} (higher priority) inside the inner safety step",
+                stop.other
+            ),
+            StopReason::StopsToo => {
+                format!("agent {} stopping is not enough: stops too", stop.other)
+            }
+            StopReason::BothStop => format!("both stop, agent {} too close", stop.other),
+            StopReason::StaleAgent => format!("silent agent {} in the way", stop.other),
+        };
+        events.push((
+            EventKind::EmergencyStop,
+            stop.other,
+            stop.reason as u32,
+            why,
+            [end[0], end[1], stop.conflict_in],
+        ));
+    }
+    for w in warnings {
+        events.push((
+            EventKind::CollisionWarning,
+            w.other,
+            0,
+            format!(
+                "collision warning: agent {} within {:.2} m",
+                w.other, w.separation
+            ),
+            [w.separation, w.conflict_in, 0.0],
         ));
     }
     events

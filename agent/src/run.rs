@@ -66,6 +66,20 @@ pub fn run(
     })?;
     tracing::info!(agent = id, run = %run, "agent ready");
 
+    // A planning agent reads every other agent's trajectory (SPEC 6); a route tracker reads none.
+    let peers: Vec<Inbox<Trajectory>> = if agent.plans() {
+        ids.iter()
+            .filter(|&&other| other != id)
+            .map(|&other| bus.inbox(&run.agent_trajectory(other), buffer::TRAJECTORY))
+            .collect::<Result<_, _>>()?
+    } else {
+        Vec::new()
+    };
+    // Trajectories received but not yet handed to the agent. In lockstep a trajectory is handed
+    // over at the first tick after the one it was published at: the others' trajectories of the
+    // same tick may or may not have arrived yet, and taking them only sometimes would make runs
+    // differ.
+    let mut heard: Vec<Trajectory> = Vec::new();
     let waiter = bus.waiter(&[&states, &clock])?;
     let (control_hz, plan_hz) = (scenario.timing.control_hz, scenario.timing.plan_hz);
     // Set once the agent said DONE: it lingers until the world has moved past that tick, so the
@@ -87,6 +101,11 @@ pub fn run(
         while let Some(p) = perception.next_valid(&ids) {
             if p.robot == id {
                 sensed = Some((crate::perception::obstacles(&p), p.header.sim_time));
+            }
+        }
+        for inbox in &peers {
+            while let Some(t) = inbox.next_valid(&ids) {
+                heard.push(t);
             }
         }
         if clock_mode == AgentClock::Realtime && queued.len() > 1 {
@@ -119,6 +138,13 @@ pub fn run(
             if input.plan_due {
                 input.perception = sensed.take();
             }
+            heard.retain(|t| {
+                let due = clock_mode == AgentClock::Realtime || t.header.tick < input.tick;
+                if due {
+                    agent.hear(t);
+                }
+                !due
+            });
             let out = agent.process(&input);
             for e in &out.events {
                 events.send(e)?;

@@ -11,8 +11,15 @@ const BUILTINS: &[(&str, &str)] = &[
         include_str!("../builtin/contract_example.toml"),
     ),
     ("clutter", include_str!("../builtin/clutter.toml")),
+    ("corridor", include_str!("../builtin/corridor.toml")),
     ("crossing", include_str!("../builtin/crossing.toml")),
+    ("four_agents", include_str!("../builtin/four_agents.toml")),
+    (
+        "four_agents_swap",
+        include_str!("../builtin/four_agents_swap.toml"),
+    ),
     ("four_routes", include_str!("../builtin/four_routes.toml")),
+    ("intersection", include_str!("../builtin/intersection.toml")),
     (
         "moving_obstacles",
         include_str!("../builtin/moving_obstacles.toml"),

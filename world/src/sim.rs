@@ -8,7 +8,7 @@ use scenarios::{Obstacle, ObstacleShape, OnGoal, Scenario};
 use vehicle::{Actuation, CarState, Plant};
 
 /// Seconds without a fresh command after which the world brakes a car (DESIGN: watchdog).
-pub const WATCHDOG_TIMEOUT: f64 = 0.2;
+pub use ipc_types::WATCHDOG_TIMEOUT;
 
 /// Why a car is being braked or is gone.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -32,6 +32,11 @@ pub const PLAN_CAPACITY: usize = ipc_types::TRAJECTORY_CAPACITY - 8;
 /// (1 s): a parking spot that a crossing obstacle sweeps a moment later is no place to stop.
 const PARK_TICKS: usize = 25;
 
+/// After the first second, how often (s) a parked car is checked against the other agents'
+/// trajectories; cars move at most a few metres per second, well under the safety distance per
+/// step.
+const LATE_PARK_STEP: f64 = 0.1;
+
 /// How many nodes nearest the goal are considered for a direct goal leg and for a stop branch
 /// toward it.
 const GOAL_CANDIDATES: usize = 48;
@@ -1388,11 +1393,27 @@ fn root_node(s: PlanState, memory: NodeMemory, leg: u32) -> Node {
     }
 }
 
-/// Whether a car at rest at `s` stays clear of moving things for [`PARK_TICKS`] ticks.
+/// Whether a car at rest at `s` stays clear of moving things for [`PARK_TICKS`] ticks, and of
+/// the other agents for as long as their trajectories are known (checked every
+/// [`LATE_PARK_STEP`] s after the first second): a car waiting where a higher-priority car will
+/// pass later would only be found in the way when it is too late to move.
 fn park_clear(checker: &KnowledgeChecker<'_>, s: &PlanState, dt: f64) -> bool {
     if !checker.has_time_dependence() {
         return true;
     }
     let fp = checker.footprint().at(s.x, s.y, s.theta);
-    (1..=PARK_TICKS).all(|j| checker.dynamic_valid(&fp, s.t + j as f64 * dt))
+    if !(1..=PARK_TICKS).all(|j| checker.dynamic_valid(&fp, s.t + j as f64 * dt)) {
+        return false;
+    }
+    let Some(end) = checker.others_horizon() else {
+        return true;
+    };
+    let mut t = s.t + PARK_TICKS as f64 * dt;
+    while t < end {
+        t = (t + LATE_PARK_STEP).min(end);
+        if !checker.others_valid(&fp, t) {
+            return false;
+        }
+    }
+    true
 }

@@ -81,40 +81,15 @@ impl PreparedOther {
         })
     }
 
-    /// The rear-axle pose at `t`: interpolated between points, the first point before the
-    /// trajectory starts and the last one after it ends (the agent stays where it stopped).
+    /// The rear-axle pose at `t` ([`pose_at`]).
+    #[inline]
     pub(crate) fn pose_at(&self, t: f64) -> [f64; 3] {
-        let pts = &self.points;
-        let (first, last) = (pts[0], pts[pts.len() - 1]);
-        if t.is_nan() || t <= first.t {
-            return [first.x, first.y, first.theta];
-        }
-        if t >= last.t {
-            return [last.x, last.y, last.theta];
-        }
-        // Points are (nearly always) evenly spaced: guess, then walk to the right interval.
-        let n = pts.len();
-        let guess = ((t - first.t) / (last.t - first.t) * (n - 1) as f64) as usize;
-        let mut i = guess.min(n - 2);
-        while i > 0 && pts[i].t > t {
-            i -= 1;
-        }
-        while i + 2 < n && pts[i + 1].t <= t {
-            i += 1;
-        }
-        let (a, b) = (pts[i], pts[i + 1]);
-        let span = b.t - a.t;
-        let s = if span > 0.0 {
-            ((t - a.t) / span).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
-        let dtheta = vehicle::wrap_angle(b.theta - a.theta);
-        [
-            a.x + s * (b.x - a.x),
-            a.y + s * (b.y - a.y),
-            a.theta + s * dtheta,
-        ]
+        pose_at(&self.points, t)
+    }
+
+    /// The time of its last point: it stays there after.
+    pub(crate) fn end_time(&self) -> f64 {
+        self.points[self.points.len() - 1].t
     }
 
     /// Whether `fp` (bounding disc about `c` of radius `r`) keeps the safety distance from this
@@ -138,6 +113,65 @@ impl PreparedOther {
             !fp.intersects(&other)
         }
     }
+}
+
+/// The rear-axle pose at `t` along timed points in time order: interpolated between points, the
+/// first point before they start and the last one after they end (a car stays where it
+/// stopped). `points` must not be empty.
+pub(crate) fn pose_at(pts: &[ipc_types::TrajectoryPoint], t: f64) -> [f64; 3] {
+    let (first, last) = (pts[0], pts[pts.len() - 1]);
+    if t.is_nan() || t <= first.t {
+        return [first.x, first.y, first.theta];
+    }
+    if t >= last.t {
+        return [last.x, last.y, last.theta];
+    }
+    let (a, b, s) = bracket(pts, t);
+    let dtheta = vehicle::wrap_angle(b.theta - a.theta);
+    [
+        a.x + s * (b.x - a.x),
+        a.y + s * (b.y - a.y),
+        a.theta + s * dtheta,
+    ]
+}
+
+/// The speed at `t` along timed points (as [`pose_at`]; 0 after the end).
+pub(crate) fn speed_at(pts: &[ipc_types::TrajectoryPoint], t: f64) -> f64 {
+    let (first, last) = (pts[0], pts[pts.len() - 1]);
+    if t.is_nan() || t <= first.t {
+        return first.v;
+    }
+    if t >= last.t {
+        return 0.0;
+    }
+    let (a, b, s) = bracket(pts, t);
+    a.v + s * (b.v - a.v)
+}
+
+/// The two points around `t` (strictly inside the span) and the fraction between them.
+fn bracket(
+    pts: &[ipc_types::TrajectoryPoint],
+    t: f64,
+) -> (ipc_types::TrajectoryPoint, ipc_types::TrajectoryPoint, f64) {
+    let (first, last) = (pts[0], pts[pts.len() - 1]);
+    // Points are (nearly always) evenly spaced: guess, then walk to the right interval.
+    let n = pts.len();
+    let guess = ((t - first.t) / (last.t - first.t) * (n - 1) as f64) as usize;
+    let mut i = guess.min(n - 2);
+    while i > 0 && pts[i].t > t {
+        i -= 1;
+    }
+    while i + 2 < n && pts[i + 1].t <= t {
+        i += 1;
+    }
+    let (a, b) = (pts[i], pts[i + 1]);
+    let span = b.t - a.t;
+    let s = if span > 0.0 {
+        ((t - a.t) / span).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    (a, b, s)
 }
 
 /// A uniform grid of static-obstacle indices in compressed rows.
@@ -388,6 +422,12 @@ impl Knowledge {
     /// Ids of the agents whose trajectories are known.
     pub fn other_ids(&self) -> impl Iterator<Item = u32> + '_ {
         self.others.keys().copied()
+    }
+
+    /// The latest time any other agent's trajectory reaches (after it, every other agent stands
+    /// still), if one is known.
+    pub fn others_horizon(&self) -> Option<f64> {
+        self.others.values().map(|o| o.end_time()).reduce(f64::max)
     }
 
     /// Whether anything known moves (moving obstacles or other agents).

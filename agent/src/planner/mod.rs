@@ -149,6 +149,7 @@ pub(crate) mod tests;
 
 pub use bench::{bench_first_solution, cluttered_scenario, slalom_scenario, BenchSample};
 pub use cl_rrt::{ClRrt, PlannerError, NEAREST_CANDIDATES, NODE_SPACING_TICKS, PLAN_CAPACITY};
+pub(crate) use knowledge::{pose_at as trajectory_pose_at, speed_at};
 pub use knowledge::{Knowledge, OtherTrajectory};
 pub(crate) use propagator::brake_override;
 pub use propagator::{ClosedLoopPropagator, NodeMemory, PropagationEnd, Rollout, StatePropagator};

@@ -84,6 +84,19 @@ impl<'a> KnowledgeChecker<'a> {
         self.knowledge.others().all(|o| o.clear_of(fp, c, r, t))
     }
 
+    /// Whether the placed footprint keeps the safety distance from every other agent at `t`.
+    #[inline]
+    pub fn others_valid(&self, fp: &PlacedFootprint, t: f64) -> bool {
+        let c = fp.center();
+        let r = fp.bounding_radius();
+        self.knowledge.others().all(|o| o.clear_of(fp, c, r, t))
+    }
+
+    /// The latest time another agent's trajectory reaches ([`Knowledge::others_horizon`]).
+    pub fn others_horizon(&self) -> Option<f64> {
+        self.knowledge.others_horizon()
+    }
+
     /// Whether the time-dependent part matters at all (something moves).
     pub fn has_time_dependence(&self) -> bool {
         self.knowledge.has_time_dependence()

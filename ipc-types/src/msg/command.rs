@@ -2,12 +2,16 @@
 //!
 //! Publisher: the robot's agent (one). Subscriber: the world or the robot's driver. Rate: once per
 //! control tick, answering that tick's state (`header.tick` = the state's tick). A command older
-//! than the watchdog timeout (0.2 s) makes the world brake the car to rest. Before its first
+//! than [`WATCHDOG_TIMEOUT`] (0.2 s) makes the world brake the car to rest. Before its first
 //! command an agent sends one with [`Command::HELLO`] set, so the lockstep world knows it is
 //! listening.
 
 use super::{finite, known, Header, MessageError, Validate};
 use iceoryx2::prelude::ZeroCopySend;
+
+/// Seconds without a fresh command after which the world (or a robot's driver) brakes the car to
+/// rest. Part of the contract: other agents rely on it to bound where a silent agent's car stops.
+pub const WATCHDOG_TIMEOUT: f64 = 0.2;
 
 /// One actuation command.
 ///

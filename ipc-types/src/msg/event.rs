@@ -21,10 +21,12 @@ pub enum EventKind {
     /// The car left the environment on arrival.
     Left = 2,
     /// An emergency stop. `other`: the agent it stops for (0: an obstacle or none); `value`: the
-    /// stop position's x, `value2`: its y; `reason` a code and `text` the reason.
+    /// stop position's x, `value2`: its y, `value3`: seconds from now to the predicted conflict
+    /// (0 when none was predicted); `reason` a [`StopReason`] and `text` the reason.
     EmergencyStop = 3,
     /// Both cars stop and a collision may still happen. `other`: the other agent; `value`: the
-    /// predicted separation, m.
+    /// predicted separation of the two braking cars, m; `value2`: seconds from now to the
+    /// predicted conflict.
     CollisionWarning = 4,
     /// Another agent's trajectory is older than the stale timeout. `other`: that agent; `value`:
     /// its age, s.
@@ -37,6 +39,10 @@ pub enum EventKind {
     Replan = 7,
     /// The agent is alive and about to drive; `value`: 1 if it plans, 0 if it tracks a route.
     Started = 8,
+    /// The agent gives way (SPEC 6): its plan passes where `other` (a higher-priority or
+    /// scripted agent) passes shortly before, closer than the safety distance: it lets it go
+    /// first. `value`: how many seconds after it the plan passes there.
+    Yield = 9,
 }
 
 impl EventKind {
@@ -52,6 +58,7 @@ impl EventKind {
             StabilityMargin,
             Replan,
             Started,
+            Yield,
         ]
         .into_iter()
         .find(|k| *k as u32 == v)
@@ -68,6 +75,48 @@ impl EventKind {
             EventKind::StabilityMargin => "stability_margin",
             EventKind::Replan => "replan",
             EventKind::Started => "started",
+            EventKind::Yield => "yield",
+        }
+    }
+}
+
+/// Why an agent makes an emergency stop, as [`AgentEvent::reason`] of an
+/// [`EventKind::EmergencyStop`] (SPEC 6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum StopReason {
+    /// The planner found no safe continuation (obstacles, walls).
+    NoSafePlan = 1,
+    /// A higher-priority (or scripted) agent's trajectory conflicts inside the inner safety
+    /// step: the lower-priority agent's plan is rejected.
+    InnerConflict = 2,
+    /// The higher-priority agent: the lower one's emergency stop alone does not keep them
+    /// apart, its own does.
+    StopsToo = 3,
+    /// The higher-priority agent: not even both stopping keeps the safety distance; a
+    /// [`EventKind::CollisionWarning`] goes out with it.
+    BothStop = 4,
+    /// An agent whose trajectory went stale (treated as a standing obstacle) is in the way.
+    StaleAgent = 5,
+}
+
+impl StopReason {
+    /// The reason for a number, if known.
+    pub fn from_u32(v: u32) -> Option<Self> {
+        use StopReason::*;
+        [NoSafePlan, InnerConflict, StopsToo, BothStop, StaleAgent]
+            .into_iter()
+            .find(|k| *k as u32 == v)
+    }
+
+    /// The name used in reports and JSON lines.
+    pub fn name(self) -> &'static str {
+        match self {
+            StopReason::NoSafePlan => "no_safe_plan",
+            StopReason::InnerConflict => "inner_conflict",
+            StopReason::StopsToo => "stops_too",
+            StopReason::BothStop => "both_stop",
+            StopReason::StaleAgent => "stale_agent",
         }
     }
 }
@@ -178,6 +227,15 @@ impl Validate for AgentEvent {
         if self.other != 0 {
             known(M, "other", self.other, known_ids)?;
         }
+        if self.kind == EventKind::EmergencyStop as u32
+            && StopReason::from_u32(self.reason).is_none()
+        {
+            return Err(MessageError::Unknown {
+                message: M,
+                field: "reason",
+                value: self.reason as u64,
+            });
+        }
         for (field, value) in [
             ("x", self.x),
             ("y", self.y),
@@ -209,10 +267,14 @@ mod tests {
 
     #[test]
     fn event_kinds_round_trip_through_their_numbers() {
-        for v in 1..=8 {
+        for v in 1..=9 {
             assert_eq!(EventKind::from_u32(v).map(|k| k as u32), Some(v));
         }
         assert_eq!(EventKind::from_u32(0), None);
         assert_eq!(EventKind::from_u32(99), None);
+        for v in 1..=5 {
+            assert_eq!(StopReason::from_u32(v).map(|k| k as u32), Some(v));
+        }
+        assert_eq!(StopReason::from_u32(0), None);
     }
 }

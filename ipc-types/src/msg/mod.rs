@@ -16,8 +16,8 @@ mod truth;
 
 pub use ack::MonitorAck;
 pub use clock::{is_plan_tick, ClockTick, RunPhase};
-pub use command::Command;
-pub use event::{AgentEvent, EventKind, EVENT_TEXT_LEN};
+pub use command::{Command, WATCHDOG_TIMEOUT};
+pub use event::{AgentEvent, EventKind, StopReason, EVENT_TEXT_LEN};
 pub use perception::{ObstacleKind, ObstacleMsg, Perception, MAX_OBSTACLES, MAX_POLYGON_VERTICES};
 pub use state::{RobotState, StateFlags};
 pub use stats::PlanStats;

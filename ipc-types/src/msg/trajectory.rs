@@ -37,7 +37,7 @@ pub struct TrajectoryPoint {
 /// | 32 | `agent` | u32 | robot id |
 /// | 36 | `priority` | u32 | lower is more important |
 /// | 40 | `count` | u32 | valid points, <= 512 |
-/// | 44 | `flags` | u32 | [`Trajectory::SCRIPTED`], [`Trajectory::EMERGENCY`], [`Trajectory::FINISHED`] |
+/// | 44 | `flags` | u32 | [`Trajectory::SCRIPTED`], [`Trajectory::EMERGENCY`], [`Trajectory::FINISHED`], [`Trajectory::SECURITY`], [`Trajectory::ANGLE`] |
 /// | 48 | `length` | f64 | footprint length, m |
 /// | 56 | `width` | f64 | footprint width, m |
 /// | 64 | `rear_overhang` | f64 | rear bumper to rear axle, m |
@@ -89,6 +89,11 @@ impl Trajectory {
     pub const EMERGENCY: u32 = 2;
     /// The agent is at its goal and will not move again.
     pub const FINISHED: u32 = 4;
+    /// The agent's security flag is up (SPEC 6): a conflict inside the safety steps; its
+    /// sampling radius is shortened.
+    pub const SECURITY: u32 = 8;
+    /// The agent's angle flag is up (SPEC 6): its sampling angle is widened.
+    pub const ANGLE: u32 = 16;
 
     /// The valid points (clamped to the capacity, so a bad `count` cannot index out of bounds).
     pub fn valid_points(&self) -> &[TrajectoryPoint] {

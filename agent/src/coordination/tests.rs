@@ -1,0 +1,279 @@
+//! The emergency-stop decision (SPEC 6) from constructed states, and the coordinator's rules.
+
+use super::*;
+use crate::planner::Knowledge;
+use ipc_types::Header;
+
+fn car() -> VehicleParams {
+    VehicleParams {
+        length: 4.0,
+        width: 2.0,
+        rear_overhang: 1.0,
+        max_decel: 5.0,
+        ..VehicleParams::default()
+    }
+}
+
+/// A car at `(x, y)` heading `theta` at constant speed `v` for `secs`, points every 0.04 s
+/// from `t0`, then at rest (the trajectory ends at rest, as committed ones do).
+fn straight(x: f64, y: f64, theta: f64, v: f64, t0: f64, secs: f64) -> Motion {
+    let n = (secs / SAFETY_STEP).round() as usize;
+    let (s, c) = theta.sin_cos();
+    let mut pts: Vec<TrajectoryPoint> = (0..=n)
+        .map(|k| {
+            let tau = k as f64 * SAFETY_STEP;
+            TrajectoryPoint {
+                t: t0 + tau,
+                x: x + v * tau * c,
+                y: y + v * tau * s,
+                theta,
+                v,
+            }
+        })
+        .collect();
+    let last = *pts.last().expect("points");
+    pts.push(TrajectoryPoint {
+        t: last.t + SAFETY_STEP,
+        v: 0.0,
+        ..last
+    });
+    Motion::new(pts, &car()).expect("finite")
+}
+
+fn lag_of(v: &VehicleParams) -> f64 {
+    lag(v, SAFETY_STEP)
+}
+
+#[test]
+fn braking_stops_where_the_kinematics_say_and_never_past_the_path_end() {
+    let v = car();
+    let m = straight(0.0, 0.0, 0.0, 4.0, 0.0, 10.0);
+    let stop = m.braking(0.0, v.max_decel, 0.2).end();
+    // 0.2 s at 4 m/s, then 4^2 / (2 * 5) = 1.6 m.
+    assert!((stop.x - 2.4).abs() < 1e-9, "{stop:?}");
+    assert_eq!(stop.v, 0.0);
+    assert!((stop.t - (0.2 + 0.8)).abs() < 1e-9);
+    let short = straight(0.0, 0.0, 0.0, 4.0, 0.0, 0.2);
+    let stop = short.braking(0.0, v.max_decel, 0.2).end();
+    assert!(stop.x <= 0.8 + 1e-9, "{stop:?}");
+    let resting = straight(3.0, 1.0, 0.5, 0.0, 0.0, 1.0);
+    let stop = resting.braking(0.0, v.max_decel, 0.2);
+    assert_eq!(stop.points().len(), 1);
+    assert_eq!((stop.end().x, stop.end().y), (3.0, 1.0));
+}
+
+/// Each branch of SPEC 6 for the higher-priority agent, from constructed states: the lower
+/// agent brakes fully from its state; the higher one continues, stops too, or both stop.
+#[test]
+fn the_emergency_stop_decision_takes_every_branch_of_spec_6() {
+    let v = car();
+    let lag = lag_of(&v);
+    struct Case {
+        name: &'static str,
+        lower: Motion,
+        higher: Motion,
+        expect: &'static str,
+    }
+    let cases = [
+        Case {
+            // The lower car crosses the higher one's lane far ahead, and stops before it.
+            name: "continue: the lower car stops short of the higher one's path",
+            lower: straight(20.0, -12.0, std::f64::consts::FRAC_PI_2, 3.0, 0.0, 8.0),
+            higher: straight(0.0, 0.0, 0.0, 3.0, 0.0, 8.0),
+            expect: "continue",
+        },
+        Case {
+            // Head-on in one lane, rear axles 13 m apart (bumpers 7 m): each brakes in about
+            // 1 m, so the higher car going on for the 2 s horizon would reach the stopped
+            // lower one, but its own emergency stop leaves about 5 m.
+            name: "stops too: head-on, both stop in time",
+            lower: straight(13.0, 0.0, std::f64::consts::PI, 3.0, 0.0, 8.0),
+            higher: straight(0.0, 0.0, 0.0, 3.0, 0.0, 8.0),
+            expect: "stops_too",
+        },
+        Case {
+            // Head-on, rear axles 9 m apart (bumpers 3 m) at 4 m/s each: each needs about
+            // 1.8 m to stop, so even both stopping ends in contact.
+            name: "both stop and warn: head-on, too close",
+            lower: straight(9.0, 0.0, std::f64::consts::PI, 4.0, 0.0, 8.0),
+            higher: straight(0.0, 0.0, 0.0, 4.0, 0.0, 8.0),
+            expect: "both_stop",
+        },
+        Case {
+            // The higher car is already past the lower one's stop position.
+            name: "continue: the higher car has already passed",
+            lower: straight(-8.0, -6.0, std::f64::consts::FRAC_PI_2, 2.0, 0.0, 8.0),
+            higher: straight(0.0, 0.0, 0.0, 4.0, 0.0, 8.0),
+            expect: "continue",
+        },
+    ];
+    for c in &cases {
+        let lower_stop = c.lower.braking(0.0, v.max_decel, lag);
+        let higher_stop = c.higher.braking(0.0, v.max_decel, lag);
+        let d = emergency_decision(&lower_stop, &c.higher, &higher_stop, 0.0, 50, 2.0);
+        let got = match d {
+            StopDecision::Continue => "continue",
+            StopDecision::StopsToo => "stops_too",
+            StopDecision::BothStop { .. } => "both_stop",
+        };
+        assert_eq!(got, c.expect, "{}: {d:?}", c.name);
+        if let StopDecision::BothStop {
+            separation,
+            in_steps,
+        } = d
+        {
+            assert!((0.0..2.0).contains(&separation), "{}: {separation}", c.name);
+            assert!(in_steps <= 50);
+        }
+    }
+}
+
+fn scenario(agents: &[(u32, u32, bool)]) -> Scenario {
+    let mut text = String::from(
+        "name = \"coord\"\nseed = 1\nduration = 60.0\non_goal = \"park\"\n\
+         [world]\nbounds = [-100.0, -100.0, 100.0, 100.0]\n",
+    );
+    for (i, (id, priority, scripted)) in agents.iter().enumerate() {
+        let y = 20.0 * i as f64 - 40.0;
+        text.push_str(&format!(
+            "[[agent]]\nid = {id}\npriority = {priority}\nstart = {{ x = -80.0, y = {y}, theta = 0.0 }}\n\
+             goal = {{ x = 80.0, y = {y} }}\n"
+        ));
+        if *scripted {
+            text.push_str(&format!("route = [[80.0, {y}]]\n"));
+        }
+    }
+    scenarios::load_str(&text, "coord.toml").expect("valid")
+}
+
+fn published(agent: u32, priority: u32, flags: u32, tick: u64, m: &Motion) -> Trajectory {
+    let mut t = Trajectory {
+        header: Header {
+            tick,
+            sim_time: m.points()[0].t,
+            ..Header::default()
+        },
+        agent,
+        priority,
+        flags,
+        length: 4.0,
+        width: 2.0,
+        rear_overhang: 1.0,
+        ..Trajectory::default()
+    };
+    t.set_points(m.points());
+    t
+}
+
+#[test]
+fn a_lower_priority_agent_plans_around_higher_and_scripted_ones_only() {
+    let s = scenario(&[(1, 1, false), (2, 2, false), (3, 3, false), (4, 4, true)]);
+    let bounds = s.world.bounds;
+    let mut c = Coordinator::new(&s, 2).expect("agent 2");
+    let m = straight(0.0, 0.0, 0.0, 3.0, 0.0, 4.0);
+    c.hear(&published(1, 1, 0, 0, &m));
+    c.hear(&published(3, 3, 0, 0, &m));
+    c.hear(&published(4, 4, Trajectory::SCRIPTED, 0, &m));
+    let mut k = Knowledge::new(bounds);
+    assert!(c.refresh(0.1, &mut k).is_empty());
+    assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![1, 4]);
+    // The lower one enters the knowledge while it makes an emergency stop, and leaves after.
+    c.hear(&published(3, 3, Trajectory::EMERGENCY, 1, &m));
+    c.refresh(0.1, &mut k);
+    assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![1, 3, 4]);
+    c.hear(&published(3, 3, 0, 2, &m));
+    c.refresh(0.1, &mut k);
+    assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![1, 4]);
+    // An older trajectory than the one kept is ignored.
+    c.hear(&published(3, 3, Trajectory::EMERGENCY, 1, &m));
+    c.refresh(0.1, &mut k);
+    assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![1, 4]);
+}
+
+#[test]
+fn a_stale_agent_becomes_a_standing_obstacle_and_is_reported_once() {
+    let s = scenario(&[(1, 1, false), (2, 2, false)]);
+    let mut c = Coordinator::new(&s, 1).expect("agent 1");
+    let m = straight(0.0, 0.0, 0.0, 3.0, 0.0, 4.0);
+    c.hear(&published(2, 2, 0, 0, &m));
+    let mut k = Knowledge::new(s.world.bounds);
+    assert!(c.refresh(0.4, &mut k).is_empty());
+    assert_eq!(
+        k.other_ids().count(),
+        0,
+        "a lower-priority agent is not planned around"
+    );
+    let notes = c.refresh(0.6, &mut k);
+    assert_eq!(notes.len(), 1);
+    let Note::Stale { other, age } = notes[0];
+    assert_eq!(other, 2);
+    assert!((age - 0.6).abs() < 1e-9);
+    assert!(c.refresh(0.7, &mut k).is_empty(), "reported once");
+    assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![2]);
+    // Standing where braking after the watchdog leaves it: 3 m/s for the watchdog and a
+    // control tick (0.72 m), then 0.9 m of braking, so its front is at 4.6 m; not where its old
+    // trajectory goes on to (12 m).
+    let own = straight(4.0, 0.0, 0.0, 0.0, 0.7, 3.0);
+    let a = c.assess(&own, 0.7);
+    let stop = a.stop.expect("it stands in the way");
+    assert_eq!((stop.other, stop.reason), (2, StopReason::StaleAgent));
+    let far = straight(9.0, 0.0, 0.0, 0.0, 0.7, 3.0);
+    assert_eq!(c.assess(&far, 0.7).stop, None);
+    // A new trajectory makes it fresh again.
+    c.hear(&published(
+        2,
+        2,
+        0,
+        30,
+        &straight(0.0, 0.0, 0.0, 3.0, 1.2, 4.0),
+    ));
+    assert!(c.refresh(1.3, &mut k).is_empty());
+    assert_eq!(k.other_ids().count(), 0);
+}
+
+#[test]
+fn conflicts_raise_flags_outside_the_inner_step_and_stop_the_lower_agent_inside_it() {
+    let s = scenario(&[(1, 1, false), (2, 2, false)]);
+    let mut lower = Coordinator::new(&s, 2).expect("agent 2");
+    let mut higher = Coordinator::new(&s, 1).expect("agent 1");
+    // Agent 1 heads east along y = 0; agent 2 heads west towards it in the same lane.
+    let one = straight(0.0, 0.0, 0.0, 3.0, 0.0, 8.0);
+    let far = straight(20.0, 0.0, std::f64::consts::PI, 3.0, 0.0, 8.0);
+    lower.hear(&published(1, 1, 0, 0, &one));
+    higher.hear(&published(2, 2, 0, 0, &far));
+    // 20 m apart closing at 6 m/s: they come within 2 m (plus 4 m of car) in about 2.3 s,
+    // outside the 2 s outer step.
+    assert_eq!(lower.assess(&far, 0.0), Assessment::default());
+    let mid = straight(15.0, 0.0, std::f64::consts::PI, 3.0, 0.0, 8.0);
+    let a = lower.assess(&mid, 0.0);
+    assert_eq!((a.flags, a.stop), (Flags::Outer, None));
+    let near = straight(8.0, 0.0, std::f64::consts::PI, 3.0, 0.0, 8.0);
+    let a = lower.assess(&near, 0.0);
+    assert_eq!(a.flags, Flags::Inner);
+    let stop = a.stop.expect("inner conflict stops the lower agent");
+    assert_eq!((stop.other, stop.reason), (1, StopReason::InnerConflict));
+    assert!(stop.conflict_in <= 20.0 * SAFETY_STEP);
+    // The higher one, seeing the near lower car, stops too or both stop with a warning.
+    higher.hear(&published(2, 2, 0, 1, &near));
+    let a = higher.assess(&one, 0.0);
+    assert_eq!(a.flags, Flags::HigherInner);
+    let stop = a.stop.expect("too close to go on");
+    assert_eq!(stop.other, 2);
+    assert_eq!(stop.reason, StopReason::BothStop);
+    assert_eq!(a.warnings.len(), 1);
+    assert!(a.warnings[0].separation < 2.0);
+}
+
+#[test]
+fn scripted_agents_outrank_even_a_higher_priority_planner() {
+    let s = scenario(&[(1, 1, false), (2, 2, true)]);
+    let mut c = Coordinator::new(&s, 1).expect("agent 1");
+    let route = straight(8.0, 0.0, std::f64::consts::PI, 3.0, 0.0, 8.0);
+    c.hear(&published(2, 2, Trajectory::SCRIPTED, 0, &route));
+    let mut k = Knowledge::new(s.world.bounds);
+    c.refresh(0.0, &mut k);
+    assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![2]);
+    let own = straight(0.0, 0.0, 0.0, 3.0, 0.0, 8.0);
+    let stop = c.assess(&own, 0.0).stop.expect("it must give way");
+    assert_eq!(stop.reason, StopReason::InnerConflict);
+}
