@@ -439,11 +439,7 @@ impl Coordinator {
             settings: scenario.coordination,
             on_goal: scenario.on_goal,
             control_dt: scenario.control_period(),
-            fleet: scenario
-                .agents
-                .iter()
-                .map(|a| (a.id, a.vehicle))
-                .collect(),
+            fleet: scenario.agents.iter().map(|a| (a.id, a.vehicle)).collect(),
             peers: BTreeMap::new(),
             yielding: Default::default(),
         })

@@ -49,6 +49,29 @@ pub enum FleetCommand {
     /// Figs 8 to 10). Exit status: 0 every run reached the end without a collision; 3 a
     /// collision; 4 a run did not reach the end; 2 bad input or a failed run; 130 interrupted.
     Experiment(crate::experiment::ExperimentArgs),
+    /// Write a random valid multi-agent scenario: starts on a circle, goals across it (so the
+    /// paths cross), disc obstacles between. Exit status: 0 written; 2 impossible request.
+    Generate {
+        /// Agents, 1 to 64.
+        #[arg(long)]
+        agents: u32,
+        /// Disc obstacles.
+        #[arg(long, default_value_t = 10)]
+        obstacles: u32,
+        /// Seed (also the scenario's seed).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// World side, m (default: room for the agents' starts 9 m apart).
+        #[arg(long)]
+        size: Option<f64>,
+        /// Write to this file instead of standard output.
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+    },
+    /// Run a scenario (or generated ones) over seeds 1 to N in lockstep and print success rate,
+    /// collisions, emergency stops, warnings and makespans. Exit status: 0 every run succeeded;
+    /// 3 a run had a collision; 4 no collision but a goal was missed; 2 bad input.
+    Sweep(crate::sweep::SweepArgs),
     /// Benchmarks that print a table (`fleet bench bus`).
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -256,6 +279,45 @@ fn plot_dir(dir: &std::path::Path) -> ExitCode {
     }
 }
 
+/// `fleet generate`.
+fn generate(
+    agents: u32,
+    obstacles: u32,
+    seed: u64,
+    size: Option<f64>,
+    out: Option<PathBuf>,
+) -> ExitCode {
+    let options = scenarios::generate::GenerateOptions {
+        agents,
+        obstacles,
+        seed,
+        size,
+    };
+    let text = match scenarios::generate::generate(&options) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("fleet: error: {e}");
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+    };
+    match out {
+        Some(path) => match std::fs::write(&path, text) {
+            Ok(()) => {
+                println!("{}", path.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("fleet: error: writing {}: {e}", path.display());
+                ExitCode::from(exit::BAD_INPUT)
+            }
+        },
+        None => {
+            print!("{text}");
+            ExitCode::SUCCESS
+        }
+    }
+}
+
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
     let args = FleetArgs::parse();
@@ -307,6 +369,23 @@ pub fn main() -> ExitCode {
             }
         }
         FleetCommand::Plot { dir } => plot_dir(&dir),
+        FleetCommand::Generate {
+            agents,
+            obstacles,
+            seed,
+            size,
+            out,
+        } => generate(agents, obstacles, seed, size, out),
+        FleetCommand::Sweep(a) => match crate::sweep::sweep(&a) {
+            Ok(r) => {
+                let all_arrived = r.goals_missed == 0;
+                exit::for_outcome(r.collisions as u32, all_arrived)
+            }
+            Err(e) => {
+                eprintln!("fleet: error: {e:#}");
+                ExitCode::from(exit::BAD_INPUT)
+            }
+        },
         FleetCommand::Experiment(a) => crate::experiment::main_with(&a),
         FleetCommand::World(a) => world::cli::main_with(a),
         FleetCommand::Agent(a) => agent::cli::main_with(a),

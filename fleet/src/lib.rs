@@ -5,7 +5,9 @@
 //! `fleet agent`), shows progress, waits, prints the summary and exits with a status that says
 //! how the run went ([`exit`]). `fleet check SCENARIO` only validates. `fleet plot DIR` redraws a
 //! run's plots from its recording (`monitor::plot`); `fleet experiment tracking` runs the paper's
-//! PI-versus-fuzzy comparison and writes its Table 4 and Figs 8 to 10 ([`experiment`]).
+//! PI-versus-fuzzy comparison and writes its Table 4 and Figs 8 to 10 ([`experiment`]). `fleet
+//! generate` writes a random multi-agent scenario; `fleet sweep` runs one over many seeds
+//! ([`sweep`]).
 #![warn(missing_docs)]
 
 pub mod bench;
@@ -16,3 +18,4 @@ pub mod experiment;
 pub mod explain;
 pub mod launcher;
 pub mod summary;
+pub mod sweep;

@@ -26,13 +26,22 @@ pub fn render(report: &Value) -> String {
     );
     let _ = writeln!(
         s,
-        "{:>5} {:>4} {:<8} {:>7} {:>9} {:>9} {:>7} {:>5}",
-        "agent", "prio", "mode", "reached", "time [s]", "path [m]", "e-stops", "dead"
+        "{:>5} {:>4} {:<8} {:>7} {:>9} {:>9} {:>7} {:>6} {:>8} {:>5}",
+        "agent",
+        "prio",
+        "mode",
+        "reached",
+        "time [s]",
+        "path [m]",
+        "e-stops",
+        "yields",
+        "warnings",
+        "dead"
     );
     for a in report["agents"].as_array().into_iter().flatten() {
         let _ = writeln!(
             s,
-            "{:>5} {:>4} {:<8} {:>7} {:>9} {:>9} {:>7} {:>5}",
+            "{:>5} {:>4} {:<8} {:>7} {:>9} {:>9} {:>7} {:>6} {:>8} {:>5}",
             a["id"].to_string(),
             a["priority"].to_string(),
             a["mode"].as_str().unwrap_or("?"),
@@ -44,6 +53,8 @@ pub fn render(report: &Value) -> String {
             num(&a["time_to_goal"], 2),
             num(&a["path_length"], 2),
             a["emergency_stops"].to_string(),
+            a["yields"].to_string(),
+            a["warnings"].to_string(),
             if a["dead"].as_bool() == Some(true) {
                 "DEAD"
             } else {
@@ -65,7 +76,12 @@ pub fn render(report: &Value) -> String {
     };
     let _ = writeln!(
         s,
-        "at goal {}/{}; makespan {} s; sum of travel times {} s; collisions {}; emergency stops {}; warnings {}",
+        "{}: at goal {}/{}; makespan {} s; sum of travel times {} s; collisions {}; emergency stops {}; warnings {}; yields {}",
+        if summary["success"].as_bool() == Some(true) {
+            "success"
+        } else {
+            "FAILED"
+        },
         summary["agents_at_goal"],
         summary["agents"],
         num(&summary["makespan"], 2),
@@ -73,6 +89,7 @@ pub fn render(report: &Value) -> String {
         summary["collisions"],
         summary["emergency_stops"],
         summary["warnings"],
+        summary["yields"],
     );
     let _ = writeln!(s, "minimum separation: {separation}");
     for c in report["collisions"].as_array().into_iter().flatten() {
@@ -96,7 +113,7 @@ pub fn render(report: &Value) -> String {
     for e in report["emergency_stops"].as_array().into_iter().flatten() {
         let _ = writeln!(
             s,
-            "  emergency stop at t = {} s: agent {} at ({}, {}), {} m/s{}: {}",
+            "  emergency stop at t = {} s: agent {} at ({}, {}), {} m/s{}, stops at ({}, {}): {} ({})",
             num(&e["time"], 2),
             e["agent"],
             num(&e["x"], 2),
@@ -107,7 +124,23 @@ pub fn render(report: &Value) -> String {
             } else {
                 format!(", for agent {}", e["other"])
             },
+            num(&e["values"][0], 2),
+            num(&e["values"][1], 2),
             e["text"].as_str().unwrap_or(""),
+            e["reason"].as_str().unwrap_or("?"),
+        );
+    }
+    for e in report["warnings"].as_array().into_iter().flatten() {
+        if e["kind"].as_str() != Some("collision_warning") {
+            continue;
+        }
+        let _ = writeln!(
+            s,
+            "  collision warning at t = {} s: agent {} and agent {}, predicted separation {} m",
+            num(&e["time"], 2),
+            e["agent"],
+            e["other"],
+            num(&e["values"][0], 2),
         );
     }
     if let Some(dead) = report["dead_agents"].as_array().filter(|d| !d.is_empty()) {

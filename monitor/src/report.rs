@@ -6,7 +6,7 @@
 //! give the same report apart from those fields.
 
 use crate::check::{CarPose, Checker, Other};
-use ipc_types::{AgentEvent, EventKind, PlanStats};
+use ipc_types::{AgentEvent, EventKind, PlanStats, StopReason};
 use scenarios::Scenario;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -49,6 +49,9 @@ pub struct EventRecord {
     pub v: f64,
     /// Kind-specific numbers (see `ipc_types::EventKind`).
     pub values: [f64; 3],
+    /// For an emergency stop, why: `no_safe_plan`, `inner_conflict`, `stops_too`, `both_stop`,
+    /// `stale_agent` (`ipc_types::StopReason`).
+    pub reason: Option<&'static str>,
     /// The reason given.
     pub text: String,
 }
@@ -108,6 +111,10 @@ pub struct AgentReport {
     pub emergency_stops: u32,
     /// Collision warnings it raised.
     pub warnings: u32,
+    /// Times it gave way to a higher-priority or scripted agent.
+    pub yields: u32,
+    /// Other agents it found silent (stale trajectories).
+    pub stale_reports: u32,
     /// Declared dead by the world (its agent stopped commanding).
     pub dead: bool,
     /// Where it ended: x, y, theta.
@@ -139,6 +146,8 @@ pub struct RunSummary {
     pub emergency_stops: u32,
     /// Collision warnings.
     pub warnings: u32,
+    /// Yields (an agent gave way to another).
+    pub yields: u32,
 }
 
 /// `report.json`.
@@ -190,6 +199,8 @@ struct AgentTrack {
     reached: Option<f64>,
     emergency_stops: u32,
     warnings: u32,
+    yields: u32,
+    stale_reports: u32,
     dead: bool,
     trajectories: u64,
     stats: Vec<PlanStats>,
@@ -310,6 +321,9 @@ impl Recorder {
             y: e.y,
             v: e.v,
             values: [e.value, e.value2, e.value3],
+            reason: (kind == EventKind::EmergencyStop)
+                .then(|| StopReason::from_u32(e.reason).map(StopReason::name))
+                .flatten(),
             text: e.text(),
         };
         if let Some(track) = self.tracks.get_mut(&e.agent) {
@@ -317,6 +331,8 @@ impl Recorder {
                 EventKind::GoalReached => track.reached = track.reached.or(Some(e.header.sim_time)),
                 EventKind::EmergencyStop => track.emergency_stops += 1,
                 EventKind::CollisionWarning => track.warnings += 1,
+                EventKind::Yield => track.yields += 1,
+                EventKind::StaleTrajectory => track.stale_reports += 1,
                 _ => {}
             }
         }
@@ -376,6 +392,8 @@ impl Recorder {
                     time_to_goal: t.reached,
                     path_length: t.path_length,
                     emergency_stops: t.emergency_stops,
+                    yields: t.yields,
+                    stale_reports: t.stale_reports,
                     warnings: t.warnings,
                     dead: t.dead,
                     final_pose: t.pose,
@@ -416,6 +434,7 @@ impl Recorder {
             collisions: self.collisions.len() as u32,
             emergency_stops: emergency_stops.len() as u32,
             warnings: by_kind(&["collision_warning"]).len() as u32,
+            yields: by_kind(&["yield"]).len() as u32,
         };
         Report {
             scenario: self.scenario.name.clone(),

@@ -119,6 +119,7 @@
 
 mod builtin;
 mod error;
+pub mod generate;
 pub mod geometry;
 mod model;
 mod raw;

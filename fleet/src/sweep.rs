@@ -1,0 +1,233 @@
+//! `fleet sweep`: one scenario (or freshly generated ones) over many seeds, through the real
+//! processes in lockstep, and the figures of the paper's Tables 5 and 6 over all of them: success
+//! rate, collisions, emergency stops, warnings, goals missed, makespan.
+
+use crate::launcher::{fresh_run_id, launch, LaunchOptions, ProgressMode, WorldSource};
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use scenarios::generate::{generate, GenerateOptions};
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// `fleet sweep`.
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// Scenario file or built-in name; omit it and give `--agents` to sweep generated
+    /// scenarios (one per seed, `fleet generate` with that seed).
+    pub scenario: Option<String>,
+    /// Seeds 1 to N.
+    #[arg(long, default_value_t = 20)]
+    pub seeds: u64,
+    /// Generated scenarios: agents per scenario.
+    #[arg(long)]
+    pub agents: Option<u32>,
+    /// Generated scenarios: disc obstacles per scenario.
+    #[arg(long, default_value_t = 10)]
+    pub obstacles: u32,
+    /// Generated scenarios: world side, m (default: from the agent count).
+    #[arg(long)]
+    pub size: Option<f64>,
+    /// Where the runs are written (default: runs/sweep-<run id>); each seed in its own folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One seed's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct SeedResult {
+    /// The seed.
+    pub seed: u64,
+    /// Every agent at its goal, no collision.
+    pub success: bool,
+    /// Agents at their goal.
+    pub at_goal: u64,
+    /// Agents.
+    pub agents: u64,
+    /// Collisions.
+    pub collisions: u64,
+    /// Emergency stops.
+    pub emergency_stops: u64,
+    /// Collision warnings.
+    pub warnings: u64,
+    /// Makespan, s (all arrived).
+    pub makespan: Option<f64>,
+    /// Smallest car-to-car distance, m.
+    pub min_separation: Option<f64>,
+    /// Wall-clock seconds of the run.
+    pub wall_time: f64,
+    /// The run directory.
+    pub dir: PathBuf,
+}
+
+/// All seeds' figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepResult {
+    /// What was swept.
+    pub scenario: String,
+    /// Per seed.
+    pub runs: Vec<SeedResult>,
+    /// Share of successful runs.
+    pub success_rate: f64,
+    /// Runs with at least one collision.
+    pub runs_with_collision: u64,
+    /// Collisions, all runs.
+    pub collisions: u64,
+    /// Emergency stops, all runs.
+    pub emergency_stops: u64,
+    /// Warnings, all runs.
+    pub warnings: u64,
+    /// Agents that did not reach their goal, all runs.
+    pub goals_missed: u64,
+    /// Median makespan of the runs where all arrived, s.
+    pub median_makespan: Option<f64>,
+}
+
+/// Runs the sweep and prints its table (or JSON). Errors are bad input or a failed launch.
+pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
+    let seeds = args.seeds.max(1);
+    let label = match (&args.scenario, args.agents) {
+        (Some(s), None) => s.clone(),
+        (None, Some(n)) => format!("generated: {n} agents, {} obstacles", args.obstacles),
+        (Some(_), Some(_)) => anyhow::bail!("give a scenario or --agents, not both"),
+        (None, None) => anyhow::bail!("give a scenario, or --agents N for generated ones"),
+    };
+    let base = match &args.scenario {
+        Some(name) => Some(scenarios::load_named(name)?),
+        None => None,
+    };
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(format!("sweep-{}", fresh_run_id())));
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let bar = ProgressBar::new(seeds);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} seeds ({elapsed})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(label.clone());
+    let mut runs = Vec::new();
+    for seed in 1..=seeds {
+        let scenario = match (&base, args.agents) {
+            (Some(s), _) => s.with_seed(seed)?,
+            (None, Some(agents)) => {
+                let text = generate(&GenerateOptions {
+                    agents,
+                    obstacles: args.obstacles,
+                    seed,
+                    size: args.size,
+                })?;
+                let path = out.join(format!("generated-{seed}.toml"));
+                std::fs::write(&path, &text)
+                    .with_context(|| format!("writing {}", path.display()))?;
+                scenarios::load(&path)?
+            }
+            (None, None) => unreachable!("checked above"),
+        };
+        let dir = out.join(format!("seed-{seed}"));
+        let started = std::time::Instant::now();
+        let result = launch(&LaunchOptions {
+            scenario,
+            out: dir.clone(),
+            clock: world::ClockMode::Lockstep,
+            run_id: fresh_run_id(),
+            world: WorldSource::Sim,
+            progress: ProgressMode::Off,
+            agent_timeout: 10.0,
+            draw_tree: false,
+        })?;
+        if result.interrupted {
+            anyhow::bail!("interrupted at seed {seed}");
+        }
+        let report = result
+            .report
+            .with_context(|| format!("seed {seed}: no report in {}", dir.display()))?;
+        let s = &report["summary"];
+        let n = |v: &serde_json::Value| v.as_u64().unwrap_or(0);
+        runs.push(SeedResult {
+            seed,
+            success: s["success"].as_bool() == Some(true),
+            at_goal: n(&s["agents_at_goal"]),
+            agents: n(&s["agents"]),
+            collisions: n(&s["collisions"]),
+            emergency_stops: n(&s["emergency_stops"]),
+            warnings: n(&s["warnings"]),
+            makespan: s["makespan"].as_f64(),
+            min_separation: report["min_separation"]["distance"].as_f64(),
+            wall_time: started.elapsed().as_secs_f64(),
+            dir,
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let mut makespans: Vec<f64> = runs.iter().filter_map(|r| r.makespan).collect();
+    makespans.sort_by(f64::total_cmp);
+    let result = SweepResult {
+        scenario: label,
+        success_rate: runs.iter().filter(|r| r.success).count() as f64 / runs.len() as f64,
+        runs_with_collision: runs.iter().filter(|r| r.collisions > 0).count() as u64,
+        collisions: runs.iter().map(|r| r.collisions).sum(),
+        emergency_stops: runs.iter().map(|r| r.emergency_stops).sum(),
+        warnings: runs.iter().map(|r| r.warnings).sum(),
+        goals_missed: runs.iter().map(|r| r.agents - r.at_goal).sum(),
+        median_makespan: makespans.get(makespans.len() / 2).copied(),
+        runs,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&result)?);
+    } else {
+        print!("{}", render(&result));
+    }
+    Ok(result)
+}
+
+fn render(r: &SweepResult) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "sweep {}: {} seeds", r.scenario, r.runs.len());
+    let _ = writeln!(
+        s,
+        "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>9} {:>8}",
+        "seed",
+        "success",
+        "at goal",
+        "collisions",
+        "e-stops",
+        "warnings",
+        "makespan [s]",
+        "min sep",
+        "wall [s]"
+    );
+    let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.2}"));
+    for run in &r.runs {
+        let _ = writeln!(
+            s,
+            "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>9} {:>8.1}",
+            run.seed,
+            if run.success { "yes" } else { "NO" },
+            format!("{}/{}", run.at_goal, run.agents),
+            run.collisions,
+            run.emergency_stops,
+            run.warnings,
+            opt(run.makespan),
+            opt(run.min_separation),
+            run.wall_time
+        );
+    }
+    let _ = writeln!(
+        s,
+        "success rate {:.0}%; runs with a collision {}; collisions {}; emergency stops {}; \
+         warnings {}; goals missed {}; median makespan {} s",
+        100.0 * r.success_rate,
+        r.runs_with_collision,
+        r.collisions,
+        r.emergency_stops,
+        r.warnings,
+        r.goals_missed,
+        opt(r.median_makespan)
+    );
+    s
+}

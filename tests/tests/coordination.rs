@@ -1,0 +1,238 @@
+//! Many agents end to end (SPEC 6): the built-in multi-agent scenarios and generated ones through
+//! the real processes in lockstep, each agent planning in its own process around the others'
+//! published trajectories; the monitor must report no collision and every agent must arrive.
+//! An agent killed with SIGKILL mid-run must be braked by the world, avoided by the others and
+//! named in the report.
+//!
+//! Each scenario runs with `SEEDS` seeds. The issue asks for 20; one seed of the four built-ins
+//! takes about 100 s of this 2-core machine and an 8-agent generated run about 50 s, so 20 seeds
+//! of everything would be about 50 minutes, past the CI budget of 20. The suite runs seeds 1 and
+//! 2; `fleet sweep SCENARIO --seeds 20` runs the full set (the figures are in the README).
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use tests::{assert_no_leftovers, fleet_exe, processes_of, run_id, test_dir};
+
+const SEEDS: u64 = 2;
+
+/// Runs `scenario` (a name or file) with seeds 1..=SEEDS, one after another, asserting exit 0,
+/// no collision and every agent at its goal; returns the reports.
+fn run_seeds(label: &str, scenario: &str) -> Vec<serde_json::Value> {
+    (1..=SEEDS)
+        .map(|seed| {
+            let test = format!("{label}-{seed}");
+            let dir = test_dir(&test).join("run");
+            let id = run_id(&test);
+            let output = Command::new(fleet_exe())
+                .args(["run", scenario, "--seed", &seed.to_string()])
+                .args(["--progress", "off", "--run-id", &id, "--out"])
+                .arg(&dir)
+                .output()
+                .expect("fleet runs");
+            let report: serde_json::Value = std::fs::read_to_string(dir.join("report.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str(&t).ok())
+                .unwrap_or_else(|| {
+                    panic!(
+                        "{label} seed {seed}: no report: {}",
+                        String::from_utf8_lossy(&output.stderr)
+                    )
+                });
+            let stdout = String::from_utf8_lossy(&output.stdout);
+            assert_eq!(
+                report["summary"]["collisions"], 0,
+                "{label} seed {seed}: collisions {:?}\n{stdout}",
+                report["collisions"]
+            );
+            assert_eq!(
+                output.status.code(),
+                Some(0),
+                "{label} seed {seed}: {stdout}\n{}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+            assert_eq!(report["summary"]["success"], true);
+            // The Tables 5 and 6 figures are in the summary.
+            for figure in [
+                "makespan",
+                "sum of travel times",
+                "emergency stops",
+                "warnings",
+            ] {
+                assert!(stdout.contains(figure), "{figure} missing from: {stdout}");
+            }
+            assert!(stdout.contains("minimum separation:"), "{stdout}");
+            assert_no_leftovers(&id);
+            report
+        })
+        .collect()
+}
+
+/// Every agent planned and heard the others (it published trajectories each cycle).
+fn assert_coordinated(reports: &[serde_json::Value]) {
+    for r in reports {
+        let agents = r["agents"].as_array().expect("agents");
+        assert!(agents.len() >= 2);
+        for a in agents {
+            assert_eq!(a["mode"], "planner", "{a}");
+            assert_eq!(a["reached_goal"], true, "{a}");
+            assert!(a["trajectories"].as_u64().unwrap_or(0) > 10, "{a}");
+            assert!(a["path_length"].as_f64().unwrap_or(0.0) > 10.0, "{a}");
+        }
+        // Cars never came within contact (the monitor's own footprint check).
+        let sep = r["min_separation"]["distance"]
+            .as_f64()
+            .expect("a separation");
+        assert!(sep > 0.0, "min separation {sep}");
+    }
+}
+
+#[test]
+fn four_agents_from_a_dense_start_cross_without_collision() {
+    assert_coordinated(&run_seeds("four_agents", "four_agents"));
+}
+
+#[test]
+fn four_agents_trade_places_without_collision() {
+    assert_coordinated(&run_seeds("four_agents_swap", "four_agents_swap"));
+}
+
+#[test]
+fn eight_cars_cross_the_intersection_without_collision() {
+    assert_coordinated(&run_seeds("intersection", "intersection"));
+}
+
+/// In the corridor the lower-priority car gives way: a yield or an emergency stop for car 1
+/// appears in its events, with the fields filled in.
+#[test]
+fn in_the_corridor_the_lower_priority_car_gives_way() {
+    let reports = run_seeds("corridor", "corridor");
+    assert_coordinated(&reports);
+    for r in &reports {
+        let events = r["events"].as_array().expect("events");
+        let gave_way: Vec<&serde_json::Value> = events
+            .iter()
+            .filter(|e| {
+                e["agent"] == 2
+                    && e["other"] == 1
+                    && (e["kind"] == "yield" || e["kind"] == "emergency_stop")
+            })
+            .collect();
+        assert!(
+            !gave_way.is_empty(),
+            "seed {}: car 2 never gave way to car 1: {events:?}",
+            r["seed"]
+        );
+        for e in gave_way {
+            assert!(e["time"].as_f64().is_some_and(|t| t > 0.0), "{e}");
+            assert!(
+                e["x"].as_f64().is_some() && e["v"].as_f64().is_some(),
+                "{e}"
+            );
+            assert!(!e["text"].as_str().unwrap_or("").is_empty(), "{e}");
+            if e["kind"] == "emergency_stop" {
+                assert!(e["reason"].is_string(), "{e}");
+            }
+        }
+        // Car 1, the higher priority, never gives way to car 2.
+        assert!(
+            !events
+                .iter()
+                .any(|e| e["agent"] == 1 && e["kind"] == "yield"),
+            "seed {}: {events:?}",
+            r["seed"]
+        );
+    }
+}
+
+#[test]
+fn generated_scenarios_with_eight_agents_run_without_collision() {
+    for seed in 1..=SEEDS {
+        let dir = test_dir(&format!("generated-{seed}"));
+        std::fs::create_dir_all(&dir).expect("test dir");
+        let file = dir.join("scenario.toml");
+        let status = Command::new(fleet_exe())
+            .args(["generate", "--agents", "8", "--obstacles", "10"])
+            .args(["--seed", &seed.to_string(), "--out"])
+            .arg(&file)
+            .status()
+            .expect("fleet generate runs");
+        assert!(status.success());
+        let reports = run_seeds(
+            &format!("generated-run-{seed}"),
+            file.to_str().expect("utf-8 path"),
+        );
+        assert_coordinated(&reports);
+    }
+}
+
+/// SIGKILL one agent mid-run: the world declares it dead after `--agent-timeout` and brakes its
+/// car; the others find its trajectory stale, treat the car as a standing obstacle and still
+/// arrive without collision; the report names the dead agent.
+#[test]
+fn a_killed_agent_is_braked_and_avoided_and_named_in_the_report() {
+    let test = "kill_agent";
+    let dir = test_dir(test).join("run");
+    let id = run_id(test);
+    let mut child = Command::new(fleet_exe())
+        .args(["run", "four_agents_swap", "--progress", "plain"])
+        .args(["--agent-timeout", "2", "--run-id", &id, "--out"])
+        .arg(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("fleet starts");
+    let mut err = BufReader::new(child.stderr.take().expect("piped"));
+    let mut line = String::new();
+    // Progress lines come every 10 simulated seconds; agent 2 arrives at about 25 s, so at
+    // 10 s it is on its way.
+    loop {
+        line.clear();
+        assert!(
+            err.read_line(&mut line).expect("stderr readable") > 0,
+            "fleet ended before 10 s"
+        );
+        if line.contains("t =    10.0 s") {
+            break;
+        }
+    }
+    let agent = processes_of(&id)
+        .into_iter()
+        .find(|(_, cmd)| cmd.contains(" agent ") && cmd.contains("--id 2"))
+        .expect("agent 2 is running");
+    // SAFETY: killing a process of our own test run.
+    unsafe {
+        libc::kill(agent.0, libc::SIGKILL);
+    }
+    let output = child.wait_with_output().expect("fleet ends");
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).expect("stderr");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    // Agent 2 never arrives, so the run ends with exit 4 (no collision, a goal missed).
+    assert_eq!(output.status.code(), Some(4), "{stdout}\n{rest}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).expect("report"))
+            .expect("JSON");
+    assert_eq!(report["summary"]["collisions"], 0, "{stdout}");
+    assert_eq!(report["dead_agents"], serde_json::json!([2]), "{stdout}");
+    assert!(stdout.contains("dead agents"), "{stdout}");
+    for a in report["agents"].as_array().expect("agents") {
+        if a["id"] == 2 {
+            assert_eq!(a["dead"], true);
+            assert_eq!(a["reached_goal"], false);
+        } else {
+            assert_eq!(a["reached_goal"], true, "{a}");
+        }
+    }
+    // Some other agent noticed the silence and said so.
+    let stale: Vec<&serde_json::Value> = report["events"]
+        .as_array()
+        .expect("events")
+        .iter()
+        .filter(|e| e["kind"] == "stale_trajectory" && e["other"] == 2)
+        .collect();
+    assert!(!stale.is_empty(), "no stale-trajectory event: {stdout}");
+    assert!(stale
+        .iter()
+        .all(|e| e["values"][0].as_f64().is_some_and(|age| age > 0.5)));
+    assert_no_leftovers(&id);
+}
