@@ -406,6 +406,17 @@ impl Peer {
     }
 }
 
+/// Whether `peer` outranks an agent of `priority`: scripted, higher priority, or standing still
+/// for good (parked at its goal, or stale).
+fn outranks(peer: &Peer, priority: u32) -> bool {
+    peer.scripted() || peer.finished() || peer.stale || peer.priority < priority
+}
+
+/// Whether `peer` has left the environment on arrival.
+fn gone(peer: &Peer, on_goal: OnGoal) -> bool {
+    peer.finished() && on_goal == OnGoal::Leave
+}
+
 /// How long full braking takes to bite, s: the brake command goes out at the next control tick
 /// and then waits out the longitudinal dead time (the plant's clamp makes full braking reach
 /// `max_decel` at once, whatever the speed lag).
@@ -499,35 +510,33 @@ impl Coordinator {
         );
     }
 
-    /// Whether `peer` outranks this agent: scripted, higher priority, or standing still for
-    /// good (parked at its goal, or stale).
     fn outranked_by(&self, peer: &Peer) -> bool {
-        peer.scripted() || peer.finished() || peer.stale || peer.priority < self.priority
+        outranks(peer, self.priority)
     }
 
     fn gone(&self, peer: &Peer) -> bool {
-        peer.finished() && self.on_goal == OnGoal::Leave
+        gone(peer, self.on_goal)
     }
 
     /// Brings the planner's knowledge of the other agents up to time `now` (see the module
     /// doc), and reports agents that went stale.
     pub fn refresh(&mut self, now: f64, knowledge: &mut Knowledge) -> Vec<Note> {
         let mut notes = Vec::new();
-        let ids: Vec<u32> = self.peers.keys().copied().collect();
-        for id in ids {
-            let mut peer = self.peers.remove(&id).expect("listed");
+        let (priority, on_goal, settings, control_dt) =
+            (self.priority, self.on_goal, self.settings, self.control_dt);
+        for (&id, peer) in self.peers.iter_mut() {
             let age = now - peer.heard_at;
-            let stale = !peer.finished() && age > self.settings.stale_timeout;
+            let stale = !peer.finished() && age > settings.stale_timeout;
             if stale && !peer.stale {
                 notes.push(Note::Stale { other: id, age });
             }
             peer.changed |= stale != peer.stale;
             peer.stale = stale;
-            let want = if self.gone(&peer) {
+            let want = if gone(peer, on_goal) {
                 None
             } else if peer.stale {
                 Some(KnownAs::Standing)
-            } else if self.outranked_by(&peer) || peer.flags & Trajectory::EMERGENCY != 0 {
+            } else if outranks(peer, priority) || peer.flags & Trajectory::EMERGENCY != 0 {
                 Some(KnownAs::Trajectory)
             } else {
                 None
@@ -538,7 +547,7 @@ impl Coordinator {
                     Some(how) => {
                         let motion = match how {
                             KnownAs::Trajectory => peer.motion.clone(),
-                            KnownAs::Standing => peer.standing(self.control_dt),
+                            KnownAs::Standing => peer.standing(control_dt),
                         };
                         knowledge.set_other(
                             id,
@@ -547,7 +556,7 @@ impl Coordinator {
                                 length: peer.vehicle.length,
                                 width: peer.vehicle.width,
                                 rear_overhang: peer.vehicle.rear_overhang,
-                                safety_distance: self.settings.safety_distance,
+                                safety_distance: settings.safety_distance,
                             },
                         );
                     }
@@ -555,7 +564,6 @@ impl Coordinator {
             }
             peer.known_as = want;
             peer.changed = false;
-            self.peers.insert(id, peer);
         }
         notes
     }

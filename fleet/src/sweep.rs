@@ -35,6 +35,14 @@ pub struct SweepArgs {
     pub json: bool,
 }
 
+/// Where each seed's scenario comes from.
+enum Source {
+    /// One scenario, run with each seed.
+    File(Box<scenarios::Scenario>),
+    /// A fresh scenario of this many agents per seed.
+    Generated(u32),
+}
+
 /// One seed's figures.
 #[derive(Debug, Clone, Serialize)]
 pub struct SeedResult {
@@ -95,8 +103,8 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
         (None, None) => anyhow::bail!("give a scenario, or --agents N for generated ones"),
     };
     let base = match &args.scenario {
-        Some(name) => Some(scenarios::load_named(name)?),
-        None => None,
+        Some(name) => Source::File(Box::new(scenarios::load_named(name)?)),
+        None => Source::Generated(args.agents.unwrap_or(1)),
     };
     let out = args
         .out
@@ -111,9 +119,9 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
     bar.set_prefix(label.clone());
     let mut runs = Vec::new();
     for seed in 1..=seeds {
-        let scenario = match (&base, args.agents) {
-            (Some(s), _) => s.with_seed(seed)?,
-            (None, Some(agents)) => {
+        let scenario = match &base {
+            Source::File(s) => s.with_seed(seed)?,
+            &Source::Generated(agents) => {
                 let text = generate(&GenerateOptions {
                     agents,
                     obstacles: args.obstacles,
@@ -125,7 +133,6 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
                     .with_context(|| format!("writing {}", path.display()))?;
                 scenarios::load(&path)?
             }
-            (None, None) => unreachable!("checked above"),
         };
         let dir = out.join(format!("seed-{seed}"));
         let started = std::time::Instant::now();
