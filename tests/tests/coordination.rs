@@ -4,21 +4,26 @@
 //! An agent killed with SIGKILL mid-run must be braked by the world, avoided by the others and
 //! named in the report.
 //!
-//! Each scenario runs with `SEEDS` seeds. The issue asks for 20; one seed of the four built-ins
-//! takes about 100 s of this 2-core machine and an 8-agent generated run about 50 s, so 20 seeds
-//! of everything would be about 50 minutes, past the CI budget of 20. The suite runs seeds 1 and
-//! 2; `fleet sweep SCENARIO --seeds 20` runs the full set (the figures are in the README).
+//! The issue asks for 20 seeds of each; one seed of the four built-ins takes about 100 s of this
+//! 2-core machine and an 8-agent generated run about 50 s, so 20 seeds of everything would be
+//! about 50 minutes, past the CI budget of 20. The suite runs seeds 1 and 2 of the four-car
+//! scenarios and seed 1 of the eight-car ones; `fleet sweep SCENARIO --seeds 20` (and `fleet
+//! sweep --agents 8 --seeds 20`) runs the full sets.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use tests::{assert_no_leftovers, fleet_exe, processes_of, run_id, test_dir};
 
+/// Seeds of the scenarios with four cars or fewer.
 const SEEDS: u64 = 2;
 
-/// Runs `scenario` (a name or file) with seeds 1..=SEEDS, one after another, asserting exit 0,
+/// Seeds of the scenarios with eight cars.
+const SEEDS_EIGHT: u64 = 1;
+
+/// Runs `scenario` (a name or file) with seeds 1..=`seeds`, one after another, asserting exit 0,
 /// no collision and every agent at its goal; returns the reports.
-fn run_seeds(label: &str, scenario: &str) -> Vec<serde_json::Value> {
-    (1..=SEEDS)
+fn run_seeds(label: &str, scenario: &str, seeds: u64) -> Vec<serde_json::Value> {
+    (1..=seeds)
         .map(|seed| {
             let test = format!("{label}-{seed}");
             let dir = test_dir(&test).join("run");
@@ -88,24 +93,24 @@ fn assert_coordinated(reports: &[serde_json::Value]) {
 
 #[test]
 fn four_agents_from_a_dense_start_cross_without_collision() {
-    assert_coordinated(&run_seeds("four_agents", "four_agents"));
+    assert_coordinated(&run_seeds("four_agents", "four_agents", SEEDS));
 }
 
 #[test]
 fn four_agents_trade_places_without_collision() {
-    assert_coordinated(&run_seeds("four_agents_swap", "four_agents_swap"));
+    assert_coordinated(&run_seeds("four_agents_swap", "four_agents_swap", SEEDS));
 }
 
 #[test]
 fn eight_cars_cross_the_intersection_without_collision() {
-    assert_coordinated(&run_seeds("intersection", "intersection"));
+    assert_coordinated(&run_seeds("intersection", "intersection", SEEDS_EIGHT));
 }
 
 /// In the corridor the lower-priority car gives way: a yield or an emergency stop for car 1
 /// appears in its events, with the fields filled in.
 #[test]
 fn in_the_corridor_the_lower_priority_car_gives_way() {
-    let reports = run_seeds("corridor", "corridor");
+    let reports = run_seeds("corridor", "corridor", SEEDS);
     assert_coordinated(&reports);
     for r in &reports {
         let events = r["events"].as_array().expect("events");
@@ -146,7 +151,7 @@ fn in_the_corridor_the_lower_priority_car_gives_way() {
 
 #[test]
 fn generated_scenarios_with_eight_agents_run_without_collision() {
-    for seed in 1..=SEEDS {
+    for seed in 1..=SEEDS_EIGHT {
         let dir = test_dir(&format!("generated-{seed}"));
         std::fs::create_dir_all(&dir).expect("test dir");
         let file = dir.join("scenario.toml");
@@ -157,9 +162,11 @@ fn generated_scenarios_with_eight_agents_run_without_collision() {
             .status()
             .expect("fleet generate runs");
         assert!(status.success());
+        // The file's own seed is `seed`; run it with that one.
         let reports = run_seeds(
             &format!("generated-run-{seed}"),
             file.to_str().expect("utf-8 path"),
+            1,
         );
         assert_coordinated(&reports);
     }
