@@ -193,6 +193,14 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         );
         return ExitCode::from(exit::BAD_INPUT);
     }
+    if let Some(f) = &scenario.formation {
+        // Said out loud, not silently ignored: the section is validated but not acted on yet.
+        eprintln!(
+            "fleet: warning: {}: [formation] (leader {}, followers {:?}) is validated, but \
+             followers do not hold their slots yet: every agent plans to its own goal",
+            scenario.origin, f.leader, f.followers
+        );
+    }
     let out = args
         .out
         .clone()

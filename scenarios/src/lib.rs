@@ -119,6 +119,7 @@
 
 mod builtin;
 mod error;
+pub mod formation;
 pub mod generate;
 pub mod geometry;
 mod model;

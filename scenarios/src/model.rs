@@ -44,6 +44,8 @@ pub struct Scenario {
     pub planner: PlannerSettings,
     /// `[coordination]`: priorities, safety steps and staleness, shared by every agent.
     pub coordination: CoordinationSettings,
+    /// `[formation]` (optional): a leader and followers holding a shape (SPEC 7).
+    pub formation: Option<crate::formation::Formation>,
 }
 
 impl Scenario {

@@ -34,6 +34,7 @@ pub(crate) struct ScenarioFile {
     pub control: Option<Spanned<RawControl>>,
     pub planner: Option<Spanned<RawPlanner>>,
     pub coordination: Option<Spanned<RawCoordination>>,
+    pub formation: Option<Spanned<RawFormation>>,
     #[serde(default)]
     pub obstacle: Vec<Spanned<RawObstacle>>,
     #[serde(default)]
@@ -111,6 +112,28 @@ pub(crate) struct RawCoordination {
     pub inner_steps: Option<Spanned<u32>>,
     pub safety_distance: Option<Num>,
     pub stale_timeout: Option<Num>,
+}
+
+/// `[formation]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawFormation {
+    pub leader: Spanned<u32>,
+    pub followers: Spanned<Vec<Spanned<u32>>>,
+    pub shape: Spanned<FormationShapeName>,
+    pub leg: Option<Num>,
+    pub apex_angle: Option<Num>,
+    pub spacing: Option<Num>,
+    pub slots: Option<Spanned<Vec<Point>>>,
+}
+
+/// The names a formation's `shape` accepts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum FormationShapeName {
+    Triangle,
+    Line,
+    Slots,
 }
 
 /// The names `shape` accepts.

@@ -989,3 +989,155 @@ fn a_scenario_can_be_given_another_seed() {
         s.text.trim_end()
     );
 }
+
+/// Three agents (ids 1 to 3), then `extra` lines.
+fn three_with(extra: &[&str]) -> String {
+    let mut lines = vec![
+        "[[agent]]",
+        "id = 2",
+        "start = { x = 10.0, y = 20.0, theta = 0.0 }",
+        "goal = { x = 90.0, y = 20.0 }",
+        "[[agent]]",
+        "id = 3",
+        "start = { x = 10.0, y = 30.0, theta = 0.0 }",
+        "goal = { x = 90.0, y = 30.0 }",
+    ];
+    lines.extend_from_slice(extra);
+    base_with(&lines)
+}
+
+#[test]
+fn formations_load_with_their_slots() {
+    let s = ok(&three_with(&[
+        "[formation]",
+        "leader = 1",
+        "followers = [2, 3]",
+        r#"shape = "triangle""#,
+        "leg = 6.0",
+        "apex_angle = 1.0472",
+    ]));
+    let f = s.formation.expect("a formation");
+    assert_eq!((f.leader, f.followers.clone()), (1, vec![2, 3]));
+    let (c, sn) = ((0.5236f64).cos(), (0.5236f64).sin());
+    assert!((f.slots[0][0] + 6.0 * c).abs() < 1e-12 && (f.slots[0][1] - 6.0 * sn).abs() < 1e-12);
+    assert!((f.slots[1][1] + 6.0 * sn).abs() < 1e-12);
+    assert_eq!(f.slot_of(3), Some(f.slots[1]));
+    assert_eq!(f.slot_of(1), None);
+    let s = ok(&three_with(&[
+        "[formation]",
+        "leader = 2",
+        "followers = [3, 1]",
+        r#"shape = "line""#,
+        "spacing = 7.0",
+    ]));
+    assert_eq!(
+        s.formation.expect("line").slots,
+        vec![[-7.0, 0.0], [-14.0, 0.0]]
+    );
+    let s = ok(&three_with(&[
+        "[formation]",
+        "leader = 1",
+        "followers = [2, 3]",
+        r#"shape = "slots""#,
+        "slots = [[-5.0, 4.0], [-10.0, -4.0]]",
+    ]));
+    assert_eq!(
+        s.formation.expect("slots").slots,
+        vec![[-5.0, 4.0], [-10.0, -4.0]]
+    );
+    assert_eq!(ok(&base_with(&[])).formation, None);
+}
+
+#[test]
+fn formation_rules_are_checked_where_they_are_written() {
+    let f = |lines: &[&str]| {
+        let mut all = vec!["[formation]"];
+        all.extend_from_slice(lines);
+        bad(&three_with(&all))
+    };
+    // Line 19 is the first line after `[formation]`.
+    let e = f(&[
+        "leader = 9",
+        "followers = [2]",
+        r#"shape = "line""#,
+        "spacing = 7.0",
+    ]);
+    assert_at(&e, 19, 10, "formation.leader");
+    let e = f(&[
+        "leader = 1",
+        "followers = [2, 1]",
+        r#"shape = "line""#,
+        "spacing = 7.0",
+    ]);
+    assert_at(&e, 20, 17, "formation.followers");
+    assert!(e.message.contains("leader"), "{e}");
+    let e = f(&[
+        "leader = 1",
+        "followers = [2, 2]",
+        r#"shape = "line""#,
+        "spacing = 7.0",
+    ]);
+    assert!(e.message.contains("twice"), "{e}");
+    let e = f(&[
+        "leader = 1",
+        "followers = [4]",
+        r#"shape = "line""#,
+        "spacing = 7.0",
+    ]);
+    assert!(e.message.contains("not in the scenario"), "{e}");
+    let e = f(&[
+        "leader = 1",
+        "followers = []",
+        r#"shape = "line""#,
+        "spacing = 7.0",
+    ]);
+    assert_at(&e, 20, 13, "formation.followers");
+    let e = f(&[
+        "leader = 1",
+        "followers = [2]",
+        r#"shape = "triangle""#,
+        "leg = 6.0",
+    ]);
+    assert_at(&e, 21, 9, "formation.apex_angle");
+    let e = f(&[
+        "leader = 1",
+        "followers = [2]",
+        r#"shape = "triangle""#,
+        "leg = 6.0",
+        "apex_angle = 3.5",
+    ]);
+    assert_at(&e, 23, 14, "formation.apex_angle");
+    let e = f(&[
+        "leader = 1",
+        "followers = [2]",
+        r#"shape = "line""#,
+        "spacing = 7.0",
+        "leg = 3.0",
+    ]);
+    assert_at(&e, 23, 7, "formation.leg");
+    let e = f(&[
+        "leader = 1",
+        "followers = [2, 3]",
+        r#"shape = "slots""#,
+        "slots = [[-5.0, 0.0]]",
+    ]);
+    assert_at(&e, 22, 9, "formation.slots");
+    // Two slots 1 m apart: 3 m long cars overlap.
+    let e = f(&[
+        "leader = 1",
+        "followers = [2, 3]",
+        r#"shape = "slots""#,
+        "slots = [[-6.0, 0.0], [-7.0, 0.0]]",
+    ]);
+    assert_at(&e, 22, 23, "formation.slots");
+    assert!(e.message.contains("overlaps follower 2"), "{e}");
+    let e = f(&[
+        "leader = 1",
+        "followers = [2]",
+        r#"shape = "line""#,
+        "spacing = 1.0",
+    ]);
+    assert!(e.message.contains("overlaps the leader"), "{e}");
+    let e = f(&["leader = 1", "followers = [2]", r#"shape = "square""#]);
+    assert_eq!(e.field, "formation.shape");
+}
