@@ -96,7 +96,7 @@ mod tests {
 
     #[test]
     fn triangle_slots_follow_eq_37_at_heading_zero() {
-        let (d, alpha) = (6.0, 1.0472);
+        let (d, alpha) = (6.0, std::f64::consts::FRAC_PI_3);
         let slots = Formation::shape_slots(
             &FormationShape::Triangle {
                 leg: d,
@@ -120,7 +120,7 @@ mod tests {
     /// SPEC 7's rotated form, by hand, at headings 0, pi/2 and -3 pi/4.
     #[test]
     fn triangle_slots_turn_with_the_leaders_heading() {
-        let (d, alpha) = (6.0, 1.0472);
+        let (d, alpha) = (6.0, std::f64::consts::FRAC_PI_3);
         let slots = Formation::shape_slots(
             &FormationShape::Triangle {
                 leg: d,
