@@ -1018,7 +1018,11 @@ fn formations_load_with_their_slots() {
     ]));
     let f = s.formation.expect("a formation");
     assert_eq!((f.leader, f.followers.clone()), (1, vec![2, 3]));
-    let (c, sn) = ((0.5236f64).cos(), (0.5236f64).sin());
+    let crate::formation::FormationShape::Triangle { leg, apex_angle } = f.shape else {
+        panic!("a triangle: {:?}", f.shape)
+    };
+    assert_eq!(leg, 6.0);
+    let (c, sn) = ((apex_angle / 2.0).cos(), (apex_angle / 2.0).sin());
     assert!((f.slots[0][0] + 6.0 * c).abs() < 1e-12 && (f.slots[0][1] - 6.0 * sn).abs() < 1e-12);
     assert!((f.slots[1][1] + 6.0 * sn).abs() < 1e-12);
     assert_eq!(f.slot_of(3), Some(f.slots[1]));
