@@ -143,6 +143,22 @@ pub fn render(report: &Value) -> String {
             num(&e["values"][0], 2),
         );
     }
+    if let Some(f) = report["formation"].as_object() {
+        let _ = writeln!(s, "formation (leader {}): error from slot, m", f["leader"]);
+        for x in f["followers"].as_array().into_iter().flatten() {
+            let _ = writeln!(
+                s,
+                "  follower {}: mean {}, p95 {}, max {}; after 10 s p95 {}; detours {}, longest re-form {} s",
+                x["id"],
+                num(&x["mean"], 2),
+                num(&x["p95"], 2),
+                num(&x["max"], 2),
+                num(&x["p95_settled"], 2),
+                x["detours"],
+                num(&x["longest_reform_time"], 2),
+            );
+        }
+    }
     if let Some(dead) = report["dead_agents"].as_array().filter(|d| !d.is_empty()) {
         let ids: Vec<String> = dead.iter().map(|d| d.to_string()).collect();
         let _ = writeln!(

@@ -13,6 +13,7 @@
 
 pub mod check;
 pub mod cli;
+pub mod formation;
 pub mod plot;
 pub mod recording;
 pub mod report;

@@ -46,6 +46,11 @@ use std::path::{Path, PathBuf};
 pub const PATHS_FILE: &str = "paths.svg";
 /// The speed chart a run directory gets.
 pub const SPEED_FILE: &str = "speed.svg";
+/// The formation error plot, for scenarios with a `[formation]`.
+pub const FORMATION_FILE: &str = "formation.svg";
+
+/// Seconds between the formation shapes `paths.svg` marks.
+pub const FORMATION_MARK_EVERY: f64 = 5.0;
 /// The recording [`redraw`] reads.
 pub const RECORDING_FILE: &str = "recording.bin";
 
@@ -1336,6 +1341,19 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
             },
         });
     }
+    if let Some(f) = &scenario.formation {
+        let style = LineStyle::dashed(Rgba(40, 40, 40, 0.8), 1);
+        let shapes_before = shapes.len();
+        for pts in formation_marks(rec, f) {
+            shapes.push(Shape::Line { points: pts, style });
+        }
+        if shapes.len() > shapes_before {
+            legend.push(LegendEntry::line(
+                format!("formation every {FORMATION_MARK_EVERY} s"),
+                style,
+            ));
+        }
+    }
     for (i, a) in scenario.agents.iter().enumerate() {
         legend.push(LegendEntry::line(
             format!("agent {}", a.id),
@@ -1411,7 +1429,123 @@ pub fn speed_svg(rec: &Recording, scenario: &Scenario, out: &Path) -> Result<(),
     write_figure(&speed_figure(rec, scenario), out).map(|_| ())
 }
 
-/// Writes every plot of a run into `dir` (`paths.svg`, `speed.svg`); returns their paths.
+/// The shape of the formation every [`FORMATION_MARK_EVERY`] s: a polyline from the first
+/// follower through the leader to the others, at the cars' true positions (where all are in the
+/// environment).
+pub fn formation_marks(rec: &Recording, f: &scenarios::formation::Formation) -> Vec<Vec<[f64; 2]>> {
+    let mut next = 0.0;
+    let mut marks = Vec::new();
+    for frame in &rec.frames {
+        if frame.time + 1e-9 < next {
+            continue;
+        }
+        let at = |id: u32| {
+            frame
+                .cars
+                .iter()
+                .find(|c| c.id == id && c.flags & StateFlags::ACTIVE != 0)
+                .map(|c| [c.state[0], c.state[1]])
+        };
+        let (Some(leader), Some(followers)) = (
+            at(f.leader),
+            f.followers
+                .iter()
+                .map(|&id| at(id))
+                .collect::<Option<Vec<_>>>(),
+        ) else {
+            continue;
+        };
+        next = frame.time + FORMATION_MARK_EVERY;
+        let mut line = Vec::new();
+        for (k, p) in followers.iter().enumerate() {
+            if k % 2 == 0 {
+                line.push(*p);
+            }
+        }
+        line.reverse();
+        line.push(leader);
+        for (k, p) in followers.iter().enumerate() {
+            if k % 2 == 1 {
+                line.push(*p);
+            }
+        }
+        marks.push(line);
+    }
+    marks
+}
+
+/// Each follower's formation error against time, from the truth frames (`formation.svg`).
+pub fn formation_figure(rec: &Recording, scenario: &Scenario) -> Option<Figure> {
+    let f = scenario.formation.as_ref()?;
+    let mut shapes = Vec::new();
+    let mut legend = Vec::new();
+    for (k, &id) in f.followers.iter().enumerate() {
+        let trace: Vec<[f64; 2]> = rec
+            .frames
+            .iter()
+            .filter_map(|frame| {
+                let pose = |who: u32| {
+                    frame
+                        .cars
+                        .iter()
+                        .find(|c| c.id == who && c.flags & StateFlags::ACTIVE != 0)
+                        .map(|c| c.state)
+                };
+                let (l, me) = (pose(f.leader)?, pose(id)?);
+                let e = crate::formation::formation_error(
+                    [l[0], l[1], l[2]],
+                    [me[0], me[1]],
+                    f.slots[k],
+                );
+                Some([frame.time, e])
+            })
+            .collect();
+        let i = scenario.agents.iter().position(|a| a.id == id).unwrap_or(k);
+        let style = LineStyle::solid(series_colour(i), 2);
+        shapes.push(Shape::Line {
+            points: trace,
+            style,
+        });
+        legend.push(LegendEntry::line(format!("follower {id}"), style));
+    }
+    let t_end = end_time(rec).max(1e-3);
+    let threshold = LineStyle::dashed(Rgba::BLACK, 1);
+    shapes.push(Shape::Line {
+        points: vec![
+            [0.0, crate::formation::REFORM_THRESHOLD],
+            [t_end, crate::formation::REFORM_THRESHOLD],
+        ],
+        style: threshold,
+    });
+    legend.push(LegendEntry::line(
+        format!(
+            "in formation below {} m",
+            crate::formation::REFORM_THRESHOLD
+        ),
+        threshold,
+    ));
+    let top = shapes
+        .iter()
+        .flat_map(shape_points)
+        .map(|p| p[1])
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    Some(Figure {
+        title: format!("{}: formation error", scenario.name),
+        x_desc: "time t [s]".into(),
+        y_desc: "distance from slot [m]".into(),
+        aspect: Aspect::Free {
+            plot_size: [900, 420],
+            x_range: Some([0.0, t_end]),
+            y_range: Some([0.0, (1.1 * top).max(1.5)]),
+        },
+        shapes,
+        legend,
+    })
+}
+
+/// Writes every plot of a run into `dir` (`paths.svg`, `speed.svg`, and `formation.svg` for a
+/// formation); returns their paths.
 pub fn write_run_plots(
     rec: &Recording,
     scenario: &Scenario,
@@ -1421,7 +1555,13 @@ pub fn write_run_plots(
     paths_svg(rec, scenario, &paths, &PathsExtra::default())?;
     let speed = dir.join(SPEED_FILE);
     speed_svg(rec, scenario, &speed)?;
-    Ok(vec![paths, speed])
+    let mut written = vec![paths, speed];
+    if let Some(fig) = formation_figure(rec, scenario) {
+        let out = dir.join(FORMATION_FILE);
+        write_figure(&fig, &out)?;
+        written.push(out);
+    }
+    Ok(written)
 }
 
 /// The scenario a recording carries; errors name the recording file.
@@ -1622,6 +1762,41 @@ goal = { x = 35.0, y = 4.0 }
         assert_eq!(snapshots, 6);
         let (svg, _) = render_figure(&fig, "test").expect("drawn");
         assert!(svg.contains("planner tree"));
+    }
+
+    #[test]
+    fn a_formation_gets_its_error_plot_and_shape_marks_and_other_runs_do_not() {
+        let (rec, scenario) = recording();
+        assert!(formation_figure(&rec, &scenario).is_none());
+        let text = format!(
+            "{SCENARIO}[formation]\nleader = 1\nfollowers = [2]\nshape = \"slots\"\nslots = [[0.0, 4.0]]\n"
+        );
+        let with = scenarios::load_str(&text, "plot-test").expect("valid formation");
+        let fig = formation_figure(&rec, &with).expect("a formation figure");
+        // One error trace and the threshold line.
+        let lines: Vec<&Shape> = fig
+            .shapes
+            .iter()
+            .filter(|s| matches!(s, Shape::Line { .. }))
+            .collect();
+        assert_eq!(lines.len(), 2);
+        let f = with.formation.as_ref().expect("formation");
+        // Car 2 starts exactly in its slot (4 m to the leader's left) and drives faster.
+        if let Shape::Line { points, .. } = lines[0] {
+            assert!(points[0][1].abs() < 1e-9, "{:?}", points[0]);
+            assert!(points.last().expect("points")[1] > 1.0);
+        }
+        let marks = formation_marks(&rec, f);
+        assert_eq!(marks.len(), 2, "t = 0 and 5 s");
+        assert_eq!(marks[0].len(), 2);
+        let dir = temp_dir("formation");
+        let written = write_run_plots(&rec, &with, &dir).expect("drawn");
+        assert!(written.iter().any(|p| p.ends_with(FORMATION_FILE)));
+        let svg = std::fs::read_to_string(dir.join(FORMATION_FILE)).expect("written");
+        let paths = std::fs::read_to_string(dir.join(PATHS_FILE)).expect("written");
+        std::fs::remove_dir_all(&dir).expect("removed");
+        assert!(svg.contains("distance from slot [m]") && svg.contains("follower 2"));
+        assert!(paths.contains("formation every 5 s"));
     }
 
     #[test]

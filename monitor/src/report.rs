@@ -189,6 +189,8 @@ pub struct Report {
     pub min_obstacle_clearance: Option<Separation>,
     /// Agents declared dead.
     pub dead_agents: Vec<u32>,
+    /// The formation error per follower, if the scenario has a `[formation]`.
+    pub formation: Option<crate::formation::FormationReport>,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -218,6 +220,7 @@ pub struct Recorder {
     min_clearance: Option<Separation>,
     ticks: u64,
     sim_time: f64,
+    formation: Option<crate::formation::FormationMeter>,
 }
 
 impl Recorder {
@@ -238,6 +241,10 @@ impl Recorder {
             min_clearance: None,
             ticks: 0,
             sim_time: 0.0,
+            formation: scenario
+                .formation
+                .as_ref()
+                .map(crate::formation::FormationMeter::new),
         }
     }
 
@@ -265,6 +272,9 @@ impl Recorder {
                     track.dead = true;
                 }
             }
+        }
+        if let Some(meter) = &mut self.formation {
+            meter.on_tick(t, cars);
         }
         let check = self.checker.check(cars, t);
         if let Some((d, a, b)) = check.min_separation {
@@ -455,6 +465,7 @@ impl Recorder {
             events,
             min_separation: self.min_separation.clone(),
             min_obstacle_clearance: self.min_clearance.clone(),
+            formation: self.formation.as_ref().map(|m| m.report()),
         }
     }
 }
