@@ -697,6 +697,15 @@ impl Coordinator {
         out
     }
 
+    /// Agent `id`'s latest trajectory as a motion, and whether it has finished (at its goal for
+    /// good), if heard from and not stale.
+    pub fn motion_of(&self, id: u32) -> Option<(&Motion, bool)> {
+        self.peers
+            .get(&id)
+            .filter(|p| !p.stale)
+            .map(|p| (&p.motion, p.finished()))
+    }
+
     /// Ids of the agents heard from.
     pub fn heard(&self) -> impl Iterator<Item = u32> + '_ {
         self.peers.keys().copied()

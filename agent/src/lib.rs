@@ -13,6 +13,7 @@
 pub mod cli;
 pub mod coordination;
 pub mod executor;
+pub mod formation;
 pub mod node;
 pub mod perception;
 pub mod planner;

@@ -12,6 +12,7 @@
 
 use crate::coordination::{Coordinator, Flags, Motion, Note, StopCall};
 use crate::executor::PlanExecutor;
+use crate::formation::Follower;
 use crate::planner::{
     ClRrt, CycleResult, ExtensionBudget, Knowledge, PlanState, PlannerError, PlannerStatus,
     TerminationCondition, WallClockBudget,
@@ -91,6 +92,10 @@ struct Planning {
     stopping: bool,
     /// The coordination flags raised by the last cycle.
     flags: Flags,
+    /// Its role if it follows a formation's leader (SPEC 7).
+    follower: Option<Follower>,
+    /// A follower's leader has finished (a follower does not finish before it).
+    leader_done: bool,
 }
 
 /// How the agent drives.
@@ -181,6 +186,8 @@ impl Agent {
                     planned: false,
                     stopping: false,
                     flags: Flags::Down,
+                    follower: Follower::from_scenario(scenario, id),
+                    leader_done: false,
                 }))
             }
         };
@@ -300,8 +307,13 @@ impl Agent {
             out.events.push(e);
         }
         let s = input.state;
-        let goal = &self.spec.goal;
-        let in_goal = (s.x - goal.x).hypot(s.y - goal.y) <= goal.radius;
+        // A follower stays in formation until its leader is done, and then its goal is its
+        // final slot (where its planner aims), not the scenario's guess of it.
+        let (may_finish, goal) = match &self.mode {
+            Mode::Plan(p) if p.follower.is_some() => (p.leader_done, p.planner.goal()),
+            _ => (true, self.spec.goal),
+        };
+        let in_goal = may_finish && (s.x - goal.x).hypot(s.y - goal.y) <= goal.radius;
         if in_goal && (self.on_goal == OnGoal::Leave || s.v < AT_REST) {
             self.finished = true;
             let mut e = self.event(EventKind::GoalReached, input);
@@ -341,6 +353,7 @@ impl Agent {
                         None => 0,
                     };
                     let notes = p.coordinator.refresh(input.time, &mut p.knowledge);
+                    follow_the_leader(p, input);
                     let was_stopping = p.stopping;
                     let (result, stop, warnings) = plan_cycle(p, &self.spec, input, next_plan_time);
                     events = cycle_events(&result, new_obstacles);
@@ -486,6 +499,25 @@ fn plan_cycle(
         None => p.stopping = false,
     }
     (result, stop, warnings)
+}
+
+/// A follower's cycle set-up (SPEC 7): its goal is where its slot will be, its speed is capped
+/// by how far behind the slot it is, and it samples the slot itself when the straight way there
+/// is free. Until it hears its leader it plans to its own goal.
+fn follow_the_leader(p: &mut Planning, input: &TickInput) {
+    let Some(follower) = &p.follower else { return };
+    let Some((leader, finished)) = p.coordinator.motion_of(follower.leader()) else {
+        return;
+    };
+    let s = input.state;
+    let target = follower.target(leader, finished, [s.x, s.y, s.theta], input.time);
+    p.leader_done = finished;
+    p.planner.set_goal(target.goal);
+    p.planner.set_speed_limit(target.speed_limit);
+    let free =
+        p.planner
+            .straight_line_clear([s.x, s.y], [target.goal.x, target.goal.y], &p.knowledge);
+    p.planner.sampler_mut().set_direct(free);
 }
 
 /// A replan event when new obstacles invalidated part of the tree.

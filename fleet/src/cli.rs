@@ -194,10 +194,11 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         return ExitCode::from(exit::BAD_INPUT);
     }
     if let Some(f) = &scenario.formation {
-        // Said out loud, not silently ignored: the section is validated but not acted on yet.
+        // Said out loud: the follower rules run, but do not hold a shape well yet.
         eprintln!(
-            "fleet: warning: {}: [formation] (leader {}, followers {:?}) is validated, but \
-             followers do not hold their slots yet: every agent plans to its own goal",
+            "fleet: warning: {}: [formation] (leader {}, followers {:?}): the follower rules \
+             are experimental and do not hold the shape well yet; the formation error is \
+             measured in report.json and formation.svg",
             scenario.origin, f.leader, f.followers
         );
     }

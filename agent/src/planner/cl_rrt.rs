@@ -226,6 +226,38 @@ impl ClRrt {
         })
     }
 
+    /// The goal it plans to.
+    pub fn goal(&self) -> Goal {
+        self.goal
+    }
+
+    /// Moves the goal (a formation follower's slot moves with its leader): the sampler aims at
+    /// it and the plan end chosen before is no longer preferred. Arrival in the goal region is
+    /// judged against the new goal from the next cycle on: re-rooting rebuilds every kept
+    /// node's arrival time.
+    pub fn set_goal(&mut self, goal: Goal) {
+        if goal == self.goal {
+            return;
+        }
+        self.goal = goal;
+        self.sampler.set_goal(goal);
+        self.prev_goal_end = None;
+        self.prev_endpoint = None;
+    }
+
+    /// Caps the speed of the legs it simulates from now on (a follower's speed rule, SPEC 7);
+    /// `None` restores the car's top speed.
+    pub fn set_speed_limit(&mut self, limit: Option<f64>) {
+        self.propagator.set_speed_limit(limit);
+    }
+
+    /// Whether the car, slid along the straight line `from -> to` facing along it, stays clear
+    /// of the walls and the static obstacles in `knowledge`.
+    pub fn straight_line_clear(&self, from: [f64; 2], to: [f64; 2], knowledge: &Knowledge) -> bool {
+        let checker = KnowledgeChecker::new(knowledge, self.footprint);
+        self.line_clear(from, to, &checker, &mut CycleStats::default())
+    }
+
     /// The sampler, for the coordination flags ([`GaussianSampler::widen`]).
     pub fn sampler_mut(&mut self) -> &mut GaussianSampler {
         &mut self.sampler

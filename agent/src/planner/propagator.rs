@@ -83,6 +83,8 @@ pub struct ClosedLoopPropagator {
     a_accel: f64,
     a_decel: f64,
     min_coast_time: f64,
+    /// A cap below the car's top speed for new legs (a follower's speed rule), if any.
+    speed_limit: Option<f64>,
 }
 
 impl ClosedLoopPropagator {
@@ -110,6 +112,7 @@ impl ClosedLoopPropagator {
             template,
             a_accel,
             a_decel,
+            speed_limit: None,
             min_coast_time: if min_coast_time.is_finite() {
                 min_coast_time.max(0.0)
             } else {
@@ -147,13 +150,19 @@ impl ClosedLoopPropagator {
         }
     }
 
+    /// Caps the speed of new legs; `None` (or a non-finite or non-positive cap) lifts the cap.
+    pub fn set_speed_limit(&mut self, limit: Option<f64>) {
+        self.speed_limit = limit.filter(|l| l.is_finite() && *l > 0.0);
+    }
+
     /// The reference speed of a leg of length `d` started at speed `v0`: ramp, coast, brake to
     /// rest at `d` (SPEC 4).
     pub fn profile(&self, d: f64, v0: f64) -> SpeedProfile {
         SpeedProfile::plan(
             d,
             v0,
-            self.params.max_speed,
+            self.speed_limit
+                .map_or(self.params.max_speed, |l| l.min(self.params.max_speed)),
             self.a_accel,
             self.a_decel,
             self.min_coast_time,

@@ -104,6 +104,8 @@ pub struct GaussianSampler {
     uniform_share: f64,
     theta_factor: f64,
     r_factor: f64,
+    /// Only goal samples (a follower with a free way to its slot).
+    direct: bool,
     goal: Goal,
     bounds: Bounds,
 }
@@ -127,6 +129,7 @@ impl GaussianSampler {
             uniform_share: share(settings.uniform_share),
             theta_factor: 1.0,
             r_factor: 1.0,
+            direct: false,
             goal,
             bounds,
         }
@@ -147,6 +150,17 @@ impl GaussianSampler {
         (self.theta_factor, self.r_factor)
     }
 
+    /// Aims at another goal (a formation follower's slot moves with its leader).
+    pub fn set_goal(&mut self, goal: Goal) {
+        self.goal = goal;
+    }
+
+    /// Samples only the goal while `direct` is set (SPEC 7: a follower whose straight way to
+    /// its slot is free takes the slot itself as the sample), the scenario's mix otherwise.
+    pub fn set_direct(&mut self, direct: bool) {
+        self.direct = direct;
+    }
+
     /// The goal it samples.
     pub fn goal(&self) -> &Goal {
         &self.goal
@@ -156,7 +170,7 @@ impl GaussianSampler {
 impl PointSampler for GaussianSampler {
     fn sample(&mut self, rng: &mut PlannerRng, origin: &PlanState) -> Sample {
         let u = rng.uniform();
-        if u < self.goal_bias {
+        if self.direct || u < self.goal_bias {
             // Uniform in a disc of half the goal radius: sqrt for an even spread over the area.
             let (rho, phi) = (
                 0.5 * self.goal.radius * rng.uniform().sqrt(),
