@@ -96,7 +96,14 @@ struct Planning {
     follower: Option<Follower>,
     /// A follower's leader has finished (a follower does not finish before it).
     leader_done: bool,
+    /// The last emergency stop reported (reason and the agent it was for).
+    last_stop: Option<(StopReason, u32)>,
+    /// The car has driven on a plan (faster than [`MOVING`]) since that stop.
+    moved_since_stop: bool,
 }
+
+/// A car faster than this (m/s) is moving again after an emergency stop.
+const MOVING: f64 = 0.3;
 
 /// How the agent drives.
 #[derive(Debug)]
@@ -188,6 +195,8 @@ impl Agent {
                     flags: Flags::Down,
                     follower: Follower::from_scenario(scenario, id),
                     leader_done: false,
+                    last_stop: None,
+                    moved_since_stop: false,
                 }))
             }
         };
@@ -347,6 +356,10 @@ impl Agent {
                 tracker.command(&s)
             }
             Mode::Plan(p) => {
+                // Moving again on a plan, not still braking out of the stop.
+                if s.v > MOVING && !p.stopping {
+                    p.moved_since_stop = true;
+                }
                 if input.plan_due {
                     let new_obstacles = match &input.perception {
                         Some((obstacles, t)) => p.knowledge.set_obstacles(obstacles.clone(), *t),
@@ -357,11 +370,19 @@ impl Agent {
                     let was_stopping = p.stopping;
                     let (result, stop, warnings) = plan_cycle(p, &self.spec, input, next_plan_time);
                     events = cycle_events(&result, new_obstacles);
-                    // One emergency stop (and its warnings) per stop, not one per cycle.
-                    let (stop, warnings) = if was_stopping {
-                        (None, Vec::new())
-                    } else {
-                        (stop, warnings)
+                    // One emergency stop (and its warnings) per stop, not one per cycle: a car
+                    // standing still that alternates between holding and stopping again for the
+                    // same reason makes no new stop.
+                    let same = |c: &StopCall| {
+                        p.last_stop == Some((c.reason, c.other)) && !p.moved_since_stop
+                    };
+                    let (stop, warnings) = match stop {
+                        Some(c) if !was_stopping && !same(&c) => {
+                            p.last_stop = Some((c.reason, c.other));
+                            p.moved_since_stop = false;
+                            (Some(c), warnings)
+                        }
+                        _ => (None, Vec::new()),
                     };
                     events.extend(coordination_events(p, input, &notes, stop, &warnings));
                     if !p.stopping {

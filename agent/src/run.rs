@@ -59,14 +59,9 @@ pub fn run(
     let mut commands: Outbox<Command> = bus.outbox(&run.robot_command(id), id)?;
     let mut trajectory: Outbox<Trajectory> = bus.outbox(&run.agent_trajectory(id), id)?;
     let mut events: Outbox<AgentEvent> = bus.outbox(&run.agent_event(id), id)?;
-    commands.send(&Command {
-        robot: id,
-        flags: Command::HELLO,
-        ..Command::default()
-    })?;
-    tracing::info!(agent = id, run = %run, "agent ready");
-
     // A planning agent reads every other agent's trajectory (SPEC 6); a route tracker reads none.
+    // Subscribed before the hello: the lockstep world starts tick 0 only after every hello, so
+    // every subscriber exists before anyone publishes and no run misses a first trajectory.
     let peers: Vec<Inbox<Trajectory>> = if agent.plans() {
         ids.iter()
             .filter(|&&other| other != id)
@@ -80,6 +75,13 @@ pub fn run(
     // same tick may or may not have arrived yet, and taking them only sometimes would make runs
     // differ.
     let mut heard: Vec<Trajectory> = Vec::new();
+    commands.send(&Command {
+        robot: id,
+        flags: Command::HELLO,
+        ..Command::default()
+    })?;
+    tracing::info!(agent = id, run = %run, "agent ready");
+
     let waiter = bus.waiter(&[&states, &clock])?;
     let (control_hz, plan_hz) = (scenario.timing.control_hz, scenario.timing.plan_hz);
     // Set once the agent said DONE: it lingers until the world has moved past that tick, so the

@@ -12,7 +12,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
-use tests::{assert_no_leftovers, fleet_exe, processes_of, run_id, test_dir};
+use tests::{assert_no_leftovers, fleet_exe, processes_of, run_id, test_dir, without_wall_clock};
 
 /// Seeds of the scenarios with four cars or fewer.
 const SEEDS: u64 = 2;
@@ -112,6 +112,14 @@ fn eight_cars_cross_the_intersection_without_collision() {
 fn in_the_corridor_the_lower_priority_car_gives_way() {
     let reports = run_seeds("corridor", "corridor", SEEDS);
     assert_coordinated(&reports);
+    // Lockstep runs of planning agents that hear each other are reproducible: the same seed
+    // again gives the same report (every agent subscribes before the world's first tick).
+    let again = run_seeds("corridor-again", "corridor", 1);
+    assert_eq!(
+        without_wall_clock(&again[0]),
+        without_wall_clock(&reports[0]),
+        "corridor seed 1 run twice differs"
+    );
     for r in &reports {
         let events = r["events"].as_array().expect("events");
         let gave_way: Vec<&serde_json::Value> = events
