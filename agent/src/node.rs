@@ -100,10 +100,22 @@ struct Planning {
     last_stop: Option<(StopReason, u32)>,
     /// The car has driven on a plan (faster than [`MOVING`]) since that stop.
     moved_since_stop: bool,
+    /// Consecutive cycles standing still with a plan that goes nowhere.
+    stuck_cycles: u32,
 }
 
 /// A car faster than this (m/s) is moving again after an emergency stop.
 const MOVING: f64 = 0.3;
+
+/// A plan ending within this (m) of a car at rest takes it nowhere.
+const STUCK_RADIUS: f64 = 0.5;
+
+/// Planning cycles going nowhere after which a car counts as stuck (1 s at 10 Hz).
+const STUCK_CYCLES: u32 = 10;
+
+/// Sampling widths of a stuck car, as factors of the scenario's (`sigma_theta`, `r`): samples
+/// all around and further out.
+const STUCK_WIDEN: [f64; 2] = [4.0, 1.5];
 
 /// How the agent drives.
 #[derive(Debug)]
@@ -197,6 +209,7 @@ impl Agent {
                     leader_done: false,
                     last_stop: None,
                     moved_since_stop: false,
+                    stuck_cycles: 0,
                 }))
             }
         };
@@ -509,7 +522,23 @@ fn plan_cycle(
             conflict_in: 0.0,
         }),
     };
-    let (sigma_theta, r) = p.flags.sampling_factors();
+    // A car standing still whose plan goes nowhere is stuck (the goal behind it or inside its
+    // turning circles: it cannot reverse): widen the sampling, as the angle flag does, until it
+    // moves, so the tree finds the loop out.
+    let standing = input.state.v < AT_REST
+        && result.plan.as_ref().is_none_or(|plan| {
+            !plan.reaches_goal
+                && plan
+                    .trajectory
+                    .last()
+                    .is_none_or(|e| (e.x - s.x).hypot(e.y - s.y) < STUCK_RADIUS)
+        });
+    p.stuck_cycles = if standing { p.stuck_cycles + 1 } else { 0 };
+    let (mut sigma_theta, mut r) = p.flags.sampling_factors();
+    if p.stuck_cycles >= STUCK_CYCLES {
+        sigma_theta = sigma_theta.max(STUCK_WIDEN[0]);
+        r = r.max(STUCK_WIDEN[1]);
+    }
     p.planner.sampler_mut().widen(sigma_theta, r);
     match stop {
         Some(_) => {
