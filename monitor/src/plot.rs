@@ -1429,6 +1429,14 @@ pub fn speed_svg(rec: &Recording, scenario: &Scenario, out: &Path) -> Result<(),
     write_figure(&speed_figure(rec, scenario), out).map(|_| ())
 }
 
+/// Car `id` of a truth frame, while it is in the environment.
+fn active_car(frame: &crate::recording::Frame, id: u32) -> Option<&crate::recording::CarRecord> {
+    frame
+        .cars
+        .iter()
+        .find(|c| c.id == id && c.flags & StateFlags::ACTIVE != 0)
+}
+
 /// The shape of the formation every [`FORMATION_MARK_EVERY`] s: a polyline from the first
 /// follower through the leader to the others, at the cars' true positions (where all are in the
 /// environment).
@@ -1439,13 +1447,7 @@ pub fn formation_marks(rec: &Recording, f: &scenarios::formation::Formation) -> 
         if frame.time + 1e-9 < next {
             continue;
         }
-        let at = |id: u32| {
-            frame
-                .cars
-                .iter()
-                .find(|c| c.id == id && c.flags & StateFlags::ACTIVE != 0)
-                .map(|c| [c.state[0], c.state[1]])
-        };
+        let at = |id: u32| active_car(frame, id).map(|c| [c.state[0], c.state[1]]);
         let (Some(leader), Some(followers)) = (
             at(f.leader),
             f.followers
@@ -1484,14 +1486,10 @@ pub fn formation_figure(rec: &Recording, scenario: &Scenario) -> Option<Figure> 
             .frames
             .iter()
             .filter_map(|frame| {
-                let pose = |who: u32| {
-                    frame
-                        .cars
-                        .iter()
-                        .find(|c| c.id == who && c.flags & StateFlags::ACTIVE != 0)
-                        .map(|c| c.state)
-                };
-                let (l, me) = (pose(f.leader)?, pose(id)?);
+                let (l, me) = (
+                    active_car(frame, f.leader)?.state,
+                    active_car(frame, id)?.state,
+                );
                 let e = crate::formation::formation_error(
                     [l[0], l[1], l[2]],
                     [me[0], me[1]],

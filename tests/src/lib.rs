@@ -182,3 +182,17 @@ pub fn without_wall_clock(report: &serde_json::Value) -> serde_json::Value {
     }
     r
 }
+
+/// Reads `reader` line by line until a line contains `needle`; panics naming `what` if it ends
+/// first.
+pub fn read_until(reader: &mut impl std::io::BufRead, needle: &str, what: &str) {
+    let mut line = String::new();
+    loop {
+        line.clear();
+        let n = reader.read_line(&mut line).expect("readable");
+        assert!(n > 0, "{what}: ended before a line with {needle:?}");
+        if line.contains(needle) {
+            return;
+        }
+    }
+}

@@ -10,9 +10,11 @@
 //! scenarios and seed 1 of the eight-car ones; `fleet sweep SCENARIO --seeds 20` (and `fleet
 //! sweep --agents 8 --seeds 20`) runs the full sets.
 
-use std::io::{BufRead, BufReader};
+use std::io::BufReader;
 use std::process::{Command, Stdio};
-use tests::{assert_no_leftovers, fleet_exe, processes_of, run_id, test_dir, without_wall_clock};
+use tests::{
+    assert_no_leftovers, fleet_exe, processes_of, read_until, run_id, test_dir, without_wall_clock,
+};
 
 /// Seeds of the scenarios with four cars or fewer.
 const SEEDS: u64 = 2;
@@ -197,19 +199,9 @@ fn a_killed_agent_is_braked_and_avoided_and_named_in_the_report() {
         .spawn()
         .expect("fleet starts");
     let mut err = BufReader::new(child.stderr.take().expect("piped"));
-    let mut line = String::new();
     // Progress lines come every 10 simulated seconds; agent 2 arrives at about 25 s, so at
     // 10 s it is on its way.
-    loop {
-        line.clear();
-        assert!(
-            err.read_line(&mut line).expect("stderr readable") > 0,
-            "fleet ended before 10 s"
-        );
-        if line.contains("t =    10.0 s") {
-            break;
-        }
-    }
+    read_until(&mut err, "t =    10.0 s", "fleet's progress");
     let agent = processes_of(&id)
         .into_iter()
         .find(|(_, cmd)| cmd.contains(" agent ") && cmd.contains("--id 2"))

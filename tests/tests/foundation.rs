@@ -2,10 +2,11 @@
 
 use monitor::recording::Recording;
 use scenarios::geometry::Footprint;
-use std::io::{BufRead, BufReader};
+use std::io::BufReader;
 use std::process::{Command, Stdio};
 use tests::{
-    assert_no_leftovers, fleet_exe, processes_of, run, run_id, test_dir, without_wall_clock,
+    assert_no_leftovers, fleet_exe, processes_of, read_until, run, run_id, test_dir,
+    without_wall_clock,
 };
 
 #[test]
@@ -174,17 +175,7 @@ fn start_realtime(
         .spawn()
         .expect("fleet starts");
     let mut err = BufReader::new(child.stderr.take().expect("piped"));
-    let mut line = String::new();
-    loop {
-        line.clear();
-        assert!(
-            err.read_line(&mut line).expect("stderr readable") > 0,
-            "fleet ended before making progress"
-        );
-        if line.contains("agents at goal") {
-            break;
-        }
-    }
+    read_until(&mut err, "agents at goal", "fleet's progress");
     (child, id, err)
 }
 
