@@ -296,9 +296,11 @@ fn collect_lockstep(
     let mut answered = BTreeSet::new();
     let deadline = Instant::now() + options.agent_timeout;
     loop {
+        // An agent that finished says so with its last command (DONE), sent after everything
+        // else it had to say for the tick; it is not waited for again. Its goal-reached event
+        // is not taken as that answer: acting on it let the run end before the agent's last
+        // event and trajectory reached the monitor.
         drain_commands(ports, sim, ids, tick, &mut answered);
-        // An agent that finished says so with its last command; it is not waited for again.
-        drain_events(ports, sim, ids);
         let missing: Vec<u32> = sim
             .driven()
             .into_iter()
