@@ -579,12 +579,14 @@ impl Coordinator {
             if self.gone(peer) {
                 continue;
             }
+            let standing;
             let other = if peer.stale {
-                peer.standing(self.control_dt)
+                standing = peer.standing(self.control_dt);
+                &standing
             } else {
-                peer.motion.clone()
+                &peer.motion
             };
-            let Some(k) = own.first_conflict(&other, now, c.outer_steps, c.safety_distance) else {
+            let Some(k) = own.first_conflict(other, now, c.outer_steps, c.safety_distance) else {
                 continue;
             };
             let conflict_in = k as f64 * SAFETY_STEP;

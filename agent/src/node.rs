@@ -397,12 +397,11 @@ impl Agent {
                         }
                         _ => (None, Vec::new()),
                     };
-                    events.extend(coordination_events(p, input, &notes, stop, &warnings));
+                    // What it now drives from here on: published, and what the events refer to.
+                    buffer = p.executor.committed_trajectory_from(input.time);
+                    events.extend(coordination_events(input, &buffer, &notes, stop, &warnings));
                     if !p.stopping {
-                        let plan = Motion::new(
-                            p.executor.committed_trajectory_from(input.time),
-                            &self.spec.vehicle,
-                        );
+                        let plan = Motion::new(buffer.clone(), &self.spec.vehicle);
                         let yields = plan.map(|m| p.coordinator.yields(&m)).unwrap_or_default();
                         for (other, after) in yields {
                             events.push((
@@ -415,7 +414,6 @@ impl Agent {
                         }
                     }
                     let replanned = new_obstacles > 0 && result.stats.pruned > 0;
-                    buffer = p.executor.committed_trajectory_from(input.time);
                     publish = Some(
                         p.flags.trajectory_bits()
                             | if p.stopping { Trajectory::EMERGENCY } else { 0 },
@@ -594,8 +592,8 @@ type EventParts = (EventKind, u32, u32, String, [f64; 3]);
 /// Events of the coordination rules: stale trajectories, the emergency stop (once per stop:
 /// `stop` is given only when the car was not stopping already) and collision warnings.
 fn coordination_events(
-    p: &Planning,
     input: &TickInput,
+    committed: &[TrajectoryPoint],
     notes: &[Note],
     stop: Option<StopCall>,
     warnings: &[crate::coordination::Warning],
@@ -612,9 +610,7 @@ fn coordination_events(
         ));
     }
     if let Some(stop) = stop {
-        let end = p
-            .executor
-            .committed_trajectory_from(input.time)
+        let end = committed
             .last()
             .map(|q| [q.x, q.y])
             .unwrap_or([input.state.x, input.state.y]);

@@ -12,7 +12,7 @@
 //! simulated seconds per wall second for four cars; an agent process under 32 MiB resident. They
 //! are printed next to the figures; nothing here asserts on time (the machine is shared).
 
-use crate::launcher::{fresh_run_id, launch, LaunchOptions, ProgressMode, WorldSource};
+use crate::launcher::{fresh_run_id, launch, LaunchOptions};
 use anyhow::{bail, Context};
 use ipc_types::bus::Bus;
 use ipc_types::names::RunId;
@@ -260,16 +260,7 @@ fn run_cost(agents: usize, dir: &Path) -> anyhow::Result<RunCost> {
     let text = lanes_scenario(agents);
     let scenario = scenarios::load_str(&text, &format!("bench-{agents}-lanes"))?;
     let out = dir.join(format!("lanes-{agents}"));
-    let options = LaunchOptions {
-        scenario,
-        out: out.clone(),
-        clock: world::ClockMode::Lockstep,
-        run_id: fresh_run_id(),
-        world: WorldSource::Sim,
-        progress: ProgressMode::Off,
-        agent_timeout: 10.0,
-        draw_tree: false,
-    };
+    let options = LaunchOptions::quiet_lockstep(scenario, out.clone());
     let result = launch(&options)?;
     let report = result.report.context("the bench run wrote no report")?;
     let logs = out.join("logs");

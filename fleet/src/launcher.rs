@@ -61,6 +61,23 @@ pub struct LaunchOptions {
     pub draw_tree: bool,
 }
 
+impl LaunchOptions {
+    /// A lockstep run of `scenario` into `out` with a fresh run id, the simulated world, no
+    /// progress display and the default agent timeout: what the benchmarks and sweeps launch.
+    pub fn quiet_lockstep(scenario: Scenario, out: PathBuf) -> Self {
+        Self {
+            scenario,
+            out,
+            clock: world::ClockMode::Lockstep,
+            run_id: fresh_run_id(),
+            world: WorldSource::Sim,
+            progress: ProgressMode::Off,
+            agent_timeout: 10.0,
+            draw_tree: false,
+        }
+    }
+}
+
 /// How a run ended.
 #[derive(Debug)]
 pub struct LaunchResult {

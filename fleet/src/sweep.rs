@@ -2,7 +2,7 @@
 //! processes in lockstep, and the figures of the paper's Tables 5 and 6 over all of them: success
 //! rate, collisions, emergency stops, warnings, goals missed, makespan.
 
-use crate::launcher::{fresh_run_id, launch, LaunchOptions, ProgressMode, WorldSource};
+use crate::launcher::{fresh_run_id, launch, LaunchOptions};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use scenarios::generate::{generate, GenerateOptions};
@@ -136,16 +136,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
         };
         let dir = out.join(format!("seed-{seed}"));
         let started = std::time::Instant::now();
-        let result = launch(&LaunchOptions {
-            scenario,
-            out: dir.clone(),
-            clock: world::ClockMode::Lockstep,
-            run_id: fresh_run_id(),
-            world: WorldSource::Sim,
-            progress: ProgressMode::Off,
-            agent_timeout: 10.0,
-            draw_tree: false,
-        })?;
+        let result = launch(&LaunchOptions::quiet_lockstep(scenario, dir.clone()))?;
         if result.interrupted {
             anyhow::bail!("interrupted at seed {seed}");
         }
