@@ -4,29 +4,48 @@
 //!
 //! The follower still plans its own CL-RRT tree in its own process, under the coordination
 //! rules (it plans around the leader and every higher-priority agent), so it deforms the shape
-//! to pass obstacles and re-forms after. Its plan, like every plan, ends at rest, so it aims at
-//! where its slot will be a little ahead in time, along the leader's published trajectory (held
-//! at its end): further ahead the more it lags, so lagging makes it reach out, and once the
+//! to pass obstacles and re-forms after.
+//!
+//! The slot is a moving point, so "the slot itself is the sample" becomes the slot's *path*: the
+//! slot's positions along the leader's published trajectory for the next [`GUIDE_SPAN`] seconds
+//! (from the first one ahead of the follower) are the planner's [`Guide`], one leg tried first
+//! every cycle and driven when it is clear, at the slot's own speed plus [`CATCH_UP_GAIN`] per
+//! metre behind (less when ahead). Its plan, like every plan, ends at rest, at the end of that
+//! path; replanned every cycle, it never gets there while the leader drives on. When the slot
+//! path is blocked, the tree plans to the same end point with the same speed cap, around what
+//! blocks it, and the slot path takes over again once it is clear: the shape re-forms. Once the
 //! leader stands at its goal the target is the final slot.
 
 use crate::coordination::Motion;
+use crate::planner::Guide;
 use scenarios::formation::slot_position;
 use scenarios::{Goal, Scenario};
-
-/// Seconds ahead of now at which a follower in its slot aims (where the slot will be then).
-pub const LEAD_TIME: f64 = 3.0;
-
-/// Extra seconds of aim per metre the follower is behind its slot.
-pub const LEAD_PER_METRE: f64 = 1.0;
-
-/// Bounds of the aim, s.
-pub const LEAD_RANGE: [f64; 2] = [1.5, 10.0];
 
 /// Speed rule gain: m/s of extra speed cap per metre behind the slot (less when ahead).
 pub const CATCH_UP_GAIN: f64 = 0.5;
 
 /// The speed cap never falls below this, m/s (a follower ahead of its slot still moves on).
 pub const MIN_SPEED_CAP: f64 = 0.8;
+
+/// Seconds of the leader's published trajectory the slot path covers: its leg, driven at the
+/// slot's speed or faster, fits the planner's 12 s branch horizon with room to spare.
+pub const GUIDE_SPAN: f64 = 8.0;
+
+/// Time between two points of the slot path, s.
+const GUIDE_STEP: f64 = 0.2;
+
+/// A slot path point counts as ahead of the follower when it is this far ahead along the
+/// leader's heading, m.
+const AHEAD: f64 = 0.5;
+
+/// The slot's speed is its mean speed over this many seconds ahead: about the speed loop's lag,
+/// so the follower is already at the speed the slot will have.
+const SLOT_SPEED_WINDOW: f64 = 1.0;
+
+/// Lateral shifts (m, in the leader's frame, outward first) of the slot path the follower tries
+/// when its own is blocked: the shape deforms sideways around what blocks it, and the unshifted
+/// path, tried first every cycle, takes over again once it is clear.
+pub const SHIFTS: [f64; 5] = [2.0, 4.0, 6.0, -2.0, -4.0];
 
 /// One follower's role.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,7 +57,7 @@ pub struct Follower {
 }
 
 /// What a follower aims at this cycle.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FollowerTarget {
     /// The planner's goal: where the slot will be, with the follower's goal radius.
     pub goal: Goal,
@@ -48,6 +67,9 @@ pub struct FollowerTarget {
     pub slot_now: [f64; 2],
     /// Metres behind the slot along the leader's heading (negative: ahead).
     pub behind: f64,
+    /// The slot path, then the same path shifted aside ([`SHIFTS`]), for the planner to try in
+    /// order; empty when nothing of the slot path lies ahead of the follower.
+    pub guides: Vec<Guide>,
 }
 
 impl Follower {
@@ -82,12 +104,28 @@ impl Follower {
         let slot_now = slot_position(pose, self.slot);
         let (s, c) = pose[2].sin_cos();
         let behind = (slot_now[0] - me[0]) * c + (slot_now[1] - me[1]) * s;
-        let lead =
-            (LEAD_TIME + LEAD_PER_METRE * behind.max(0.0)).clamp(LEAD_RANGE[0], LEAD_RANGE[1]);
-        let aim = slot_position(leader.pose_at(now + lead), self.slot);
-        let speed_limit = (!leader_finished).then(|| {
-            (leader.speed_at(now) + CATCH_UP_GAIN * behind).clamp(MIN_SPEED_CAP, self.v_max)
-        });
+        let slot_speed = {
+            let ahead = slot_position(leader.pose_at(now + SLOT_SPEED_WINDOW), self.slot);
+            (ahead[0] - slot_now[0]).hypot(ahead[1] - slot_now[1]) / SLOT_SPEED_WINDOW
+        };
+        let speed_limit = (!leader_finished)
+            .then(|| (slot_speed + CATCH_UP_GAIN * behind).clamp(MIN_SPEED_CAP, self.v_max));
+        let speed = speed_limit.unwrap_or(self.v_max);
+        // Outward (away from the leader's line) first; a slot on that line tries both sides.
+        let outward = if self.slot[1] < 0.0 { -1.0 } else { 1.0 };
+        let shifted = |shift: f64| {
+            let slot = [self.slot[0], self.slot[1] + shift];
+            self.slot_path(leader, me, now, slot)
+                .map(|path| Guide { path, speed })
+        };
+        let guides: Vec<Guide> = match shifted(0.0) {
+            None => Vec::new(),
+            Some(own) => std::iter::once(own)
+                .chain(SHIFTS.iter().filter_map(|d| shifted(d * outward)))
+                .collect(),
+        };
+        // Where the slot path ends, whether or not any of it lies ahead.
+        let aim = slot_position(leader.pose_at(self.guide_end(leader, now)), self.slot);
         FollowerTarget {
             goal: Goal {
                 x: aim[0],
@@ -97,7 +135,44 @@ impl Follower {
             speed_limit,
             slot_now,
             behind,
+            guides,
         }
+    }
+
+    /// When the slot path from `now` ends: [`GUIDE_SPAN`] s on, or at the end of the leader's
+    /// trajectory (or now, past it).
+    fn guide_end(&self, leader: &Motion, now: f64) -> f64 {
+        (now + GUIDE_SPAN).min(leader.end().t).max(now)
+    }
+
+    /// The slot's positions along the leader's trajectory from `now` for [`GUIDE_SPAN`] s (or to
+    /// the trajectory's end), from the first one ahead of the follower at `me`; `None` when none
+    /// is.
+    fn slot_path(
+        &self,
+        leader: &Motion,
+        me: [f64; 3],
+        now: f64,
+        slot: [f64; 2],
+    ) -> Option<Vec<[f64; 2]>> {
+        let end = self.guide_end(leader, now);
+        let steps = ((end - now) / GUIDE_STEP).ceil() as usize;
+        let ahead_of_me = |t: f64| {
+            let pose = leader.pose_at(t);
+            let p = slot_position(pose, slot);
+            let (s, c) = pose[2].sin_cos();
+            ((p[0] - me[0]) * c + (p[1] - me[1]) * s > AHEAD).then_some(p)
+        };
+        let first = (0..=steps).find_map(|k| {
+            let t = (now + k as f64 * GUIDE_STEP).min(end);
+            ahead_of_me(t).map(|p| (k, p))
+        })?;
+        let mut path = vec![first.1];
+        for k in first.0 + 1..=steps {
+            let t = (now + k as f64 * GUIDE_STEP).min(end);
+            path.push(slot_position(leader.pose_at(t), slot));
+        }
+        Some(path)
     }
 }
 
@@ -141,28 +216,52 @@ mod tests {
     }
 
     #[test]
-    fn in_its_slot_it_aims_three_seconds_ahead_at_the_leaders_speed() {
+    fn in_its_slot_it_drives_the_slot_path_at_the_slots_speed() {
         let t = follower().target(&leader(), false, [-6.0 + 4.0, 3.0, 0.0], 2.0);
         assert!((t.slot_now[0] + 2.0).abs() < 1e-9 && (t.slot_now[1] - 3.0).abs() < 1e-9);
         assert!(t.behind.abs() < 1e-9);
-        // Leader at x = 10 at t = 5: slot at x = 4.
-        assert!((t.goal.x - 4.0).abs() < 1e-9, "{:?}", t.goal);
         assert_eq!(t.speed_limit, Some(2.0));
+        assert_eq!(t.guides.len(), 1 + SHIFTS.len());
+        let guide = &t.guides[0];
+        assert_eq!(guide.speed, 2.0);
+        // From the first point more than 0.5 m ahead (t = 2.4: x = -1.2) every 0.2 s to the
+        // end of the span (t = 10: the leader at x = 20, the slot at x = 14), on y = 3.
+        let first = guide.path[0];
+        assert!(
+            (first[0] + 1.2).abs() < 1e-9 && (first[1] - 3.0).abs() < 1e-9,
+            "{first:?}"
+        );
+        assert_eq!(guide.path.len(), 39);
+        assert!(guide
+            .path
+            .windows(2)
+            .all(|w| (w[1][0] - w[0][0] - 0.4).abs() < 1e-9));
+        assert!((t.goal.x - 14.0).abs() < 1e-9 && (t.goal.y - 3.0).abs() < 1e-9);
     }
 
     #[test]
-    fn lagging_reaches_further_and_faster_and_ahead_slows_down() {
+    fn behind_it_drives_faster_ahead_slower_and_past_the_path_it_has_no_guide() {
         let behind = follower().target(&leader(), false, [-6.0, 3.0, 0.0], 2.0);
         assert!((behind.behind - 4.0).abs() < 1e-9);
-        // 3 + 4 s of aim: the leader's x at t = 9 is 18, the slot's 12.
-        assert!((behind.goal.x - 12.0).abs() < 1e-9, "{:?}", behind.goal);
+        // 2 m/s of slot speed plus 0.5 per metre behind, at most the car's 4 m/s.
         assert_eq!(behind.speed_limit, Some(4.0));
+        assert!(behind.guides.iter().all(|g| g.speed == 4.0));
+        // The first shifted path lies 2 m further out (the slot is on the left: +y).
+        assert!((behind.guides[1].path[0][1] - 5.0).abs() < 1e-9);
+        assert!((behind.guides[4].path[0][1] - 1.0).abs() < 1e-9);
         let ahead = follower().target(&leader(), false, [1.0, 3.0, 0.0], 2.0);
-        assert!(ahead.behind < 0.0);
+        assert!((ahead.behind + 3.0).abs() < 1e-9);
         assert_eq!(ahead.speed_limit, Some(MIN_SPEED_CAP));
+        // Past the end of the slot path: no guide, the goal is still the path's end.
+        let past = follower().target(&leader(), false, [15.0, 3.0, 0.0], 2.0);
+        assert!(past.guides.is_empty());
+        assert!((past.goal.x - 14.0).abs() < 1e-9);
         // Once the leader has finished, the target is the final slot and the cap is lifted.
         let done = follower().target(&leader(), true, [5.0, 3.0, 0.0], 20.0);
         assert!((done.goal.x - 14.0).abs() < 1e-9 && (done.goal.y - 3.0).abs() < 1e-9);
         assert_eq!(done.speed_limit, None);
+        let guide = &done.guides[0];
+        assert_eq!(guide.path, vec![[14.0, 3.0]]);
+        assert_eq!(guide.speed, 4.0);
     }
 }

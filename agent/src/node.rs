@@ -562,6 +562,7 @@ fn follow_the_leader(p: &mut Planning, input: &TickInput) {
     p.leader_done = finished;
     p.planner.set_goal(target.goal);
     p.planner.set_speed_limit(target.speed_limit);
+    p.planner.set_guides(target.guides);
     let free =
         p.planner
             .straight_line_clear([s.x, s.y], [target.goal.x, target.goal.y], &p.knowledge);

@@ -18,6 +18,18 @@ const BUILTINS: &[(&str, &str)] = &[
         "four_agents_swap",
         include_str!("../builtin/four_agents_swap.toml"),
     ),
+    (
+        "formation_line",
+        include_str!("../builtin/formation_line.toml"),
+    ),
+    (
+        "formation_obstacles",
+        include_str!("../builtin/formation_obstacles.toml"),
+    ),
+    (
+        "formation_open",
+        include_str!("../builtin/formation_open.toml"),
+    ),
     ("four_routes", include_str!("../builtin/four_routes.toml")),
     ("intersection", include_str!("../builtin/intersection.toml")),
     (

@@ -7,8 +7,8 @@ use super::termination::{Progress, TerminationCondition};
 use super::tree::{Node, Reroot, Tree, Verdict, NONE};
 use super::validity::{KnowledgeChecker, StateValidityChecker};
 use super::{
-    ControllerMemory, CycleResult, CycleStats, GoalPath, Knowledge, Leg, Plan, PlanState, Planner,
-    PlannerStatus,
+    ControllerMemory, CycleResult, CycleStats, GoalPath, Guide, Knowledge, Leg, Plan, PlanState,
+    Planner, PlannerStatus,
 };
 use control::{ConfigError, RefPath};
 use ipc_types::TrajectoryPoint;
@@ -80,6 +80,11 @@ const MAX_SAMPLES: u32 = 1_000_000;
 /// Hysteresis: a new plan must beat the committed one by this much to replace it.
 const KEEP_MARGIN_TIME: f64 = 0.2;
 const KEEP_MARGIN_DIST: f64 = 0.5;
+
+/// Seconds a parking goal end's rank loses per metre from the goal point: the first instant at
+/// rest anywhere in the goal region is not the best place to park (a plan that swerves to stop
+/// at the region's edge leaves the car askew, and a formation's slots with it).
+const CENTRE_WEIGHT: f64 = 1.0;
 
 /// A partial plan must end this much nearer the goal than the root to count as progress.
 const PROGRESS: f64 = 0.5;
@@ -155,6 +160,10 @@ pub struct ClRrt {
     history: VecDeque<Committed>,
     checked_static: u64,
     checked_dynamic: u64,
+    /// The references tried first every cycle, in order ([`ClRrt::set_guides`]).
+    guides: Vec<Guide>,
+    /// This cycle's first guide leg that came to rest clear: its rest node.
+    guide_end: Option<u32>,
 }
 
 impl ClRrt {
@@ -223,6 +232,8 @@ impl ClRrt {
             history: VecDeque::new(),
             checked_static: 0,
             checked_dynamic: 0,
+            guides: Vec::new(),
+            guide_end: None,
         })
     }
 
@@ -249,6 +260,13 @@ impl ClRrt {
     /// `None` restores the car's top speed.
     pub fn set_speed_limit(&mut self, limit: Option<f64>) {
         self.propagator.set_speed_limit(limit);
+    }
+
+    /// Sets the references tried first every cycle, each as one leg from the root, in order
+    /// until one is clear to its end and comes to rest there; that one is the plan (a formation
+    /// follower's slot path, then the same path shifted aside). Empty: the tree alone plans.
+    pub fn set_guides(&mut self, guides: Vec<Guide>) {
+        self.guides = guides;
     }
 
     /// Whether the car, slid along the straight line `from -> to` facing along it, stays clear
@@ -337,6 +355,17 @@ impl ClRrt {
         // Samples that give no leg (outside the bounds, already covered by a node, a target
         // the car does not fit at) do not count as extensions.
         let (mut extensions, mut samples) = (0u32, 0u32);
+        self.guide_end = None;
+        if !arrived {
+            for k in 0..self.guides.len() {
+                samples += 1;
+                extensions += 1;
+                self.guide_end = self.guide_leg(k, &checker, &mut stats);
+                if self.guide_end.is_some() {
+                    break;
+                }
+            }
+        }
         loop {
             let progress = Progress {
                 extensions,
@@ -370,6 +399,31 @@ impl ClRrt {
         let mut result = self.finish(status, plan, stats, started);
         result.goal_path = goal_path;
         result
+    }
+
+    /// Guide `k`'s leg from the root (step 3); its rest node if it comes to rest clear.
+    fn guide_leg(
+        &mut self,
+        k: usize,
+        checker: &KnowledgeChecker<'_>,
+        stats: &mut CycleStats,
+    ) -> Option<u32> {
+        let guide = self.guides.get(k)?;
+        let root = self.tree.nodes[0].state;
+        let mut points = Vec::with_capacity(guide.path.len() + 1);
+        points.push([root.x, root.y]);
+        points.extend_from_slice(&guide.path);
+        let path = RefPath::new(points).ok()?;
+        let profile = self
+            .propagator
+            .profile_capped(path.length(), root.v, guide.speed);
+        let leg = Leg {
+            path,
+            profile,
+            steps: None,
+            full_brake: false,
+        };
+        self.run_leg(0, leg, false, checker, stats)
     }
 
     /// The plan that brakes fully along the committed path from `from` (SPEC 6 emergency stop),
@@ -709,7 +763,7 @@ impl ClRrt {
             let Some(n) = self.tree.nodes.get(id as usize) else {
                 continue;
             };
-            if n.ticks + MIN_LEG_TICKS > MAX_TREE_TICKS {
+            if n.braking || n.ticks + MIN_LEG_TICKS > MAX_TREE_TICKS {
                 continue;
             }
             let (dx, dy) = (target[0] - n.state.x, target[1] - n.state.y);
@@ -817,7 +871,9 @@ impl ClRrt {
             .nearest(g, GOAL_CANDIDATES)
             .into_iter()
             .filter_map(|i| self.tree.nodes.get(i as usize).map(|n| (i, n)))
-            .filter(|(_, n)| !n.goal_tried && n.ticks + MIN_LEG_TICKS <= MAX_TREE_TICKS)
+            .filter(|(_, n)| {
+                !n.goal_tried && !n.braking && n.ticks + MIN_LEG_TICKS <= MAX_TREE_TICKS
+            })
             .filter_map(|(i, n)| {
                 let (dx, dy) = (g[0] - n.state.x, g[1] - n.state.y);
                 let d = dx.hypot(dy);
@@ -891,10 +947,11 @@ impl ClRrt {
         let mut created = 0usize;
         loop {
             let chunk_start = self.tree.poses.len();
-            let (mut hit, mut rest) = (false, false);
+            let (mut hit, mut rest, mut braking) = (false, false, false);
             let poses = &mut self.tree.poses;
             let ran = rollout.run(NODE_SPACING_TICKS, |s, step| {
                 ticks += 1;
+                braking = step.progress.s >= profile.brake_start();
                 let p = PlanState::from_car(s, t0 + ticks as f64 * dt);
                 poses.push(p);
                 if !checker.pose_valid(p.x, p.y, p.theta, p.t) {
@@ -944,6 +1001,7 @@ impl ClRrt {
                 goal_tried: false,
                 stop_tried: false,
                 is_stop,
+                braking: braking && !rest,
             };
             let node_ticks = node.ticks;
             let exact = self.is_exact_end(&node);
@@ -1039,7 +1097,17 @@ impl ClRrt {
 
         let mut end = None;
         let mut goal_path = None;
-        if let Some(goal_end) = self.best_goal_end() {
+        let guide_end = self.guide_end.take().filter(|&g| {
+            let n = &self.tree.nodes[g as usize];
+            n.rest && n.park_ok && n.ticks <= cap
+        });
+        if let Some(g) = guide_end {
+            end = Some(g);
+            if self.is_exact_end(&self.tree.nodes[g as usize]) {
+                goal_path = Some(self.goal_path(g));
+                self.prev_goal_end = Some(g);
+            }
+        } else if let Some(goal_end) = self.best_goal_end() {
             end = if self.tree.nodes[goal_end as usize].ticks <= cap {
                 Some(goal_end)
             } else {
@@ -1092,18 +1160,29 @@ impl ClRrt {
         }
     }
 
-    /// The goal end of least arrival time anywhere in the tree; the committed one unless the
-    /// new best arrives clearly earlier (no dithering).
+    /// How a goal end ranks, lower first: its arrival time and, for a car that parks there,
+    /// [`CENTRE_WEIGHT`] seconds per metre from the goal point.
+    fn goal_rank(&self, n: &Node) -> f64 {
+        if self.leave_on_goal {
+            self.arrival(n)
+        } else {
+            let off = (n.state.x - self.goal.x).hypot(n.state.y - self.goal.y);
+            self.arrival(n) + CENTRE_WEIGHT * off
+        }
+    }
+
+    /// The goal end of least rank ([`ClRrt::goal_rank`]) anywhere in the tree; the committed
+    /// one unless the new best ranks clearly better (no dithering).
     fn best_goal_end(&self) -> Option<u32> {
         let best = self
             .tree
             .ends()
             .filter(|(_, n)| self.is_exact_end(n))
-            .map(|(i, n)| (self.arrival(n), i))
+            .map(|(i, n)| (self.goal_rank(n), i))
             .min_by(|a, b| a.0.total_cmp(&b.0))?;
         let keep = self.prev_goal_end.and_then(|p| {
             let n = self.tree.nodes.get(p as usize)?;
-            (self.is_exact_end(n) && self.arrival(n) <= best.0 + KEEP_MARGIN_TIME).then_some(p)
+            (self.is_exact_end(n) && self.goal_rank(n) <= best.0 + KEEP_MARGIN_TIME).then_some(p)
         });
         Some(keep.unwrap_or(best.1))
     }
@@ -1177,7 +1256,7 @@ impl ClRrt {
         // first; squared distances keep this pass over every node cheap.
         let mut moving: Vec<(f64, u32)> = Vec::with_capacity(PARTIAL_STOP_TRIES + 1);
         for (i, n) in self.tree.nodes.iter().enumerate() {
-            if n.rest || n.stop_tried || n.ticks + STOP_RESERVE > cap {
+            if n.rest || n.braking || n.stop_tried || n.ticks + STOP_RESERVE > cap {
                 continue;
             }
             let (dx, dy) = (n.state.x - g[0], n.state.y - g[1]);
@@ -1422,6 +1501,7 @@ fn root_node(s: PlanState, memory: NodeMemory, leg: u32) -> Node {
         goal_tried: false,
         stop_tried: false,
         is_stop: false,
+        braking: false,
     }
 }
 

@@ -47,7 +47,8 @@
 //! 2. **Re-check.** Every kept edge is checked again when the knowledge changed (static part:
 //!    the full check; moving obstacles and other agents only: the time-indexed check), and
 //!    subtrees that now collide are pruned.
-//! 3. **Grow** until the [`TerminationCondition`]: sample ([`GaussianSampler`]), pick a node
+//! 3. **Grow**: the [`Guide`]s, if any, first, each as one leg from the root; then until the
+//!    [`TerminationCondition`]: sample ([`GaussianSampler`]), pick a node
 //!    among the k nearest in a kiddo k-d tree by a cost-to-go heuristic (below), simulate the
 //!    leg node -> sample with a [`control::SpeedProfile`] that brakes to rest at the sample, keep
 //!    an intermediate node every [`NODE_SPACING_TICKS`] control ticks (so later extensions
@@ -63,11 +64,13 @@
 //!    reached yet, one more leg from the most promising node near it that has not tried it.
 //! 5. **Select** the plan end, which is always a state at rest that stays clear for a second
 //!    after arriving (moving obstacles and other agents included):
+//!    - if one of this cycle's guide legs came to rest clear within one plan, the first such;
 //!    - if the tree holds a path to the goal region (at rest in it; with `on_goal = "leave"`,
-//!      entering it), the one of least arrival time; if it fits one plan ([`PLAN_CAPACITY`]
-//!      points) the plan is all of it, otherwise the plan follows it as far as it can and ends
-//!      with a *stop branch* (a short leg braking to rest straight ahead, simulated and checked
-//!      like any other) from the latest node of the path that leaves room for one;
+//!      entering it), the one of least arrival time (when parking, plus a second per metre
+//!      from the goal point); if it fits one plan ([`PLAN_CAPACITY`] points) the plan is all
+//!      of it, otherwise the plan follows it as far as it can and ends with a *stop branch* (a
+//!      short leg braking to rest straight ahead, simulated and checked like any other) from
+//!      the latest node of the path that leaves room for one;
 //!    - otherwise the rest node nearest the goal (or a stop branch from one of the few moving
 //!      nodes nearer still) that is not a dead end: straight ahead or a quarter turn either way
 //!      must be clear, since the car cannot reverse out of a pocket; failing that the root holds
@@ -250,6 +253,18 @@ pub struct Leg {
     /// Full braking (emergency stop): the throttle is overridden by
     /// [`vehicle::FULL_BRAKE_THROTTLE`] while the steering law keeps following the path.
     pub full_brake: bool,
+}
+
+/// A reference the planner tries as one leg from the root every cycle, before it grows the
+/// tree, and drives when it is clear to its end and comes to rest there: a formation
+/// follower's slot path (SPEC 7: "the slot itself is the sample" when the way there is free,
+/// the slot being a moving point). The leg is simulated and checked like any other.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Guide {
+    /// The way points after the root, in driving order (the root is prepended).
+    pub path: Vec<[f64; 2]>,
+    /// The coasting speed of the leg's profile, m/s (capped at the car's top speed).
+    pub speed: f64,
 }
 
 /// A committed plan: what the executor drives and what the agent publishes.

@@ -169,6 +169,27 @@ impl ClosedLoopPropagator {
         )
     }
 
+    /// Like [`ClosedLoopPropagator::profile`], coasting at most at `cap` (a non-finite or
+    /// non-positive cap falls back to the usual limit).
+    pub fn profile_capped(&self, d: f64, v0: f64, cap: f64) -> SpeedProfile {
+        let limit = self
+            .speed_limit
+            .map_or(self.params.max_speed, |l| l.min(self.params.max_speed));
+        let limit = if cap.is_finite() && cap > 0.0 {
+            cap.min(self.params.max_speed)
+        } else {
+            limit
+        };
+        SpeedProfile::plan(
+            d,
+            v0,
+            limit,
+            self.a_accel,
+            self.a_decel,
+            self.min_coast_time,
+        )
+    }
+
     /// The leg from `from` to `to` for a car at speed `v0`; `None` for coincident or non-finite
     /// points.
     pub fn leg_to(&self, from: [f64; 2], to: [f64; 2], v0: f64) -> Option<Leg> {

@@ -46,6 +46,11 @@ pub(crate) struct Node {
     pub stop_tried: bool,
     /// The end of a stop branch (a leg that only brings the car to rest).
     pub is_stop: bool,
+    /// Its leg's reference is braking here (and it is not at rest): no leg branches from it,
+    /// so no path slows down at the end of one leg only to speed up again on the next, the
+    /// stop-and-go that made paths through the tree slow. A plan still ends by braking, at its
+    /// last leg's end or along a stop branch; rest nodes stay open for a car that must wait.
+    pub braking: bool,
 }
 
 impl Node {
@@ -104,6 +109,9 @@ struct Index {
     tree: Option<ImmutableKdTree<f64, 2>>,
     indexed: usize,
 }
+
+/// Where braking nodes sit in the index, m: beyond any world.
+const FAR: f64 = 1e12;
 
 /// The linear tail is re-indexed once it exceeds this or an eighth of the indexed nodes.
 const MIN_LINEAR_TAIL: usize = 512;
@@ -197,7 +205,13 @@ impl Tree {
     /// Adds a node (its parent must be in the tree) and indexes it; returns its id.
     pub fn push(&mut self, node: Node) -> u32 {
         let id = self.nodes.len() as u32;
-        self.index.push(node.pos());
+        // A far point (distinct, so the k-d tree's buckets stay balanced) keeps the index
+        // aligned with the ids and is never nearest.
+        self.index.push(if node.braking {
+            [FAR + id as f64, FAR]
+        } else {
+            node.pos()
+        });
         if node.rest {
             self.rest_ids.push(id);
         }
@@ -360,6 +374,7 @@ impl Tree {
                 // knowledge changed.
                 stop_tried: false,
                 is_stop: src.is_stop,
+                braking: src.braking,
             };
             let verdict = check(&node, &out.poses[start..end]);
             if !verdict.valid {
