@@ -20,6 +20,12 @@
 //!
 //! Both agents of a pair run the same rules on the same published trajectories, so the
 //! decentralised decisions agree without a message exchange.
+//!
+//! Two cars already closer than the safety distance (both stopped short after an emergency
+//! stop, say) would see every plan of theirs, even one that drives apart, conflict at its first
+//! step: they would stand there for ever. So between such a pair both the planner and the
+//! check use what is left of the margin ([`residual_margin`]): a car inside another's safety
+//! distance may move, but not closer.
 
 use crate::planner::{speed_at, trajectory_pose_at, Knowledge, OtherTrajectory};
 use ipc_types::{StopReason, Trajectory, TrajectoryPoint, WATCHDOG_TIMEOUT};
@@ -37,6 +43,23 @@ pub const YIELD_CHECK_STEPS: usize = 5;
 /// How much later (s) than a higher-priority agent a plan may pass the same spot for the agent to
 /// count as giving way to it.
 pub const YIELD_WINDOW: f64 = 20.0;
+
+/// Slack under the current gap, m.
+pub const MARGIN_SLACK: f64 = 0.2;
+
+/// The least margin ever used, m (footprint contact is a collision whatever the margin).
+pub const MIN_MARGIN: f64 = 0.2;
+
+/// The safety distance to use between two cars `gap` metres apart now: the full `safety`
+/// unless they are already closer, then the gap less [`MARGIN_SLACK`] (at least
+/// [`MIN_MARGIN`]).
+pub fn residual_margin(safety: f64, gap: f64) -> f64 {
+    if gap >= safety {
+        safety
+    } else {
+        (gap - MARGIN_SLACK).max(MIN_MARGIN).min(safety)
+    }
+}
 
 /// Every [`YIELD_CHECK_STEPS`]-th pose of a motion (and its last), placed.
 fn sparse(m: &Motion) -> Vec<(f64, PlacedFootprint)> {
@@ -376,6 +399,8 @@ struct Peer {
     stale: bool,
     changed: bool,
     known_as: Option<KnownAs>,
+    /// The safety distance the planner was last given for it.
+    margin: f64,
 }
 
 impl Peer {
@@ -494,6 +519,10 @@ impl Coordinator {
             );
         }
         let known_as = self.peers.get(&t.agent).and_then(|p| p.known_as);
+        let margin = self
+            .peers
+            .get(&t.agent)
+            .map_or(self.settings.safety_distance, |p| p.margin);
         self.peers.insert(
             t.agent,
             Peer {
@@ -506,6 +535,7 @@ impl Coordinator {
                 stale: false,
                 changed: true,
                 known_as,
+                margin,
             },
         );
     }
@@ -520,10 +550,11 @@ impl Coordinator {
 
     /// Brings the planner's knowledge of the other agents up to time `now` (see the module
     /// doc), and reports agents that went stale.
-    pub fn refresh(&mut self, now: f64, knowledge: &mut Knowledge) -> Vec<Note> {
+    pub fn refresh(&mut self, now: f64, me: [f64; 3], knowledge: &mut Knowledge) -> Vec<Note> {
         let mut notes = Vec::new();
         let (priority, on_goal, settings, control_dt) =
             (self.priority, self.on_goal, self.settings, self.control_dt);
+        let mine = Footprint::new(&self.vehicle).at(me[0], me[1], me[2]);
         for (&id, peer) in self.peers.iter_mut() {
             let age = now - peer.heard_at;
             let stale = !peer.finished() && age > settings.stale_timeout;
@@ -541,14 +572,25 @@ impl Coordinator {
             } else {
                 None
             };
-            if want != peer.known_as || (peer.changed && want.is_some()) {
-                match want {
+            let motion = want.map(|how| match how {
+                KnownAs::Trajectory => peer.motion.clone(),
+                KnownAs::Standing => peer.standing(control_dt),
+            });
+            // Steps of a decimetre, so a pair inside the margin does not renew it every cycle.
+            let margin = motion.as_ref().map_or(settings.safety_distance, |m| {
+                let gap = mine.distance(&m.placed_at(now));
+                let left = residual_margin(settings.safety_distance, gap);
+                if left < settings.safety_distance {
+                    (left * 10.0).floor() / 10.0
+                } else {
+                    left
+                }
+            });
+            let renew = peer.changed || margin != peer.margin;
+            if want != peer.known_as || (renew && want.is_some()) {
+                match motion {
                     None => knowledge.remove_other(id),
-                    Some(how) => {
-                        let motion = match how {
-                            KnownAs::Trajectory => peer.motion.clone(),
-                            KnownAs::Standing => peer.standing(control_dt),
-                        };
+                    Some(motion) => {
                         knowledge.set_other(
                             id,
                             OtherTrajectory {
@@ -556,13 +598,14 @@ impl Coordinator {
                                 length: peer.vehicle.length,
                                 width: peer.vehicle.width,
                                 rear_overhang: peer.vehicle.rear_overhang,
-                                safety_distance: settings.safety_distance,
+                                safety_distance: margin,
                             },
                         );
                     }
                 }
             }
             peer.known_as = want;
+            peer.margin = margin;
             peer.changed = false;
         }
         notes
@@ -586,7 +629,8 @@ impl Coordinator {
             } else {
                 &peer.motion
             };
-            let Some(k) = own.first_conflict(other, now, c.outer_steps, c.safety_distance) else {
+            let margin = residual_margin(c.safety_distance, own.distance_at(other, now));
+            let Some(k) = own.first_conflict(other, now, c.outer_steps, margin) else {
                 continue;
             };
             let conflict_in = k as f64 * SAFETY_STEP;
@@ -614,14 +658,7 @@ impl Coordinator {
                         lag(&self.vehicle, self.control_dt),
                     )
                 });
-                match emergency_decision(
-                    &lower_stop,
-                    own,
-                    mine,
-                    now,
-                    c.outer_steps,
-                    c.safety_distance,
-                ) {
+                match emergency_decision(&lower_stop, own, mine, now, c.outer_steps, margin) {
                     StopDecision::Continue => {}
                     StopDecision::StopsToo => call = Some(StopReason::StopsToo),
                     StopDecision::BothStop {

@@ -47,6 +47,12 @@ const SLOT_SPEED_WINDOW: f64 = 1.0;
 /// path, tried first every cycle, takes over again once it is clear.
 pub const SHIFTS: [f64; 5] = [2.0, 4.0, 6.0, -2.0, -4.0];
 
+/// Spacing of the recorded leader track, m.
+pub const TRACK_STEP: f64 = 0.5;
+
+/// How many points of the leader's track are kept (the last 150 m).
+pub const TRACK_POINTS: usize = 300;
+
 /// One follower's role.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Follower {
@@ -54,6 +60,8 @@ pub struct Follower {
     slot: [f64; 2],
     goal_radius: f64,
     v_max: f64,
+    /// Where the leader has been ([`Follower::hear_leader`]), oldest first.
+    track: Vec<[f64; 2]>,
 }
 
 /// What a follower aims at this cycle.
@@ -67,8 +75,9 @@ pub struct FollowerTarget {
     pub slot_now: [f64; 2],
     /// Metres behind the slot along the leader's heading (negative: ahead).
     pub behind: f64,
-    /// The slot path, then the same path shifted aside ([`SHIFTS`]), for the planner to try in
-    /// order; empty when nothing of the slot path lies ahead of the follower.
+    /// The paths for the planner to try in order: the slot path, then the same path shifted
+    /// aside ([`SHIFTS`]) and the leader's track (first of these for a slot on the leader's
+    /// line, last otherwise); empty when nothing of the slot path lies ahead of the follower.
     pub guides: Vec<Guide>,
 }
 
@@ -83,7 +92,27 @@ impl Follower {
             slot,
             goal_radius: spec.goal.radius,
             v_max: spec.vehicle.max_speed,
+            track: Vec::new(),
         })
+    }
+
+    /// Records where the leader is at `now` on its track (a point every [`TRACK_STEP`] m, the
+    /// last [`TRACK_POINTS`] kept), which the follower falls in on when its slot is blocked.
+    pub fn hear_leader(&mut self, leader: &Motion, now: f64) {
+        let [x, y, _] = leader.pose_at(now);
+        if !(x.is_finite() && y.is_finite()) {
+            return;
+        }
+        let far_enough = self
+            .track
+            .last()
+            .is_none_or(|l| (l[0] - x).hypot(l[1] - y) >= TRACK_STEP);
+        if far_enough {
+            self.track.push([x, y]);
+            if self.track.len() > TRACK_POINTS {
+                self.track.remove(0);
+            }
+        }
     }
 
     /// The leader it follows.
@@ -120,9 +149,22 @@ impl Follower {
         };
         let guides: Vec<Guide> = match shifted(0.0) {
             None => Vec::new(),
-            Some(own) => std::iter::once(own)
-                .chain(SHIFTS.iter().filter_map(|d| shifted(d * outward)))
-                .collect(),
+            Some(own) => {
+                let shifts = SHIFTS.iter().filter_map(|d| shifted(d * outward));
+                let trail = self
+                    .trail_path(leader, me, now)
+                    .map(|path| Guide { path, speed });
+                let on_line = self.slot[1].abs() < 1e-9;
+                let mut guides = vec![own];
+                if on_line {
+                    guides.extend(trail.clone());
+                }
+                guides.extend(shifts);
+                if !on_line {
+                    guides.extend(trail);
+                }
+                guides
+            }
         };
         // Where the slot path ends, whether or not any of it lies ahead.
         let aim = slot_position(leader.pose_at(self.guide_end(leader, now)), self.slot);
@@ -137,6 +179,55 @@ impl Follower {
             behind,
             guides,
         }
+    }
+
+    /// The leader's track and then its published path to the end of the slot path's span,
+    /// from the first point ahead of the follower at `me`, ending the slot's distance from the
+    /// leader short of that end (falling in behind the leader, that far back); `None` when
+    /// nothing of it is left.
+    fn trail_path(&self, leader: &Motion, me: [f64; 3], now: f64) -> Option<Vec<[f64; 2]>> {
+        let end = self.guide_end(leader, now);
+        let steps = ((end - now) / GUIDE_STEP).ceil() as usize;
+        let mut points = self.track.clone();
+        for k in 0..=steps {
+            let [x, y, _] = leader.pose_at((now + k as f64 * GUIDE_STEP).min(end));
+            if points
+                .last()
+                .is_none_or(|l| (l[0] - x).hypot(l[1] - y) > 0.05)
+            {
+                points.push([x, y]);
+            }
+        }
+        // A point is ahead when it lies ahead along the track's direction there.
+        let ahead = |i: usize| {
+            let (a, b) = match (points.get(i), points.get(i + 1)) {
+                (Some(a), Some(b)) => (*a, *b),
+                _ => (*points.get(i.checked_sub(1)?)?, *points.get(i)?),
+            };
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len = dx.hypot(dy);
+            let p = points[i];
+            let along = ((p[0] - me[0]) * dx + (p[1] - me[1]) * dy) / len;
+            Some(len > 0.0 && along > AHEAD)
+        };
+        let first = (0..points.len()).find(|&i| ahead(i) == Some(true))?;
+        let mut path = points.split_off(first);
+        // Cut the slot's distance from the leader off the end.
+        let mut cut = self.slot[0].hypot(self.slot[1]);
+        while cut > 0.0 && path.len() >= 2 {
+            let n = path.len();
+            let (a, b) = (path[n - 2], path[n - 1]);
+            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            if len > cut {
+                let f = (len - cut) / len;
+                path[n - 1] = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+                cut = 0.0;
+            } else {
+                path.pop();
+                cut -= len;
+            }
+        }
+        (cut <= 0.0).then_some(path)
     }
 
     /// When the slot path from `now` ends: [`GUIDE_SPAN`] s on, or at the end of the leader's
@@ -212,6 +303,7 @@ mod tests {
             slot: [-6.0, 3.0],
             goal_radius: 1.5,
             v_max: 4.0,
+            track: Vec::new(),
         }
     }
 
@@ -221,7 +313,15 @@ mod tests {
         assert!((t.slot_now[0] + 2.0).abs() < 1e-9 && (t.slot_now[1] - 3.0).abs() < 1e-9);
         assert!(t.behind.abs() < 1e-9);
         assert_eq!(t.speed_limit, Some(2.0));
-        assert_eq!(t.guides.len(), 1 + SHIFTS.len());
+        // Own path, the shifted ones, and last the leader's track (its future here, nothing
+        // recorded yet), ending the slot's 6.7 m from the leader short of its x = 20 at t = 10.
+        assert_eq!(t.guides.len(), 2 + SHIFTS.len());
+        let trail = t.guides.last().map(|g| g.path.clone()).unwrap_or_default();
+        let end = trail.last().copied().unwrap_or_default();
+        assert!(
+            (end[0] - (20.0 - 45f64.sqrt())).abs() < 1e-9 && end[1] == 0.0,
+            "{end:?}"
+        );
         let guide = &t.guides[0];
         assert_eq!(guide.speed, 2.0);
         // From the first point more than 0.5 m ahead (t = 2.4: x = -1.2) every 0.2 s to the

@@ -378,7 +378,8 @@ impl Agent {
                         Some((obstacles, t)) => p.knowledge.set_obstacles(obstacles.clone(), *t),
                         None => 0,
                     };
-                    let notes = p.coordinator.refresh(input.time, &mut p.knowledge);
+                    let me = [s.x, s.y, s.theta];
+                    let notes = p.coordinator.refresh(input.time, me, &mut p.knowledge);
                     follow_the_leader(p, input);
                     let was_stopping = p.stopping;
                     let (result, stop, warnings) = plan_cycle(p, &self.spec, input, next_plan_time);
@@ -553,10 +554,13 @@ fn plan_cycle(
 /// by how far behind the slot it is, and it samples the slot itself when the straight way there
 /// is free. Until it hears its leader it plans to its own goal.
 fn follow_the_leader(p: &mut Planning, input: &TickInput) {
-    let Some(follower) = &p.follower else { return };
+    let Some(follower) = &mut p.follower else {
+        return;
+    };
     let Some((leader, finished)) = p.coordinator.motion_of(follower.leader()) else {
         return;
     };
+    follower.hear_leader(leader, input.time);
     let s = input.state;
     let target = follower.target(leader, finished, [s.x, s.y, s.theta], input.time);
     p.leader_done = finished;

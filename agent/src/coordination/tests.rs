@@ -1,8 +1,11 @@
 //! The emergency-stop decision (SPEC 6) from constructed states, and the coordinator's rules.
 
 use super::*;
-use crate::planner::Knowledge;
+use crate::planner::{Knowledge, KnowledgeChecker};
 use ipc_types::Header;
+
+/// A pose of one's own far from everyone (the full safety distance applies).
+const FAR_AWAY: [f64; 3] = [90.0, 90.0, 0.0];
 
 fn car() -> VehicleParams {
     VehicleParams {
@@ -175,18 +178,18 @@ fn a_lower_priority_agent_plans_around_higher_and_scripted_ones_only() {
     c.hear(&published(3, 3, 0, 0, &m));
     c.hear(&published(4, 4, Trajectory::SCRIPTED, 0, &m));
     let mut k = Knowledge::new(bounds);
-    assert!(c.refresh(0.1, &mut k).is_empty());
+    assert!(c.refresh(0.1, FAR_AWAY, &mut k).is_empty());
     assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![1, 4]);
     // The lower one enters the knowledge while it makes an emergency stop, and leaves after.
     c.hear(&published(3, 3, Trajectory::EMERGENCY, 1, &m));
-    c.refresh(0.1, &mut k);
+    c.refresh(0.1, FAR_AWAY, &mut k);
     assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![1, 3, 4]);
     c.hear(&published(3, 3, 0, 2, &m));
-    c.refresh(0.1, &mut k);
+    c.refresh(0.1, FAR_AWAY, &mut k);
     assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![1, 4]);
     // An older trajectory than the one kept is ignored.
     c.hear(&published(3, 3, Trajectory::EMERGENCY, 1, &m));
-    c.refresh(0.1, &mut k);
+    c.refresh(0.1, FAR_AWAY, &mut k);
     assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![1, 4]);
 }
 
@@ -197,18 +200,18 @@ fn a_stale_agent_becomes_a_standing_obstacle_and_is_reported_once() {
     let m = straight(0.0, 0.0, 0.0, 3.0, 0.0, 4.0);
     c.hear(&published(2, 2, 0, 0, &m));
     let mut k = Knowledge::new(s.world.bounds);
-    assert!(c.refresh(0.4, &mut k).is_empty());
+    assert!(c.refresh(0.4, FAR_AWAY, &mut k).is_empty());
     assert_eq!(
         k.other_ids().count(),
         0,
         "a lower-priority agent is not planned around"
     );
-    let notes = c.refresh(0.6, &mut k);
+    let notes = c.refresh(0.6, FAR_AWAY, &mut k);
     assert_eq!(notes.len(), 1);
     let Note::Stale { other, age } = notes[0];
     assert_eq!(other, 2);
     assert!((age - 0.6).abs() < 1e-9);
-    assert!(c.refresh(0.7, &mut k).is_empty(), "reported once");
+    assert!(c.refresh(0.7, FAR_AWAY, &mut k).is_empty(), "reported once");
     assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![2]);
     // Standing where braking after the watchdog leaves it: 3 m/s for the watchdog and a
     // control tick (0.72 m), then 0.9 m of braking, so its front is at 4.6 m; not where its old
@@ -227,7 +230,7 @@ fn a_stale_agent_becomes_a_standing_obstacle_and_is_reported_once() {
         30,
         &straight(0.0, 0.0, 0.0, 3.0, 1.2, 4.0),
     ));
-    assert!(c.refresh(1.3, &mut k).is_empty());
+    assert!(c.refresh(1.3, FAR_AWAY, &mut k).is_empty());
     assert_eq!(k.other_ids().count(), 0);
 }
 
@@ -271,9 +274,49 @@ fn scripted_agents_outrank_even_a_higher_priority_planner() {
     let route = straight(8.0, 0.0, std::f64::consts::PI, 3.0, 0.0, 8.0);
     c.hear(&published(2, 2, Trajectory::SCRIPTED, 0, &route));
     let mut k = Knowledge::new(s.world.bounds);
-    c.refresh(0.0, &mut k);
+    c.refresh(0.0, FAR_AWAY, &mut k);
     assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![2]);
     let own = straight(0.0, 0.0, 0.0, 3.0, 0.0, 8.0);
     let stop = c.assess(&own, 0.0).stop.expect("it must give way");
     assert_eq!(stop.reason, StopReason::InnerConflict);
+}
+
+#[test]
+fn cars_already_inside_the_safety_distance_may_drive_apart_but_not_closer() {
+    assert_eq!(residual_margin(2.0, 3.0), 2.0);
+    assert!((residual_margin(2.0, 1.2) - 1.0).abs() < 1e-12);
+    assert_eq!(residual_margin(2.0, 0.1), MIN_MARGIN);
+    let s = scenario(&[(1, 1, false), (2, 2, false)]);
+    let mut c = Coordinator::new(&s, 2).expect("agent 2");
+    // Agent 1 (2 m wide as published) stands at the origin; agent 2 (1.6 m wide) stopped 3 m
+    // to its left: 1.2 m apart, inside the 2 m safety distance.
+    c.hear(&published(
+        1,
+        1,
+        0,
+        0,
+        &straight(0.0, 0.0, 0.0, 0.0, 0.0, 4.0),
+    ));
+    let mut k = Knowledge::new(s.world.bounds);
+    c.refresh(0.1, [0.0, 3.0, 0.0], &mut k);
+    let checker = KnowledgeChecker::new(&k, Footprint::new(&VehicleParams::default()));
+    assert!(checker.pose_valid(0.0, 3.0, 0.0, 0.2), "where it stands");
+    assert!(checker.pose_valid(0.0, 4.0, 0.0, 0.2), "further away");
+    assert!(!checker.pose_valid(0.0, 2.7, 0.0, 0.2), "closer");
+    // Far away the full distance holds again.
+    c.refresh(0.1, FAR_AWAY, &mut k);
+    let checker = KnowledgeChecker::new(&k, Footprint::new(&VehicleParams::default()));
+    assert!(!checker.pose_valid(0.0, 3.0, 0.0, 0.2));
+    // The check of a plan (own footprint 2 m wide here: 1 m apart) agrees: standing or
+    // driving away is no conflict, driving closer is.
+    let stay = straight(0.0, 3.0, 0.0, 0.0, 0.1, 3.0);
+    assert_eq!(c.assess(&stay, 0.1).stop, None);
+    let away = straight(0.0, 3.0, std::f64::consts::FRAC_PI_2, 1.0, 0.1, 3.0);
+    assert_eq!(c.assess(&away, 0.1).stop, None);
+    let closer = straight(0.0, 3.0, -std::f64::consts::FRAC_PI_2, 1.0, 0.1, 3.0);
+    let stop = c
+        .assess(&closer, 0.1)
+        .stop
+        .expect("closing in is a conflict");
+    assert_eq!((stop.other, stop.reason), (1, StopReason::InnerConflict));
 }

@@ -84,13 +84,17 @@ const KEEP_MARGIN_DIST: f64 = 0.5;
 /// Seconds a parking goal end's rank loses per metre from the goal point: the first instant at
 /// rest anywhere in the goal region is not the best place to park (a plan that swerves to stop
 /// at the region's edge leaves the car askew, and a formation's slots with it).
-const CENTRE_WEIGHT: f64 = 1.0;
+const CENTRE_WEIGHT: f64 = 3.0;
 
 /// A partial plan must end this much nearer the goal than the root to count as progress.
 const PROGRESS: f64 = 0.5;
 
 /// Below this speed (m/s) a root counts as at rest, able to hold where it is.
 const ROOT_REST_SPEED: f64 = 1e-9;
+
+/// Most legs of the direct chain toward the goal each cycle (eight legs of up to the horizon's
+/// length reach far beyond one plan).
+const DIRECT_LEGS: usize = 8;
 
 /// Tolerances for recognising a root on the committed plan.
 const ROOT_TIME_TOLERANCE: f64 = 1e-6;
@@ -365,6 +369,9 @@ impl ClRrt {
                     break;
                 }
             }
+            let legs = self.direct_chain(&checker, &mut stats);
+            samples += legs;
+            extensions += legs;
         }
         loop {
             let progress = Progress {
@@ -399,6 +406,48 @@ impl ClRrt {
         let mut result = self.finish(status, plan, stats, started);
         result.goal_path = goal_path;
         result
+    }
+
+    /// The direct chain (step 3): legs from the root straight at the goal, each as long as a
+    /// leg may be and each from the last node of the one before that is not braking yet, so
+    /// the car would drive the straight line without slowing down, until one comes to rest in
+    /// the goal region or is cut short. In the open this is the straight path random samples
+    /// only approximate; among obstacles it ends at the first one, cheaply. Returns the legs
+    /// simulated.
+    fn direct_chain(&mut self, checker: &KnowledgeChecker<'_>, stats: &mut CycleStats) -> u32 {
+        let goal = [self.goal.x, self.goal.y];
+        let mut from = 0u32;
+        let mut legs = 0;
+        for _ in 0..DIRECT_LEGS {
+            let Some(n) = self.tree.nodes.get(from as usize) else {
+                break;
+            };
+            if n.ticks + MIN_LEG_TICKS > MAX_TREE_TICKS {
+                break;
+            }
+            let first_new = self.tree.nodes.len();
+            if !self.extend(from, goal, checker, stats) {
+                break;
+            }
+            legs += 1;
+            let new = first_new as u32..self.tree.nodes.len() as u32;
+            let nodes = &self.tree.nodes;
+            // Cut short (by a collision or the horizon): no rest node at its end.
+            let Some(end) = new.clone().last().filter(|&e| nodes[e as usize].rest) else {
+                break;
+            };
+            if self.is_exact_end(&nodes[end as usize]) {
+                break;
+            }
+            match new
+                .rev()
+                .find(|&i| !nodes[i as usize].braking && !nodes[i as usize].rest)
+            {
+                Some(next) => from = next,
+                None => break,
+            }
+        }
+        legs
     }
 
     /// Guide `k`'s leg from the root (step 3); its rest node if it comes to rest clear.

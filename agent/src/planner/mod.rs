@@ -47,7 +47,10 @@
 //! 2. **Re-check.** Every kept edge is checked again when the knowledge changed (static part:
 //!    the full check; moving obstacles and other agents only: the time-indexed check), and
 //!    subtrees that now collide are pruned.
-//! 3. **Grow**: the [`Guide`]s, if any, first, each as one leg from the root; then until the
+//! 3. **Grow**: the [`Guide`]s, if any, first, each as one leg from the root; then the *direct
+//!    chain*, legs from the root straight at the goal, each branching from the last node of
+//!    the one before that is not braking yet, until one comes to rest in the goal region or is
+//!    cut short (in the open, the straight path random samples only approximate); then until the
 //!    [`TerminationCondition`]: sample ([`GaussianSampler`]), pick a node
 //!    among the k nearest in a kiddo k-d tree by a cost-to-go heuristic (below), simulate the
 //!    leg node -> sample with a [`control::SpeedProfile`] that brakes to rest at the sample, keep
@@ -66,7 +69,7 @@
 //!    after arriving (moving obstacles and other agents included):
 //!    - if one of this cycle's guide legs came to rest clear within one plan, the first such;
 //!    - if the tree holds a path to the goal region (at rest in it; with `on_goal = "leave"`,
-//!      entering it), the one of least arrival time (when parking, plus a second per metre
+//!      entering it), the one of least arrival time (when parking, plus three seconds per metre
 //!      from the goal point); if it fits one plan ([`PLAN_CAPACITY`] points) the plan is all
 //!      of it, otherwise the plan follows it as far as it can and ends with a *stop branch* (a
 //!      short leg braking to rest straight ahead, simulated and checked like any other) from

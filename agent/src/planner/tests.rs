@@ -552,8 +552,13 @@ pub(crate) fn start_of(scenario: &Scenario) -> PlanState {
 
 #[test]
 fn the_same_seed_gives_the_same_plans_and_another_seed_other_ones() {
-    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
-    let k = Knowledge::new(scenario.world.bounds);
+    // A wall across the straight line (which the direct chain alone would drive, whatever the
+    // seed), with a gap to find.
+    let wall = "[[obstacle]]\nshape = \"rect\"\ncenter = [25.0, -5.5]\nsize = [1.0, 19.0]\n\
+                [[obstacle]]\nshape = \"rect\"\ncenter = [25.0, 12.0]\nsize = [1.0, 6.0]\n";
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 0.0], wall);
+    let mut k = Knowledge::new(scenario.world.bounds);
+    k.set_obstacles(scenario.obstacles.clone(), 0.0);
     let run = |seed: u64| {
         let Ok(mut p) = ClRrt::with_seed(&scenario.agents[0], &scenario, seed) else {
             panic!("planner")
