@@ -6,7 +6,8 @@
 //! 1. decides whom the planner must plan around ([`Coordinator::refresh`]): scripted agents
 //!    (routes: human-driven traffic that neither yields nor stops) and higher-priority agents
 //!    always, as time-indexed obstacles; lower-priority ones only while they make an emergency
-//!    stop or stand parked at their goal, since the emergency-stop rules are the one way a
+//!    stop or stand parked at their goal, or after this one had to stop for them
+//!    ([`Coordinator::stopped_for`]), since the emergency-stop rules are the one way a
 //!    lower-priority agent constrains a higher one. An agent whose trajectory is older than the
 //!    stale timeout becomes a standing obstacle where full braking along its last trajectory
 //!    would leave it (the world's watchdog brakes a silent car), and a [`Note::Stale`] says so
@@ -43,6 +44,10 @@ pub const YIELD_CHECK_STEPS: usize = 5;
 /// How much later (s) than a higher-priority agent a plan may pass the same spot for the agent to
 /// count as giving way to it.
 pub const YIELD_WINDOW: f64 = 20.0;
+
+/// How far beyond the safety distance (m) an agent this one stopped for must be before it is
+/// no longer planned around: two seconds at 4 m/s.
+pub const RELEASE_DISTANCE: f64 = 8.0;
 
 /// Slack under the current gap, m.
 pub const MARGIN_SLACK: f64 = 0.2;
@@ -462,6 +467,8 @@ pub struct Coordinator {
     peers: BTreeMap<u32, Peer>,
     /// Agents it is giving way to (reported once per episode).
     yielding: std::collections::BTreeSet<u32>,
+    /// Lower-priority agents it had to stop for ([`Coordinator::stopped_for`]).
+    stopped_for: std::collections::BTreeSet<u32>,
 }
 
 impl Coordinator {
@@ -478,6 +485,7 @@ impl Coordinator {
             fleet: scenario.agents.iter().map(|a| (a.id, a.vehicle)).collect(),
             peers: BTreeMap::new(),
             yielding: Default::default(),
+            stopped_for: Default::default(),
         })
     }
 
@@ -563,11 +571,20 @@ impl Coordinator {
             }
             peer.changed |= stale != peer.stale;
             peer.stale = stale;
+            if self.stopped_for.contains(&id) {
+                let gap = mine.distance(&peer.motion.placed_at(now));
+                if gone(peer, on_goal) || gap > settings.safety_distance + RELEASE_DISTANCE {
+                    self.stopped_for.remove(&id);
+                }
+            }
             let want = if gone(peer, on_goal) {
                 None
             } else if peer.stale {
                 Some(KnownAs::Standing)
-            } else if outranks(peer, priority) || peer.flags & Trajectory::EMERGENCY != 0 {
+            } else if outranks(peer, priority)
+                || peer.flags & Trajectory::EMERGENCY != 0
+                || self.stopped_for.contains(&id)
+            {
                 Some(KnownAs::Trajectory)
             } else {
                 None
@@ -609,6 +626,18 @@ impl Coordinator {
             peer.changed = false;
         }
         notes
+    }
+
+    /// Records an emergency stop this agent makes: when it stops for a lower-priority agent
+    /// (`stops_too`, `both_stop`), its planner plans around that agent from the next cycle on,
+    /// until the two are [`RELEASE_DISTANCE`] beyond the safety distance apart. Otherwise the
+    /// higher one, which plans as if the lower one were not there, would propose the same
+    /// blocked plan every cycle and stop for it again, for as long as the lower one, which
+    /// must keep clear of it, cannot move either.
+    pub fn stopped_for(&mut self, call: &StopCall) {
+        if matches!(call.reason, StopReason::StopsToo | StopReason::BothStop) {
+            self.stopped_for.insert(call.other);
+        }
     }
 
     /// Checks `own` (the trajectory about to be committed, from `now` on) against every other

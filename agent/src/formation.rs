@@ -1,6 +1,6 @@
 //! A formation follower's rules (SPEC 7): each cycle its target is its slot, which turns with
-//! the leader's heading; the slot itself is the sample when the straight way there is free; its
-//! speed rises with its distance behind the slot and falls as it closes in.
+//! the leader's heading; the slot itself is the sample when the way there is free; its speed
+//! rises with its distance behind the slot and falls as it closes in.
 //!
 //! The follower still plans its own CL-RRT tree in its own process, under the coordination
 //! rules (it plans around the leader and every higher-priority agent), so it deforms the shape
@@ -8,13 +8,17 @@
 //!
 //! The slot is a moving point, so "the slot itself is the sample" becomes the slot's *path*: the
 //! slot's positions along the leader's published trajectory for the next [`GUIDE_SPAN`] seconds
-//! (from the first one ahead of the follower) are the planner's [`Guide`], one leg tried first
-//! every cycle and driven when it is clear, at the slot's own speed plus [`CATCH_UP_GAIN`] per
-//! metre behind (less when ahead). Its plan, like every plan, ends at rest, at the end of that
-//! path; replanned every cycle, it never gets there while the leader drives on. When the slot
-//! path is blocked, the tree plans to the same end point with the same speed cap, around what
-//! blocks it, and the slot path takes over again once it is clear: the shape re-forms. Once the
-//! leader stands at its goal the target is the final slot.
+//! (from the first one ahead of the follower) are the planner's first [`Guide`], one leg tried
+//! first every cycle and driven when it is clear, at the slot's own speed plus [`CATCH_UP_GAIN`]
+//! per metre behind (less when ahead). Its plan, like every plan, ends at rest, at the end of
+//! that path; replanned every cycle, it never gets there while the leader drives on.
+//!
+//! When the slot path is blocked the shape deforms: the next guides are the same path shifted
+//! sideways ([`SHIFTS`], outward first) and the leader's own track (falling in behind it); a
+//! slot on the leader's line, as in a column, tries the track before the shifts. If none is
+//! clear the tree plans to the slot path's end with the same speed cap, around what blocks it.
+//! The unshifted path comes first every cycle, so the shape re-forms as soon as the way is
+//! clear. Once the leader stands at its goal the target is the final slot.
 
 use crate::coordination::Motion;
 use crate::planner::Guide;

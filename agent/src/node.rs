@@ -509,7 +509,8 @@ fn plan_cycle(
             let verdict = verdict.unwrap_or_default();
             p.flags = verdict.flags;
             warnings = verdict.warnings;
-            if verdict.stop.is_some() {
+            if let Some(call) = &verdict.stop {
+                p.coordinator.stopped_for(call);
                 p.planner.discard_last_plan();
                 p.executor = previous;
             }

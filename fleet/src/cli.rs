@@ -193,15 +193,6 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         );
         return ExitCode::from(exit::BAD_INPUT);
     }
-    if let Some(f) = &scenario.formation {
-        // Said out loud: the follower rules run, but do not hold a shape well yet.
-        eprintln!(
-            "fleet: warning: {}: [formation] (leader {}, followers {:?}): the follower rules \
-             are experimental and do not hold the shape well yet; the formation error is \
-             measured in report.json and formation.svg",
-            scenario.origin, f.leader, f.followers
-        );
-    }
     let out = args
         .out
         .clone()

@@ -320,3 +320,42 @@ fn cars_already_inside_the_safety_distance_may_drive_apart_but_not_closer() {
         .expect("closing in is a conflict");
     assert_eq!((stop.other, stop.reason), (1, StopReason::InnerConflict));
 }
+
+#[test]
+fn after_stopping_for_a_lower_priority_agent_it_plans_around_it_until_they_part() {
+    let s = scenario(&[(1, 1, false), (2, 2, false)]);
+    let mut c = Coordinator::new(&s, 1).expect("agent 1");
+    c.hear(&published(
+        2,
+        2,
+        0,
+        0,
+        &straight(0.0, 0.0, 0.0, 0.0, 0.0, 4.0),
+    ));
+    let mut k = Knowledge::new(s.world.bounds);
+    let me = [0.0, 5.0, 0.0];
+    c.refresh(0.1, me, &mut k);
+    assert_eq!(
+        k.other_ids().count(),
+        0,
+        "a lower-priority agent is not planned around"
+    );
+    // Stopping for an inner conflict with it (as the higher one) puts it in the knowledge...
+    for (reason, planned_around) in [
+        (StopReason::InnerConflict, false),
+        (StopReason::StopsToo, true),
+    ] {
+        c.stopped_for(&StopCall {
+            other: 2,
+            reason,
+            conflict_in: 0.2,
+        });
+        c.refresh(0.1, me, &mut k);
+        assert_eq!(k.other_ids().count() == 1, planned_around, "{reason:?}");
+    }
+    // ...and it stays there while they are near each other, then leaves.
+    c.refresh(0.2, [0.0, 9.0, 0.0], &mut k);
+    assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![2]);
+    c.refresh(0.3, [0.0, 30.0, 0.0], &mut k);
+    assert_eq!(k.other_ids().count(), 0);
+}
