@@ -1,6 +1,7 @@
 //! `fleet sweep`: one scenario (or freshly generated ones) over many seeds, through the real
 //! processes in lockstep, and the figures of the paper's Tables 5 and 6 over all of them: success
-//! rate, collisions, emergency stops, warnings, goals missed, makespan.
+//! rate, collisions, emergency stops, warnings, goals missed, makespan; and for a formation the
+//! followers' error from their slots.
 
 use crate::launcher::{fresh_run_id, launch, LaunchOptions};
 use anyhow::Context;
@@ -66,6 +67,11 @@ pub struct SeedResult {
     pub min_separation: Option<f64>,
     /// Wall-clock seconds of the run.
     pub wall_time: f64,
+    /// With a formation: the largest of the followers' 95th-percentile errors after the first
+    /// 10 s, m.
+    pub formation_p95: Option<f64>,
+    /// With a formation: every follower in formation (under 1 m from its slot) at the end.
+    pub formed_at_end: Option<bool>,
     /// The run directory.
     pub dir: PathBuf,
 }
@@ -91,6 +97,10 @@ pub struct SweepResult {
     pub goals_missed: u64,
     /// Median makespan of the runs where all arrived, s.
     pub median_makespan: Option<f64>,
+    /// With a formation: the largest follower p95 error after 10 s over all runs, m.
+    pub worst_formation_p95: Option<f64>,
+    /// With a formation: runs that ended with every follower in formation.
+    pub runs_formed_at_end: Option<u64>,
 }
 
 /// Runs the sweep and prints its table (or JSON). Errors are bad input or a failed launch.
@@ -145,6 +155,16 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
             .with_context(|| format!("seed {seed}: no report in {}", dir.display()))?;
         let s = &report["summary"];
         let n = |v: &serde_json::Value| v.as_u64().unwrap_or(0);
+        let followers = report["formation"]["followers"].as_array();
+        let formation_p95 = followers.map(|fs| {
+            fs.iter()
+                .filter_map(|f| f["p95_settled"].as_f64())
+                .fold(0.0, f64::max)
+        });
+        let formed_at_end = followers.map(|fs| {
+            fs.iter()
+                .all(|f| f["in_formation_at_end"].as_bool() == Some(true))
+        });
         runs.push(SeedResult {
             seed,
             success: s["success"].as_bool() == Some(true),
@@ -156,30 +176,43 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
             makespan: s["makespan"].as_f64(),
             min_separation: report["min_separation"]["distance"].as_f64(),
             wall_time: started.elapsed().as_secs_f64(),
+            formation_p95,
+            formed_at_end,
             dir,
         });
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let mut makespans: Vec<f64> = runs.iter().filter_map(|r| r.makespan).collect();
-    makespans.sort_by(f64::total_cmp);
-    let result = SweepResult {
-        scenario: label,
-        success_rate: runs.iter().filter(|r| r.success).count() as f64 / runs.len() as f64,
-        runs_with_collision: runs.iter().filter(|r| r.collisions > 0).count() as u64,
-        collisions: runs.iter().map(|r| r.collisions).sum(),
-        emergency_stops: runs.iter().map(|r| r.emergency_stops).sum(),
-        warnings: runs.iter().map(|r| r.warnings).sum(),
-        goals_missed: runs.iter().map(|r| r.agents - r.at_goal).sum(),
-        median_makespan: makespans.get(makespans.len() / 2).copied(),
-        runs,
-    };
+    let result = summarize(label, runs);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&result)?);
     } else {
         print!("{}", render(&result));
     }
     Ok(result)
+}
+
+/// The totals over `runs`.
+fn summarize(scenario: String, runs: Vec<SeedResult>) -> SweepResult {
+    let mut makespans: Vec<f64> = runs.iter().filter_map(|r| r.makespan).collect();
+    makespans.sort_by(f64::total_cmp);
+    SweepResult {
+        scenario,
+        success_rate: runs.iter().filter(|r| r.success).count() as f64 / runs.len().max(1) as f64,
+        runs_with_collision: runs.iter().filter(|r| r.collisions > 0).count() as u64,
+        collisions: runs.iter().map(|r| r.collisions).sum(),
+        emergency_stops: runs.iter().map(|r| r.emergency_stops).sum(),
+        warnings: runs.iter().map(|r| r.warnings).sum(),
+        goals_missed: runs.iter().map(|r| r.agents - r.at_goal).sum(),
+        median_makespan: makespans.get(makespans.len() / 2).copied(),
+        worst_formation_p95: runs.iter().filter_map(|r| r.formation_p95).reduce(f64::max),
+        runs_formed_at_end: runs.iter().any(|r| r.formed_at_end.is_some()).then(|| {
+            runs.iter()
+                .filter(|r| r.formed_at_end == Some(true))
+                .count() as u64
+        }),
+        runs,
+    }
 }
 
 fn render(r: &SweepResult) -> String {
@@ -227,5 +260,62 @@ fn render(r: &SweepResult) -> String {
         r.goals_missed,
         opt(r.median_makespan)
     );
+    if let (Some(worst), Some(formed)) = (r.worst_formation_p95, r.runs_formed_at_end) {
+        let p95s: Vec<String> = r.runs.iter().map(|run| opt(run.formation_p95)).collect();
+        let _ = writeln!(
+            s,
+            "formation: worst follower p95 error after 10 s {worst:.2} m (per seed: {}); \
+             in formation at the end {formed}/{}",
+            p95s.join(" "),
+            r.runs.len()
+        );
+    }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seed(seed: u64, formation: Option<(f64, bool)>) -> SeedResult {
+        SeedResult {
+            seed,
+            success: true,
+            at_goal: 3,
+            agents: 3,
+            collisions: 0,
+            emergency_stops: 1,
+            warnings: 0,
+            makespan: Some(40.0 + seed as f64),
+            min_separation: Some(3.0),
+            wall_time: 10.0,
+            formation_p95: formation.map(|f| f.0),
+            formed_at_end: formation.map(|f| f.1),
+            dir: PathBuf::from("x"),
+        }
+    }
+
+    #[test]
+    fn the_table_has_a_row_per_seed_and_the_totals() {
+        let text = render(&summarize("s".into(), vec![seed(1, None), seed(2, None)]));
+        assert_eq!(text.lines().count(), 5, "{text}");
+        assert!(text.contains("success rate 100%"), "{text}");
+        assert!(text.contains("emergency stops 2"), "{text}");
+        assert!(!text.contains("formation"), "{text}");
+    }
+
+    #[test]
+    fn a_formation_sweep_adds_the_worst_follower_error_and_the_shapes_at_the_end() {
+        let text = render(&summarize(
+            "s".into(),
+            vec![seed(1, Some((0.42, true))), seed(2, Some((1.37, false)))],
+        ));
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("formation:"))
+            .unwrap_or_default();
+        assert!(line.contains("after 10 s 1.37 m"), "{line}");
+        assert!(line.contains("per seed: 0.42 1.37"), "{line}");
+        assert!(line.contains("in formation at the end 1/2"), "{line}");
+    }
 }
