@@ -294,6 +294,12 @@ impl ClRrt {
             .collect()
     }
 
+    /// The tree, for the tests' structural checks.
+    #[cfg(test)]
+    pub(crate) fn tree(&self) -> &Tree {
+        &self.tree
+    }
+
     /// Nodes in the tree.
     pub fn tree_size(&self) -> usize {
         self.tree.nodes.len()
@@ -1152,6 +1158,7 @@ impl ClRrt {
         });
         if let Some(g) = guide_end {
             end = Some(g);
+            self.prev_goal_end = None;
             if self.is_exact_end(&self.tree.nodes[g as usize]) {
                 goal_path = Some(self.goal_path(g));
                 self.prev_goal_end = Some(g);

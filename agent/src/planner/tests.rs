@@ -892,3 +892,106 @@ fn a_rejected_plan_can_be_discarded_and_the_older_one_continues_exactly() {
         );
     }
 }
+
+#[test]
+fn in_the_open_the_first_plan_is_the_straight_line_to_the_goal_whatever_the_seed() {
+    // 40 m ahead and 10 m to the left: the direct chain turns once and drives straight, where
+    // random samples alone only approximate the line.
+    let scenario = one_agent([0.0, -15.0, 60.0, 25.0], [3.0, 0.0], [43.0, 10.0], "");
+    let k = Knowledge::new(scenario.world.bounds);
+    for seed in [1, 2, 3] {
+        let Ok(mut p) = ClRrt::with_seed(&scenario.agents[0], &scenario, seed) else {
+            panic!("planner")
+        };
+        let r = p.cycle(start_of(&scenario), &k, &ExtensionBudget(20));
+        assert_eq!(r.status, PlannerStatus::ExactSolution, "seed {seed}");
+        let path = r.goal_path.expect("a path to the goal");
+        let straight = 40.0f64.hypot(10.0);
+        assert!(
+            path.length < straight * 1.03,
+            "seed {seed}: {} m for {straight} m",
+            path.length
+        );
+    }
+}
+
+#[test]
+fn no_leg_branches_from_a_node_whose_leg_is_braking() {
+    let scenario = match cluttered_scenario(3, 40) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    };
+    let k = {
+        let mut k = Knowledge::new(scenario.world.bounds);
+        k.set_obstacles(scenario.obstacles.clone(), 0.0);
+        k
+    };
+    let mut p = planner_for(&scenario);
+    let r = p.cycle(start_of(&scenario), &k, &ExtensionBudget(300));
+    assert!(r.plan.is_some());
+    let tree = p.tree();
+    let mut branches = 0;
+    for n in &tree.nodes[1..] {
+        let parent = &tree.nodes[n.parent as usize];
+        // A node that starts a new leg from a parent that is not the root.
+        if n.leg != parent.leg && n.parent != 0 {
+            branches += 1;
+            assert!(!parent.braking, "a leg branches from a braking node");
+        }
+    }
+    assert!(branches > 10, "only {branches} branches");
+    // And braking nodes exist (every leg brakes to rest at its end).
+    assert!(tree.nodes.iter().any(|n| n.braking));
+}
+
+#[test]
+fn a_clear_guide_is_the_plan_and_a_blocked_one_is_not() {
+    // The guide swings 3 m to the left and back (a leg that fits the 12 s horizon); the goal
+    // is at its end. Pure pursuit cuts its corners by half a metre or so.
+    let guide = Guide {
+        path: vec![[9.0, 3.0], [15.0, 3.0], [20.0, 0.0]],
+        speed: 2.5,
+    };
+    let on_guide = |plan: &Plan| {
+        plan.trajectory
+            .iter()
+            .any(|q| (q.x - 12.0).abs() < 1.0 && (q.y - 3.0).abs() < 1.0)
+    };
+    let open = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [20.0, 0.0], "");
+    let k = Knowledge::new(open.world.bounds);
+    let mut p = planner_for(&open);
+    p.set_guides(vec![guide.clone()]);
+    let plan = p
+        .cycle(start_of(&open), &k, &ExtensionBudget(50))
+        .plan
+        .expect("a plan");
+    assert!(
+        on_guide(&plan),
+        "the plan does not follow the guide: {:?}",
+        plan.trajectory
+            .iter()
+            .step_by(10)
+            .map(|q| (q.x, q.y))
+            .collect::<Vec<_>>()
+    );
+    let end = plan.trajectory.last().expect("points");
+    assert!((end.x - 20.0).hypot(end.y) < 0.8, "ends at {end:?}");
+    assert!(plan.reaches_goal);
+    assert!(
+        plan.trajectory.iter().all(|q| q.v <= 2.5 + 0.1),
+        "the speed cap"
+    );
+    // A disc on the guide: the guide's leg collides, the plan comes from the tree.
+    let disc = "[[obstacle]]\nshape = \"circle\"\ncenter = [12.0, 3.0]\nradius = 1.0\n";
+    let blocked = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [20.0, 0.0], disc);
+    let mut k = Knowledge::new(blocked.world.bounds);
+    k.set_obstacles(blocked.obstacles.clone(), 0.0);
+    let mut p = planner_for(&blocked);
+    p.set_guides(vec![guide]);
+    let plan = p
+        .cycle(start_of(&blocked), &k, &ExtensionBudget(50))
+        .plan
+        .expect("a plan");
+    assert!(!on_guide(&plan));
+    check_plan(&plan, &start_of(&blocked), &k, &blocked.agents[0].vehicle);
+}
