@@ -96,6 +96,11 @@ const ROOT_REST_SPEED: f64 = 1e-9;
 /// length reach far beyond one plan).
 const DIRECT_LEGS: usize = 8;
 
+/// An emergency stop brakes along every this many points of the committed trajectory, and
+/// along the leg's reference when less than `MIN_BRAKE_PATH` metres of it are left.
+const BRAKE_PATH_STEP: usize = 3;
+const MIN_BRAKE_PATH: f64 = 1.0;
+
 /// Tolerances for recognising a root on the committed plan.
 const ROOT_TIME_TOLERANCE: f64 = 1e-6;
 const ROOT_STATE_TOLERANCE: f64 = 1e-6;
@@ -1476,7 +1481,23 @@ impl ClRrt {
                     return None;
                 }
                 let k = ((from.t - start) / dt).round().max(0.0) as usize;
-                leg_at(&c.plan.legs, k).map(|l| l.path.clone())
+                // Along the committed trajectory itself, the swept path that was checked: a car
+                // braking on the leg's reference line instead tracks that line more tightly
+                // than the faster plan did and can cut into what the plan went round.
+                let ahead: Vec<[f64; 2]> = std::iter::once([from.x, from.y])
+                    .chain(
+                        c.plan
+                            .trajectory
+                            .iter()
+                            .skip(k + 1)
+                            .step_by(BRAKE_PATH_STEP)
+                            .map(|p| [p.x, p.y]),
+                    )
+                    .collect();
+                RefPath::new(ahead)
+                    .ok()
+                    .filter(|p| p.length() >= MIN_BRAKE_PATH)
+                    .or_else(|| leg_at(&c.plan.legs, k).map(|l| l.path.clone()))
             })
             .or_else(|| {
                 let (s, c) = from.theta.sin_cos();
