@@ -158,32 +158,27 @@ impl ClosedLoopPropagator {
     /// The reference speed of a leg of length `d` started at speed `v0`: ramp, coast, brake to
     /// rest at `d` (SPEC 4).
     pub fn profile(&self, d: f64, v0: f64) -> SpeedProfile {
-        SpeedProfile::plan(
-            d,
-            v0,
-            self.speed_limit
-                .map_or(self.params.max_speed, |l| l.min(self.params.max_speed)),
-            self.a_accel,
-            self.a_decel,
-            self.min_coast_time,
-        )
-    }
-
-    /// Like [`ClosedLoopPropagator::profile`], coasting at most at `cap` (a non-finite or
-    /// non-positive cap falls back to the usual limit).
-    pub fn profile_capped(&self, d: f64, v0: f64, cap: f64) -> SpeedProfile {
         let limit = self
             .speed_limit
             .map_or(self.params.max_speed, |l| l.min(self.params.max_speed));
-        let limit = if cap.is_finite() && cap > 0.0 {
-            cap.min(self.params.max_speed)
+        self.profile_up_to(d, v0, limit)
+    }
+
+    /// Like [`ClosedLoopPropagator::profile`], coasting at most at `cap` instead of the speed
+    /// limit (a non-finite or non-positive cap falls back to it), never above top speed.
+    pub fn profile_capped(&self, d: f64, v0: f64, cap: f64) -> SpeedProfile {
+        if cap.is_finite() && cap > 0.0 {
+            self.profile_up_to(d, v0, cap.min(self.params.max_speed))
         } else {
-            limit
-        };
+            self.profile(d, v0)
+        }
+    }
+
+    fn profile_up_to(&self, d: f64, v0: f64, v_max: f64) -> SpeedProfile {
         SpeedProfile::plan(
             d,
             v0,
-            limit,
+            v_max,
             self.a_accel,
             self.a_decel,
             self.min_coast_time,
