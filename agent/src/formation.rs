@@ -154,20 +154,19 @@ impl Follower {
         let guides: Vec<Guide> = match shifted(0.0) {
             None => Vec::new(),
             Some(own) => {
-                let shifts = SHIFTS.iter().filter_map(|d| shifted(d * outward));
-                let trail = self
+                let shifts: Vec<Guide> =
+                    SHIFTS.iter().filter_map(|d| shifted(d * outward)).collect();
+                let trail: Vec<Guide> = self
                     .trail_path(leader, me, now)
-                    .map(|path| Guide { path, speed });
-                let on_line = self.slot[1].abs() < 1e-9;
-                let mut guides = vec![own];
-                if on_line {
-                    guides.extend(trail.clone());
-                }
-                guides.extend(shifts);
-                if !on_line {
-                    guides.extend(trail);
-                }
-                guides
+                    .map(|path| Guide { path, speed })
+                    .into_iter()
+                    .collect();
+                let (second, third) = if self.slot[1].abs() < 1e-9 {
+                    (trail, shifts)
+                } else {
+                    (shifts, trail)
+                };
+                std::iter::once(own).chain(second).chain(third).collect()
             }
         };
         // Where the slot path ends, whether or not any of it lies ahead.
@@ -190,11 +189,9 @@ impl Follower {
     /// leader short of that end (falling in behind the leader, that far back); `None` when
     /// nothing of it is left.
     fn trail_path(&self, leader: &Motion, me: [f64; 3], now: f64) -> Option<Vec<[f64; 2]>> {
-        let end = self.guide_end(leader, now);
-        let steps = ((end - now) / GUIDE_STEP).ceil() as usize;
         let mut points = self.track.clone();
-        for k in 0..=steps {
-            let [x, y, _] = leader.pose_at((now + k as f64 * GUIDE_STEP).min(end));
+        for t in self.span_times(leader, now) {
+            let [x, y, _] = leader.pose_at(t);
             if points
                 .last()
                 .is_none_or(|l| (l[0] - x).hypot(l[1] - y) > 0.05)
@@ -250,24 +247,27 @@ impl Follower {
         now: f64,
         slot: [f64; 2],
     ) -> Option<Vec<[f64; 2]>> {
-        let end = self.guide_end(leader, now);
-        let steps = ((end - now) / GUIDE_STEP).ceil() as usize;
-        let ahead_of_me = |t: f64| {
+        let ahead_of_me = |pose: [f64; 3], p: [f64; 2]| {
+            let (s, c) = pose[2].sin_cos();
+            (p[0] - me[0]) * c + (p[1] - me[1]) * s > AHEAD
+        };
+        let mut times = self.span_times(leader, now);
+        let first = times.find_map(|t| {
             let pose = leader.pose_at(t);
             let p = slot_position(pose, slot);
-            let (s, c) = pose[2].sin_cos();
-            ((p[0] - me[0]) * c + (p[1] - me[1]) * s > AHEAD).then_some(p)
-        };
-        let first = (0..=steps).find_map(|k| {
-            let t = (now + k as f64 * GUIDE_STEP).min(end);
-            ahead_of_me(t).map(|p| (k, p))
+            ahead_of_me(pose, p).then_some(p)
         })?;
-        let mut path = vec![first.1];
-        for k in first.0 + 1..=steps {
-            let t = (now + k as f64 * GUIDE_STEP).min(end);
-            path.push(slot_position(leader.pose_at(t), slot));
-        }
+        let mut path = vec![first];
+        path.extend(times.map(|t| slot_position(leader.pose_at(t), slot)));
         Some(path)
+    }
+
+    /// The instants of the slot path's span from `now`, every [`GUIDE_STEP`] s, the last one
+    /// at its end ([`Follower::guide_end`]).
+    fn span_times(&self, leader: &Motion, now: f64) -> impl Iterator<Item = f64> {
+        let end = self.guide_end(leader, now);
+        let steps = ((end - now) / GUIDE_STEP).ceil() as usize;
+        (0..=steps).map(move |k| (now + k as f64 * GUIDE_STEP).min(end))
     }
 }
 
