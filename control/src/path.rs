@@ -193,7 +193,9 @@ pub(crate) fn closest_on_segment(q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> ([f64
 }
 
 pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (b[0] - a[0]).hypot(b[1] - a[1])
+    // sqrt, not hypot: metres never overflow, and this runs at every simulated tick.
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    (dx * dx + dy * dy).sqrt()
 }
 
 pub(crate) fn lerp(a: [f64; 2], b: [f64; 2], t: f64) -> [f64; 2] {

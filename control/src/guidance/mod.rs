@@ -111,8 +111,19 @@ fn bearing(from: [f64; 2], theta: f64, to: [f64; 2]) -> f64 {
 /// `delta` clamped to `max_steer`, or full lock toward the target when it is behind the car
 /// (`cos(angle) < 0`), where the geometric laws would barely steer (see the module doc).
 fn finish_steer(delta: f64, angle: f64, max_steer: f64) -> f64 {
-    if angle.cos() < 0.0 {
-        if angle < 0.0 {
+    finish_steer_toward(
+        delta,
+        if angle < 0.0 { -1.0 } else { 1.0 },
+        angle.cos(),
+        max_steer,
+    )
+}
+
+/// [`finish_steer`] for a target whose bearing has sine `sin` and cosine `cos`: only their
+/// signs matter (behind the car, and on which side).
+fn finish_steer_toward(delta: f64, sin: f64, cos: f64, max_steer: f64) -> f64 {
+    if cos < 0.0 {
+        if sin < 0.0 {
             -max_steer
         } else {
             max_steer

@@ -15,13 +15,15 @@
 //! (eta > 0) must give a left turn (delta > 0), hence the plus. The formula is evaluated with
 //! `atan2`, which keeps the sign right should the denominator ever turn negative, and the
 //! formula's `L_fw` is the nominal lookahead even where the anchor-to-point distance differs
-//! (off the path or on a curve), as in the published law.
+//! (off the path or on a curve), as in the published law. `sin(eta)` and `cos(eta)` come
+//! straight from the anchor-to-lookahead vector in the car's frame (no angle is formed: this
+//! runs at every simulated tick of every planned branch).
 //!
 //! Stability margin: linearised about straight driving (eq. 8-11) the closed loop is stable iff
 //! `L_fw > v tau - l_fw` (eq. 12) with `tau` the steering time constant; it is checked every
 //! step with the car's actual speed and a violation is reported in the output.
 
-use super::{bearing, finish_steer, Guidance, MarginViolation, SteerOutput};
+use super::{finish_steer_toward, Guidance, MarginViolation, SteerOutput};
 use crate::path::{Projection, RefPath};
 use crate::ConfigError;
 use nalgebra::{Complex, Matrix3};
@@ -96,8 +98,17 @@ impl Guidance for PurePursuit {
         let on_path = path.project(anchor[0], anchor[1], progress.segment);
         let lookahead = lookahead_distance(v_cmd);
         let target = path.point_at(on_path.s + lookahead);
-        let eta = bearing(anchor, state.theta, target);
-        let delta = (self.wheelbase * eta.sin()).atan2(0.5 * lookahead + self.anchor * eta.cos());
+        // The anchor-to-lookahead vector in the car's frame: ahead and to the left.
+        let (wx, wy) = (target[0] - anchor[0], target[1] - anchor[1]);
+        let (ahead, left) = (wx * cos + wy * sin, wy * cos - wx * sin);
+        let r = (ahead * ahead + left * left).sqrt();
+        // On the lookahead point itself the bearing is taken as straight ahead.
+        let (sin_eta, cos_eta) = if r > 0.0 {
+            (left / r, ahead / r)
+        } else {
+            (0.0, 1.0)
+        };
+        let delta = (self.wheelbase * sin_eta).atan2(0.5 * lookahead + self.anchor * cos_eta);
         let margin =
             (lookahead <= state.v * self.steer_tau - self.anchor).then_some(MarginViolation {
                 lookahead,
@@ -106,7 +117,7 @@ impl Guidance for PurePursuit {
                 anchor: self.anchor,
             });
         SteerOutput {
-            steer: finish_steer(delta, eta, self.max_steer),
+            steer: finish_steer_toward(delta, sin_eta, cos_eta, self.max_steer),
             lookahead_point: target,
             margin,
         }
