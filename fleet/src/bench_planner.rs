@@ -30,8 +30,10 @@ pub struct PlannerRow {
     pub duration_s: f64,
     /// Closed-loop steps simulated per second of planning.
     pub steps_simulated_per_s: f64,
-    /// States checked per second of planning.
+    /// Closed-loop states checked per second of planning.
     pub steps_checked_per_s: f64,
+    /// Footprint tests off the closed loop (line probes) per second of planning.
+    pub probes_per_s: f64,
     /// Extensions per second of planning.
     pub extensions_per_s: f64,
 }
@@ -69,6 +71,7 @@ fn row(name: &str, samples: &[BenchSample]) -> PlannerRow {
             .sum::<f64>()
             / secs,
         steps_checked_per_s: samples.iter().map(|s| s.steps_checked as f64).sum::<f64>() / secs,
+        probes_per_s: samples.iter().map(|s| s.probes as f64).sum::<f64>() / secs,
         extensions_per_s: samples.iter().map(|s| s.extensions as f64).sum::<f64>() / secs,
     }
 }
@@ -102,7 +105,7 @@ pub fn planner(scenarios: &[String], seeds: u64, json: bool) -> anyhow::Result<(
     }
     println!("fleet bench planner ({seeds} seeds; one core, no bus, whole map known)");
     println!(
-        "{:<18} {:>7} {:>11} {:>9} {:>8} {:>7} {:>14} {:>14} {:>10}",
+        "{:<18} {:>7} {:>11} {:>9} {:>8} {:>7} {:>14} {:>14} {:>12} {:>10}",
         "scenario",
         "success",
         "median [ms]",
@@ -111,11 +114,12 @@ pub fn planner(scenarios: &[String], seeds: u64, json: bool) -> anyhow::Result<(
         "dur [s]",
         "sim steps/s",
         "checked/s",
+        "probes/s",
         "ext/s"
     );
     for r in &rows {
         println!(
-            "{:<18} {:>6.0}% {:>11.2} {:>9.2} {:>8.1} {:>7.1} {:>14.0} {:>14.0} {:>10.0}",
+            "{:<18} {:>6.0}% {:>11.2} {:>9.2} {:>8.1} {:>7.1} {:>14.0} {:>14.0} {:>12.0} {:>10.0}",
             r.scenario,
             r.success_rate * 100.0,
             r.median_ms,
@@ -124,6 +128,7 @@ pub fn planner(scenarios: &[String], seeds: u64, json: bool) -> anyhow::Result<(
             r.duration_s,
             r.steps_simulated_per_s,
             r.steps_checked_per_s,
+            r.probes_per_s,
             r.extensions_per_s
         );
     }

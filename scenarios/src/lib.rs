@@ -45,6 +45,7 @@
 //! plan_hz = 10.0              # planning cycles per second, <= control_hz
 //! control_hz = 25.0           # controller ticks per second
 //! physics_dt = 0.01           # world step, <= 1 / control_hz and dividing it
+//! prediction_dt = 0.04        # agents' prediction step; default 1 / control_hz, dividing it
 //!
 //! [world]                     # required
 //! bounds = [-10.0, -20.0, 90.0, 30.0]   # xmin, ymin, xmax, ymax (min < max)
@@ -71,6 +72,7 @@
 //! budget_ms = 70.0            # wall clock per cycle in real time, < 1000 / plan_hz
 //! goal_bias = 0.1             # in [0, 1]
 //! uniform_share = 0.05        # in [0, 1], goal_bias + uniform_share <= 1
+//! frontier_share = 0.5        # in [0, 1]: Gaussian samples about the tree's frontier
 //! sigma_r = 8.0               # Gaussian sampler (eq. 35): sigma_r > 0, r0 >= 0,
 //! r0 = 2.0                    # sigma_theta > 0
 //! sigma_theta = 0.6

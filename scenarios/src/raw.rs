@@ -48,6 +48,7 @@ pub(crate) struct RawTiming {
     pub plan_hz: Option<Num>,
     pub control_hz: Option<Num>,
     pub physics_dt: Option<Num>,
+    pub prediction_dt: Option<Num>,
 }
 
 /// `[world]`.
@@ -98,6 +99,7 @@ pub(crate) struct RawPlanner {
     pub budget_ms: Option<Num>,
     pub goal_bias: Option<Num>,
     pub uniform_share: Option<Num>,
+    pub frontier_share: Option<Num>,
     pub sigma_r: Option<Num>,
     pub r0: Option<Num>,
     pub sigma_theta: Option<Num>,

@@ -68,7 +68,8 @@ fn contract_example_loads_exactly_as_written() {
         Timing {
             plan_hz: 10.0,
             control_hz: 25.0,
-            physics_dt: 0.01
+            physics_dt: 0.01,
+            prediction_dt: 0.04
         }
     );
     assert_eq!(
@@ -236,7 +237,8 @@ fn defaults_have_the_documented_values() {
         Timing {
             plan_hz: 10.0,
             control_hz: 25.0,
-            physics_dt: 0.01
+            physics_dt: 0.01,
+            prediction_dt: 0.04
         }
     );
     let c = ControlSettings::default();
@@ -361,6 +363,7 @@ fn optional_sections_accept_every_documented_key() {
             "budget_ms = 199.0",
             "goal_bias = 0.5",
             "uniform_share = 0.5",
+            "frontier_share = 0.0",
             "sigma_r = 1.0",
             "r0 = 0.0",
             "sigma_theta = 0.1",
@@ -397,6 +400,7 @@ fn optional_sections_accept_every_documented_key() {
             budget_ms: 199.0,
             goal_bias: 0.5,
             uniform_share: 0.5,
+            frontier_share: 0.0,
             sigma_r: 1.0,
             r0: 0.0,
             sigma_theta: 0.1,
@@ -417,7 +421,9 @@ fn optional_sections_accept_every_documented_key() {
         Timing {
             plan_hz: 5.0,
             control_hz: 50.0,
-            physics_dt: 0.005
+            physics_dt: 0.005,
+            // Defaults to the control period.
+            prediction_dt: 0.02
         }
     );
     assert_eq!(s.physics_steps_per_control(), 4);
@@ -784,6 +790,14 @@ fn timing_rules_are_checked() {
     assert_at(&e, 11, 11, "timing.plan_hz");
     let e = bad(&base_with(&["[timing]", "control_hz = 0.0"]));
     assert_at(&e, 11, 14, "timing.control_hz");
+    let e = bad(&base_with(&["[timing]", "prediction_dt = 0.03"]));
+    assert_at(&e, 11, 17, "timing.prediction_dt");
+    assert!(e.message.contains("whole steps"), "{e}");
+    let e = bad(&base_with(&["[timing]", "prediction_dt = 0.08"]));
+    assert_at(&e, 11, 17, "timing.prediction_dt");
+    assert!(e.message.contains("must not exceed"), "{e}");
+    let s = ok(&base_with(&["[timing]", "prediction_dt = 0.01"]));
+    assert_eq!(s.timing.prediction_dt, 0.01);
 }
 
 #[test]
@@ -799,6 +813,8 @@ fn planner_and_coordination_rules_are_checked() {
         "uniform_share = 0.2",
     ]));
     assert_at(&e, 12, 17, "planner.uniform_share");
+    let e = bad(&base_with(&["[planner]", "frontier_share = 1.5"]));
+    assert_at(&e, 11, 18, "planner.frontier_share");
     let e = bad(&base_with(&["[planner]", "extensions = 0"]));
     assert_at(&e, 11, 14, "planner.extensions");
     let e = bad(&base_with(&["[planner]", "extensions = -3"]));

@@ -506,6 +506,12 @@ impl Validator<'_> {
             ));
         }
         let period = 1.0 / control_hz;
+        let prediction_dt = self.opt(
+            &t.prediction_dt,
+            period,
+            "timing.prediction_dt",
+            Self::positive,
+        )?;
         let at = first_of(&[
             span_of(&t.physics_dt),
             span_of(&t.control_hz),
@@ -519,28 +525,41 @@ impl Validator<'_> {
                 format!("must be at most 0.01 s (SPEC 1: the plant is integrated no coarser), got {physics_dt}"),
             ));
         }
-        if physics_dt > period * (1.0 + DIVIDES_TOLERANCE) {
-            return Err(self.err(
-                at,
-                "timing.physics_dt",
-                format!("must not exceed the control period 1 / control_hz = {period}, got {physics_dt}"),
-            ));
-        }
-        let ratio = period / physics_dt;
-        if (ratio - ratio.round()).abs() > DIVIDES_TOLERANCE * ratio {
-            return Err(self.err(
-                at,
-                "timing.physics_dt",
-                format!(
-                    "must divide the control period 1 / control_hz = {period} into whole steps, got {physics_dt} ({ratio} steps)"
-                ),
-            ));
-        }
+        self.divides_period(physics_dt, period, at, "timing.physics_dt")?;
+        let at = first_of(&[
+            span_of(&t.prediction_dt),
+            span_of(&t.control_hz),
+            Some(table.clone()),
+        ]);
+        self.divides_period(prediction_dt, period, at, "timing.prediction_dt")?;
         Ok(Timing {
             plan_hz,
             control_hz,
             physics_dt,
+            prediction_dt,
         })
+    }
+
+    /// A step `dt` that is at most the control `period` and divides it into whole steps.
+    fn divides_period(&self, dt: f64, period: f64, at: Range<usize>, field: &str) -> Result<()> {
+        if dt > period * (1.0 + DIVIDES_TOLERANCE) {
+            return Err(self.err(
+                at.clone(),
+                field,
+                format!("must not exceed the control period 1 / control_hz = {period}, got {dt}"),
+            ));
+        }
+        let ratio = period / dt;
+        if (ratio - ratio.round()).abs() > DIVIDES_TOLERANCE * ratio {
+            return Err(self.err(
+                at,
+                field,
+                format!(
+                    "must divide the control period 1 / control_hz = {period} into whole steps, got {dt} ({ratio} steps)"
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn world(&self, raw: &Spanned<RawWorld>) -> Result<World> {
@@ -808,6 +827,7 @@ impl Validator<'_> {
             budget_ms: None,
             goal_bias: None,
             uniform_share: None,
+            frontier_share: None,
             sigma_r: None,
             r0: None,
             sigma_theta: None,
@@ -864,6 +884,12 @@ impl Validator<'_> {
             budget_ms,
             goal_bias,
             uniform_share,
+            frontier_share: self.opt(
+                &p.frontier_share,
+                d.frontier_share,
+                "planner.frontier_share",
+                Self::fraction,
+            )?,
             sigma_r: self.opt(&p.sigma_r, d.sigma_r, "planner.sigma_r", Self::positive)?,
             r0: self.opt(&p.r0, d.r0, "planner.r0", |v, x, f| v.at_least(x, 0.0, f))?,
             sigma_theta: self.opt(

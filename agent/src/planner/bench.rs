@@ -26,8 +26,10 @@ pub struct BenchSample {
     pub duration: f64,
     /// Closed-loop ticks simulated, all cycles together.
     pub steps_simulated: u64,
-    /// States checked for validity, all cycles together.
+    /// Closed-loop states checked for validity, all cycles together.
     pub steps_checked: u64,
+    /// Footprint tests off the closed loop ([`super::CycleStats::probes`]), all cycles together.
+    pub probes: u64,
     /// Extensions attempted, all cycles together.
     pub extensions: u64,
     /// Cycles run.
@@ -72,6 +74,7 @@ pub fn bench_first_solution(
         sample.cycles += 1;
         sample.steps_simulated += result.stats.steps_simulated;
         sample.steps_checked += result.stats.steps_checked;
+        sample.probes += result.stats.probes;
         sample.extensions += u64::from(result.stats.extensions);
         match (result.status, &result.plan) {
             (PlannerStatus::ExactSolution, Some(_)) => {

@@ -24,6 +24,9 @@ pub const NODE_SPACING_TICKS: usize = 5;
 /// How many nearest nodes the k-d tree returns for the cost-to-go heuristic to choose from.
 pub const NEAREST_CANDIDATES: usize = 6;
 
+/// Nodes asked when none of the nearest [`NEAREST_CANDIDATES`] has a clear line to a sample.
+const WIDE_CANDIDATES: usize = 48;
+
 /// Most points of a plan's trajectory: the bus capacity less a few ticks, so a publisher can
 /// prepend the ticks before the plan starts.
 pub const PLAN_CAPACITY: usize = ipc_types::TRAJECTORY_CAPACITY - 8;
@@ -143,6 +146,40 @@ enum Located {
     Parked { node: u32 },
 }
 
+/// The tree's node nearest the goal, not braking (the sampler's frontier), kept up to date as
+/// nodes are added during one cycle's growth.
+#[derive(Debug, Clone, Copy)]
+struct Frontier {
+    id: u32,
+    d2: f64,
+}
+
+impl Frontier {
+    /// The frontier of `tree` (its root while nothing else is nearer).
+    fn of(tree: &Tree, goal: &Goal) -> Self {
+        // Braking nodes sit far off in the index, so the nearest one is not braking.
+        let id = tree
+            .nearest([goal.x, goal.y], 1)
+            .first()
+            .copied()
+            .unwrap_or(0);
+        let d2 = tree.nodes.get(id as usize).map_or(f64::INFINITY, |n| {
+            (n.state.x - goal.x).powi(2) + (n.state.y - goal.y).powi(2)
+        });
+        Self { id, d2 }
+    }
+
+    /// Takes the nearer of itself and the nodes from `first_new` on.
+    fn offer(&mut self, tree: &Tree, first_new: usize, goal: &Goal) {
+        for (i, n) in tree.nodes.iter().enumerate().skip(first_new) {
+            let d2 = (n.state.x - goal.x).powi(2) + (n.state.y - goal.y).powi(2);
+            if !n.braking && d2 < self.d2 {
+                *self = Self { id: i as u32, d2 };
+            }
+        }
+    }
+}
+
 /// The CL-RRT planner of one agent (see [`crate::planner`]).
 #[derive(Debug, Clone)]
 pub struct ClRrt {
@@ -192,8 +229,11 @@ impl ClRrt {
         spec.vehicle.validate()?;
         let (guidance, speed) = crate::tracking::controllers(spec, &scenario.control)?;
         let control_dt = scenario.control_period();
-        let physics_dt = scenario.timing.physics_dt;
-        for (name, v) in [("control period", control_dt), ("physics_dt", physics_dt)] {
+        let prediction_dt = scenario.timing.prediction_dt;
+        for (name, v) in [
+            ("control period", control_dt),
+            ("prediction_dt", prediction_dt),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(PlannerError::Timing(format!(
                     "{name} must be a positive number, got {v}"
@@ -204,7 +244,7 @@ impl ClRrt {
             spec.vehicle,
             ControllerMemory { guidance, speed },
             control_dt,
-            physics_dt,
+            prediction_dt,
             scenario.control.min_coast_time,
         );
         let horizon = scenario.planner.horizon;
@@ -384,6 +424,7 @@ impl ClRrt {
             samples += legs;
             extensions += legs;
         }
+        let mut frontier: Option<Frontier> = None;
         loop {
             let progress = Progress {
                 extensions,
@@ -395,9 +436,19 @@ impl ClRrt {
                 break;
             }
             samples += 1;
-            let sample = self.sampler.sample(&mut self.rng, &root);
+            let centre = if self.solved {
+                None
+            } else {
+                let f = frontier.get_or_insert_with(|| Frontier::of(&self.tree, &self.goal));
+                self.tree.nodes.get(f.id as usize).map(|n| n.state)
+            };
+            let sample = self.sampler.sample(&mut self.rng, &root, centre.as_ref());
+            let first_new = self.tree.nodes.len();
             if self.grow_toward(sample.point, sample.kind, &checker, &mut stats) {
                 extensions += 1;
+            }
+            if let Some(f) = frontier.as_mut() {
+                f.offer(&self.tree, first_new, &self.goal);
             }
         }
         if !self.solved && !arrived {
@@ -816,10 +867,37 @@ impl ClRrt {
         {
             return false;
         }
+        let mut scored = self.candidates(target, kind, NEAREST_CANDIDATES);
+        // The best candidate whose straight reference is clear of static obstacles (a leg that
+        // follows a clear line usually survives). When none of the nearest has one (a target
+        // behind a wall, say), a wider ring is asked first: the nearest nodes then are the ones
+        // pressed against the obstacle, and extending them only adds more nodes there.
+        let mut clear = self.first_clear(&scored, target, checker, stats);
+        if clear.is_none() {
+            let wider = self.candidates(target, kind, WIDE_CANDIDATES);
+            clear = self.first_clear(&wider, target, checker, stats);
+            if clear.is_some() {
+                scored = wider;
+            }
+        }
+        // Failing that the best one, whose leg still adds its collision-free start to the tree.
+        let Some(from) = clear.or(scored.first().map(|&(_, id)| id)) else {
+            return false;
+        };
+        if kind == SampleKind::Goal {
+            self.tree.nodes[from as usize].goal_tried = true;
+        }
+        self.extend(from, target, checker, stats)
+    }
+
+    /// The `k` nodes nearest `target` that may extend toward it, with their scores (estimated
+    /// arrival time at the target: the node's time plus a turn toward it and the straight
+    /// after it, speeding up from the node's speed), best first.
+    fn candidates(&self, target: [f64; 2], kind: SampleKind, k: usize) -> Vec<(f64, u32)> {
         let root_t = self.tree.nodes[0].state.t;
         let r_min = self.min_turn_radius;
-        let mut scored: Vec<(f64, u32)> = Vec::with_capacity(NEAREST_CANDIDATES);
-        for id in self.tree.nearest(target, NEAREST_CANDIDATES) {
+        let mut scored: Vec<(f64, u32)> = Vec::with_capacity(k);
+        for id in self.tree.nearest(target, k) {
             let Some(n) = self.tree.nodes.get(id as usize) else {
                 continue;
             };
@@ -847,27 +925,26 @@ impl ClRrt {
                 continue;
             }
             let alpha = vehicle::wrap_angle(dy.atan2(dx) - n.state.theta).abs();
-            // Estimated arrival time at the target: the node's time plus the time to drive a
-            // turn toward it and the straight after it, speeding up from the node's speed.
             let score = (n.state.t - root_t) + self.travel_time(d + r_min * alpha, n.state.v);
             scored.push((score, id));
         }
         scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-        // The best candidate whose straight reference is clear of static obstacles (a leg that
-        // follows a clear line usually survives); failing that the best one, whose leg still
-        // adds its collision-free start to the tree.
-        let clear = scored.iter().find(|&&(_, id)| {
-            let n = &self.tree.nodes[id as usize];
-            let to = self.pulled_in(n.pos(), target);
-            self.line_clear(n.pos(), to, checker, stats)
-        });
-        let Some(&(_, from)) = clear.or(scored.first()) else {
-            return false;
-        };
-        if kind == SampleKind::Goal {
-            self.tree.nodes[from as usize].goal_tried = true;
-        }
-        self.extend(from, target, checker, stats)
+        scored
+    }
+
+    /// The first of `scored` whose straight reference to `target` is clear of static
+    /// obstacles.
+    fn first_clear(
+        &self,
+        scored: &[(f64, u32)],
+        target: [f64; 2],
+        checker: &KnowledgeChecker<'_>,
+        stats: &mut CycleStats,
+    ) -> Option<u32> {
+        scored.iter().map(|&(_, id)| id).find(|&id| {
+            let from = self.tree.nodes[id as usize].pos();
+            self.line_clear(from, self.pulled_in(from, target), checker, stats)
+        })
     }
 
     /// `target`, pulled in toward `origin` to at most the longest leg.
@@ -899,7 +976,7 @@ impl ClRrt {
         let heading = dy.atan2(dx);
         let n = (d / LINE_STEP).ceil() as usize;
         (1..=n).all(|k| {
-            stats.steps_checked += 1;
+            stats.probes += 1;
             let f = k as f64 / n as f64;
             checker.static_valid(
                 &self
@@ -969,7 +1046,7 @@ impl ClRrt {
         }
         let target = self.pulled_in(origin, target);
         // A car cannot come to rest at a target its footprint does not fit at.
-        stats.steps_checked += 1;
+        stats.probes += 1;
         if !checker.static_valid(&self.footprint.at(target[0], target[1], dy.atan2(dx))) {
             return false;
         }
@@ -1376,7 +1453,7 @@ impl ClRrt {
         let r = 1.2 * self.min_turn_radius;
         let (sin, cos) = s.theta.sin_cos();
         let clear = |x: f64, y: f64, theta: f64, stats: &mut CycleStats| {
-            stats.steps_checked += 1;
+            stats.probes += 1;
             checker.static_valid(&self.footprint.at(x, y, theta))
         };
         let steps = ((2.0 * r) / ESCAPE_STEP).ceil() as usize;

@@ -340,8 +340,11 @@ pub struct CycleStats {
     pub pruned: usize,
     /// Control ticks simulated (closed-loop steps on the prediction model).
     pub steps_simulated: u64,
-    /// States checked for validity (new steps and re-checks of kept ones).
+    /// Closed-loop states checked for validity (new steps and re-checks of kept ones).
     pub steps_checked: u64,
+    /// Footprint tests off the closed loop: straight-line probes before choosing a node to
+    /// extend, a leg's target fit, escape probes.
+    pub probes: u64,
     /// Wall-clock time of the cycle.
     pub elapsed: std::time::Duration,
 }

@@ -77,7 +77,7 @@ pub(crate) fn brake_override(step: &mut ControlStep) {
 #[derive(Debug, Clone)]
 pub struct ClosedLoopPropagator {
     params: VehicleParams,
-    physics_dt: f64,
+    prediction_dt: f64,
     control_dt: f64,
     template: ControllerMemory,
     a_accel: f64,
@@ -94,7 +94,7 @@ impl ClosedLoopPropagator {
         params: VehicleParams,
         template: ControllerMemory,
         control_dt: f64,
-        physics_dt: f64,
+        prediction_dt: f64,
         min_coast_time: f64,
     ) -> Self {
         let (a_accel, a_decel) = crate::tracking::profile_limits(&params);
@@ -107,7 +107,7 @@ impl ClosedLoopPropagator {
         };
         Self {
             params,
-            physics_dt: positive(physics_dt, 0.01),
+            prediction_dt: positive(prediction_dt, 0.01),
             control_dt: positive(control_dt, 0.04),
             template,
             a_accel,
@@ -145,7 +145,7 @@ impl ClosedLoopPropagator {
     /// delay line is filled as if the car had been cruising (its true past is not known).
     pub fn memory_with(&self, s: &PlanState, controllers: &ControllerMemory) -> NodeMemory {
         NodeMemory {
-            plant: Plant::new(self.params, s.car(), self.physics_dt),
+            plant: Plant::new(self.params, s.car(), self.prediction_dt),
             controllers: controllers.clone(),
         }
     }

@@ -6,7 +6,11 @@
 //! ```
 //!
 //! with `n_r, n_t` standard normal and `(x0, y0, theta0)` the root's pose: samples cluster ahead
-//! of the car, a few metres out, where a car can actually go next. A `goal_bias` share of the
+//! of the car, a few metres out, where a car can actually go next. While the tree knows no path
+//! to the goal, a `frontier_share` of these Gaussian samples centre instead on the tree's node
+//! nearest the goal (its pose and heading): a car that drives on carries the Gaussian forward,
+//! but one searching from where it stands (a first plan, a car stopped behind walls) would
+//! otherwise sample only the space it can already reach. A `goal_bias` share of the
 //! samples lies in the goal region (within half its radius of the centre, so a leg braking to it
 //! stops well inside), a `uniform_share` share anywhere in the bounds (so the tree also explores
 //! behind and beside the car). The coordination flags widen `sigma_t` and shorten `r` at run
@@ -73,7 +77,7 @@ fn splitmix64(mut z: u64) -> u64 {
 pub enum SampleKind {
     /// In the goal region.
     Goal,
-    /// Eq. 35 about the root.
+    /// Eq. 35 about the root or the tree's frontier.
     Gaussian,
     /// Uniform over the bounds.
     Uniform,
@@ -90,8 +94,14 @@ pub struct Sample {
 
 /// Draws points for the tree to grow toward.
 pub trait PointSampler {
-    /// One sample; `origin` is the root of the tree.
-    fn sample(&mut self, rng: &mut PlannerRng, origin: &PlanState) -> Sample;
+    /// One sample; `origin` is the root of the tree, `frontier` its node nearest the goal while
+    /// no path to the goal is known (`None` once one is).
+    fn sample(
+        &mut self,
+        rng: &mut PlannerRng,
+        origin: &PlanState,
+        frontier: Option<&PlanState>,
+    ) -> Sample;
 }
 
 /// The mixture of the module doc.
@@ -102,6 +112,7 @@ pub struct GaussianSampler {
     sigma_theta: f64,
     goal_bias: f64,
     uniform_share: f64,
+    frontier_share: f64,
     theta_factor: f64,
     r_factor: f64,
     /// Only goal samples (a follower with a free way to its slot).
@@ -127,6 +138,7 @@ impl GaussianSampler {
             sigma_theta: nonneg(settings.sigma_theta),
             goal_bias: share(settings.goal_bias),
             uniform_share: share(settings.uniform_share),
+            frontier_share: share(settings.frontier_share),
             theta_factor: 1.0,
             r_factor: 1.0,
             direct: false,
@@ -168,7 +180,12 @@ impl GaussianSampler {
 }
 
 impl PointSampler for GaussianSampler {
-    fn sample(&mut self, rng: &mut PlannerRng, origin: &PlanState) -> Sample {
+    fn sample(
+        &mut self,
+        rng: &mut PlannerRng,
+        origin: &PlanState,
+        frontier: Option<&PlanState>,
+    ) -> Sample {
         let u = rng.uniform();
         if self.direct || u < self.goal_bias {
             // Uniform in a disc of half the goal radius: sqrt for an even spread over the area.
@@ -191,6 +208,10 @@ impl PointSampler for GaussianSampler {
                 kind: SampleKind::Uniform,
             };
         }
+        let origin = match frontier {
+            Some(f) if rng.uniform() < self.frontier_share => f,
+            _ => origin,
+        };
         let r = (self.sigma_r * rng.normal().abs() + self.r0) * self.r_factor;
         let t = self.sigma_theta * self.theta_factor * rng.normal() + origin.theta;
         Sample {

@@ -19,14 +19,34 @@ pub(crate) fn load(text: &str) -> Scenario {
 
 /// A scenario with one agent from `start` (heading east) to `goal`, in `bounds`, with extra
 /// TOML (obstacles) appended.
+/// One agent's scenario whose prediction steps at the world's 0.01 s, so that what the car does
+/// equals what was predicted bit for bit and a test can demand it (an off-by-one tick in the
+/// hand-over from plan to plan shows as a mismatch, not as noise).
 pub(crate) fn one_agent(
     bounds: [f64; 4],
     start: [f64; 2],
     goal: [f64; 2],
     extra: &str,
 ) -> Scenario {
+    one_agent_timed(
+        bounds,
+        start,
+        goal,
+        extra,
+        "[timing]\nprediction_dt = 0.01\n",
+    )
+}
+
+/// [`one_agent`] with `timing` as its `[timing]` table ("" for the defaults).
+pub(crate) fn one_agent_timed(
+    bounds: [f64; 4],
+    start: [f64; 2],
+    goal: [f64; 2],
+    extra: &str,
+    timing: &str,
+) -> Scenario {
     load(&format!(
-        "name = \"t\"\nseed = 3\nduration = 60.0\n[world]\nbounds = [{}, {}, {}, {}]\n\
+        "name = \"t\"\nseed = 3\nduration = 60.0\n{timing}[world]\nbounds = [{}, {}, {}, {}]\n\
          [[agent]]\nid = 1\nstart = {{ x = {}, y = {}, theta = 0.0 }}\ngoal = {{ x = {}, y = {} }}\n{extra}",
         bounds[0], bounds[1], bounds[2], bounds[3], start[0], start[1], goal[0], goal[1]
     ))
@@ -267,7 +287,27 @@ fn set_obstacles_counts_only_new_ids_and_keeps_obstacles_out_of_range() {
 
 #[test]
 fn the_propagator_matches_the_worlds_plant_under_the_same_commands_over_five_seconds() {
-    let scenario = one_agent([0.0, -20.0, 60.0, 20.0], [2.0, 0.0], [50.0, 0.0], "");
+    // At the world's own step the two agree bit for bit; at the default prediction step
+    // (the 0.04 s control period, one RK4 step a tick) within 1 mm and 1 mrad.
+    for (timing, tolerance) in [("[timing]\nprediction_dt = 0.01\n", 1e-9), ("", 1e-3)] {
+        let scenario = one_agent_timed(
+            [0.0, -20.0, 60.0, 20.0],
+            [2.0, 0.0],
+            [50.0, 0.0],
+            "",
+            timing,
+        );
+        let err = propagator_against_world(&scenario);
+        assert!(
+            err <= tolerance,
+            "{timing:?}: world and prediction differ by {err}"
+        );
+    }
+}
+
+/// The largest difference of any state component over 5 s between the planner's propagator
+/// and the world's plant driven by the commands the propagator issued.
+fn propagator_against_world(scenario: &Scenario) -> f64 {
     let spec = &scenario.agents[0];
     let (guidance, speed) = match crate::tracking::controllers(spec, &scenario.control) {
         Ok(c) => c,
@@ -278,7 +318,7 @@ fn the_propagator_matches_the_worlds_plant_under_the_same_commands_over_five_sec
         spec.vehicle,
         ControllerMemory { guidance, speed },
         dt,
-        scenario.timing.physics_dt,
+        scenario.timing.prediction_dt,
         0.5,
     );
     let root = PlanState {
@@ -305,12 +345,13 @@ fn the_propagator_matches_the_worlds_plant_under_the_same_commands_over_five_sec
     // The world: its own plant, the same commands, held for its substeps.
     let mut world = Plant::new(spec.vehicle, root.car(), scenario.timing.physics_dt);
     let substeps = scenario.physics_steps_per_control();
+    let mut worst = 0.0f64;
     for (cmd, want) in commands.iter().zip(&predicted) {
         for _ in 0..substeps {
             world.step(*cmd);
         }
         let got = world.state();
-        let err = [
+        worst = [
             got.x - want.x,
             got.y - want.y,
             got.theta - want.theta,
@@ -318,15 +359,14 @@ fn the_propagator_matches_the_worlds_plant_under_the_same_commands_over_five_sec
             got.delta - want.delta,
         ]
         .iter()
-        .fold(0.0f64, |m, e| m.max(e.abs()));
-        assert!(err <= 1e-9, "world and prediction differ by {err}");
+        .fold(worst, |m, e| m.max(e.abs()));
     }
     assert!(
         world.state().x > 10.0,
         "the car drove: x = {}",
         world.state().x
     );
-    assert_eq!(memory.state(), world.state());
+    worst
 }
 
 // ---- closed-loop driving: planner + executor + a plant as the world ----
@@ -341,6 +381,8 @@ pub(crate) struct Drive {
     pub(crate) statuses: Vec<PlannerStatus>,
     /// Ticks where the executed state differed from the committed prediction by more than 1e-9.
     pub(crate) mismatches: usize,
+    /// The largest such difference (position or speed), m or m/s.
+    pub(crate) max_mismatch: f64,
 }
 
 /// Drives agent 1 of `scenario` to its goal: each planning tick the planner roots at the
@@ -380,6 +422,7 @@ pub(crate) fn drive(scenario: &Scenario, budget: u32, max_time: f64) -> Drive {
         plans: 0,
         statuses: Vec::new(),
         mismatches: 0,
+        max_mismatch: 0.0,
     };
     let ticks = (max_time / dt).round() as u64;
     for tick in 0..ticks {
@@ -394,6 +437,7 @@ pub(crate) fn drive(scenario: &Scenario, budget: u32, max_time: f64) -> Drive {
                 if err > 1e-9 {
                     out.mismatches += 1;
                 }
+                out.max_mismatch = out.max_mismatch.max(err);
             }
         }
         let fp = footprint.at(s.x, s.y, s.theta);
@@ -492,6 +536,16 @@ fn a_car_in_an_open_field_plans_and_drives_to_its_goal() {
     assert!(!d.collided);
     assert_eq!(d.mismatches, 0, "the car did what was predicted");
     assert!(d.time < 25.0, "took {} s", d.time);
+}
+
+#[test]
+fn at_the_default_prediction_step_the_car_stays_within_a_millimetre_of_every_prediction() {
+    let scenario = one_agent_timed([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "", "");
+    assert_eq!(scenario.timing.prediction_dt, scenario.control_period());
+    let d = drive(&scenario, 100, 40.0);
+    assert!(d.reached && !d.collided, "statuses {:?}", d.statuses);
+    assert!(d.mismatches > 0, "a coarser model is not bit-exact");
+    assert!(d.max_mismatch < 1e-3, "off by {}", d.max_mismatch);
 }
 
 #[test]
@@ -706,7 +760,7 @@ fn widening_the_sampler_spreads_its_angles_and_shortens_its_radii() {
     let spread = |sampler: &mut GaussianSampler| {
         let mut rng = PlannerRng::new(1, 1);
         let samples: Vec<Sample> = (0..4000)
-            .map(|_| sampler.sample(&mut rng, &origin))
+            .map(|_| sampler.sample(&mut rng, &origin, None))
             .collect();
         let angle = samples
             .iter()
@@ -739,6 +793,51 @@ fn widening_the_sampler_spreads_its_angles_and_shortens_its_radii() {
 }
 
 #[test]
+fn while_unsolved_the_frontier_share_of_gaussian_samples_centres_on_the_frontier() {
+    let settings = scenarios::PlannerSettings {
+        goal_bias: 0.0,
+        uniform_share: 0.0,
+        frontier_share: 0.3,
+        ..Default::default()
+    };
+    let goal = scenarios::Goal {
+        x: 90.0,
+        y: 0.0,
+        radius: 1.5,
+    };
+    let mut sampler = GaussianSampler::new(&settings, goal, bounds(-100.0, -100.0, 200.0, 100.0));
+    let root = PlanState::default();
+    // 100 m east, facing north: its samples lie north of it, the root's east of the root.
+    let frontier = PlanState {
+        x: 100.0,
+        theta: std::f64::consts::FRAC_PI_2,
+        ..PlanState::default()
+    };
+    let mut rng = PlannerRng::new(1, 1);
+    let near_frontier = |s: &Sample| s.point[0] > 50.0;
+    let with: Vec<Sample> = (0..5000)
+        .map(|_| sampler.sample(&mut rng, &root, Some(&frontier)))
+        .collect();
+    let share = with.iter().filter(|s| near_frontier(s)).count() as f64 / 5000.0;
+    assert!(
+        (share - 0.3).abs() < 0.03,
+        "share about the frontier {share}"
+    );
+    let north = with
+        .iter()
+        .filter(|s| near_frontier(s))
+        .filter(|s| s.point[1] > 0.0)
+        .count() as f64
+        / with.iter().filter(|s| near_frontier(s)).count() as f64;
+    assert!(north > 0.9, "ahead of the frontier's heading: {north}");
+    // Solved (no frontier): all about the root.
+    let without: Vec<Sample> = (0..2000)
+        .map(|_| sampler.sample(&mut rng, &root, None))
+        .collect();
+    assert!(without.iter().all(|s| !near_frontier(s)));
+}
+
+#[test]
 fn goal_and_uniform_samples_come_in_their_shares() {
     let settings = scenarios::PlannerSettings {
         goal_bias: 0.2,
@@ -754,7 +853,7 @@ fn goal_and_uniform_samples_come_in_their_shares() {
     let mut sampler = GaussianSampler::new(&settings, goal, b);
     let mut rng = PlannerRng::new(1, 2);
     let samples: Vec<Sample> = (0..5000)
-        .map(|_| sampler.sample(&mut rng, &PlanState::default()))
+        .map(|_| sampler.sample(&mut rng, &PlanState::default(), None))
         .collect();
     let share = |k: SampleKind| samples.iter().filter(|s| s.kind == k).count() as f64 / 5000.0;
     assert!((share(SampleKind::Goal) - 0.2).abs() < 0.03);
@@ -790,7 +889,7 @@ fn small_scenario(
         extra += &format!("[[obstacle]]\nshape = \"circle\"\ncenter = [{x}, -12.0]\nradius = {r}\nvelocity = [0.0, {vy}]\n");
     }
     let text = format!(
-        "name = \"p\"\nseed = 9\nduration = 60.0\n[world]\nbounds = [0.0, -15.0, 40.0, 15.0]\n\
+        "name = \"p\"\nseed = 9\nduration = 60.0\n[timing]\nprediction_dt = 0.01\n[world]\nbounds = [0.0, -15.0, 40.0, 15.0]\n\
          [[agent]]\nid = 1\nstart = {{ x = 3.0, y = 0.0, theta = 0.0 }}\ngoal = {{ x = {}, y = {} }}\n{extra}",
         goal.0, goal.1
     );
