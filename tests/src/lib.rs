@@ -30,6 +30,20 @@ pub fn fleet_exe() -> PathBuf {
     fleet
 }
 
+/// How many seeds (1 to N) an end-to-end suite runs: `FLEET_E2E_SEEDS` when set (a whole
+/// number of at least 1; anything else stops the test with a message), else `ci`, the count that
+/// keeps `cargo test --workspace` inside the CI budget. `FLEET_E2E_SEEDS=20` runs the issues'
+/// full sets.
+pub fn seeds(ci: u64) -> u64 {
+    match std::env::var("FLEET_E2E_SEEDS") {
+        Ok(v) => match v.trim().parse::<u64>() {
+            Ok(n) if n >= 1 => n,
+            _ => panic!("FLEET_E2E_SEEDS must be a whole number of at least 1, got {v:?}"),
+        },
+        Err(_) => ci,
+    }
+}
+
 /// A unique run id for a test: its name and this process's id.
 pub fn run_id(test: &str) -> String {
     let short: String = test

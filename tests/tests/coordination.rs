@@ -7,19 +7,21 @@
 //! The issue asks for 20 seeds of each; one seed of the four built-ins takes about 100 s of this
 //! 2-core machine and an 8-agent generated run about 50 s, so 20 seeds of everything would be
 //! about 50 minutes, past the CI budget of 20. The suite runs seeds 1 and 2 of the four-car
-//! scenarios and seed 1 of the eight-car ones; `fleet sweep SCENARIO --seeds 20` (and `fleet
-//! sweep --agents 8 --seeds 20`) runs the full sets.
+//! scenarios and seed 1 of the eight-car ones; `FLEET_E2E_SEEDS=20 cargo test -p tests --test
+//! coordination` runs 20 of each, and `fleet sweep SCENARIO --seeds 20` (or `fleet sweep
+//! --agents 8 --seeds 20`) the same runs with a table.
 
 use std::io::BufReader;
 use std::process::{Command, Stdio};
 use tests::{
-    assert_no_leftovers, fleet_exe, processes_of, read_until, run_id, test_dir, without_wall_clock,
+    assert_no_leftovers, fleet_exe, processes_of, read_until, run_id, seeds, test_dir,
+    without_wall_clock,
 };
 
-/// Seeds of the scenarios with four cars or fewer.
+/// Seeds in `cargo test --workspace` of the scenarios with four cars or fewer.
 const SEEDS: u64 = 2;
 
-/// Seeds of the scenarios with eight cars.
+/// Seeds in `cargo test --workspace` of the scenarios with eight cars.
 const SEEDS_EIGHT: u64 = 1;
 
 /// Runs `scenario` (a name or file) with seeds 1..=`seeds`, one after another, asserting exit 0,
@@ -95,24 +97,32 @@ fn assert_coordinated(reports: &[serde_json::Value]) {
 
 #[test]
 fn four_agents_from_a_dense_start_cross_without_collision() {
-    assert_coordinated(&run_seeds("four_agents", "four_agents", SEEDS));
+    assert_coordinated(&run_seeds("four_agents", "four_agents", seeds(SEEDS)));
 }
 
 #[test]
 fn four_agents_trade_places_without_collision() {
-    assert_coordinated(&run_seeds("four_agents_swap", "four_agents_swap", SEEDS));
+    assert_coordinated(&run_seeds(
+        "four_agents_swap",
+        "four_agents_swap",
+        seeds(SEEDS),
+    ));
 }
 
 #[test]
 fn eight_cars_cross_the_intersection_without_collision() {
-    assert_coordinated(&run_seeds("intersection", "intersection", SEEDS_EIGHT));
+    assert_coordinated(&run_seeds(
+        "intersection",
+        "intersection",
+        seeds(SEEDS_EIGHT),
+    ));
 }
 
 /// In the corridor the lower-priority car gives way: a yield or an emergency stop for car 1
 /// appears in its events, with the fields filled in.
 #[test]
 fn in_the_corridor_the_lower_priority_car_gives_way() {
-    let reports = run_seeds("corridor", "corridor", SEEDS);
+    let reports = run_seeds("corridor", "corridor", seeds(SEEDS));
     assert_coordinated(&reports);
     // Lockstep runs of planning agents that hear each other repeat: the same seed again gives
     // the same motions, events and figures (every agent subscribes before the world's first
@@ -172,7 +182,7 @@ fn in_the_corridor_the_lower_priority_car_gives_way() {
 
 #[test]
 fn generated_scenarios_with_eight_agents_run_without_collision() {
-    for seed in 1..=SEEDS_EIGHT {
+    for seed in 1..=seeds(SEEDS_EIGHT) {
         let dir = test_dir(&format!("generated-{seed}"));
         std::fs::create_dir_all(&dir).expect("test dir");
         let file = dir.join("scenario.toml");

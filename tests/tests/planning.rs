@@ -2,19 +2,20 @@
 //! lockstep; the monitor must report no collision and the car must reach its goal. In
 //! `unknown_map` the car must replan when obstacles come into view.
 //!
-//! Each scenario runs with `SEEDS` seeds. The issue asks for 20; the planner does not yet pass 20
-//! seeds of `slalom` (seed 4 stalls at the first wall) and 80 runs take about 8 minutes on this
-//! 2-core machine, so the suite runs seeds 1 and 2 until the planner is faster and surer.
+//! Each scenario runs with seeds 1 to [`CI_SEEDS`], or to `FLEET_E2E_SEEDS` when set: the issue
+//! asks for 20, and `FLEET_E2E_SEEDS=20 cargo test -p tests --test planning` runs them (80 runs,
+//! several minutes of this 2-core machine: more than the CI budget leaves for this suite).
 
 use std::process::Command;
-use tests::{assert_no_leftovers, fleet_exe, run_id, test_dir};
+use tests::{assert_no_leftovers, fleet_exe, run_id, seeds, test_dir};
 
-const SEEDS: u64 = 2;
+/// Seeds per scenario in `cargo test --workspace`.
+const CI_SEEDS: u64 = 4;
 
-/// Runs `scenario` with seeds 1..=SEEDS, two at a time, and returns the reports.
+/// Runs `scenario` with seeds 1..=[`seeds`], two at a time, and returns the reports.
 fn run_seeds(scenario: &str) -> Vec<serde_json::Value> {
     let mut reports = Vec::new();
-    let seeds: Vec<u64> = (1..=SEEDS).collect();
+    let seeds: Vec<u64> = (1..=seeds(CI_SEEDS)).collect();
     for pair in seeds.chunks(2) {
         let children: Vec<_> = pair
             .iter()

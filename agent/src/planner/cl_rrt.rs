@@ -24,6 +24,11 @@ pub const NODE_SPACING_TICKS: usize = 5;
 /// How many nearest nodes the k-d tree returns for the cost-to-go heuristic to choose from.
 pub const NEAREST_CANDIDATES: usize = 6;
 
+/// Extra clearance (m) the planner keeps from obstacles and walls when its prediction model
+/// steps coarser than the world's plant: the two then differ by up to a millimetre over a plan
+/// (`timing.prediction_dt`), and a plan that grazed an obstacle by less would touch it.
+pub const PREDICTION_CLEARANCE: f64 = 0.02;
+
 /// Nodes asked when none of the nearest [`NEAREST_CANDIDATES`] has a clear line to a sample.
 const WIDE_CANDIDATES: usize = 48;
 
@@ -264,7 +269,11 @@ impl ClRrt {
         Ok(Self {
             max_leg: propagator.max_leg_length(horizon),
             propagator,
-            footprint: Footprint::new(p),
+            footprint: Footprint::new(p).grown(if prediction_dt == scenario.timing.physics_dt {
+                0.0
+            } else {
+                PREDICTION_CLEARANCE
+            }),
             sampler: GaussianSampler::new(&scenario.planner, spec.goal, scenario.world.bounds),
             rng: PlannerRng::new(seed, spec.id),
             goal: spec.goal,
@@ -343,6 +352,12 @@ impl ClRrt {
     #[cfg(test)]
     pub(crate) fn tree(&self) -> &Tree {
         &self.tree
+    }
+
+    /// The footprint states are checked with.
+    #[cfg(test)]
+    pub(crate) fn checked_footprint(&self) -> &Footprint {
+        &self.footprint
     }
 
     /// Nodes in the tree.

@@ -7,8 +7,9 @@
 //! 2-4) a straight reference segment from a tree node to a sample, forward-simulates that loop on
 //! the agent's prediction model (a [`vehicle::Plant`]) at the control rate, and keeps the
 //! collision-free part. Because the executor later drives the very same references with the very
-//! same controllers, the car does what the tree predicted (exactly, when the plant equals the
-//! model). This is Kuwata et al.'s CL-RRT, which the paper uses.
+//! same controllers, the car does what the tree predicted: bit for bit when the model steps at
+//! the world's step (`timing.prediction_dt = physics_dt`), within a millimetre at the default
+//! 0.04 s step. This is Kuwata et al.'s CL-RRT, which the paper uses.
 //!
 //! # The seams (OMPL's decomposition, as Rust traits)
 //!
@@ -17,7 +18,7 @@
 //! | state | [`PlanState`] `{x, y, theta, v, delta, t}` | |
 //! | `StatePropagator` | [`StatePropagator`] | [`ClosedLoopPropagator`]: `control::simulate_with` on a `Plant` |
 //! | `StateValidityChecker`, `MotionValidator` | [`StateValidityChecker`] | [`KnowledgeChecker`] over a [`Knowledge`] |
-//! | `ValidStateSampler` | [`PointSampler`] | [`GaussianSampler`] (eq. 35, goal and uniform mix) |
+//! | `ValidStateSampler` | [`PointSampler`] | [`GaussianSampler`] (eq. 35 about the car or, while unsolved, the tree's frontier; goal and uniform mix) |
 //! | `PlannerTerminationCondition` | [`TerminationCondition`] | [`ExtensionBudget`], [`WallClockBudget`], [`FirstSolution`], [`AnyOf`] |
 //! | `Planner::solve` | [`Planner`] | [`ClRrt`] |
 //!
@@ -101,13 +102,19 @@
 //! sample lies inside one of their minimum turning circles (unreachable without reversing) are
 //! skipped, and for goal samples also nodes too fast to stop before the goal. Among the scored
 //! candidates the best one whose straight reference line is clear of static obstacles (the
-//! footprint slid along it every metre) is extended, or the best one if none is clear.
+//! footprint slid along it every metre) is extended. When none of them is clear, the nearest
+//! 48 are scored and probed the same way: behind a wall the nearest nodes are the ones pressed
+//! against it, and extending them only adds more nodes there, while a node a little further off
+//! may see through the gap. Only when none of those is clear either is the best of the nearest
+//! extended (its leg still adds its collision-free start). Together with the sampler's frontier
+//! share ([`GaussianSampler`]) this is what finds a first path through a slalom in tens of
+//! milliseconds rather than seconds.
 //!
 //! # Costs
 //!
-//! A control tick of the closed loop is four RK4 steps of the plant plus the controllers and a
-//! validity check; the plant dominates. Nothing is allocated per tick; a node (about 600 bytes
-//! with its memory) every five ticks.
+//! A control tick of the closed loop is one RK4 step of the prediction model at the default
+//! `prediction_dt` (four at the world's 0.01 s), the controllers and a validity check. Nothing
+//! is allocated per tick; a node (about 600 bytes with its memory) every five ticks.
 //!
 //! # Example
 //!
@@ -154,7 +161,10 @@ mod validity;
 pub(crate) mod tests;
 
 pub use bench::{bench_first_solution, cluttered_scenario, slalom_scenario, BenchSample};
-pub use cl_rrt::{ClRrt, PlannerError, NEAREST_CANDIDATES, NODE_SPACING_TICKS, PLAN_CAPACITY};
+pub use cl_rrt::{
+    ClRrt, PlannerError, NEAREST_CANDIDATES, NODE_SPACING_TICKS, PLAN_CAPACITY,
+    PREDICTION_CLEARANCE,
+};
 pub(crate) use knowledge::{pose_at as trajectory_pose_at, speed_at};
 pub use knowledge::{Knowledge, OtherTrajectory};
 pub(crate) use propagator::brake_override;

@@ -539,6 +539,22 @@ fn a_car_in_an_open_field_plans_and_drives_to_its_goal() {
 }
 
 #[test]
+fn a_coarser_prediction_keeps_a_clearance_and_an_exact_one_none() {
+    let exact = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
+    let coarse = one_agent_timed([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "", "");
+    let car = scenarios::geometry::Footprint::new(&exact.agents[0].vehicle);
+    let half = |s: &Scenario| match ClRrt::new(&s.agents[0], s) {
+        Ok(p) => p.checked_footprint().half_extents(),
+        Err(e) => panic!("{e}"),
+    };
+    assert_eq!(half(&exact), car.half_extents());
+    let [hx, hy] = half(&coarse);
+    let [cx, cy] = car.half_extents();
+    assert!((hx - cx - PREDICTION_CLEARANCE).abs() < 1e-12);
+    assert!((hy - cy - PREDICTION_CLEARANCE).abs() < 1e-12);
+}
+
+#[test]
 fn at_the_default_prediction_step_the_car_stays_within_a_millimetre_of_every_prediction() {
     let scenario = one_agent_timed([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "", "");
     assert_eq!(scenario.timing.prediction_dt, scenario.control_period());

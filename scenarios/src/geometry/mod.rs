@@ -72,6 +72,25 @@ impl Footprint {
         }
     }
 
+    /// This footprint grown by `margin` (m, >= 0; anything else is 0) on every side, about the
+    /// same centre: a rectangle that covers every point within `margin` of it.
+    pub fn grown(&self, margin: f64) -> Self {
+        let m = if margin.is_finite() {
+            margin.max(0.0)
+        } else {
+            0.0
+        };
+        let (hx, hy) = (
+            self.cuboid.half_extents.x + m,
+            self.cuboid.half_extents.y + m,
+        );
+        Self {
+            cuboid: Cuboid::new(Vector::new(hx, hy)),
+            offset: self.offset,
+            radius: hx.hypot(hy),
+        }
+    }
+
     /// Half the length and half the width.
     pub fn half_extents(&self) -> [f64; 2] {
         [self.cuboid.half_extents.x, self.cuboid.half_extents.y]
@@ -389,6 +408,30 @@ mod tests {
         let corners = f.corners();
         // Rear right corner: 0.5 behind the axle, 0.8 to the right (east when facing north).
         assert!((corners[0][0] - 1.8).abs() < 1e-12 && (corners[0][1] - 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_grown_footprint_reaches_the_margin_on_every_side_about_the_same_centre() {
+        let g = car().grown(0.02);
+        let [hx, hy] = g.half_extents();
+        assert!(
+            (hx - 1.52).abs() < 1e-12 && (hy - 0.82).abs() < 1e-12,
+            "{hx} {hy}"
+        );
+        assert_eq!(g.offset(), car().offset());
+        assert!((g.bounding_radius() - 1.52f64.hypot(0.82)).abs() < 1e-12);
+        // A disc 1 cm beside the car's side: clear of the car, inside the grown footprint.
+        let beside = ObstacleGeometry::new(&crate::Obstacle {
+            id: 0,
+            shape: crate::ObstacleShape::Circle {
+                center: [1.0, 0.8 + 0.01 + 0.5],
+                radius: 0.5,
+            },
+            velocity: [0.0, 0.0],
+        });
+        assert!(!beside.intersects(&car().at(0.0, 0.0, 0.0), 0.0));
+        assert!(beside.intersects(&g.at(0.0, 0.0, 0.0), 0.0));
+        assert_eq!(car().grown(f64::NAN).half_extents(), car().half_extents());
     }
 
     #[test]
