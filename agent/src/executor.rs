@@ -18,8 +18,10 @@
 //! When a plan's first leg is the leg the car is already on (the planner continued it), the
 //! executor does not restart the steering law, as the planner did not.
 //!
-//! With the plant equal to the prediction model, the executed motion equals the predicted
-//! trajectory exactly: same commands from the same states through the same controllers.
+//! With the plant equal to the prediction model (the same step: `timing.prediction_dt =
+//! physics_dt`, the default), the executed motion equals the predicted trajectory exactly: same
+//! commands from the same states through the same controllers. At a coarser prediction step
+//! they differ by under a millimetre.
 
 use crate::planner::{ControllerMemory, Leg, Plan, PlanState};
 use control::{

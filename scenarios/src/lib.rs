@@ -45,7 +45,7 @@
 //! plan_hz = 10.0              # planning cycles per second, <= control_hz
 //! control_hz = 25.0           # controller ticks per second
 //! physics_dt = 0.01           # world step, <= 1 / control_hz and dividing it
-//! prediction_dt = 0.04        # agents' prediction step; default 1 / control_hz, dividing it
+//! prediction_dt = 0.01        # agents' prediction step; default physics_dt, dividing 1 / control_hz
 //!
 //! [world]                     # required
 //! bounds = [-10.0, -20.0, 90.0, 30.0]   # xmin, ymin, xmax, ymax (min < max)

@@ -121,12 +121,14 @@ pub struct Timing {
     /// `physics_dt` (0.01, > 0): the world's integration step; at most `1 / control_hz` and
     /// dividing it into a whole number of steps (to 1e-9 relative).
     pub physics_dt: f64,
-    /// `prediction_dt` (default: the control period `1 / control_hz`, > 0, at most it and
-    /// dividing it into whole steps): the step at which agents integrate their prediction
-    /// model (SPEC 1: the same equations at the agent's own step). RK4 at 0.04 s stays within
-    /// 0.2 mm of the world's 0.01 s over 5 s of driving, at a quarter of the cost per planned
-    /// tick; `prediction_dt = physics_dt` makes prediction and world agree bit for bit. A
-    /// dead time is rounded to whole prediction steps.
+    /// `prediction_dt` (default: `physics_dt`; > 0, at most the control period and dividing
+    /// it into whole steps): the step at which agents integrate their prediction model (SPEC
+    /// 1: the same equations at the agent's own step). At the default, prediction and world
+    /// agree bit for bit. A coarser step plans faster (RK4 at 0.04 s stays within 0.2 mm of
+    /// the world's 0.01 s over 5 s, at a quarter of the model's cost per planned tick, and the
+    /// planner then keeps 2 cm extra from obstacles), but in 16-agent runs it led to
+    /// collisions not yet explained: keep the default with several agents. A dead time is
+    /// rounded to whole prediction steps.
     pub prediction_dt: f64,
 }
 
@@ -136,7 +138,7 @@ impl Default for Timing {
             plan_hz: 10.0,
             control_hz: 25.0,
             physics_dt: 0.01,
-            prediction_dt: 0.04,
+            prediction_dt: 0.01,
         }
     }
 }

@@ -69,7 +69,7 @@ fn contract_example_loads_exactly_as_written() {
             plan_hz: 10.0,
             control_hz: 25.0,
             physics_dt: 0.01,
-            prediction_dt: 0.04
+            prediction_dt: 0.01
         }
     );
     assert_eq!(
@@ -238,7 +238,7 @@ fn defaults_have_the_documented_values() {
             plan_hz: 10.0,
             control_hz: 25.0,
             physics_dt: 0.01,
-            prediction_dt: 0.04
+            prediction_dt: 0.01
         }
     );
     let c = ControlSettings::default();
@@ -422,8 +422,8 @@ fn optional_sections_accept_every_documented_key() {
             plan_hz: 5.0,
             control_hz: 50.0,
             physics_dt: 0.005,
-            // Defaults to the control period.
-            prediction_dt: 0.02
+            // Defaults to the world's step.
+            prediction_dt: 0.005
         }
     );
     assert_eq!(s.physics_steps_per_control(), 4);
@@ -796,8 +796,8 @@ fn timing_rules_are_checked() {
     let e = bad(&base_with(&["[timing]", "prediction_dt = 0.08"]));
     assert_at(&e, 11, 17, "timing.prediction_dt");
     assert!(e.message.contains("must not exceed"), "{e}");
-    let s = ok(&base_with(&["[timing]", "prediction_dt = 0.01"]));
-    assert_eq!(s.timing.prediction_dt, 0.01);
+    let s = ok(&base_with(&["[timing]", "prediction_dt = 0.04"]));
+    assert_eq!(s.timing.prediction_dt, 0.04);
 }
 
 #[test]

@@ -508,7 +508,7 @@ impl Validator<'_> {
         let period = 1.0 / control_hz;
         let prediction_dt = self.opt(
             &t.prediction_dt,
-            period,
+            physics_dt,
             "timing.prediction_dt",
             Self::positive,
         )?;

@@ -8,7 +8,7 @@
 //! the agent's prediction model (a [`vehicle::Plant`]) at the control rate, and keeps the
 //! collision-free part. Because the executor later drives the very same references with the very
 //! same controllers, the car does what the tree predicted: bit for bit when the model steps at
-//! the world's step (`timing.prediction_dt = physics_dt`), within a millimetre at the default
+//! the world's step (`timing.prediction_dt`, by default `physics_dt`), within a millimetre at a
 //! 0.04 s step. This is Kuwata et al.'s CL-RRT, which the paper uses.
 //!
 //! # The seams (OMPL's decomposition, as Rust traits)
@@ -112,8 +112,8 @@
 //!
 //! # Costs
 //!
-//! A control tick of the closed loop is one RK4 step of the prediction model at the default
-//! `prediction_dt` (four at the world's 0.01 s), the controllers and a validity check. Nothing
+//! A control tick of the closed loop is four RK4 steps of the prediction model at the default
+//! `prediction_dt` (the world's 0.01 s; one at 0.04 s), the controllers and a validity check. Nothing
 //! is allocated per tick; a node (about 600 bytes with its memory) every five ticks.
 //!
 //! # Example

@@ -287,9 +287,9 @@ fn set_obstacles_counts_only_new_ids_and_keeps_obstacles_out_of_range() {
 
 #[test]
 fn the_propagator_matches_the_worlds_plant_under_the_same_commands_over_five_seconds() {
-    // At the world's own step the two agree bit for bit; at the default prediction step
-    // (the 0.04 s control period, one RK4 step a tick) within 1 mm and 1 mrad.
-    for (timing, tolerance) in [("[timing]\nprediction_dt = 0.01\n", 1e-9), ("", 1e-3)] {
+    // At the world's own step (the default) the two agree bit for bit; at a 0.04 s prediction
+    // step (the control period, one RK4 step a tick) within 1 mm and 1 mrad.
+    for (timing, tolerance) in [("", 1e-9), ("[timing]\nprediction_dt = 0.04\n", 1e-3)] {
         let scenario = one_agent_timed(
             [0.0, -20.0, 60.0, 20.0],
             [2.0, 0.0],
@@ -541,7 +541,13 @@ fn a_car_in_an_open_field_plans_and_drives_to_its_goal() {
 #[test]
 fn a_coarser_prediction_keeps_a_clearance_and_an_exact_one_none() {
     let exact = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
-    let coarse = one_agent_timed([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "", "");
+    let coarse = one_agent_timed(
+        [0.0, -15.0, 60.0, 15.0],
+        [3.0, 0.0],
+        [50.0, 4.0],
+        "",
+        "[timing]\nprediction_dt = 0.04\n",
+    );
     let car = scenarios::geometry::Footprint::new(&exact.agents[0].vehicle);
     let half = |s: &Scenario| match ClRrt::new(&s.agents[0], s) {
         Ok(p) => p.checked_footprint().half_extents(),
@@ -555,8 +561,14 @@ fn a_coarser_prediction_keeps_a_clearance_and_an_exact_one_none() {
 }
 
 #[test]
-fn at_the_default_prediction_step_the_car_stays_within_a_millimetre_of_every_prediction() {
-    let scenario = one_agent_timed([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "", "");
+fn at_a_control_period_prediction_step_the_car_stays_within_a_millimetre_of_every_prediction() {
+    let scenario = one_agent_timed(
+        [0.0, -15.0, 60.0, 15.0],
+        [3.0, 0.0],
+        [50.0, 4.0],
+        "",
+        "[timing]\nprediction_dt = 0.04\n",
+    );
     assert_eq!(scenario.timing.prediction_dt, scenario.control_period());
     let d = drive(&scenario, 100, 40.0);
     assert!(d.reached && !d.collided, "statuses {:?}", d.statuses);
