@@ -168,16 +168,22 @@ impl Frontier {
             .first()
             .copied()
             .unwrap_or(0);
-        let d2 = tree.nodes.get(id as usize).map_or(f64::INFINITY, |n| {
-            (n.state.x - goal.x).powi(2) + (n.state.y - goal.y).powi(2)
-        });
+        let d2 = tree
+            .nodes
+            .get(id as usize)
+            .map_or(f64::INFINITY, |n| Self::d2(n, goal));
         Self { id, d2 }
+    }
+
+    /// Squared distance of a node from the goal point.
+    fn d2(n: &Node, goal: &Goal) -> f64 {
+        (n.state.x - goal.x).powi(2) + (n.state.y - goal.y).powi(2)
     }
 
     /// Takes the nearer of itself and the nodes from `first_new` on.
     fn offer(&mut self, tree: &Tree, first_new: usize, goal: &Goal) {
         for (i, n) in tree.nodes.iter().enumerate().skip(first_new) {
-            let d2 = (n.state.x - goal.x).powi(2) + (n.state.y - goal.y).powi(2);
+            let d2 = Self::d2(n, goal);
             if !n.braking && d2 < self.d2 {
                 *self = Self { id: i as u32, d2 };
             }
@@ -890,7 +896,13 @@ impl ClRrt {
         let mut clear = self.first_clear(&scored, target, checker, stats);
         if clear.is_none() {
             let wider = self.candidates(target, kind, WIDE_CANDIDATES);
-            clear = self.first_clear(&wider, target, checker, stats);
+            // The nearest ones were just probed and are blocked: probe only the new ones.
+            let new: Vec<(f64, u32)> = wider
+                .iter()
+                .copied()
+                .filter(|&(_, id)| scored.iter().all(|&(_, near)| near != id))
+                .collect();
+            clear = self.first_clear(&new, target, checker, stats);
             if clear.is_some() {
                 scored = wider;
             }
