@@ -21,7 +21,8 @@
 //! With the plant equal to the prediction model (the same step: `timing.prediction_dt =
 //! physics_dt`, the default), the executed motion equals the predicted trajectory exactly: same
 //! commands from the same states through the same controllers. At a coarser prediction step
-//! they differ by under a millimetre.
+//! they drift apart by millimetres to centimetres, and the agent re-roots at the measured state
+//! (`crate::node`).
 
 use crate::planner::{ControllerMemory, Leg, Plan, PlanState};
 use control::{
@@ -325,6 +326,7 @@ mod tests {
         drive, executor_for, first_plan, one_agent, planner_for, start_of, tick, world_for,
     };
     use crate::planner::{ClRrt, ClosedLoopPropagator, ExtensionBudget, Knowledge};
+    use vehicle::Plant;
 
     #[test]
     fn executing_a_committed_plan_on_a_plant_reproduces_its_trajectory_and_holds_at_its_end() {
@@ -475,6 +477,62 @@ mod tests {
     }
 
     #[test]
+    fn after_an_emergency_stop_off_the_prediction_the_car_drives_what_the_next_plan_predicts() {
+        // The car a millimetre off its plan when it must stop (as with a model that is not
+        // exact): the stop plan is predicted from the controllers the car holds, so the plan
+        // rooted on it afterwards predicts what the car then drives. From fresh controllers
+        // the speed loop's integrator differs and the car drives off its trajectories.
+        let scenario = one_agent([0.0, -15.0, 80.0, 15.0], [3.0, 0.0], [70.0, 8.0], "");
+        let k = Knowledge::new(scenario.world.bounds);
+        let mut planner = planner_for(&scenario);
+        let plan = first_plan(&scenario, &k, &mut planner);
+        let dt = scenario.control_period();
+        let mut exec = executor_for(&scenario);
+        let mut world = world_for(&scenario, &start_of(&scenario));
+        exec.commit(plan);
+        let mut i = 0;
+        while world.state().v < 3.0 && i < 500 {
+            let step = exec.command(i as f64 * dt, &world.state());
+            tick(&mut world, &scenario, step.actuation);
+            i += 1;
+        }
+        let mut off = world.state();
+        off.x += 1e-3;
+        let mut world = Plant::new(scenario.agents[0].vehicle, off, scenario.timing.physics_dt);
+        let now = PlanState::from_car(&off, i as f64 * dt);
+        let controllers = exec.controller_snapshot();
+        exec.commit(planner.emergency_stop_plan(now, Some(&controllers)));
+        // Braking for a planning period, and then the way is free again: the next plan roots
+        // where the stop plan puts the car a period later, while it still moves.
+        let period = scenario.plan_period();
+        let Some(root) = exec.predicted_state_at(now.t + period) else {
+            panic!("nothing predicted")
+        };
+        assert!(root.v > 1.0, "still moving");
+        while (i as f64) * dt < root.t - 1e-9 {
+            let step = exec.command(i as f64 * dt, &world.state());
+            tick(&mut world, &scenario, step.actuation);
+            i += 1;
+        }
+        let r = planner.cycle(root, &k, &ExtensionBudget(200));
+        let Some(next) = r.plan else {
+            panic!("no plan after the stop: {:?}", r.status)
+        };
+        exec.commit(next.clone());
+        let mut worst: f64 = 0.0;
+        for j in 0..next.trajectory.len().min(250) - 1 {
+            let step = exec.command((i + j) as f64 * dt, &world.state());
+            tick(&mut world, &scenario, step.actuation);
+            let (s, Some(want)) = (world.state(), next.state(j + 1)) else {
+                panic!("short")
+            };
+            worst = worst.max((s.x - want.x).hypot(s.y - want.y));
+        }
+        // The model is the plant here, so from the stop on the prediction is exact again.
+        assert!(worst < 1e-9, "{worst} m off the plan");
+    }
+
+    #[test]
     fn braking_along_the_committed_path_ends_at_rest_on_the_path() {
         let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 8.0], "");
         let k = Knowledge::new(scenario.world.bounds);
@@ -494,7 +552,7 @@ mod tests {
             let s = world.state();
             let now = PlanState::from_car(&s, i as f64 * dt);
             let predicted = if emergency_plan {
-                let p = planner.emergency_stop_plan(now);
+                let p = planner.emergency_stop_plan(now, None);
                 exec.commit(p.clone());
                 Some(p)
             } else {

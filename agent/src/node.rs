@@ -110,6 +110,14 @@ const MOVING: f64 = 0.3;
 /// A plan ending within this (m) of a car at rest takes it nowhere.
 const STUCK_RADIUS: f64 = 0.5;
 
+/// How far (m) the car may be from where its committed plan predicted before the next plan is
+/// rooted at the measured state (see `plan_cycle`). Below the clearance the planner keeps from
+/// obstacles when its model is not exact (`PREDICTION_CLEARANCE`, 3 cm), so that what the car
+/// drifts within one planning period on top of it still fits. Not smaller: a fresh tree every
+/// cycle (a car far unlike its model drifts a centimetre a period) left a test car circling
+/// past its goal.
+const RESYNC_DISTANCE: f64 = 0.02;
+
 /// Planning cycles going nowhere after which a car counts as stuck (1 s at 10 Hz).
 const STUCK_CYCLES: u32 = 10;
 
@@ -482,9 +490,30 @@ fn plan_cycle(
         delta: s.delta,
         t: input.time,
     };
-    let (root, memory) = match (p.planned, p.executor.predicted_state_at(next_plan_time)) {
-        (true, Some(predicted)) => (predicted, None),
-        _ => (measured, Some(p.executor.controller_snapshot())),
+    // Each plan roots where the committed one puts the car, so a car that does not do what its
+    // model predicts (a coarser prediction step, a real robot) would carry the error into every
+    // later plan: once it is off by more than RESYNC_DISTANCE, this cycle roots at the
+    // measured state instead, with the controllers the car holds.
+    let drift = p
+        .executor
+        .predicted_state_at(input.time)
+        .map_or(0.0, |q| (q.x - s.x).hypot(q.y - s.y));
+    let prediction = p
+        .executor
+        .predicted_state_at(next_plan_time)
+        .filter(|_| p.planned && drift <= RESYNC_DISTANCE);
+    let (root, memory) = match prediction {
+        Some(predicted) => (predicted, None),
+        None => {
+            if p.planned {
+                tracing::debug!(
+                    drift,
+                    t = input.time,
+                    "off the prediction: planning from the measured state"
+                );
+            }
+            (measured, Some(p.executor.controller_snapshot()))
+        }
     };
     let budget: Box<dyn TerminationCondition> = match p.budget {
         Budget::Extensions(n) => Box::new(ExtensionBudget(n)),
@@ -542,7 +571,8 @@ fn plan_cycle(
     p.planner.sampler_mut().widen(sigma_theta, r);
     match stop {
         Some(_) => {
-            let plan = p.planner.emergency_stop_plan(measured);
+            let controllers = p.executor.controller_snapshot();
+            let plan = p.planner.emergency_stop_plan(measured, Some(&controllers));
             p.executor.commit(plan);
             p.stopping = true;
         }
@@ -686,3 +716,7 @@ fn stats_message(
         reaches_goal: u32::from(r.plan.as_ref().is_some_and(|pl| pl.reaches_goal)),
     }
 }
+
+#[cfg(test)]
+#[path = "node_tests.rs"]
+mod tests;

@@ -68,7 +68,7 @@ pub enum FleetCommand {
         #[arg(long, short)]
         out: Option<PathBuf>,
     },
-    /// Run a scenario (or generated ones) over seeds 1 to N in lockstep and print success rate,
+    /// Run a scenario (or generated ones) over seeds 1 to N (or from `--first-seed`) in lockstep and print success rate,
     /// collisions, emergency stops, warnings and makespans. Exit status: 0 every run succeeded;
     /// 3 a run had a collision; 4 no collision but a goal was missed; 2 bad input.
     Sweep(crate::sweep::SweepArgs),

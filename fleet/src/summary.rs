@@ -92,6 +92,20 @@ pub fn render(report: &Value) -> String {
         summary["yields"],
     );
     let _ = writeln!(s, "minimum separation: {separation}");
+    let tracking = &report["max_tracking_error"];
+    if !tracking.is_null() {
+        // Printed in millimetres: at the default (exact) prediction it is 0, and the
+        // interesting values (a coarser prediction step, a real robot) are small.
+        let _ = writeln!(
+            s,
+            "largest tracking error: {} mm (agent {}, t = {} s: the car against its own published trajectory)",
+            tracking["distance"]
+                .as_f64()
+                .map_or("-".to_string(), |d| format!("{:.1}", d * 1000.0)),
+            tracking["agent"],
+            num(&tracking["time"], 2)
+        );
+    }
     for c in report["collisions"].as_array().into_iter().flatten() {
         let other = &c["other"];
         let _ = writeln!(

@@ -16,9 +16,13 @@ pub struct SweepArgs {
     /// Scenario file or built-in name; omit it and give `--agents` to sweep generated
     /// scenarios (one per seed, `fleet generate` with that seed).
     pub scenario: Option<String>,
-    /// Seeds 1 to N.
+    /// How many seeds: `--first-seed` to `--first-seed + N - 1`.
     #[arg(long, default_value_t = 20)]
     pub seeds: u64,
+    /// The first seed (to split a sweep over machines or cores: `--first-seed 11 --seeds 10`
+    /// runs seeds 11 to 20, the same runs a whole sweep makes of them).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub first_seed: u64,
     /// Generated scenarios: agents per scenario.
     #[arg(long)]
     pub agents: Option<u32>,
@@ -128,7 +132,11 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
     );
     bar.set_prefix(label.clone());
     let mut runs = Vec::new();
-    for seed in 1..=seeds {
+    let last = args
+        .first_seed
+        .checked_add(seeds - 1)
+        .context("--first-seed plus --seeds overflows")?;
+    for seed in args.first_seed..=last {
         let scenario = match &base {
             Source::File(s) => s.with_seed(seed)?,
             &Source::Generated(agents) => {

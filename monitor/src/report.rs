@@ -6,7 +6,7 @@
 //! give the same report apart from those fields.
 
 use crate::check::{CarPose, Checker, Other};
-use ipc_types::{AgentEvent, EventKind, PlanStats, StopReason};
+use ipc_types::{AgentEvent, EventKind, PlanStats, StopReason, TrajectoryPoint};
 use scenarios::Scenario;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
@@ -69,6 +69,21 @@ pub struct Separation {
     pub time: f64,
 }
 
+/// How far a car was from where its latest published trajectory said it would be.
+///
+/// Others plan around that trajectory, so this is the error they inherit: zero when the
+/// agent's prediction model is the world's (the default), a few millimetres at a coarser
+/// prediction step, and what a real robot's model mismatch costs.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrackingError {
+    /// Rear-axle distance between the car and its trajectory at the same time, m.
+    pub distance: f64,
+    /// The car.
+    pub agent: u32,
+    /// When, s.
+    pub time: f64,
+}
+
 /// A planning agent's cycles (from its `agent/<id>/stats` topic).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlanningReport {
@@ -123,6 +138,9 @@ pub struct AgentReport {
     pub final_goal_distance: f64,
     /// Trajectories it published (one per planning cycle).
     pub trajectories: u64,
+    /// Its largest distance from its latest published trajectory, m (None before it
+    /// published one that covers a tick it drove).
+    pub max_tracking_error: Option<f64>,
     /// Its planner's figures, if it plans.
     pub planning: Option<PlanningReport>,
 }
@@ -187,6 +205,8 @@ pub struct Report {
     pub min_separation: Option<Separation>,
     /// Smallest distance between a car and an obstacle.
     pub min_obstacle_clearance: Option<Separation>,
+    /// Largest distance of a car from its own published trajectory ([`TrackingError`]).
+    pub max_tracking_error: Option<TrackingError>,
     /// Agents declared dead.
     pub dead_agents: Vec<u32>,
     /// The formation error per follower, if the scenario has a `[formation]`.
@@ -205,7 +225,42 @@ struct AgentTrack {
     stale_reports: u32,
     dead: bool,
     trajectories: u64,
+    /// The latest published trajectory: t, x, y.
+    committed: Vec<[f64; 3]>,
+    /// Largest tracking error and when.
+    tracking: Option<(f64, f64)>,
     stats: Vec<PlanStats>,
+}
+
+impl AgentTrack {
+    /// Takes the car at `(x, y)` at time `t` against its latest trajectory.
+    fn track(&mut self, t: f64, x: f64, y: f64) {
+        let Some(at) = position_at(&self.committed, t) else {
+            return;
+        };
+        let d = (at[0] - x).hypot(at[1] - y);
+        if self.tracking.is_none_or(|(worst, _)| d > worst) {
+            self.tracking = Some((d, t));
+        }
+    }
+}
+
+/// Where `points` (t, x, y, in time order) put the car at `t`, linearly between points; `None`
+/// outside their time span.
+fn position_at(points: &[[f64; 3]], t: f64) -> Option<[f64; 2]> {
+    const EPS: f64 = 1e-9;
+    let (first, last) = (points.first()?, points.last()?);
+    if t < first[0] - EPS || t > last[0] + EPS {
+        return None;
+    }
+    let i = points.partition_point(|p| p[0] < t - EPS);
+    let b = points.get(i)?;
+    if i == 0 || (b[0] - t).abs() <= EPS {
+        return Some([b[1], b[2]]);
+    }
+    let a = points[i - 1];
+    let f = ((t - a[0]) / (b[0] - a[0])).clamp(0.0, 1.0);
+    Some([a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])])
 }
 
 /// Accumulates a run.
@@ -265,6 +320,7 @@ impl Recorder {
                     if let Some([x, y]) = track.last {
                         track.path_length += (car.x - x).hypot(car.y - y);
                     }
+                    track.track(t, car.x, car.y);
                     track.last = Some([car.x, car.y]);
                     track.pose = [car.x, car.y, car.theta];
                 }
@@ -350,10 +406,17 @@ impl Recorder {
         Some(record)
     }
 
-    /// Counts a published trajectory of `agent`.
-    pub fn on_trajectory(&mut self, agent: u32) {
+    /// Takes a published trajectory of `agent`: counted, and from now on the one its car is
+    /// measured against (a trajectory whose times do not increase is counted only).
+    pub fn on_trajectory(&mut self, agent: u32, points: &[TrajectoryPoint]) {
         if let Some(track) = self.tracks.get_mut(&agent) {
             track.trajectories += 1;
+            if points.windows(2).all(|w| w[1].t > w[0].t) {
+                track.committed.clear();
+                track
+                    .committed
+                    .extend(points.iter().map(|p| [p.t, p.x, p.y]));
+            }
         }
     }
 
@@ -409,6 +472,7 @@ impl Recorder {
                     final_pose: t.pose,
                     final_goal_distance: (t.pose[0] - a.goal.x).hypot(t.pose[1] - a.goal.y),
                     trajectories: t.trajectories,
+                    max_tracking_error: t.tracking.map(|(d, _)| d),
                     planning: planning(&t.stats),
                 }
             })
@@ -465,6 +529,17 @@ impl Recorder {
             events,
             min_separation: self.min_separation.clone(),
             min_obstacle_clearance: self.min_clearance.clone(),
+            max_tracking_error: self
+                .tracks
+                .iter()
+                .filter_map(|(&agent, t)| {
+                    t.tracking.map(|(distance, time)| TrackingError {
+                        distance,
+                        agent,
+                        time,
+                    })
+                })
+                .reduce(|a, b| if b.distance > a.distance { b } else { a }),
             formation: self.formation.as_ref().map(|m| m.report()),
         }
     }
@@ -554,6 +629,37 @@ goal = { x = 15.0, y = 5.0 }
         assert_eq!(report.summary.collisions, 2);
         assert!(!report.summary.success);
         assert_eq!(report.min_separation.unwrap().distance, 0.0);
+    }
+
+    fn point(t: f64, x: f64, y: f64) -> TrajectoryPoint {
+        TrajectoryPoint {
+            t,
+            x,
+            y,
+            theta: 0.0,
+            v: 1.0,
+        }
+    }
+
+    #[test]
+    fn a_car_is_measured_against_its_latest_trajectory_between_its_points() {
+        let mut r = recorder();
+        r.on_tick(0, 0.0, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]);
+        r.on_trajectory(1, &[point(0.0, 0.0, 0.0), point(0.08, 1.0, 0.0)]);
+        // Halfway between the points in time: the trajectory says x = 0.5.
+        r.on_tick(1, 0.04, &[car(1, 0.5, 0.3), car(2, 0.0, 5.0)], &[]);
+        r.on_tick(2, 0.08, &[car(1, 1.0, 0.1), car(2, 0.0, 5.0)], &[]);
+        // Past the trajectory's end: not measured.
+        r.on_tick(3, 0.12, &[car(1, 9.0, 9.0), car(2, 0.0, 5.0)], &[]);
+        // A newer trajectory replaces it.
+        r.on_trajectory(1, &[point(0.12, 9.0, 9.0), point(0.16, 9.0, 9.0)]);
+        r.on_tick(4, 0.16, &[car(1, 9.0, 9.2), car(2, 0.0, 5.0)], &[]);
+        let report = r.finish("lockstep", "simulated", true, 0.0);
+        let e = report.max_tracking_error.expect("measured");
+        assert!((e.distance - 0.3).abs() < 1e-12, "{e:?}");
+        assert_eq!((e.agent, e.time), (1, 0.04));
+        assert!((report.agents[0].max_tracking_error.unwrap() - 0.3).abs() < 1e-12);
+        assert_eq!(report.agents[1].max_tracking_error, None);
     }
 
     #[test]

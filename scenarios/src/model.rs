@@ -125,10 +125,10 @@ pub struct Timing {
     /// it into whole steps): the step at which agents integrate their prediction model (SPEC
     /// 1: the same equations at the agent's own step). At the default, prediction and world
     /// agree bit for bit. A coarser step plans faster (RK4 at 0.04 s stays within 0.2 mm of
-    /// the world's 0.01 s over 5 s, at a quarter of the model's cost per planned tick, and the
-    /// planner then keeps 2 cm extra from obstacles), but in 16-agent runs it led to
-    /// collisions not yet explained: keep the default with several agents. A dead time is
-    /// rounded to whole prediction steps.
+    /// the world's 0.01 s over 5 s, at a quarter of the model's cost per planned tick); the
+    /// planner then keeps 3 cm extra from obstacles, and an agent whose car drifts 2 cm off
+    /// its prediction roots its next plan at the measured state. A dead time is rounded to
+    /// whole prediction steps.
     pub prediction_dt: f64,
 }
 
@@ -422,10 +422,11 @@ pub struct PlannerSettings {
     /// `uniform_share` (0.05, in [0, 1], `goal_bias + uniform_share <= 1`): share of samples
     /// drawn uniformly over the bounds.
     pub uniform_share: f64,
-    /// `frontier_share` (0.5, in [0, 1]): while no path to the goal is known, the share of the
-    /// Gaussian samples drawn about the tree's node nearest the goal instead of the car's pose
-    /// (0 is eq. 35 as written). A car that drives on carries the Gaussian forward; one that
-    /// is still searching from where it stands needs the tree's frontier to do it.
+    /// `frontier_share` (0.5, in [0, 1]): while no path to the goal is known and no other
+    /// agent's trajectory constrains the agent, the share of the Gaussian samples drawn about
+    /// the tree's node nearest the goal instead of the car's pose (0 is eq. 35 as written). A
+    /// car that drives on carries the Gaussian forward; one that is still searching from where
+    /// it stands needs the tree's frontier to do it.
     pub frontier_share: f64,
     /// `sigma_r` (8.0, > 0): radial spread of the Gaussian sampler (eq. 35), metres.
     pub sigma_r: f64,

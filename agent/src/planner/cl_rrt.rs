@@ -11,7 +11,6 @@ use super::{
     Planner, PlannerStatus,
 };
 use control::{ConfigError, RefPath};
-use ipc_types::TrajectoryPoint;
 use scenarios::geometry::Footprint;
 use scenarios::{AgentSpec, Goal, OnGoal, Scenario};
 use std::collections::VecDeque;
@@ -25,9 +24,11 @@ pub const NODE_SPACING_TICKS: usize = 5;
 pub const NEAREST_CANDIDATES: usize = 6;
 
 /// Extra clearance (m) the planner keeps from obstacles and walls when its prediction model
-/// steps coarser than the world's plant: the two then differ by up to a millimetre over a plan
-/// (`timing.prediction_dt`), and a plan that grazed an obstacle by less would touch it.
-pub const PREDICTION_CLEARANCE: f64 = 0.02;
+/// steps coarser than the world's plant (`timing.prediction_dt`): the car then drifts off its
+/// predictions, by a millimetre over most plans, by centimetres over many (the speed loop's
+/// integrator settles slowly after a clamp), until the agent re-roots at the measured state
+/// 2 cm off (`agent::node`); a plan that grazed an obstacle by less would touch it.
+pub const PREDICTION_CLEARANCE: f64 = 0.03;
 
 /// Nodes asked when none of the nearest [`NEAREST_CANDIDATES`] has a clear line to a sample.
 const WIDE_CANDIDATES: usize = 48;
@@ -446,6 +447,11 @@ impl ClRrt {
             extensions += legs;
         }
         let mut frontier: Option<Frontier> = None;
+        // Frontier sampling only while no other agent constrains this one: among others the
+        // tree's node nearest the goal is often one a crossing car will block, and eq. 35's
+        // Gaussian about the car finds the ways round and the waits (16-agent runs left cars
+        // short of their goals with it).
+        let use_frontier = checker.knowledge().other_ids().next().is_none();
         loop {
             let progress = Progress {
                 extensions,
@@ -457,7 +463,7 @@ impl ClRrt {
                 break;
             }
             samples += 1;
-            let centre = if self.solved {
+            let centre = if self.solved || !use_frontier {
                 None
             } else {
                 let f = frontier.get_or_insert_with(|| Frontier::of(&self.tree, &self.goal));
@@ -560,11 +566,21 @@ impl ClRrt {
 
     /// The plan that brakes fully along the committed path from `from` (SPEC 6 emergency stop),
     /// recorded as the committed plan so the next cycle roots on it.
-    pub fn emergency_stop_plan(&mut self, from: PlanState) -> Plan {
-        let plan = self.emergency_plan(&from);
-        let memory = self
-            .memory_at(&from)
-            .unwrap_or_else(|| self.propagator.fresh_memory(&from));
+    ///
+    /// `controllers` is what the car's controllers hold now (the executor's): the prediction
+    /// starts from them when `from` is not exactly a tick of the committed plan (a measured state
+    /// off the prediction). Fresh controllers there would predict a different speed from the one
+    /// the car then drives, and every plan rooted on this one would inherit the difference.
+    pub fn emergency_stop_plan(
+        &mut self,
+        from: PlanState,
+        controllers: Option<&ControllerMemory>,
+    ) -> Plan {
+        let memory = self.memory_at(&from).unwrap_or_else(|| match controllers {
+            Some(c) => self.propagator.memory_with(&from, c),
+            None => self.propagator.fresh_memory(&from),
+        });
+        let plan = self.emergency_plan(&from, &memory);
         self.commit(Committed {
             memory,
             plan: plan.clone(),
@@ -572,12 +588,6 @@ impl ClRrt {
             first_leg_new: true,
         });
         plan
-    }
-
-    /// The trajectory of [`ClRrt::emergency_stop_plan`], without committing it: full braking
-    /// from `from` along the committed path, ending at rest.
-    pub fn emergency_stop_trajectory(&self, from: PlanState) -> Vec<TrajectoryPoint> {
-        self.emergency_plan(&from).trajectory
     }
 
     fn finish(
@@ -1573,7 +1583,7 @@ impl ClRrt {
 
     /// Full braking from `from` along the leg being driven at `from.t` (or straight ahead when
     /// no committed plan covers that time).
-    fn emergency_plan(&self, from: &PlanState) -> Plan {
+    fn emergency_plan(&self, from: &PlanState, from_memory: &NodeMemory) -> Plan {
         let dt = self.control_dt;
         let path = self
             .committed
@@ -1607,9 +1617,6 @@ impl ClRrt {
                 let (s, c) = from.theta.sin_cos();
                 RefPath::new(vec![[from.x, from.y], [from.x + c, from.y + s]]).ok()
             });
-        let from_memory = self
-            .memory_at(from)
-            .unwrap_or_else(|| self.propagator.fresh_memory(from));
         let mut trajectory = vec![from.point()];
         let mut steering = vec![from.delta];
         let mut legs = Vec::new();
@@ -1617,7 +1624,7 @@ impl ClRrt {
             let leg = self.propagator.brake_leg(path);
             let mut out = Vec::new();
             self.propagator.propagate_into(
-                &from_memory,
+                from_memory,
                 &leg,
                 true,
                 from.t,

@@ -7,8 +7,9 @@
 //!
 //! with `n_r, n_t` standard normal and `(x0, y0, theta0)` the root's pose: samples cluster ahead
 //! of the car, a few metres out, where a car can actually go next. While the tree knows no path
-//! to the goal, a `frontier_share` of these Gaussian samples centre instead on the tree's node
-//! nearest the goal (its pose and heading): a car that drives on carries the Gaussian forward,
+//! to the goal (and no other agent constrains it: the planner decides, see `ClRrt::cycle_from`),
+//! a `frontier_share` of these Gaussian samples centre instead on the tree's node nearest the
+//! goal (its pose and heading): a car that drives on carries the Gaussian forward,
 //! but one searching from where it stands (a first plan, a car stopped behind walls) would
 //! otherwise sample only the space it can already reach. A `goal_bias` share of the
 //! samples lies in the goal region (within half its radius of the centre, so a leg braking to it

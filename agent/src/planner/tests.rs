@@ -473,7 +473,7 @@ pub(crate) fn drive(scenario: &Scenario, budget: u32, max_time: f64) -> Drive {
                     out.plans += 1;
                 }
                 None => {
-                    let plan = planner.emergency_stop_plan(PlanState::from_car(&s, t));
+                    let plan = planner.emergency_stop_plan(PlanState::from_car(&s, t), None);
                     executor.commit(plan);
                 }
             }
@@ -1121,4 +1121,59 @@ fn a_clear_guide_is_the_plan_and_a_blocked_one_is_not() {
         .expect("a plan");
     assert!(!on_guide(&plan));
     check_plan(&plan, &start_of(&blocked), &k, &blocked.agents[0].vehicle);
+}
+
+#[test]
+fn frontier_sampling_is_off_while_another_agent_constrains_the_car() {
+    // A wall with a gap between the car and its goal that 30 extensions do not get through:
+    // the tree is unsolved, so frontier sampling would apply; a standing agent far from
+    // everything is known.
+    let scenario = |share: f64| {
+        one_agent(
+            [0.0, -15.0, 60.0, 15.0],
+            [3.0, 0.0],
+            [50.0, 0.0],
+            &format!(
+                "[planner]\nfrontier_share = {share}\n[[obstacle]]\nshape = \"rect\"\n\
+                 center = [25.0, -5.5]\nsize = [1.0, 19.0]\n[[obstacle]]\nshape = \"rect\"\n\
+                 center = [25.0, 12.0]\nsize = [1.0, 6.0]\n"
+            ),
+        )
+    };
+    let standing = OtherTrajectory {
+        points: vec![ipc_types::TrajectoryPoint {
+            t: 0.0,
+            x: 55.0,
+            y: -12.0,
+            theta: 0.0,
+            v: 0.0,
+        }],
+        length: 3.0,
+        width: 1.6,
+        rear_overhang: 0.5,
+        safety_distance: 2.0,
+    };
+    let grow = |share: f64, other: bool| {
+        let s = scenario(share);
+        let mut k = Knowledge::new(s.world.bounds);
+        k.set_obstacles(s.obstacles.clone(), 0.0);
+        if other {
+            k.set_other(2, standing.clone());
+        }
+        let mut planner = planner_for(&s);
+        let r = planner.cycle(start_of(&s), &k, &ExtensionBudget(30));
+        assert_ne!(
+            r.status,
+            PlannerStatus::ExactSolution,
+            "solved: no frontier"
+        );
+        let end = r.plan.and_then(|p| p.trajectory.last().copied());
+        (planner.tree_size(), end.map(|p| [p.x, p.y]))
+    };
+    assert_ne!(
+        grow(0.0, false),
+        grow(0.5, false),
+        "alone, the frontier is sampled"
+    );
+    assert_eq!(grow(0.0, true), grow(0.5, true), "among others it is not");
 }

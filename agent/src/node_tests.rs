@@ -1,0 +1,120 @@
+//! The agent's tick loop against a simulated car whose dynamics are not the agent's model.
+
+use super::*;
+use crate::planner::tests::one_agent_timed;
+use ipc_types::TrajectoryPoint;
+use vehicle::{Plant, VehicleParams};
+
+/// What a run of one agent did.
+struct Run {
+    reached: bool,
+    /// Largest distance of the car from the latest trajectory it published, at the same time.
+    max_tracking_error: f64,
+}
+
+/// Runs agent 1 of `scenario` to its goal in lockstep against a plant with parameters `car`
+/// (the agent's own model may differ), with nothing to sense.
+fn run(scenario: &Scenario, car: VehicleParams, max_time: f64) -> Run {
+    let spec = &scenario.agents[0];
+    let mut agent = match Agent::start(scenario, spec.id, Budget::Extensions(100)) {
+        Ok(a) => a,
+        Err(e) => panic!("{e}"),
+    };
+    let start = CarState {
+        x: spec.start.x,
+        y: spec.start.y,
+        theta: spec.start.theta,
+        ..Default::default()
+    };
+    let mut world = Plant::new(car, start, scenario.timing.physics_dt);
+    let dt = scenario.control_period();
+    let mut published: Vec<TrajectoryPoint> = Vec::new();
+    let mut out = Run {
+        reached: false,
+        max_tracking_error: 0.0,
+    };
+    for tick in 0..(max_time / dt).round() as u64 {
+        let time = tick as f64 * dt;
+        let s = world.state();
+        if let Some(p) = published.iter().find(|p| (p.t - time).abs() < 1e-9) {
+            let e = (p.x - s.x).hypot(p.y - s.y);
+            out.max_tracking_error = out.max_tracking_error.max(e);
+        }
+        let input = TickInput {
+            tick,
+            time,
+            state: s,
+            plan_due: ipc_types::is_plan_tick(
+                tick,
+                scenario.timing.control_hz,
+                scenario.timing.plan_hz,
+            ),
+            perception: Some((Vec::new(), time)),
+        };
+        let o = agent.process(&input);
+        if o.finished {
+            out.reached = true;
+            break;
+        }
+        if let Some(t) = &o.trajectory {
+            published = t.valid_points().to_vec();
+        }
+        let Some((actuation, _)) = o.command else {
+            break;
+        };
+        for _ in 0..scenario.physics_steps_per_control() {
+            world.step(actuation);
+        }
+    }
+    out
+}
+
+fn open_road(timing: &str) -> Scenario {
+    one_agent_timed(
+        [0.0, -15.0, 80.0, 15.0],
+        [3.0, 0.0],
+        [70.0, 6.0],
+        "",
+        timing,
+    )
+}
+
+#[test]
+fn a_car_that_is_its_model_drives_exactly_what_it_published() {
+    let scenario = open_road("");
+    let r = run(&scenario, scenario.agents[0].vehicle, 60.0);
+    assert!(r.reached);
+    assert_eq!(r.max_tracking_error, 0.0);
+}
+
+#[test]
+fn a_car_unlike_its_model_stays_within_centimetres_of_what_it_published() {
+    // A real car: a slower speed response and a stronger drive than the agent's model. Plans
+    // rooted on predictions alone would run ahead of (or behind) the car by metres over a run;
+    // re-rooting at the measured state once it is RESYNC_DISTANCE off keeps what the others
+    // see within a cycle's drift of that.
+    let scenario = open_road("");
+    let mut car = scenario.agents[0].vehicle;
+    car.speed_tau *= 1.3;
+    car.kn = car.kn.map(|k| k * 1.1);
+    let r = run(&scenario, car, 60.0);
+    assert!(r.reached);
+    assert!(r.max_tracking_error > 0.0, "the car is not its model");
+    assert!(
+        r.max_tracking_error < 2.0 * RESYNC_DISTANCE,
+        "{} m off its published trajectory",
+        r.max_tracking_error
+    );
+}
+
+#[test]
+fn at_a_coarser_prediction_step_the_car_stays_within_centimetres_of_what_it_published() {
+    let scenario = open_road("[timing]\nprediction_dt = 0.04\n");
+    let r = run(&scenario, scenario.agents[0].vehicle, 60.0);
+    assert!(r.reached);
+    assert!(
+        r.max_tracking_error < 2.0 * RESYNC_DISTANCE,
+        "{} m off its published trajectory",
+        r.max_tracking_error
+    );
+}
