@@ -184,7 +184,7 @@ pub fn run(
             }
         }
         while let Some(c) = clock.next_valid(&ids) {
-            if c.phase() == Some(RunPhase::Finished) {
+            if c.phase().is_some_and(RunPhase::is_end) {
                 return Ok(if finished_at.is_some() {
                     AgentExit::GoalReached
                 } else {

@@ -92,19 +92,26 @@ pub fn render(report: &Value) -> String {
         summary["yields"],
     );
     let _ = writeln!(s, "minimum separation: {separation}");
-    let tracking = &report["max_tracking_error"];
-    if !tracking.is_null() {
-        // Printed in millimetres: at the default (exact) prediction it is 0, and the
-        // interesting values (a coarser prediction step, a real robot) are small.
-        let _ = writeln!(
-            s,
-            "largest tracking error: {} mm (agent {}, t = {} s: the car against its own published trajectory)",
-            tracking["distance"]
-                .as_f64()
-                .map_or("-".to_string(), |d| format!("{:.1}", d * 1000.0)),
-            tracking["agent"],
-            num(&tracking["time"], 2)
-        );
+    // Printed in millimetres: at the default (exact) prediction it is 0, and the interesting
+    // values (a coarser prediction step, a real robot) are small.
+    match report["max_tracking_error"]["distance"].as_f64() {
+        Some(d) if d > 0.0 => {
+            let tracking = &report["max_tracking_error"];
+            let _ = writeln!(
+                s,
+                "largest tracking error: {:.1} mm (agent {}, t = {} s: the car against its own published trajectory)",
+                d * 1000.0,
+                tracking["agent"],
+                num(&tracking["time"], 2)
+            );
+        }
+        Some(_) => {
+            let _ = writeln!(
+                s,
+                "largest tracking error: 0 mm (every car exactly on its published trajectory)"
+            );
+        }
+        None => {}
     }
     for c in report["collisions"].as_array().into_iter().flatten() {
         let other = &c["other"];

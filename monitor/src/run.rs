@@ -123,7 +123,8 @@ pub fn run(
 
     let started = Instant::now();
     let mut recorder = Recorder::new(scenario);
-    let mut finished_at: Option<u64> = None;
+    // The tick of the world's last clock message, and whether the run ended normally there.
+    let mut finished_at: Option<(u64, bool)> = None;
     let mut last_tick: Option<u64> = None;
     let mut next_progress = 0.0;
     let mut latest_states: BTreeMap<u32, RobotState> = BTreeMap::new();
@@ -131,8 +132,10 @@ pub fn run(
     loop {
         drain_agents(&agents, &ids, &mut recorder, &mut recording);
         while let Some(c) = clock.next_valid(&ids) {
-            if c.phase() == Some(RunPhase::Finished) {
-                finished_at = Some(c.header.tick);
+            match c.phase() {
+                Some(RunPhase::Finished) => finished_at = Some((c.header.tick, true)),
+                Some(RunPhase::Interrupted) => finished_at = Some((c.header.tick, false)),
+                _ => {}
             }
         }
         match options.source {
@@ -230,9 +233,9 @@ pub fn run(
                 }
             }
         }
-        if let (Some(end), Some(last)) = (finished_at, last_tick) {
+        if let (Some((end, normal)), Some(last)) = (finished_at, last_tick) {
             if last >= end {
-                complete = true;
+                complete = normal;
                 break;
             }
         }

@@ -70,6 +70,14 @@ fn run_seeds(label: &str, scenario: &str, seeds: u64) -> Vec<serde_json::Value> 
                 assert!(stdout.contains(figure), "{figure} missing from: {stdout}");
             }
             assert!(stdout.contains("minimum separation:"), "{stdout}");
+            // The agents' model is the world's here (the default prediction step): every car
+            // drives exactly the trajectory it published, emergency stops included.
+            assert_eq!(
+                report["max_tracking_error"]["distance"], 0.0,
+                "{label} seed {seed}: {}",
+                report["max_tracking_error"]
+            );
+            assert!(stdout.contains("largest tracking error: 0 mm"), "{stdout}");
             assert_no_leftovers(&id);
             report
         })

@@ -3,6 +3,7 @@
 use monitor::recording::Recording;
 use scenarios::geometry::Footprint;
 use std::io::BufReader;
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use tests::{
     assert_no_leftovers, fleet_exe, processes_of, read_until, run, run_id, test_dir,
@@ -147,7 +148,7 @@ fn two_runs_at_once_with_different_run_ids_do_not_interfere() {
 }
 
 /// Starts a real-time run and returns it once the monitor reported progress (the processes are
-/// all up and ticking), with its stderr reader.
+/// all up and ticking), with its stderr reader and its run directory.
 fn start_realtime(
     test: &str,
     scenario: &str,
@@ -155,6 +156,7 @@ fn start_realtime(
     std::process::Child,
     String,
     BufReader<std::process::ChildStderr>,
+    PathBuf,
 ) {
     let dir = test_dir(test).join("run");
     let id = run_id(test);
@@ -176,12 +178,12 @@ fn start_realtime(
         .expect("fleet starts");
     let mut err = BufReader::new(child.stderr.take().expect("piped"));
     read_until(&mut err, "agents at goal", "fleet's progress");
-    (child, id, err)
+    (child, id, err, dir)
 }
 
 #[test]
 fn ctrl_c_stops_every_process_of_the_run() {
-    let (mut child, id, _err) = start_realtime("ctrl_c", "one_route");
+    let (mut child, id, _err, dir) = start_realtime("ctrl_c", "one_route");
     assert!(
         processes_of(&id).len() >= 3,
         "world, monitor and agent are running"
@@ -193,11 +195,16 @@ fn ctrl_c_stops_every_process_of_the_run() {
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
     assert_no_leftovers(&id);
+    // What was recorded is kept, and says the run was cut short.
+    let report = dir.join("report.json");
+    let text = std::fs::read_to_string(&report).expect("the monitor wrote its report");
+    let report: serde_json::Value = serde_json::from_str(&text).expect("report.json parses");
+    assert_eq!(report["complete"], serde_json::json!(false), "{text}");
 }
 
 #[test]
 fn a_crashed_world_ends_the_run_with_a_message_naming_it() {
-    let (mut child, id, mut err) = start_realtime("world_crash", "one_route");
+    let (mut child, id, mut err, _dir) = start_realtime("world_crash", "one_route");
     let world = processes_of(&id)
         .into_iter()
         .find(|(_, cmd)| cmd.contains(" world "))
@@ -216,7 +223,7 @@ fn a_crashed_world_ends_the_run_with_a_message_naming_it() {
 
 #[test]
 fn an_attached_monitor_streams_the_collision_of_a_running_run_as_json_lines() {
-    let (mut run, id, _err) = start_realtime("attach", "crossing");
+    let (mut run, id, _err, _dir) = start_realtime("attach", "crossing");
     // The run is ticking: attach an observer by run id alone (it finds the registered scenario).
     let observer = Command::new(fleet_exe())
         .args(["monitor", "--run-id", &id, "--progress-every", "0"])

@@ -218,7 +218,7 @@ pub fn run(
                 tick: sim.tick(),
                 ..Header::default()
             },
-            phase: RunPhase::Finished as u32,
+            phase: RunPhase::Interrupted as u32,
             live_agents: 0,
             control_dt,
         };

@@ -3,7 +3,8 @@
 //! Publisher: the world (one). Subscribers: every agent, the monitor. Rate: once per control tick,
 //! published before that tick's states. In lockstep the world publishes tick k+1 only after every
 //! live agent has commanded tick k (and the monitor acknowledged it). The last message of a run has
-//! `phase = Finished`; every process then shuts down.
+//! `phase = Finished` (the run ended: every car done or the duration reached) or `Interrupted`
+//! (the world was stopped before that); every process then shuts down.
 
 use super::{finite, Header, MessageError, Validate};
 use iceoryx2::prelude::ZeroCopySend;
@@ -16,6 +17,15 @@ pub enum RunPhase {
     Running = 1,
     /// The run is over; no further tick follows.
     Finished = 2,
+    /// The world was stopped before the run's end; no further tick follows.
+    Interrupted = 3,
+}
+
+impl RunPhase {
+    /// No further tick follows.
+    pub fn is_end(self) -> bool {
+        matches!(self, RunPhase::Finished | RunPhase::Interrupted)
+    }
 }
 
 /// One tick of the world clock.
@@ -23,7 +33,7 @@ pub enum RunPhase {
 /// | offset | field | type | meaning |
 /// |---|---|---|---|
 /// | 0 | `header` | [`Header`] | `tick` and `sim_time` of this tick |
-/// | 32 | `phase` | u32 | 1 running, 2 finished |
+/// | 32 | `phase` | u32 | 1 running, 2 finished, 3 interrupted |
 /// | 36 | `live_agents` | u32 | agents still commanding |
 /// | 40 | `control_dt` | f64 | seconds between ticks |
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
@@ -46,6 +56,7 @@ impl ClockTick {
         match self.phase {
             1 => Some(RunPhase::Running),
             2 => Some(RunPhase::Finished),
+            3 => Some(RunPhase::Interrupted),
             _ => None,
         }
     }
@@ -95,5 +106,21 @@ mod tests {
         );
         assert!((0..10).all(|k| is_plan_tick(k, 10.0, 10.0)));
         assert_eq!((0..100).filter(|k| is_plan_tick(*k, 25.0, 5.0)).count(), 20);
+    }
+
+    #[test]
+    fn a_run_ends_finished_or_interrupted_and_other_phases_are_rejected() {
+        let tick = |phase: u32| ClockTick {
+            phase,
+            control_dt: 0.04,
+            ..Default::default()
+        };
+        let ends: Vec<Option<bool>> = (1..=3)
+            .map(|p| tick(p).phase().map(RunPhase::is_end))
+            .collect();
+        assert_eq!(ends, vec![Some(false), Some(true), Some(true)]);
+        assert!((1..=3).all(|p| tick(p).validate(&[]).is_ok()));
+        assert!(tick(4).validate(&[]).is_err());
+        assert!(tick(0).validate(&[]).is_err());
     }
 }
