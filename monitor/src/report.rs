@@ -225,23 +225,40 @@ struct AgentTrack {
     stale_reports: u32,
     dead: bool,
     trajectories: u64,
-    /// The latest published trajectory: t, x, y.
-    committed: Vec<[f64; 3]>,
-    /// Largest tracking error and when.
-    tracking: Option<(f64, f64)>,
+    /// Where the car was at each tick it drove: tick, t, x, y.
+    driven: Vec<(u64, f64, f64, f64)>,
+    /// Its published trajectories: the tick each was committed at, and its points (t, x, y).
+    published: Vec<(u64, Vec<[f64; 3]>)>,
     stats: Vec<PlanStats>,
 }
 
 impl AgentTrack {
-    /// Takes the car at `(x, y)` at time `t` against its latest trajectory.
-    fn track(&mut self, t: f64, x: f64, y: f64) {
-        let Some(at) = position_at(&self.committed, t) else {
-            return;
-        };
-        let d = (at[0] - x).hypot(at[1] - y);
-        if self.tracking.is_none_or(|(worst, _)| d > worst) {
-            self.tracking = Some((d, t));
+    /// The largest distance of the car from the trajectory it had published by each tick (the
+    /// latest committed at or before it), and when. Computed from the ticks the messages carry,
+    /// not from when they arrived, so identical runs give identical figures.
+    fn tracking(&self) -> Option<(f64, f64)> {
+        let mut published: Vec<&(u64, Vec<[f64; 3]>)> = self.published.iter().collect();
+        published.sort_by_key(|(tick, _)| *tick);
+        let mut worst: Option<(f64, f64)> = None;
+        let mut next = 0;
+        let mut current: Option<&[[f64; 3]]> = None;
+        for &(tick, t, x, y) in &self.driven {
+            while let Some((k, points)) = published.get(next) {
+                if *k > tick {
+                    break;
+                }
+                current = Some(points.as_slice());
+                next += 1;
+            }
+            let Some(at) = current.and_then(|p| position_at(p, t)) else {
+                continue;
+            };
+            let d = (at[0] - x).hypot(at[1] - y);
+            if worst.is_none_or(|(w, _)| d > w) {
+                worst = Some((d, t));
+            }
         }
+        worst
     }
 }
 
@@ -320,7 +337,7 @@ impl Recorder {
                     if let Some([x, y]) = track.last {
                         track.path_length += (car.x - x).hypot(car.y - y);
                     }
-                    track.track(t, car.x, car.y);
+                    track.driven.push((tick, t, car.x, car.y));
                     track.last = Some([car.x, car.y]);
                     track.pose = [car.x, car.y, car.theta];
                 }
@@ -406,16 +423,16 @@ impl Recorder {
         Some(record)
     }
 
-    /// Takes a published trajectory of `agent`: counted, and from now on the one its car is
-    /// measured against (a trajectory whose times do not increase is counted only).
-    pub fn on_trajectory(&mut self, agent: u32, points: &[TrajectoryPoint]) {
+    /// Takes a trajectory `agent` committed at tick `tick`: counted, and from that tick on the
+    /// one its car is measured against (a trajectory whose times do not increase is counted
+    /// only).
+    pub fn on_trajectory(&mut self, agent: u32, tick: u64, points: &[TrajectoryPoint]) {
         if let Some(track) = self.tracks.get_mut(&agent) {
             track.trajectories += 1;
             if points.windows(2).all(|w| w[1].t > w[0].t) {
-                track.committed.clear();
                 track
-                    .committed
-                    .extend(points.iter().map(|p| [p.t, p.x, p.y]));
+                    .published
+                    .push((tick, points.iter().map(|p| [p.t, p.x, p.y]).collect()));
             }
         }
     }
@@ -472,7 +489,7 @@ impl Recorder {
                     final_pose: t.pose,
                     final_goal_distance: (t.pose[0] - a.goal.x).hypot(t.pose[1] - a.goal.y),
                     trajectories: t.trajectories,
-                    max_tracking_error: t.tracking.map(|(d, _)| d),
+                    max_tracking_error: t.tracking().map(|(d, _)| d),
                     planning: planning(&t.stats),
                 }
             })
@@ -533,7 +550,7 @@ impl Recorder {
                 .tracks
                 .iter()
                 .filter_map(|(&agent, t)| {
-                    t.tracking.map(|(distance, time)| TrackingError {
+                    t.tracking().map(|(distance, time)| TrackingError {
                         distance,
                         agent,
                         time,
@@ -645,20 +662,20 @@ goal = { x = 15.0, y = 5.0 }
     fn a_car_is_measured_against_its_latest_trajectory_between_its_points() {
         let mut r = recorder();
         r.on_tick(0, 0.0, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]);
-        r.on_trajectory(1, &[point(0.0, 0.0, 0.0), point(0.08, 1.0, 0.0)]);
+        r.on_trajectory(1, 0, &[point(0.0, 0.0, 0.0), point(0.08, 1.0, 0.0)]);
         // Halfway between the points in time: the trajectory says x = 0.5.
         r.on_tick(1, 0.04, &[car(1, 0.5, 0.3), car(2, 0.0, 5.0)], &[]);
         r.on_tick(2, 0.08, &[car(1, 1.0, 0.1), car(2, 0.0, 5.0)], &[]);
         // Past the trajectory's end: not measured.
         r.on_tick(3, 0.12, &[car(1, 9.0, 9.0), car(2, 0.0, 5.0)], &[]);
-        // A newer trajectory replaces it.
-        r.on_trajectory(1, &[point(0.12, 9.0, 9.0), point(0.16, 9.0, 9.0)]);
-        r.on_tick(4, 0.16, &[car(1, 9.0, 9.2), car(2, 0.0, 5.0)], &[]);
+        // A newer trajectory replaces it from the tick it was committed at, whenever it arrives.
+        r.on_tick(4, 0.16, &[car(1, 9.0, 9.5), car(2, 0.0, 5.0)], &[]);
+        r.on_trajectory(1, 4, &[point(0.16, 9.0, 9.0), point(0.2, 9.0, 9.0)]);
         let report = r.finish("lockstep", "simulated", true, 0.0);
         let e = report.max_tracking_error.expect("measured");
-        assert!((e.distance - 0.3).abs() < 1e-12, "{e:?}");
-        assert_eq!((e.agent, e.time), (1, 0.04));
-        assert!((report.agents[0].max_tracking_error.unwrap() - 0.3).abs() < 1e-12);
+        assert!((e.distance - 0.5).abs() < 1e-12, "{e:?}");
+        assert_eq!((e.agent, e.time), (1, 0.16));
+        assert!((report.agents[0].max_tracking_error.unwrap() - 0.5).abs() < 1e-12);
         assert_eq!(report.agents[1].max_tracking_error, None);
     }
 

@@ -322,7 +322,7 @@ fn drain_agents(
     }
     for (inbox, id) in agents.trajectories.iter().zip(ids) {
         while let Some(t) = inbox.next_valid(ids) {
-            recorder.on_trajectory(*id, t.valid_points());
+            recorder.on_trajectory(*id, t.header.tick, t.valid_points());
             recording.push_trajectory(&t);
         }
     }
