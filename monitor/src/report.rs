@@ -675,7 +675,10 @@ goal = { x = 15.0, y = 5.0 }
         let e = report.max_tracking_error.expect("measured");
         assert!((e.distance - 0.5).abs() < 1e-12, "{e:?}");
         assert_eq!((e.agent, e.time), (1, 0.16));
-        assert!((report.agents[0].max_tracking_error.unwrap() - 0.5).abs() < 1e-12);
+        let agent = report.agents[0]
+            .max_tracking_error
+            .expect("agent 1 measured");
+        assert!((agent - 0.5).abs() < 1e-12);
         assert_eq!(report.agents[1].max_tracking_error, None);
     }
 
