@@ -464,6 +464,11 @@ impl Recorder {
 
     /// The report.
     pub fn finish(&self, clock: &str, world: &str, complete: bool, wall_time: f64) -> Report {
+        let tracking: BTreeMap<u32, (f64, f64)> = self
+            .tracks
+            .iter()
+            .filter_map(|(&id, t)| t.tracking().map(|e| (id, e)))
+            .collect();
         let agents: Vec<AgentReport> = self
             .scenario
             .agents
@@ -489,7 +494,7 @@ impl Recorder {
                     final_pose: t.pose,
                     final_goal_distance: (t.pose[0] - a.goal.x).hypot(t.pose[1] - a.goal.y),
                     trajectories: t.trajectories,
-                    max_tracking_error: t.tracking().map(|(d, _)| d),
+                    max_tracking_error: tracking.get(&a.id).map(|&(d, _)| d),
                     planning: planning(&t.stats),
                 }
             })
@@ -546,15 +551,12 @@ impl Recorder {
             events,
             min_separation: self.min_separation.clone(),
             min_obstacle_clearance: self.min_clearance.clone(),
-            max_tracking_error: self
-                .tracks
+            max_tracking_error: tracking
                 .iter()
-                .filter_map(|(&agent, t)| {
-                    t.tracking().map(|(distance, time)| TrackingError {
-                        distance,
-                        agent,
-                        time,
-                    })
+                .map(|(&agent, &(distance, time))| TrackingError {
+                    distance,
+                    agent,
+                    time,
                 })
                 .reduce(|a, b| if b.distance > a.distance { b } else { a }),
             formation: self.formation.as_ref().map(|m| m.report()),
