@@ -476,6 +476,24 @@ mod tests {
         }
     }
 
+    /// Drives the committed plan from t = 0 until the car reaches `v` (at most 500 ticks);
+    /// returns the ticks driven.
+    fn up_to_speed(
+        exec: &mut PlanExecutor,
+        world: &mut Plant,
+        scenario: &scenarios::Scenario,
+        v: f64,
+    ) -> usize {
+        let dt = scenario.control_period();
+        let mut i = 0;
+        while world.state().v < v && i < 500 {
+            let step = exec.command(i as f64 * dt, &world.state());
+            tick(world, scenario, step.actuation);
+            i += 1;
+        }
+        i
+    }
+
     #[test]
     fn after_an_emergency_stop_off_the_prediction_the_car_drives_what_the_next_plan_predicts() {
         // The car a millimetre off its plan when it must stop (as with a model that is not
@@ -490,12 +508,7 @@ mod tests {
         let mut exec = executor_for(&scenario);
         let mut world = world_for(&scenario, &start_of(&scenario));
         exec.commit(plan);
-        let mut i = 0;
-        while world.state().v < 3.0 && i < 500 {
-            let step = exec.command(i as f64 * dt, &world.state());
-            tick(&mut world, &scenario, step.actuation);
-            i += 1;
-        }
+        let mut i = up_to_speed(&mut exec, &mut world, &scenario, 3.0);
         let mut off = world.state();
         off.x += 1e-3;
         let mut world = Plant::new(scenario.agents[0].vehicle, off, scenario.timing.physics_dt);
@@ -543,12 +556,7 @@ mod tests {
             let mut exec = executor_for(&scenario);
             let mut world = world_for(&scenario, &start_of(&scenario));
             exec.commit(plan.clone());
-            let mut i = 0;
-            while world.state().v < 3.0 && i < 500 {
-                let step = exec.command(i as f64 * dt, &world.state());
-                tick(&mut world, &scenario, step.actuation);
-                i += 1;
-            }
+            let i = up_to_speed(&mut exec, &mut world, &scenario, 3.0);
             let s = world.state();
             let now = PlanState::from_car(&s, i as f64 * dt);
             let predicted = if emergency_plan {
