@@ -538,16 +538,21 @@ fn a_car_in_an_open_field_plans_and_drives_to_its_goal() {
     assert!(d.time < 25.0, "took {} s", d.time);
 }
 
-#[test]
-fn a_coarser_prediction_keeps_a_clearance_and_an_exact_one_none() {
-    let exact = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
-    let coarse = one_agent_timed(
+/// The open road of the prediction-step tests, predicted at the control period (0.04 s).
+fn coarse_road() -> Scenario {
+    one_agent_timed(
         [0.0, -15.0, 60.0, 15.0],
         [3.0, 0.0],
         [50.0, 4.0],
         "",
         "[timing]\nprediction_dt = 0.04\n",
-    );
+    )
+}
+
+#[test]
+fn a_coarser_prediction_keeps_a_clearance_and_an_exact_one_none() {
+    let exact = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
+    let coarse = coarse_road();
     let car = scenarios::geometry::Footprint::new(&exact.agents[0].vehicle);
     let half = |s: &Scenario| match ClRrt::new(&s.agents[0], s) {
         Ok(p) => p.checked_footprint().half_extents(),
@@ -562,13 +567,7 @@ fn a_coarser_prediction_keeps_a_clearance_and_an_exact_one_none() {
 
 #[test]
 fn at_a_control_period_prediction_step_the_car_stays_within_a_millimetre_of_every_prediction() {
-    let scenario = one_agent_timed(
-        [0.0, -15.0, 60.0, 15.0],
-        [3.0, 0.0],
-        [50.0, 4.0],
-        "",
-        "[timing]\nprediction_dt = 0.04\n",
-    );
+    let scenario = coarse_road();
     assert_eq!(scenario.timing.prediction_dt, scenario.control_period());
     let d = drive(&scenario, 100, 40.0);
     assert!(d.reached && !d.collided, "statuses {:?}", d.statuses);
