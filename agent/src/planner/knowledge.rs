@@ -46,10 +46,31 @@ pub struct OtherTrajectory {
     pub safety_distance: f64,
 }
 
+/// How much the cheap tests of [`PreparedOther::clear_of`] add to their bounds for rounding, m:
+/// far above the error of a few float operations on coordinates of a few km, far below anything
+/// that matters to a car.
+const ROUNDING_MARGIN: f64 = 1e-6;
+
 /// An other agent ready for time-indexed queries.
+///
+/// Most states a planner checks are far from most other agents, so [`PreparedOther::clear_of`]
+/// tries two cheap tests before interpolating a pose: the box around everything the other car's
+/// bounding disc covers over its whole trajectory, then the disc between the two points around
+/// the query time. Both only ever answer "clear" when the exact test would, so they change
+/// nothing but the cost.
 #[derive(Debug, Clone)]
 pub(crate) struct PreparedOther {
     points: Vec<ipc_types::TrajectoryPoint>,
+    /// The bounding disc's centre at each point, computed as the exact test computes it.
+    centres: Vec<[f64; 2]>,
+    /// Per interval `i` (points `i` and `i + 1`): how far the disc centre at a time inside it
+    /// can be from the straight line between the two centres. The centre is the rear axle plus
+    /// `offset` along the heading; the axle moves on that line, the heading turns by `dtheta`,
+    /// and a unit vector turned by `s dtheta` is within `dtheta^2 / 8` of the chord (the bound on
+    /// linear interpolation with a second derivative of at most `dtheta^2`).
+    bends: Vec<f64>,
+    /// `[xmin, ymin, xmax, ymax]` of every centre and interval, bends and rounding included.
+    reach_box: [f64; 4],
     footprint: Footprint,
     safety: f64,
 }
@@ -74,9 +95,44 @@ impl PreparedOther {
             rear_overhang: size(traj.rear_overhang).min(length),
             ..VehicleParams::default()
         };
+        let footprint = Footprint::new(&params);
+        let off = footprint.offset();
+        let centres: Vec<[f64; 2]> = points
+            .iter()
+            .map(|p| {
+                let (s, c) = p.theta.sin_cos();
+                [p.x + off * c, p.y + off * s]
+            })
+            .collect();
+        let bends: Vec<f64> = points
+            .windows(2)
+            .map(|w| {
+                let dtheta = vehicle::wrap_angle(w[1].theta - w[0].theta);
+                off.abs() * dtheta * dtheta / 8.0 + ROUNDING_MARGIN
+            })
+            .collect();
+        let grow = bends.iter().copied().fold(ROUNDING_MARGIN, f64::max);
+        let mut reach_box = [f64::INFINITY, f64::INFINITY, -f64::INFINITY, -f64::INFINITY];
+        for c in &centres {
+            reach_box = [
+                reach_box[0].min(c[0]),
+                reach_box[1].min(c[1]),
+                reach_box[2].max(c[0]),
+                reach_box[3].max(c[1]),
+            ];
+        }
+        let reach_box = [
+            reach_box[0] - grow,
+            reach_box[1] - grow,
+            reach_box[2] + grow,
+            reach_box[3] + grow,
+        ];
         Some(Self {
             points,
-            footprint: Footprint::new(&params),
+            centres,
+            bends,
+            reach_box,
+            footprint,
             safety: size(traj.safety_distance),
         })
     }
@@ -96,11 +152,37 @@ impl PreparedOther {
     /// agent at time `t`.
     #[inline]
     pub(crate) fn clear_of(&self, fp: &PlacedFootprint, c: [f64; 2], r: f64, t: f64) -> bool {
+        let reach = r + self.footprint.bounding_radius() + self.safety;
+        // The cheap tests (see the type's doc); NaN coordinates fall through to the exact one.
+        let b = &self.reach_box;
+        if c[0] < b[0] - reach || c[0] > b[2] + reach || c[1] < b[1] - reach || c[1] > b[3] + reach
+        {
+            return true;
+        }
+        let (first, last) = (self.points[0].t, self.points[self.points.len() - 1].t);
+        if t > first && t < last {
+            let (i, s) = bracket_index(&self.points, t);
+            let (ca, cb) = (self.centres[i], self.centres[i + 1]);
+            let (dx, dy) = (
+                c[0] - (ca[0] + s * (cb[0] - ca[0])),
+                c[1] - (ca[1] + s * (cb[1] - ca[1])),
+            );
+            let far = reach + self.bends[i];
+            if dx * dx + dy * dy > far * far {
+                return true;
+            }
+        }
+        self.clear_of_exactly(fp, c, reach, t)
+    }
+
+    /// [`PreparedOther::clear_of`] without the cheap tests (`reach`: the distance between disc
+    /// centres beyond which the footprints are clear).
+    #[inline]
+    fn clear_of_exactly(&self, fp: &PlacedFootprint, c: [f64; 2], reach: f64, t: f64) -> bool {
         let [x, y, theta] = self.pose_at(t);
         let (s, co) = theta.sin_cos();
         let off = self.footprint.offset();
         let oc = [x + off * co, y + off * s];
-        let reach = r + self.footprint.bounding_radius() + self.safety;
         let (dx, dy) = (c[0] - oc[0], c[1] - oc[1]);
         if dx * dx + dy * dy > reach * reach {
             return true;
@@ -153,6 +235,14 @@ fn bracket(
     pts: &[ipc_types::TrajectoryPoint],
     t: f64,
 ) -> (ipc_types::TrajectoryPoint, ipc_types::TrajectoryPoint, f64) {
+    let (i, s) = bracket_index(pts, t);
+    (pts[i], pts[i + 1], s)
+}
+
+/// The index `i` of the interval `[pts[i].t, pts[i + 1].t]` around `t` (strictly inside the
+/// span: the last `i` with `pts[i].t <= t`) and the fraction of it at `t`.
+#[inline]
+fn bracket_index(pts: &[ipc_types::TrajectoryPoint], t: f64) -> (usize, f64) {
     let (first, last) = (pts[0], pts[pts.len() - 1]);
     // Points are (nearly always) evenly spaced: guess, then walk to the right interval.
     let n = pts.len();
@@ -171,7 +261,7 @@ fn bracket(
     } else {
         1.0
     };
-    (a, b, s)
+    (i, s)
 }
 
 /// A uniform grid of static-obstacle indices in compressed rows.
@@ -478,4 +568,114 @@ fn obstacle_is_finite(o: &Obstacle) -> bool {
         ObstacleShape::Polygon { points } => points.iter().flatten().all(|c| c.is_finite()),
     };
     shape_ok && o.velocity.iter().all(|c| c.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::PlannerRng;
+    use ipc_types::TrajectoryPoint;
+
+    /// A car that turns hard between its points (up to 0.6 rad a point, so the bends matter),
+    /// with `safety` kept from it.
+    fn swerving_other(rng: &mut PlannerRng, safety: f64) -> PreparedOther {
+        let (mut x, mut y, mut theta) = (0.0, 0.0, 0.0);
+        let points = (0..40)
+            .map(|k| {
+                theta = vehicle::wrap_angle(theta + 1.2 * (rng.uniform() - 0.5));
+                let step = 3.0 * rng.uniform();
+                x += step * theta.cos();
+                y += step * theta.sin();
+                TrajectoryPoint {
+                    t: 0.04 * k as f64,
+                    x,
+                    y,
+                    theta,
+                    v: 2.0,
+                }
+            })
+            .collect();
+        PreparedOther::new(OtherTrajectory {
+            points,
+            length: 4.5,
+            width: 1.8,
+            rear_overhang: 0.5,
+            safety_distance: safety,
+        })
+        .expect("finite points")
+    }
+
+    #[test]
+    fn the_cheap_tests_never_change_the_answer() {
+        let mut rng = PlannerRng::new(7, 1);
+        let own = Footprint::new(&VehicleParams::default());
+        let (mut clear, mut blocked) = (0, 0);
+        for safety in [0.0, 2.0] {
+            for _ in 0..50 {
+                let other = swerving_other(&mut rng, safety);
+                for _ in 0..400 {
+                    // A time inside the trajectory, before it or after it.
+                    let t = -0.2 + 1.8 * rng.uniform();
+                    // A pose whose disc centre is near the edge of the other's reach at `t`,
+                    // where a wrong cheap test would answer differently from the exact one.
+                    let [ox, oy, otheta] = other.pose_at(t);
+                    let reach = 2.0 * own.bounding_radius() + safety;
+                    let (dist, dir) = (reach + 0.2 * (rng.uniform() - 0.5), 6.3 * rng.uniform());
+                    let theta = 6.3 * rng.uniform();
+                    let centre_x = ox + other.footprint.offset() * otheta.cos() + dist * dir.cos();
+                    let centre_y = oy + other.footprint.offset() * otheta.sin() + dist * dir.sin();
+                    let fp = own.at(
+                        centre_x - own.offset() * theta.cos(),
+                        centre_y - own.offset() * theta.sin(),
+                        theta,
+                    );
+                    let (c, r) = (fp.center(), fp.bounding_radius());
+                    let exact = other.clear_of_exactly(
+                        &fp,
+                        c,
+                        r + other.footprint.bounding_radius() + other.safety,
+                        t,
+                    );
+                    assert_eq!(other.clear_of(&fp, c, r, t), exact, "t = {t}, centre {c:?}");
+                    if exact {
+                        clear += 1;
+                    } else {
+                        blocked += 1;
+                    }
+                }
+            }
+        }
+        // Both answers came up often, so the edge was actually probed.
+        assert!(
+            clear > 5000 && blocked > 5000,
+            "clear {clear}, blocked {blocked}"
+        );
+    }
+
+    #[test]
+    fn the_bend_bound_covers_the_centre_between_two_points() {
+        // Without the bend term the interval test would answer "clear" for a footprint that
+        // touches the other car's disc between two points where it turns.
+        let mut rng = PlannerRng::new(3, 2);
+        let other = swerving_other(&mut rng, 0.0);
+        let off = other.footprint.offset();
+        let mut worst: f64 = 0.0;
+        for i in 0..other.points.len() - 1 {
+            for k in 1..20 {
+                let s = k as f64 / 20.0;
+                let t = other.points[i].t + s * (other.points[i + 1].t - other.points[i].t);
+                let [x, y, theta] = other.pose_at(t);
+                let exact = [x + off * theta.cos(), y + off * theta.sin()];
+                let (ca, cb) = (other.centres[i], other.centres[i + 1]);
+                let line = [ca[0] + s * (cb[0] - ca[0]), ca[1] + s * (cb[1] - ca[1])];
+                let stray = (exact[0] - line[0]).hypot(exact[1] - line[1]);
+                assert!(stray <= other.bends[i], "interval {i}, s {s}: {stray} m");
+                worst = worst.max(stray);
+            }
+        }
+        assert!(
+            worst > 0.01,
+            "the trajectory turned too little to test the bound: {worst}"
+        );
+    }
 }
