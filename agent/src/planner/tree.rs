@@ -117,7 +117,9 @@ const FAR: f64 = 1e12;
 const MIN_LINEAR_TAIL: usize = 512;
 
 impl Index {
-    fn push(&mut self, p: [f64; 2]) {
+    /// Appends to the linear tail; [`Index::reindex_if_long`] moves the tail into the k-d
+    /// tree, so a caller adding many points at once rebuilds it once, not again and again.
+    fn push_unindexed(&mut self, p: [f64; 2]) {
         // A non-finite position can never be nearest: keep the ids aligned with a far point.
         let p = if p[0].is_finite() && p[1].is_finite() {
             p
@@ -125,6 +127,10 @@ impl Index {
             [f64::MAX, f64::MAX]
         };
         self.points.push(p);
+    }
+
+    /// Rebuilds the k-d tree over every point once the linear tail is long.
+    fn reindex_if_long(&mut self) {
         if self.points.len() - self.indexed > MIN_LINEAR_TAIL.max(self.indexed / 8) {
             self.tree = ImmutableKdTree::new_from_slice(&self.points).ok();
             self.indexed = if self.tree.is_some() {
@@ -137,14 +143,18 @@ impl Index {
 
     fn nearest(&self, p: [f64; 2], k: NonZeroUsize) -> Vec<u32> {
         let kk = k.get();
-        // The k best so far, sorted by squared distance: an insertion into a tiny array beats
-        // collecting and sorting the whole linear tail.
+        // The k best so far, sorted by squared distance, then id: an insertion into a tiny
+        // array beats collecting and sorting the whole linear tail. The id breaks ties (a
+        // parked node sits where its parent stopped), so the answer does not depend on which
+        // nodes the k-d tree holds and which the tail.
         let mut best: Vec<(f64, u32)> = Vec::with_capacity(kk + 1);
         let mut offer = |d2: f64, id: u32| {
-            if best.len() == kk && best.last().is_some_and(|w| d2 >= w.0) {
+            let before = |w: &(f64, u32)| w.0 < d2 || (w.0 == d2 && w.1 < id);
+            // Full, and the new one would come last: it is not among the k.
+            if best.len() == kk && best.last().is_some_and(before) {
                 return;
             }
-            let at = best.partition_point(|b| b.0 <= d2);
+            let at = best.partition_point(before);
             best.insert(at, (d2, id));
             best.truncate(kk);
         };
@@ -172,8 +182,9 @@ impl Clone for Tree {
             index: Index::default(),
         };
         for n in &self.nodes {
-            t.push(n.clone());
+            t.push_unindexed(n.clone());
         }
+        t.index.reindex_if_long();
         t
     }
 }
@@ -204,10 +215,18 @@ impl Tree {
 
     /// Adds a node (its parent must be in the tree) and indexes it; returns its id.
     pub fn push(&mut self, node: Node) -> u32 {
+        let id = self.push_unindexed(node);
+        self.index.reindex_if_long();
+        id
+    }
+
+    /// [`Tree::push`] without rebuilding the index: the caller calls
+    /// [`Index::reindex_if_long`] when it has added all its nodes.
+    fn push_unindexed(&mut self, node: Node) -> u32 {
         let id = self.nodes.len() as u32;
         // A far point (distinct, so the k-d tree's buckets stay balanced) keeps the index
         // aligned with the ids and is never nearest.
-        self.index.push(if node.braking {
+        self.index.push_unindexed(if node.braking {
             [FAR + id as f64, FAR]
         } else {
             node.pos()
@@ -390,7 +409,7 @@ impl Tree {
                 }
                 node.leg = *slot;
             }
-            let id = out.push(node);
+            let id = out.push_unindexed(node);
             remap[old as usize] = id;
             let (a, b) = (
                 offsets[old as usize] as usize,
@@ -400,6 +419,8 @@ impl Tree {
                 queue.push(c, id);
             }
         }
+        // One k-d tree over the copy, not one every few hundred nodes as it grew.
+        out.index.reindex_if_long();
         (out, remap, pruned)
     }
 }
@@ -487,4 +508,60 @@ fn descendants(n: u32, offsets: &[u32], list: &[u32]) -> usize {
         stack.extend_from_slice(&list[a..b]);
     }
     count
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::PlannerRng;
+
+    /// An index of `n` points in a 50 m square where every point has a twin at the same spot (as
+    /// a parked node has its parent's position), built node by node or all at once.
+    fn twins(n: usize, at_once: bool) -> Index {
+        let mut rng = PlannerRng::new(11, 3);
+        let mut index = Index::default();
+        for _ in 0..n / 2 {
+            let p = [50.0 * rng.uniform(), 50.0 * rng.uniform()];
+            for _ in 0..2 {
+                index.push_unindexed(p);
+                if !at_once {
+                    index.reindex_if_long();
+                }
+            }
+        }
+        index.reindex_if_long();
+        index
+    }
+
+    #[test]
+    fn nearest_finds_the_k_nearest_whatever_the_k_d_tree_holds() {
+        let (grown, at_once) = (twins(3000, false), twins(3000, true));
+        // The two hold different splits between the k-d tree and the linear tail.
+        assert_ne!(grown.indexed, at_once.indexed);
+        let mut rng = PlannerRng::new(5, 1);
+        let k = NonZeroUsize::new(9).expect("nonzero");
+        for _ in 0..2000 {
+            let p = [50.0 * rng.uniform(), 50.0 * rng.uniform()];
+            let a = grown.nearest(p, k);
+            // Nearest first, twins by id.
+            let d2 = |i: u32| {
+                let q = grown.points[i as usize];
+                (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)
+            };
+            assert!(a.windows(2).all(|w| (d2(w[0]), w[0]) < (d2(w[1]), w[1])));
+            // The k nearest of all, by brute force.
+            let mut all: Vec<(f64, u32)> =
+                (0..grown.points.len() as u32).map(|i| (d2(i), i)).collect();
+            all.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+            let distances = |ids: &[u32]| ids.iter().map(|&i| d2(i)).collect::<Vec<_>>();
+            let brute: Vec<u32> = all[..9].iter().map(|x| x.1).collect();
+            assert_eq!(distances(&a), distances(&brute), "query {p:?}");
+            // A query point between the 9th and 10th nearest twins is the one case the k-d
+            // tree may pick either twin; odd k keeps the 9th and 10th apart unless they are.
+            if d2(a[8]) == d2(a[8] ^ 1) {
+                continue;
+            }
+            assert_eq!(a, at_once.nearest(p, k), "query {p:?}");
+        }
+    }
 }
