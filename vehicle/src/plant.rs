@@ -237,8 +237,89 @@ pub fn throttle_for_accel(p: &VehicleParams, v: f64, accel: f64) -> f64 {
 /// The ODE right-hand side of SPEC 1, with every clamp applied (see the module doc): returns
 /// `(x', y', theta', v', delta')` in a [`CarState`].
 pub fn derivative(p: &VehicleParams, s: &CarState, cmd: Actuation) -> CarState {
+    derivative_with(p, s, &Trig::of(p, s), cmd)
+}
+
+/// The largest angle step (rad) [`Trig::moved`] takes by series instead of calling `sin_cos`
+/// and `tan` again: a stage of a step at the default rates moves the heading by under 0.01 rad
+/// and the steering angle by about 0.01 rad. At 0.02 the series below are exact to well under
+/// one unit in the last place.
+const SERIES_STEP: f64 = 0.02;
+
+/// The transcendental functions a derivative needs at one state: `sin` and `cos` of the
+/// heading, `tan` of the clamped steering angle.
+///
+/// An RK4 step evaluates them at four stages whose angles differ from the first by tiny
+/// amounts; [`Trig::moved`] gets the other three from the first by the angle-addition formulas
+/// and short series, a third of the cost of calling `sin_cos` and `tan` each time (together
+/// they were most of the model's time, and the model most of the planner's).
+#[derive(Debug, Clone, Copy)]
+struct Trig {
+    theta: f64,
+    sin: f64,
+    cos: f64,
+    /// The clamped steering angle and its tangent.
+    delta: f64,
+    tan: f64,
+}
+
+impl Trig {
+    fn of(p: &VehicleParams, s: &CarState) -> Self {
+        let delta = s.delta.clamp(-p.max_steer, p.max_steer);
+        let (sin, cos) = s.theta.sin_cos();
+        Self {
+            theta: s.theta,
+            sin,
+            cos,
+            delta,
+            tan: delta.tan(),
+        }
+    }
+
+    /// The same functions at `s`, a state whose angles are near `self`'s.
+    fn moved(&self, p: &VehicleParams, s: &CarState) -> Self {
+        let delta = s.delta.clamp(-p.max_steer, p.max_steer);
+        let a = s.theta - self.theta;
+        let (sin, cos) = if a.abs() <= SERIES_STEP {
+            // sin(t + a) = sin t cos a + cos t sin a, with the Taylor series of sin a and cos a
+            // to a^7 and a^8 (the next terms are below 1e-20 here).
+            let a2 = a * a;
+            let sa = a * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0)));
+            let ca = 1.0 - a2 / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0)));
+            (self.sin * ca + self.cos * sa, self.cos * ca - self.sin * sa)
+        } else {
+            s.theta.sin_cos()
+        };
+        let b = delta - self.delta;
+        let tan = if b == 0.0 {
+            self.tan
+        } else if b.abs() <= SERIES_STEP {
+            // tan(d + b) = (tan d + tan b) / (1 - tan d tan b), with the series of tan b to b^9
+            // (the next term is below 1e-20 here).
+            let b2 = b * b;
+            let tb = b
+                * (1.0
+                    + b2 * (1.0 / 3.0
+                        + b2 * (2.0 / 15.0 + b2 * (17.0 / 315.0 + b2 * 62.0 / 2835.0))));
+            (self.tan + tb) / (1.0 - self.tan * tb)
+        } else {
+            delta.tan()
+        };
+        Self {
+            theta: s.theta,
+            sin,
+            cos,
+            delta,
+            tan,
+        }
+    }
+}
+
+/// [`derivative`] with the transcendental functions of `s` already computed.
+#[inline]
+fn derivative_with(p: &VehicleParams, s: &CarState, trig: &Trig, cmd: Actuation) -> CarState {
     let v = s.v.max(0.0);
-    let delta = s.delta.clamp(-p.max_steer, p.max_steer);
+    let delta = trig.delta;
 
     // NaN steering holds the current angle; NaN throttle brakes (fail safe, see module doc).
     let target = if cmd.steer.is_nan() {
@@ -260,11 +341,10 @@ pub fn derivative(p: &VehicleParams, s: &CarState, cmd: Actuation) -> CarState {
         accel = 0.0;
     }
 
-    let (sin, cos) = s.theta.sin_cos();
     CarState {
-        x: v * cos,
-        y: v * sin,
-        theta: v / p.wheelbase * delta.tan(),
+        x: v * trig.cos,
+        y: v * trig.sin,
+        theta: v / p.wheelbase * trig.tan,
         v: accel,
         delta: delta_rate,
     }
@@ -272,10 +352,15 @@ pub fn derivative(p: &VehicleParams, s: &CarState, cmd: Actuation) -> CarState {
 
 /// One RK4 step of length `dt` without dead time, with the clamps (see the module doc).
 pub fn step(p: &VehicleParams, s: &CarState, cmd: Actuation, dt: f64) -> CarState {
-    let k1 = derivative(p, s, cmd);
-    let k2 = derivative(p, &axpy(s, &k1, 0.5 * dt), cmd);
-    let k3 = derivative(p, &axpy(s, &k2, 0.5 * dt), cmd);
-    let k4 = derivative(p, &axpy(s, &k3, dt), cmd);
+    let trig = Trig::of(p, s);
+    let stage = |k: &CarState, h: f64| {
+        let at = axpy(s, k, h);
+        derivative_with(p, &at, &trig.moved(p, &at), cmd)
+    };
+    let k1 = derivative_with(p, s, &trig, cmd);
+    let k2 = stage(&k1, 0.5 * dt);
+    let k3 = stage(&k2, 0.5 * dt);
+    let k4 = stage(&k3, dt);
     let w = dt / 6.0;
     let comb = |a: f64, b1: f64, b2: f64, b3: f64, b4: f64| a + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
     CarState {
@@ -671,5 +756,74 @@ mod tests {
             prop_assert!(((a - w) / (2.0 * PI)).fract().abs() < 1e-9
                 || (1.0 - ((a - w) / (2.0 * PI)).fract().abs()) < 1e-9);
         }
+    }
+
+    /// RK4 as textbook, every stage through [`derivative`] (libm's `sin_cos` and `tan`).
+    fn textbook_step(p: &VehicleParams, s: &CarState, cmd: Actuation, dt: f64) -> CarState {
+        let k1 = derivative(p, s, cmd);
+        let k2 = derivative(p, &axpy(s, &k1, 0.5 * dt), cmd);
+        let k3 = derivative(p, &axpy(s, &k2, 0.5 * dt), cmd);
+        let k4 = derivative(p, &axpy(s, &k3, dt), cmd);
+        let w = dt / 6.0;
+        let comb =
+            |a: f64, b1: f64, b2: f64, b3: f64, b4: f64| a + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
+        CarState {
+            x: comb(s.x, k1.x, k2.x, k3.x, k4.x),
+            y: comb(s.y, k1.y, k2.y, k3.y, k4.y),
+            theta: wrap_angle(comb(s.theta, k1.theta, k2.theta, k3.theta, k4.theta)),
+            v: comb(s.v, k1.v, k2.v, k3.v, k4.v).max(0.0),
+            delta: comb(s.delta, k1.delta, k2.delta, k3.delta, k4.delta)
+                .clamp(-p.max_steer, p.max_steer),
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn moved_trig_matches_libm(
+            theta in -PI..PI,
+            delta in -0.6f64..0.6,
+            a in -0.03f64..0.03,
+            b in -0.03f64..0.03,
+        ) {
+            let p = VehicleParams::default();
+            let s = CarState { theta, delta, ..CarState::default() };
+            let moved = CarState { theta: theta + a, delta: delta + b, ..s };
+            let t = Trig::of(&p, &s).moved(&p, &moved);
+            let exact = Trig::of(&p, &moved);
+            // A few units in the last place, inside and outside the series' range.
+            prop_assert!((t.sin - exact.sin).abs() <= 4e-16, "sin {} vs {}", t.sin, exact.sin);
+            prop_assert!((t.cos - exact.cos).abs() <= 4e-16, "cos {} vs {}", t.cos, exact.cos);
+            prop_assert!((t.tan - exact.tan).abs() <= 8e-16, "tan {} vs {}", t.tan, exact.tan);
+        }
+    }
+
+    #[test]
+    fn the_step_drives_like_textbook_rk4_over_a_weaving_drive() {
+        // Hard steering both ways and speed changes: 20 s of weaving at the default rates.
+        let p = VehicleParams::default();
+        let mut fast = CarState {
+            v: 1.0,
+            ..CarState::default()
+        };
+        let mut textbook = fast;
+        let mut worst: f64 = 0.0;
+        for k in 0..2000 {
+            let t = k as f64 * DT;
+            let cmd = Actuation {
+                steer: 0.6 * (0.7 * t).sin().signum(),
+                throttle: throttle_for_accel(&p, 2.0 + (0.3 * t).sin(), 1.0),
+            };
+            fast = step(&p, &fast, cmd, DT);
+            textbook = textbook_step(&p, &textbook, cmd, DT);
+            worst = worst
+                .max((fast.x - textbook.x).abs())
+                .max((fast.y - textbook.y).abs())
+                .max(wrap_angle(fast.theta - textbook.theta).abs());
+        }
+        assert!(worst < 1e-9, "{worst}");
+        assert!(
+            fast.v > 1.0 && fast.x.hypot(fast.y) > 5.0,
+            "it drove: {fast:?}"
+        );
     }
 }
