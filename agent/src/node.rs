@@ -498,10 +498,19 @@ fn plan_cycle(
         .executor
         .predicted_state_at(input.time)
         .map_or(0.0, |q| (q.x - s.x).hypot(q.y - s.y));
+    // Except in the final stop (the plan being driven ends at rest in the goal region, and the
+    // car is in it): a plan from the measured state starts the stop over, a braking distance
+    // further on, so a car slower to stop than its model crept past its goal cycle after
+    // cycle. There the car brakes where it is instead (at the end of this function).
+    let goal = p.planner.goal();
+    let final_stop = (s.x - goal.x).hypot(s.y - goal.y) <= goal.radius
+        && p.executor
+            .current_plan()
+            .is_some_and(|plan| plan.reaches_goal);
     let prediction = p
         .executor
         .predicted_state_at(next_plan_time)
-        .filter(|_| p.planned && drift <= RESYNC_DISTANCE);
+        .filter(|_| p.planned && (drift <= RESYNC_DISTANCE || final_stop));
     let (root, memory) = match prediction {
         Some(predicted) => (predicted, None),
         None => {
@@ -576,7 +585,17 @@ fn plan_cycle(
             p.executor.commit(plan);
             p.stopping = true;
         }
-        None => p.stopping = false,
+        None => {
+            p.stopping = false;
+            if final_stop && drift > RESYNC_DISTANCE {
+                // Inside the goal region and behind or ahead of its stop: stop now, from the
+                // measured state with the car's controllers. Full braking is the same in any
+                // model (the deceleration limit), so what it publishes is what it drives.
+                let controllers = p.executor.controller_snapshot();
+                let plan = p.planner.emergency_stop_plan(measured, Some(&controllers));
+                p.executor.commit(plan);
+            }
+        }
     }
     (result, stop, warnings)
 }

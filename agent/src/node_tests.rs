@@ -118,3 +118,23 @@ fn at_a_coarser_prediction_step_the_car_stays_within_centimetres_of_what_it_publ
         r.max_tracking_error
     );
 }
+
+#[test]
+fn a_car_much_slower_to_stop_than_its_model_still_stops_in_its_goal() {
+    // Twice the speed lag: it runs well past every stop its model predicts. Planning its
+    // final stop afresh from where it is each cycle moved the stop on by a braking distance
+    // every time, and the car crept through its goal region and circled; it brakes in the
+    // goal region instead.
+    let scenario = open_road("");
+    let mut car = scenario.agents[0].vehicle;
+    car.speed_tau *= 2.0;
+    car.kn = car.kn.map(|k| k * 1.2);
+    let r = run(&scenario, car, 60.0);
+    assert!(r.reached);
+    // About what a car this far off its model drifts in a planning period (5 cm measured).
+    assert!(
+        r.max_tracking_error < 0.08,
+        "{} m off its published trajectory",
+        r.max_tracking_error
+    );
+}
