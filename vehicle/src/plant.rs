@@ -361,15 +361,21 @@ pub fn step(p: &VehicleParams, s: &CarState, cmd: Actuation, dt: f64) -> CarStat
     let k2 = stage(&k1, 0.5 * dt);
     let k3 = stage(&k2, 0.5 * dt);
     let k4 = stage(&k3, dt);
+    rk4_combine(p, s, [k1, k2, k3, k4], dt)
+}
+
+/// The RK4 weighted sum of the four stage derivatives, with the bounds enforced once more.
+fn rk4_combine(p: &VehicleParams, s: &CarState, k: [CarState; 4], dt: f64) -> CarState {
     let w = dt / 6.0;
-    let comb = |a: f64, b1: f64, b2: f64, b3: f64, b4: f64| a + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
+    let comb = |a: f64, f: fn(&CarState) -> f64| {
+        a + w * (f(&k[0]) + 2.0 * f(&k[1]) + 2.0 * f(&k[2]) + f(&k[3]))
+    };
     CarState {
-        x: comb(s.x, k1.x, k2.x, k3.x, k4.x),
-        y: comb(s.y, k1.y, k2.y, k3.y, k4.y),
-        theta: wrap_angle(comb(s.theta, k1.theta, k2.theta, k3.theta, k4.theta)),
-        v: comb(s.v, k1.v, k2.v, k3.v, k4.v).max(0.0),
-        delta: comb(s.delta, k1.delta, k2.delta, k3.delta, k4.delta)
-            .clamp(-p.max_steer, p.max_steer),
+        x: comb(s.x, |c| c.x),
+        y: comb(s.y, |c| c.y),
+        theta: wrap_angle(comb(s.theta, |c| c.theta)),
+        v: comb(s.v, |c| c.v).max(0.0),
+        delta: comb(s.delta, |c| c.delta).clamp(-p.max_steer, p.max_steer),
     }
 }
 
@@ -764,17 +770,7 @@ mod tests {
         let k2 = derivative(p, &axpy(s, &k1, 0.5 * dt), cmd);
         let k3 = derivative(p, &axpy(s, &k2, 0.5 * dt), cmd);
         let k4 = derivative(p, &axpy(s, &k3, dt), cmd);
-        let w = dt / 6.0;
-        let comb =
-            |a: f64, b1: f64, b2: f64, b3: f64, b4: f64| a + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
-        CarState {
-            x: comb(s.x, k1.x, k2.x, k3.x, k4.x),
-            y: comb(s.y, k1.y, k2.y, k3.y, k4.y),
-            theta: wrap_angle(comb(s.theta, k1.theta, k2.theta, k3.theta, k4.theta)),
-            v: comb(s.v, k1.v, k2.v, k3.v, k4.v).max(0.0),
-            delta: comb(s.delta, k1.delta, k2.delta, k3.delta, k4.delta)
-                .clamp(-p.max_steer, p.max_steer),
-        }
+        rk4_combine(p, s, [k1, k2, k3, k4], dt)
     }
 
     proptest! {
