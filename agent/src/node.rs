@@ -501,9 +501,11 @@ fn plan_cycle(
     // Except in the final stop (the plan being driven ends at rest in the goal region, and the
     // car is in it): a plan from the measured state starts the stop over, a braking distance
     // further on, so a car slower to stop than its model crept past its goal cycle after
-    // cycle. There the car brakes where it is instead (at the end of this function).
+    // cycle. There the car brakes where it is instead (at the end of this function). A
+    // follower's goal is its slot, which moves until the leader is done.
     let goal = p.planner.goal();
-    let final_stop = (s.x - goal.x).hypot(s.y - goal.y) <= goal.radius
+    let final_stop = (p.follower.is_none() || p.leader_done)
+        && (s.x - goal.x).hypot(s.y - goal.y) <= goal.radius
         && p.executor
             .current_plan()
             .is_some_and(|plan| plan.reaches_goal);
