@@ -79,6 +79,16 @@ fn open_road(timing: &str) -> Scenario {
     )
 }
 
+/// Runs the open road with a car whose speed lag is `lag` times and whose drive gain `Kn` is
+/// `gain` times the agent's model's.
+fn run_unlike_its_model(lag: f64, gain: f64) -> Run {
+    let scenario = open_road("");
+    let mut car = scenario.agents[0].vehicle;
+    car.speed_tau *= lag;
+    car.kn = car.kn.map(|k| k * gain);
+    run(&scenario, car, 60.0)
+}
+
 #[test]
 fn a_car_that_is_its_model_drives_exactly_what_it_published() {
     let scenario = open_road("");
@@ -93,11 +103,7 @@ fn a_car_unlike_its_model_stays_within_centimetres_of_what_it_published() {
     // rooted on predictions alone would run ahead of (or behind) the car by metres over a run;
     // re-rooting at the measured state once it is RESYNC_DISTANCE off keeps what the others
     // see within a cycle's drift of that.
-    let scenario = open_road("");
-    let mut car = scenario.agents[0].vehicle;
-    car.speed_tau *= 1.3;
-    car.kn = car.kn.map(|k| k * 1.1);
-    let r = run(&scenario, car, 60.0);
+    let r = run_unlike_its_model(1.3, 1.1);
     assert!(r.reached);
     assert!(r.max_tracking_error > 0.0, "the car is not its model");
     assert!(
@@ -125,11 +131,7 @@ fn a_car_much_slower_to_stop_than_its_model_still_stops_in_its_goal() {
     // final stop afresh from where it is each cycle moved the stop on by a braking distance
     // every time, and the car crept through its goal region and circled; it brakes in the
     // goal region instead.
-    let scenario = open_road("");
-    let mut car = scenario.agents[0].vehicle;
-    car.speed_tau *= 2.0;
-    car.kn = car.kn.map(|k| k * 1.2);
-    let r = run(&scenario, car, 60.0);
+    let r = run_unlike_its_model(2.0, 1.2);
     assert!(r.reached);
     // About what a car this far off its model drifts in a planning period (5 cm measured).
     assert!(
