@@ -277,6 +277,7 @@ impl Trig {
     }
 
     /// The same functions at `s`, a state whose angles are near `self`'s.
+    #[inline(always)]
     fn moved(&self, p: &VehicleParams, s: &CarState) -> Self {
         let delta = s.delta.clamp(-p.max_steer, p.max_steer);
         let a = s.theta - self.theta;
@@ -316,7 +317,8 @@ impl Trig {
 }
 
 /// [`derivative`] with the transcendental functions of `s` already computed.
-#[inline]
+// Always inlined: an RK4 step calls it four times, and the call costs as much as the body.
+#[inline(always)]
 fn derivative_with(p: &VehicleParams, s: &CarState, trig: &Trig, cmd: Actuation) -> CarState {
     let v = s.v.max(0.0);
     let delta = trig.delta;
