@@ -717,6 +717,41 @@ impl Coordinator {
         out
     }
 
+    /// Collision warnings for an emergency stop the priority rules did not call (no safe
+    /// continuation found): every other agent that, braking fully from where it is now as
+    /// well (a scripted car: driving on, as it does), still comes closer to `own_stop` than
+    /// the safety distance within the outer safety step. [`Coordinator::assess`] warns the
+    /// same way for the stops it calls (SPEC 6's both-stop branch); without this a car that
+    /// found no way on and braked too close to another would say nothing before it.
+    pub fn stop_warnings(&self, own_stop: &Motion, now: f64) -> Vec<Warning> {
+        let c = &self.settings;
+        let mut out = Vec::new();
+        for (&id, peer) in &self.peers {
+            if self.gone(peer) {
+                continue;
+            }
+            let theirs = if peer.stale {
+                peer.standing(self.control_dt)
+            } else if peer.scripted() {
+                peer.motion.clone()
+            } else {
+                let pv = &peer.vehicle;
+                peer.motion
+                    .braking(now, pv.max_decel, lag(pv, self.control_dt))
+            };
+            let margin = residual_margin(c.safety_distance, own_stop.distance_at(&theirs, now));
+            let (separation, k) = own_stop.min_distance(&theirs, now, c.outer_steps);
+            if separation < margin {
+                out.push(Warning {
+                    other: id,
+                    separation,
+                    conflict_in: k as f64 * SAFETY_STEP,
+                });
+            }
+        }
+        out
+    }
+
     /// The agents this one starts giving way to (SPEC 6): those that outrank it and whose
     /// trajectory passes, up to [`YIELD_WINDOW`] seconds earlier, where `plan` (the plan about
     /// to be committed) will pass, closer than the safety distance: it lets them go first.

@@ -581,11 +581,21 @@ fn plan_cycle(
     }
     p.planner.sampler_mut().widen(sigma_theta, r);
     match stop {
-        Some(_) => {
+        Some(call) => {
             let controllers = p.executor.controller_snapshot();
             let plan = p.planner.emergency_stop_plan(measured, Some(&controllers));
             p.executor.commit(plan);
             p.stopping = true;
+            if call.reason == StopReason::NoSafePlan {
+                // No plan, so no assessment warned: warn for the stop itself.
+                let own = Motion::new(
+                    p.executor.committed_trajectory_from(input.time),
+                    &spec.vehicle,
+                );
+                if let Some(own) = own {
+                    warnings = p.coordinator.stop_warnings(&own, input.time);
+                }
+            }
         }
         None => {
             p.stopping = false;

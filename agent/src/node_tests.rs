@@ -1,7 +1,7 @@
 //! The agent's tick loop against a simulated car whose dynamics are not the agent's model.
 
 use super::*;
-use crate::planner::tests::one_agent_timed;
+use crate::planner::tests::{load, one_agent_timed};
 use ipc_types::TrajectoryPoint;
 use vehicle::{Plant, VehicleParams};
 
@@ -139,4 +139,94 @@ fn a_car_much_slower_to_stop_than_its_model_still_stops_in_its_goal() {
         "{} m off its published trajectory",
         r.max_tracking_error
     );
+}
+
+#[test]
+fn a_car_that_finds_no_way_on_warns_the_car_it_brakes_too_close_to() {
+    // Agent 2 (lower priority) stands in agent 1's lane after an emergency stop of its own,
+    // 3 m ahead of agent 1's front: agent 1 can neither swerve nor stop 2 m short.
+    let scenario = load(
+        "name = \"t\"\nseed = 3\nduration = 60.0\n[world]\nbounds = [0.0, -15.0, 80.0, 15.0]\n\
+         [[agent]]\nid = 1\nstart = { x = 3.0, y = 0.0, theta = 0.0 }\ngoal = { x = 70.0, y = 0.0 }\n\
+         [[agent]]\nid = 2\nstart = { x = 10.0, y = -12.0, theta = 0.0 }\ngoal = { x = 60.0, y = -12.0 }\n",
+    );
+    let spec = &scenario.agents[0];
+    let car = spec.vehicle;
+    let mut agent = match Agent::start(&scenario, spec.id, Budget::Extensions(100)) {
+        Ok(a) => a,
+        Err(e) => panic!("{e}"),
+    };
+    let start = CarState {
+        x: spec.start.x,
+        y: spec.start.y,
+        ..Default::default()
+    };
+    let mut world = Plant::new(car, start, scenario.timing.physics_dt);
+    let dt = scenario.control_period();
+    let plan_due =
+        |tick| ipc_types::is_plan_tick(tick, scenario.timing.control_hz, scenario.timing.plan_hz);
+    let mut events = Vec::new();
+    let mut injected_at = None;
+    for tick in 0..(12.0 / dt).round() as u64 {
+        let time = tick as f64 * dt;
+        let s = world.state();
+        if injected_at.is_none() && time >= 5.0 && plan_due(tick + 1) {
+            // Heard this tick, used from the next: its rear 3 m beyond agent 1's front.
+            let ahead = (car.length - car.rear_overhang) + 3.0 + car.rear_overhang;
+            let (sin, cos) = s.theta.sin_cos();
+            let at = |t: f64| TrajectoryPoint {
+                t,
+                x: s.x + ahead * cos,
+                y: s.y + ahead * sin,
+                theta: s.theta,
+                v: 0.0,
+            };
+            let mut t = Trajectory {
+                header: Header {
+                    tick,
+                    sim_time: time,
+                    ..Header::default()
+                },
+                agent: 2,
+                priority: 2,
+                flags: Trajectory::EMERGENCY,
+                length: car.length,
+                width: car.width,
+                rear_overhang: car.rear_overhang,
+                ..Trajectory::default()
+            };
+            t.set_points(&[at(time), at(time + dt)]);
+            agent.hear(&t);
+            injected_at = Some((tick, s.v));
+        }
+        let input = TickInput {
+            tick,
+            time,
+            state: s,
+            plan_due: plan_due(tick),
+            perception: Some((Vec::new(), time)),
+        };
+        let o = agent.process(&input);
+        events.extend(o.events.iter().map(|e| (tick, *e)));
+        let Some((actuation, _)) = o.command else {
+            break;
+        };
+        for _ in 0..scenario.physics_steps_per_control() {
+            world.step(actuation);
+        }
+    }
+    let (injected, speed) = injected_at.expect("the car was driving at 5 s");
+    assert!(speed > 2.0, "at {speed} m/s it could stop short");
+    let after = |kind| {
+        events
+            .iter()
+            .find(|(tick, e)| *tick > injected && e.kind() == Some(kind))
+            .copied()
+    };
+    let (stop_tick, stop) = after(EventKind::EmergencyStop).expect("it stops");
+    assert_eq!(stop.reason, StopReason::NoSafePlan as u32);
+    let (warn_tick, warning) = after(EventKind::CollisionWarning).expect("and warns");
+    assert_eq!((warn_tick, warning.other), (stop_tick, 2));
+    // `value`: the smallest predicted distance of the two, under the safety distance.
+    assert!(warning.value < 2.0, "{warning:?}");
 }

@@ -359,3 +359,44 @@ fn after_stopping_for_a_lower_priority_agent_it_plans_around_it_until_they_part(
     c.refresh(0.3, [0.0, 30.0, 0.0], &mut k);
     assert_eq!(k.other_ids().count(), 0);
 }
+
+#[test]
+fn a_stop_without_a_plan_warns_the_cars_that_braking_cannot_keep_away() {
+    use std::f64::consts::PI;
+    let s = scenario(&[(1, 1, false), (2, 2, false), (3, 3, true)]);
+    let mut c = Coordinator::new(&s, 1).expect("agent 1");
+    // Agent 1 brakes from 4 m/s eastwards: it stands 1.76 m on, its front at x = 4.76.
+    let own = straight(0.0, 0.0, 0.0, 4.0, 0.0, 8.0).braking(0.0, car().max_decel, lag_of(&car()));
+    // A planning car 16 m away head-on stops 1.76 m on too: 6.5 m between fronts.
+    c.hear(&published(
+        2,
+        2,
+        0,
+        0,
+        &straight(16.0, 0.0, PI, 4.0, 0.0, 8.0),
+    ));
+    // A scripted car in the next lane, same distance: it drives on.
+    c.hear(&published(
+        3,
+        3,
+        Trajectory::SCRIPTED,
+        0,
+        &straight(16.0, 1.0, PI, 4.0, 0.0, 8.0),
+    ));
+    let w = c.stop_warnings(&own, 0.0);
+    assert_eq!(w.iter().map(|w| w.other).collect::<Vec<_>>(), vec![3]);
+    // In 2 s (the outer step) it drives 8 m: its front 0.24 m short of agent 1's, a lane over.
+    assert!(w[0].separation < 2.0, "{w:?}");
+    assert!((w[0].conflict_in - 2.0).abs() < 1e-9, "{w:?}");
+    // The planning car 9 m away: even both braking, their fronts meet.
+    c.hear(&published(
+        2,
+        2,
+        0,
+        1,
+        &straight(9.0, 0.0, PI, 4.0, 0.0, 8.0),
+    ));
+    let w = c.stop_warnings(&own, 0.0);
+    assert_eq!(w.iter().map(|w| w.other).collect::<Vec<_>>(), vec![2, 3]);
+    assert!(w[0].separation < 0.5, "{w:?}");
+}
