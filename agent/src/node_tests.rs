@@ -10,11 +10,24 @@ struct Run {
     reached: bool,
     /// Largest distance of the car from the latest trajectory it published, at the same time.
     max_tracking_error: f64,
+    /// The events it published, with their ticks.
+    events: Vec<(u64, AgentEvent)>,
 }
 
 /// Runs agent 1 of `scenario` to its goal in lockstep against a plant with parameters `car`
 /// (the agent's own model may differ), with nothing to sense.
 fn run(scenario: &Scenario, car: VehicleParams, max_time: f64) -> Run {
+    drive(scenario, car, max_time, |_, _, _| {})
+}
+
+/// [`run`], calling `before` with the agent, the tick and the car's state before each tick
+/// (to make it hear other agents).
+fn drive(
+    scenario: &Scenario,
+    car: VehicleParams,
+    max_time: f64,
+    mut before: impl FnMut(&mut Agent, u64, &CarState),
+) -> Run {
     let spec = &scenario.agents[0];
     let mut agent = match Agent::start(scenario, spec.id, Budget::Extensions(100)) {
         Ok(a) => a,
@@ -32,10 +45,12 @@ fn run(scenario: &Scenario, car: VehicleParams, max_time: f64) -> Run {
     let mut out = Run {
         reached: false,
         max_tracking_error: 0.0,
+        events: Vec::new(),
     };
     for tick in 0..(max_time / dt).round() as u64 {
         let time = tick as f64 * dt;
         let s = world.state();
+        before(&mut agent, tick, &s);
         if let Some(p) = published.iter().find(|p| (p.t - time).abs() < 1e-9) {
             let e = (p.x - s.x).hypot(p.y - s.y);
             out.max_tracking_error = out.max_tracking_error.max(e);
@@ -52,6 +67,7 @@ fn run(scenario: &Scenario, car: VehicleParams, max_time: f64) -> Run {
             perception: Some((Vec::new(), time)),
         };
         let o = agent.process(&input);
+        out.events.extend(o.events.iter().map(|e| (tick, *e)));
         if o.finished {
             out.reached = true;
             break;
@@ -150,75 +166,48 @@ fn a_car_that_finds_no_way_on_warns_the_car_it_brakes_too_close_to() {
          [[agent]]\nid = 1\nstart = { x = 3.0, y = 0.0, theta = 0.0 }\ngoal = { x = 70.0, y = 0.0 }\n\
          [[agent]]\nid = 2\nstart = { x = 10.0, y = -12.0, theta = 0.0 }\ngoal = { x = 60.0, y = -12.0 }\n",
     );
-    let spec = &scenario.agents[0];
-    let car = spec.vehicle;
-    let mut agent = match Agent::start(&scenario, spec.id, Budget::Extensions(100)) {
-        Ok(a) => a,
-        Err(e) => panic!("{e}"),
-    };
-    let start = CarState {
-        x: spec.start.x,
-        y: spec.start.y,
-        ..Default::default()
-    };
-    let mut world = Plant::new(car, start, scenario.timing.physics_dt);
+    let car = scenario.agents[0].vehicle;
     let dt = scenario.control_period();
-    let plan_due =
-        |tick| ipc_types::is_plan_tick(tick, scenario.timing.control_hz, scenario.timing.plan_hz);
-    let mut events = Vec::new();
+    let timing = scenario.timing;
     let mut injected_at = None;
-    for tick in 0..(12.0 / dt).round() as u64 {
+    let r = drive(&scenario, car, 12.0, |agent, tick, s| {
         let time = tick as f64 * dt;
-        let s = world.state();
-        if injected_at.is_none() && time >= 5.0 && plan_due(tick + 1) {
-            // Heard this tick, used from the next: its rear 3 m beyond agent 1's front.
-            let ahead = (car.length - car.rear_overhang) + 3.0 + car.rear_overhang;
-            let (sin, cos) = s.theta.sin_cos();
-            let at = |t: f64| TrajectoryPoint {
-                t,
-                x: s.x + ahead * cos,
-                y: s.y + ahead * sin,
-                theta: s.theta,
-                v: 0.0,
-            };
-            let mut t = Trajectory {
-                header: Header {
-                    tick,
-                    sim_time: time,
-                    ..Header::default()
-                },
-                agent: 2,
-                priority: 2,
-                flags: Trajectory::EMERGENCY,
-                length: car.length,
-                width: car.width,
-                rear_overhang: car.rear_overhang,
-                ..Trajectory::default()
-            };
-            t.set_points(&[at(time), at(time + dt)]);
-            agent.hear(&t);
-            injected_at = Some((tick, s.v));
+        let next_plans = ipc_types::is_plan_tick(tick + 1, timing.control_hz, timing.plan_hz);
+        if injected_at.is_some() || time < 5.0 || !next_plans {
+            return;
         }
-        let input = TickInput {
-            tick,
-            time,
-            state: s,
-            plan_due: plan_due(tick),
-            perception: Some((Vec::new(), time)),
+        // Heard this tick, used from the next: its rear 3 m beyond agent 1's front.
+        let ahead = (car.length - car.rear_overhang) + 3.0 + car.rear_overhang;
+        let (sin, cos) = s.theta.sin_cos();
+        let at = |t: f64| TrajectoryPoint {
+            t,
+            x: s.x + ahead * cos,
+            y: s.y + ahead * sin,
+            theta: s.theta,
+            v: 0.0,
         };
-        let o = agent.process(&input);
-        events.extend(o.events.iter().map(|e| (tick, *e)));
-        let Some((actuation, _)) = o.command else {
-            break;
+        let mut t = Trajectory {
+            header: Header {
+                tick,
+                sim_time: time,
+                ..Header::default()
+            },
+            agent: 2,
+            priority: 2,
+            flags: Trajectory::EMERGENCY,
+            length: car.length,
+            width: car.width,
+            rear_overhang: car.rear_overhang,
+            ..Trajectory::default()
         };
-        for _ in 0..scenario.physics_steps_per_control() {
-            world.step(actuation);
-        }
-    }
+        t.set_points(&[at(time), at(time + dt)]);
+        agent.hear(&t);
+        injected_at = Some((tick, s.v));
+    });
     let (injected, speed) = injected_at.expect("the car was driving at 5 s");
     assert!(speed > 2.0, "at {speed} m/s it could stop short");
     let after = |kind| {
-        events
+        r.events
             .iter()
             .find(|(tick, e)| *tick > injected && e.kind() == Some(kind))
             .copied()
