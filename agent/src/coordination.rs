@@ -17,7 +17,9 @@
 //!    inside the outer horizon raises the security and angle flags (wider sampling next cycle),
 //!    inside the inner one it also rejects the plan (emergency stop); a conflict with a
 //!    lower-priority agent inside the inner horizon raises weaker flags and runs the
-//!    higher-priority side of the decision ([`emergency_decision`]).
+//!    higher-priority side of the decision ([`emergency_decision`]). When the planner found no
+//!    safe plan at all there is nothing to assess: the stop itself is checked
+//!    ([`Coordinator::stop_warnings`]), so a car braking too close to another still warns.
 //!
 //! Both agents of a pair run the same rules on the same published trajectories, so the
 //! decentralised decisions agree without a message exchange.
