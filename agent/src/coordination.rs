@@ -34,6 +34,7 @@ use crate::planner::{speed_at, trajectory_pose_at, Knowledge, OtherTrajectory};
 use ipc_types::{StopReason, Trajectory, TrajectoryPoint, WATCHDOG_TIMEOUT};
 use scenarios::geometry::{Footprint, PlacedFootprint};
 use scenarios::{CoordinationSettings, OnGoal, Scenario, VehicleParams};
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 
 /// The unit of the safety steps, s (SPEC 6 counts the horizons in 0.04 s steps).
@@ -419,6 +420,21 @@ impl Peer {
         self.flags & Trajectory::FINISHED != 0
     }
 
+    /// Its motion as the others take it: its trajectory, or once stale its standing motion.
+    fn seen(&self, control_dt: f64) -> Cow<'_, Motion> {
+        if self.stale {
+            Cow::Owned(self.standing(control_dt))
+        } else {
+            Cow::Borrowed(&self.motion)
+        }
+    }
+
+    /// Its emergency stop from `now` (SPEC 6): full braking along `seen` after its lag.
+    fn emergency_stop(&self, seen: &Motion, now: f64, control_dt: f64) -> Motion {
+        let v = &self.vehicle;
+        seen.braking(now, v.max_decel, lag(v, control_dt))
+    }
+
     /// Its standing motion: where full braking from where it was last heard, after the
     /// watchdog's delay, leaves it along its last trajectory.
     fn standing(&self, control_dt: f64) -> Motion {
@@ -653,15 +669,9 @@ impl Coordinator {
             if self.gone(peer) {
                 continue;
             }
-            let standing;
-            let other = if peer.stale {
-                standing = peer.standing(self.control_dt);
-                &standing
-            } else {
-                &peer.motion
-            };
-            let margin = residual_margin(c.safety_distance, own.distance_at(other, now));
-            let Some(k) = own.first_conflict(other, now, c.outer_steps, margin) else {
+            let other = peer.seen(self.control_dt);
+            let margin = residual_margin(c.safety_distance, own.distance_at(&other, now));
+            let Some(k) = own.first_conflict(&other, now, c.outer_steps, margin) else {
                 continue;
             };
             let conflict_in = k as f64 * SAFETY_STEP;
@@ -680,8 +690,7 @@ impl Coordinator {
                 }
             } else if inner {
                 out.flags = out.flags.max(Flags::HigherInner);
-                let pv = &peer.vehicle;
-                let lower_stop = other.braking(now, pv.max_decel, lag(pv, self.control_dt));
+                let lower_stop = peer.emergency_stop(&other, now, self.control_dt);
                 let mine = own_stop.get_or_insert_with(|| {
                     own.braking(
                         now,
@@ -732,14 +741,11 @@ impl Coordinator {
             if self.gone(peer) {
                 continue;
             }
-            let theirs = if peer.stale {
-                peer.standing(self.control_dt)
-            } else if peer.scripted() {
-                peer.motion.clone()
+            let seen = peer.seen(self.control_dt);
+            let theirs = if peer.stale || peer.scripted() {
+                seen
             } else {
-                let pv = &peer.vehicle;
-                peer.motion
-                    .braking(now, pv.max_decel, lag(pv, self.control_dt))
+                Cow::Owned(peer.emergency_stop(&seen, now, self.control_dt))
             };
             let margin = residual_margin(c.safety_distance, own_stop.distance_at(&theirs, now));
             let (separation, k) = own_stop.min_distance(&theirs, now, c.outer_steps);
