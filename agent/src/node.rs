@@ -408,7 +408,14 @@ impl Agent {
                     };
                     // What it now drives from here on: published, and what the events refer to.
                     buffer = p.executor.committed_trajectory_from(input.time);
-                    events.extend(coordination_events(input, &buffer, &notes, stop, &warnings));
+                    events.extend(coordination_events(
+                        input,
+                        &buffer,
+                        &notes,
+                        stop,
+                        &warnings,
+                        result.stats.dead_end,
+                    ));
                     if !p.stopping {
                         let plan = Motion::new(buffer.clone(), &self.spec.vehicle);
                         let yields = plan.map(|m| p.coordinator.yields(&m)).unwrap_or_default();
@@ -534,6 +541,15 @@ fn plan_cycle(
         .planner
         .cycle_from(root, memory.as_ref(), &p.knowledge, budget.as_ref());
     p.planned = true;
+    if result.stats.dead_end {
+        tracing::info!(
+            t = input.time,
+            x = s.x,
+            y = s.y,
+            v = s.v,
+            "every safe end is a dead end: braking instead"
+        );
+    }
     let mut warnings = Vec::new();
     let stop = match &result.plan {
         Some(plan) if !result.needs_emergency_stop() => {
@@ -657,13 +673,15 @@ fn cycle_events(result: &CycleResult, new_obstacles: usize) -> Vec<EventParts> {
 type EventParts = (EventKind, u32, u32, String, [f64; 3]);
 
 /// Events of the coordination rules: stale trajectories, the emergency stop (once per stop:
-/// `stop` is given only when the car was not stopping already) and collision warnings.
+/// `stop` is given only when the car was not stopping already; `dead_end` when the planner's
+/// only safe ends were dead ends) and collision warnings.
 fn coordination_events(
     input: &TickInput,
     committed: &[TrajectoryPoint],
     notes: &[Note],
     stop: Option<StopCall>,
     warnings: &[crate::coordination::Warning],
+    dead_end: bool,
 ) -> Vec<EventParts> {
     let mut events = Vec::new();
     for note in notes {
@@ -682,6 +700,9 @@ fn coordination_events(
             .map(|q| [q.x, q.y])
             .unwrap_or([input.state.x, input.state.y]);
         let why = match stop.reason {
+            StopReason::NoSafePlan if dead_end => {
+                "no safe continuation but into a dead end".to_string()
+            }
             StopReason::NoSafePlan => "no safe continuation found".to_string(),
             StopReason::InnerConflict => format!(
                 "agent {} (higher priority) inside the inner safety step",

@@ -1,7 +1,7 @@
 //! The agent's tick loop against a simulated car whose dynamics are not the agent's model.
 
 use super::*;
-use crate::planner::tests::{load, one_agent_timed};
+use crate::planner::tests::{lane, load, one_agent_timed};
 use ipc_types::TrajectoryPoint;
 use vehicle::{Plant, VehicleParams};
 
@@ -12,10 +12,12 @@ struct Run {
     max_tracking_error: f64,
     /// The events it published, with their ticks.
     events: Vec<(u64, AgentEvent)>,
+    /// The car's state at the end.
+    last: CarState,
 }
 
 /// Runs agent 1 of `scenario` to its goal in lockstep against a plant with parameters `car`
-/// (the agent's own model may differ), with nothing to sense.
+/// (the agent's own model may differ), sensing the scenario's (static) obstacles.
 fn run(scenario: &Scenario, car: VehicleParams, max_time: f64) -> Run {
     drive(scenario, car, max_time, |_, _, _| {})
 }
@@ -46,10 +48,12 @@ fn drive(
         reached: false,
         max_tracking_error: 0.0,
         events: Vec::new(),
+        last: start,
     };
     for tick in 0..(max_time / dt).round() as u64 {
         let time = tick as f64 * dt;
         let s = world.state();
+        out.last = s;
         before(&mut agent, tick, &s);
         if let Some(p) = published.iter().find(|p| (p.t - time).abs() < 1e-9) {
             let e = (p.x - s.x).hypot(p.y - s.y);
@@ -64,7 +68,7 @@ fn drive(
                 scenario.timing.control_hz,
                 scenario.timing.plan_hz,
             ),
-            perception: Some((Vec::new(), time)),
+            perception: Some((scenario.obstacles.clone(), time)),
         };
         let o = agent.process(&input);
         out.events.extend(o.events.iter().map(|e| (tick, *e)));
@@ -218,4 +222,44 @@ fn a_car_that_finds_no_way_on_warns_the_car_it_brakes_too_close_to() {
     assert_eq!((warn_tick, warning.other), (stop_tick, 2));
     // `value`: the smallest predicted distance of the two, under the safety distance.
     assert!(warning.value < 2.0, "{warning:?}");
+}
+
+#[test]
+fn a_car_up_a_blind_lane_stops_where_it_can_still_drive_on() {
+    // The goal lies beyond the wall that closes the lane, and a car cannot reverse: every spot
+    // within a turn's length of the wall is a dead end. Driving on into one (its rest spot the
+    // best of its partial plans, each a dead end) left it nose to the wall for good; it brakes
+    // short of them instead and waits there.
+    let scenario = one_agent_timed(
+        [0.0, -15.0, 60.0, 15.0],
+        [3.0, 0.0],
+        [50.0, 0.0],
+        &lane(24.0, true),
+        "",
+    );
+    let car = scenario.agents[0].vehicle;
+    let r = run(&scenario, car, 40.0);
+    assert!(!r.reached);
+    assert!(r.last.v.abs() < 1e-3, "still moving: {:?}", r.last);
+    // It can still drive on from where it waits: straight ahead the lane is clear for two
+    // of its turn radii (the escape test), 7 m, in front of it.
+    let front = r.last.x + car.length - car.rear_overhang;
+    let room = 2.0 * 1.2 * car.wheelbase / car.max_steer.tan();
+    assert!(
+        front + room <= 24.0,
+        "waits {:.2} m short of the wall: a dead end",
+        24.0 - front
+    );
+    let dead_end_stops = r
+        .events
+        .iter()
+        .filter(|(_, e)| {
+            e.kind() == Some(EventKind::EmergencyStop) && e.text().contains("dead end")
+        })
+        .count();
+    assert!(
+        dead_end_stops >= 1,
+        "no stop for a dead end: {:?}",
+        r.events
+    );
 }

@@ -1406,8 +1406,8 @@ impl ClRrt {
     /// The best safe end toward the goal when no goal path is known: among the rest nodes (and
     /// stop branches from the few moving nodes nearest the goal), the one nearest the goal that
     /// is not a dead end ([`ClRrt::escapable`]); the committed end unless the new one is clearly
-    /// nearer (no dithering). With no escapable end the root holds if it can, since driving
-    /// into a dead end is worse than waiting.
+    /// nearer (no dithering). With no escapable end the root holds if it can, and a moving car
+    /// gets no plan (so it brakes), since driving into a dead end is worse than waiting.
     fn best_partial_end(
         &mut self,
         cap: u32,
@@ -1463,11 +1463,16 @@ impl ClRrt {
                 break;
             }
         }
-        let root_holds = ends.iter().any(|e| e.1 == 0);
+        // No escapable end: a car at rest holds; a moving one commits nothing, so it brakes
+        // (the node's no-safe-plan stop) and searches again from where it comes to rest, with
+        // the tightest turns, rather than drive on to a dead end it could never leave.
         let (hb, b) = match best {
             Some(b) => b,
-            None if root_holds => return Some(0),
-            None => *ends.first()?,
+            None if ends.iter().any(|e| e.1 == 0) => return Some(0),
+            None => {
+                stats.dead_end = true;
+                return None;
+            }
         };
         let keep = self.prev_endpoint.filter(|&p| p != b).and_then(|p| {
             let n = self.tree.nodes.get(p as usize)?;

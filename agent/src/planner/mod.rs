@@ -355,6 +355,9 @@ pub struct CycleStats {
     /// Footprint tests off the closed loop: straight-line probes before choosing a node to
     /// extend, a leg's target fit, escape probes.
     pub probes: u64,
+    /// No goal path, and every safe end of a moving car was a dead end (a rest spot it could
+    /// not drive on from without reversing): no plan, so the car brakes.
+    pub dead_end: bool,
     /// Wall-clock time of the cycle.
     pub elapsed: std::time::Duration,
 }

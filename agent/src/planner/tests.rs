@@ -743,6 +743,62 @@ fn a_car_boxed_in_at_rest_holds_where_it_stands() {
     assert_eq!(plan.trajectory.len(), 1);
 }
 
+/// A lane 3 m wide from x = 0 to `end` (a wall across it there when `closed`), too narrow
+/// for the car to turn in.
+pub(crate) fn lane(end: f64, closed: bool) -> String {
+    let mut walls = format!(
+        "[[obstacle]]\nshape = \"rect\"\ncenter = [{c}, 2.0]\nsize = [{end}, 1.0]\n\
+         [[obstacle]]\nshape = \"rect\"\ncenter = [{c}, -2.0]\nsize = [{end}, 1.0]\n",
+        c = end / 2.0
+    );
+    if closed {
+        walls.push_str(&format!(
+            "[[obstacle]]\nshape = \"rect\"\ncenter = [{}, 0.0]\nsize = [1.0, 5.0]\n",
+            end + 0.5
+        ));
+    }
+    walls
+}
+
+#[test]
+fn a_moving_car_whose_every_safe_end_is_a_dead_end_gets_no_plan_and_brakes() {
+    // Driving at 3 m/s up a blind lane, 8.5 m from its end wall: wherever it comes to rest it
+    // can neither go straight on nor turn (no reverse gear), so every rest spot the tree finds
+    // is a dead end. It must brake where it is, not drive on to the wall.
+    let moving = |closed: bool| {
+        let scenario = one_agent(
+            [0.0, -15.0, 60.0, 15.0],
+            [14.0, 0.0],
+            [50.0, 0.0],
+            &lane(24.0, closed),
+        );
+        let mut k = Knowledge::new(scenario.world.bounds);
+        k.set_obstacles(scenario.obstacles.clone(), 0.0);
+        let mut planner = planner_for(&scenario);
+        let root = PlanState {
+            v: 3.0,
+            ..start_of(&scenario)
+        };
+        planner.cycle(root, &k, &ExtensionBudget(300))
+    };
+    let blind = moving(true);
+    assert!(
+        blind.plan.is_none(),
+        "a plan into the dead end: {:?}",
+        blind.status
+    );
+    assert!(blind.stats.dead_end);
+    assert!(blind.needs_emergency_stop());
+    // The same lane open at its end: the car drives on.
+    let open = moving(false);
+    assert!(
+        open.plan.is_some(),
+        "no plan up the open lane: {:?}",
+        open.status
+    );
+    assert!(!open.stats.dead_end);
+}
+
 #[test]
 fn an_extension_budget_and_a_wall_clock_budget_both_end_a_cycle() {
     let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
