@@ -1470,7 +1470,7 @@ impl ClRrt {
             Some(b) => b,
             None if ends.iter().any(|e| e.1 == 0) => return Some(0),
             None => {
-                stats.dead_end = true;
+                stats.dead_end = !ends.is_empty();
                 return None;
             }
         };

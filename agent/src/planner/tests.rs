@@ -765,10 +765,10 @@ fn a_moving_car_whose_every_safe_end_is_a_dead_end_gets_no_plan_and_brakes() {
     // Driving at 3 m/s up a blind lane, 8.5 m from its end wall: wherever it comes to rest it
     // can neither go straight on nor turn (no reverse gear), so every rest spot the tree finds
     // is a dead end. It must brake where it is, not drive on to the wall.
-    let moving = |closed: bool| {
+    let moving = |x: f64, v: f64, closed: bool| {
         let scenario = one_agent(
             [0.0, -15.0, 60.0, 15.0],
-            [14.0, 0.0],
+            [x, 0.0],
             [50.0, 0.0],
             &lane(24.0, closed),
         );
@@ -776,12 +776,12 @@ fn a_moving_car_whose_every_safe_end_is_a_dead_end_gets_no_plan_and_brakes() {
         k.set_obstacles(scenario.obstacles.clone(), 0.0);
         let mut planner = planner_for(&scenario);
         let root = PlanState {
-            v: 3.0,
+            v,
             ..start_of(&scenario)
         };
         planner.cycle(root, &k, &ExtensionBudget(300))
     };
-    let blind = moving(true);
+    let blind = moving(14.0, 3.0, true);
     assert!(
         blind.plan.is_none(),
         "a plan into the dead end: {:?}",
@@ -790,13 +790,18 @@ fn a_moving_car_whose_every_safe_end_is_a_dead_end_gets_no_plan_and_brakes() {
     assert!(blind.stats.dead_end);
     assert!(blind.needs_emergency_stop());
     // The same lane open at its end: the car drives on.
-    let open = moving(false);
+    let open = moving(14.0, 3.0, false);
     assert!(
         open.plan.is_some(),
         "no plan up the open lane: {:?}",
         open.status
     );
     assert!(!open.stats.dead_end);
+    // At full speed 1.5 m from the wall it cannot stop short at all: no safe end, which is
+    // not a dead end.
+    let late = moving(20.0, 4.0, true);
+    assert!(late.plan.is_none());
+    assert!(!late.stats.dead_end);
 }
 
 #[test]
