@@ -78,7 +78,7 @@
 //!    - otherwise the rest node nearest the goal (or a stop branch from one of the few moving
 //!      nodes nearer still) that is not a dead end: straight ahead or a quarter turn either way
 //!      must be clear, since the car cannot reverse out of a pocket; failing that the root holds
-//!      if it is at rest.
+//!      if it is at rest, and a moving car gets no plan (it brakes, then searches from rest).
 //!
 //!    The previously committed end is kept unless the new best is clearly better (0.2 s earlier
 //!    or 0.5 m nearer): no dithering.
