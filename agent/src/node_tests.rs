@@ -228,8 +228,8 @@ fn a_car_that_finds_no_way_on_warns_the_car_it_brakes_too_close_to() {
 fn a_car_up_a_blind_lane_stops_where_it_can_still_drive_on() {
     // The goal lies beyond the wall that closes the lane, and a car cannot reverse: every spot
     // within a turn's length of the wall is a dead end. Driving on into one (its rest spot the
-    // best of its partial plans, each a dead end) left it nose to the wall for good; it brakes
-    // short of them instead and waits there.
+    // best of its partial plans, each a dead end) left it nose to the wall for good; it drives
+    // to the last rest spot it committed that is not a dead end instead, and waits there.
     let scenario = one_agent_timed(
         [0.0, -15.0, 60.0, 15.0],
         [3.0, 0.0],
@@ -250,16 +250,35 @@ fn a_car_up_a_blind_lane_stops_where_it_can_still_drive_on() {
         "waits {:.2} m short of the wall: a dead end",
         24.0 - front
     );
-    let dead_end_stops = r
+    // And it got there on plans, without braking out of one.
+    let stops: Vec<_> = r
         .events
         .iter()
-        .filter(|(_, e)| {
-            e.kind() == Some(EventKind::EmergencyStop) && e.text().contains("dead end")
-        })
-        .count();
-    assert!(
-        dead_end_stops >= 1,
-        "no stop for a dead end: {:?}",
-        r.events
-    );
+        .filter(|(_, e)| e.kind() == Some(EventKind::EmergencyStop))
+        .collect();
+    assert!(stops.is_empty(), "{stops:?}");
+}
+
+#[test]
+fn a_stop_for_want_of_anything_but_dead_ends_says_so() {
+    let input = TickInput {
+        tick: 5,
+        time: 0.2,
+        state: CarState::default(),
+        plan_due: true,
+        perception: None,
+    };
+    let call = StopCall {
+        other: 0,
+        reason: StopReason::NoSafePlan,
+        conflict_in: 0.0,
+    };
+    let text = |dead_end: bool| {
+        let events = coordination_events(&input, &[], &[], Some(call), &[], dead_end);
+        assert_eq!(events.len(), 1);
+        assert_eq!(events[0].0, EventKind::EmergencyStop);
+        events[0].3.clone()
+    };
+    assert_eq!(text(true), "no safe continuation but into a dead end");
+    assert_eq!(text(false), "no safe continuation found");
 }

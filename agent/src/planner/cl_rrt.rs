@@ -1463,13 +1463,24 @@ impl ClRrt {
                 break;
             }
         }
-        // No escapable end: a car at rest holds; a moving one commits nothing, so it brakes
-        // (the node's no-safe-plan stop) and searches again from where it comes to rest, with
-        // the tightest turns, rather than drive on to a dead end it could never leave.
+        // No escapable end among the best: a car at rest holds; a moving one drives on to its
+        // committed end if that still is one (the best ends can all lie in a pocket ahead of
+        // it), and otherwise commits nothing, so it brakes (the node's no-safe-plan stop) and
+        // searches again from where it comes to rest, rather than drive on to a dead end it
+        // could never leave.
         let (hb, b) = match best {
             Some(b) => b,
             None if ends.iter().any(|e| e.1 == 0) => return Some(0),
             None => {
+                let committed = self.prev_endpoint.and_then(|p| {
+                    let n = self.tree.nodes.get(p as usize)?;
+                    (n.rest && n.park_ok && n.ticks <= cap).then_some((p, n.state))
+                });
+                if let Some((p, s)) = committed {
+                    if self.escapable(&s, checker, stats) {
+                        return Some(p);
+                    }
+                }
                 stats.dead_end = !ends.is_empty();
                 return None;
             }
