@@ -44,6 +44,15 @@ pub fn seeds(ci: u64) -> u64 {
     }
 }
 
+/// The seeds an end-to-end suite runs: 1 to `FLEET_E2E_SEEDS` when set (as [`seeds`]), else
+/// the listed `ci` ones (a seed that once failed, say).
+pub fn seed_list(ci: &[u64]) -> Vec<u64> {
+    match std::env::var_os("FLEET_E2E_SEEDS") {
+        Some(_) => (1..=seeds(1)).collect(),
+        None => ci.to_vec(),
+    }
+}
+
 /// A unique run id for a test: its name and this process's id.
 pub fn run_id(test: &str) -> String {
     let short: String = test

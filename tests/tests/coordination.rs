@@ -7,27 +7,26 @@
 //! The issue asks for 20 seeds of each; one seed of the four built-ins takes about 100 s of this
 //! 2-core machine and an 8-agent generated run about 50 s, so 20 seeds of everything would be
 //! about 50 minutes, past the CI budget of 20. The suite runs seeds 1 and 2 of the four-car
-//! scenarios and seed 1 of the eight-car ones (and `intersection` seed 10, once a dead end);
-//! `FLEET_E2E_SEEDS=20 cargo test -p tests --test coordination` runs 20 of each, and
+//! scenarios, seed 10 of `intersection` (once a dead end) and seed 1 of the generated eight-car
+//! ones; `FLEET_E2E_SEEDS=20 cargo test -p tests --test coordination` runs 20 of each, and
 //! `fleet sweep SCENARIO --seeds 20` (or `fleet sweep --agents 8 --seeds 20`) the same runs
 //! with a table.
 
 use std::io::BufReader;
 use std::process::{Command, Stdio};
 use tests::{
-    assert_no_leftovers, fleet_exe, processes_of, read_until, run_id, seeds, test_dir,
+    assert_no_leftovers, fleet_exe, processes_of, read_until, run_id, seed_list, seeds, test_dir,
     without_wall_clock,
 };
 
 /// Seeds in `cargo test --workspace` of the scenarios with four cars or fewer.
 const SEEDS: u64 = 2;
 
-/// Seeds in `cargo test --workspace` of the scenarios with eight cars.
+/// Seeds in `cargo test --workspace` of the generated eight-car scenarios.
 const SEEDS_EIGHT: u64 = 1;
 
-/// The `intersection` seed in which a car once drove into a dead end; run in every
-/// `cargo test --workspace` (with more seeds, among them).
-const INTERSECTION_DEAD_END_SEED: u64 = 10;
+/// The `intersection` seed of `cargo test --workspace`: a car once drove into a dead end in it.
+const INTERSECTION_SEED: u64 = 10;
 
 /// Runs `scenario` (a name or file) with seeds 1..=`seeds`, one after another, asserting exit 0,
 /// no collision and every agent at its goal; returns the reports.
@@ -132,28 +131,16 @@ fn four_agents_trade_places_without_collision() {
     ));
 }
 
+/// In `cargo test --workspace`, seed 10 only: there agent 6, moving on after a stop with no
+/// safe plan, had only dead ends left to stop in and drove into one, nose to a building it
+/// could not turn away from, and never got home; it must brake instead and find its way on.
 #[test]
 fn eight_cars_cross_the_intersection_without_collision() {
-    assert_coordinated(&run_seeds(
+    assert_coordinated(&run_these_seeds(
         "intersection",
         "intersection",
-        seeds(SEEDS_EIGHT),
+        seed_list(&[INTERSECTION_SEED]),
     ));
-}
-
-/// Seed 10 of `intersection`: agent 6, moving on after a stop with no safe plan, had only
-/// dead ends left to stop in and drove into one, nose to a building it could not turn away
-/// from, and never got home. It must brake instead and find its way on from there.
-#[test]
-fn no_car_of_the_intersection_drives_into_a_dead_end() {
-    let n = seeds(SEEDS_EIGHT);
-    if n < INTERSECTION_DEAD_END_SEED {
-        assert_coordinated(&run_these_seeds(
-            "intersection-dead-end",
-            "intersection",
-            [INTERSECTION_DEAD_END_SEED],
-        ));
-    }
 }
 
 /// In the corridor the lower-priority car gives way: a yield or an emergency stop for car 1
