@@ -541,13 +541,14 @@ fn plan_cycle(
         .planner
         .cycle_from(root, memory.as_ref(), &p.knowledge, budget.as_ref());
     p.planned = true;
-    if result.stats.dead_end {
+    // Once, when the car starts braking for it: while it brakes every cycle may say the same.
+    if result.stats.dead_end && !p.stopping {
         tracing::info!(
             t = input.time,
-            x = s.x,
-            y = s.y,
-            v = s.v,
-            "every safe end is a dead end: braking instead"
+            x = root.x,
+            y = root.y,
+            v = root.v,
+            "the best safe ends are all dead ends: braking instead"
         );
     }
     let mut warnings = Vec::new();

@@ -17,7 +17,8 @@ struct Run {
 }
 
 /// Runs agent 1 of `scenario` to its goal in lockstep against a plant with parameters `car`
-/// (the agent's own model may differ), sensing the scenario's (static) obstacles.
+/// (the agent's own model may differ), sensing the scenario's obstacles where they start (these
+/// tests have static ones only).
 fn run(scenario: &Scenario, car: VehicleParams, max_time: f64) -> Run {
     drive(scenario, car, max_time, |_, _, _| {})
 }
@@ -248,6 +249,13 @@ fn a_car_up_a_blind_lane_stops_where_it_can_still_drive_on() {
     assert!(
         front + room <= 24.0,
         "waits {:.2} m short of the wall: a dead end",
+        24.0 - front
+    );
+    // Nor does it stop short for nothing: it drove up the lane (its front started at 5.5 m) to
+    // within 1.5 m of the last spot it can drive on from (16.1 m, measured).
+    assert!(
+        front >= 24.0 - room - 1.5,
+        "waits {:.2} m short of the wall: further back than it need",
         24.0 - front
     );
     // And it got there on plans, without braking out of one.

@@ -99,7 +99,8 @@ pub struct SweepResult {
     pub warnings: u64,
     /// Agents that did not reach their goal, all runs.
     pub goals_missed: u64,
-    /// Median makespan of the runs where all arrived, s.
+    /// Median makespan of the runs where all arrived (of an even number, the upper one: a
+    /// makespan some run had), s.
     pub median_makespan: Option<f64>,
     /// With a formation: the largest follower p95 error after 10 s over all runs, m.
     pub worst_formation_p95: Option<f64>,

@@ -44,13 +44,16 @@ pub fn seeds(ci: u64) -> u64 {
     }
 }
 
-/// The seeds an end-to-end suite runs: 1 to `FLEET_E2E_SEEDS` when set (as [`seeds`]), else
-/// the listed `ci` ones (a seed that once failed, say).
+/// The seeds an end-to-end suite runs: the listed `ci` ones (a seed that once failed, say),
+/// and with `FLEET_E2E_SEEDS` set (as [`seeds`]) 1 to that number as well, in order, each once.
 pub fn seed_list(ci: &[u64]) -> Vec<u64> {
-    match std::env::var_os("FLEET_E2E_SEEDS") {
-        Some(_) => (1..=seeds(1)).collect(),
-        None => ci.to_vec(),
+    let mut list = ci.to_vec();
+    if std::env::var_os("FLEET_E2E_SEEDS").is_some() {
+        list.extend(1..=seeds(1));
+        list.sort_unstable();
+        list.dedup();
     }
+    list
 }
 
 /// A unique run id for a test: its name and this process's id.

@@ -1406,8 +1406,9 @@ impl ClRrt {
     /// The best safe end toward the goal when no goal path is known: among the rest nodes (and
     /// stop branches from the few moving nodes nearest the goal), the one nearest the goal that
     /// is not a dead end ([`ClRrt::escapable`]); the committed end unless the new one is clearly
-    /// nearer (no dithering). With no escapable end the root holds if it can, and a moving car
-    /// gets no plan (so it brakes), since driving into a dead end is worse than waiting.
+    /// nearer (no dithering). With no escapable end among the best the root holds if it can,
+    /// else the committed end if it is escapable, else no plan (so the car brakes), since
+    /// driving into a dead end is worse than waiting.
     fn best_partial_end(
         &mut self,
         cap: u32,
@@ -1463,11 +1464,11 @@ impl ClRrt {
                 break;
             }
         }
-        // No escapable end among the best: a car at rest holds; a moving one drives on to its
-        // committed end if that still is one (the best ends can all lie in a pocket ahead of
-        // it), and otherwise commits nothing, so it brakes (the node's no-safe-plan stop) and
-        // searches again from where it comes to rest, rather than drive on to a dead end it
-        // could never leave.
+        // No escapable end among the best: a car at rest that stays clear where it stands
+        // holds; otherwise it drives on to its committed end if that still is one (the best
+        // ends can all lie in a pocket ahead of it), and failing that commits nothing, so it
+        // brakes (the node's no-safe-plan stop; a car already at rest stays), replanning every
+        // cycle, rather than drive on to a dead end it could never leave.
         let (hb, b) = match best {
             Some(b) => b,
             None if ends.iter().any(|e| e.1 == 0) => return Some(0),

@@ -78,7 +78,10 @@
 //!    - otherwise the rest node nearest the goal (or a stop branch from one of the few moving
 //!      nodes nearer still) that is not a dead end: straight ahead or a quarter turn either way
 //!      must be clear, since the car cannot reverse out of a pocket; failing that the root holds
-//!      if it is at rest, and a moving car gets no plan (it brakes, then searches from rest).
+//!      if it is at rest and clear where it stands; otherwise the committed end if that still
+//!      is not a dead end, and failing that no plan (the car brakes, replanning every cycle as
+//!      it does; a car at rest that cannot stay clear where it stands stays, with an emergency
+//!      stop, rather than drive into a dead end).
 //!
 //!    The previously committed end is kept unless the new best is clearly better (0.2 s earlier
 //!    or 0.5 m nearer): no dithering.
@@ -355,8 +358,9 @@ pub struct CycleStats {
     /// Footprint tests off the closed loop: straight-line probes before choosing a node to
     /// extend, a leg's target fit, escape probes.
     pub probes: u64,
-    /// No goal path, and every safe end of a moving car was a dead end (a rest spot it could
-    /// not drive on from without reversing): no plan, so the car brakes.
+    /// No goal path, and the best safe ends (the few tested, nearest the goal first) were all
+    /// dead ends (rest spots the car could not drive on from without reversing), as was its
+    /// committed end if it had one: no plan, so the car brakes.
     pub dead_end: bool,
     /// Wall-clock time of the cycle.
     pub elapsed: std::time::Duration,
