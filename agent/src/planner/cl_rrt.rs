@@ -1473,11 +1473,8 @@ impl ClRrt {
             Some(b) => b,
             None if ends.iter().any(|e| e.1 == 0) => return Some(0),
             None => {
-                let committed = self.prev_endpoint.and_then(|p| {
-                    let n = self.tree.nodes.get(p as usize)?;
-                    (n.rest && n.park_ok && n.ticks <= cap).then_some((p, n.state))
-                });
-                if let Some((p, s)) = committed {
+                if let Some(p) = self.committed_rest_end(cap) {
+                    let s = self.tree.nodes[p as usize].state;
                     if self.escapable(&s, checker, stats) {
                         return Some(p);
                     }
@@ -1486,12 +1483,23 @@ impl ClRrt {
                 return None;
             }
         };
-        let keep = self.prev_endpoint.filter(|&p| p != b).and_then(|p| {
-            let n = self.tree.nodes.get(p as usize)?;
-            let close = n.rest && n.park_ok && n.ticks <= cap && h(n) <= hb + KEEP_MARGIN_DIST;
-            (close && (p == 0 || self.escapable(&n.state, checker, stats))).then_some(p)
-        });
+        let keep = self
+            .committed_rest_end(cap)
+            .filter(|&p| p != b)
+            .and_then(|p| {
+                let n = &self.tree.nodes[p as usize];
+                let close = h(n) <= hb + KEEP_MARGIN_DIST;
+                (close && (p == 0 || self.escapable(&n.state, checker, stats))).then_some(p)
+            });
         Some(keep.unwrap_or(b))
+    }
+
+    /// The committed end, while it still is a rest node clear to stand at within a plan's
+    /// `cap` ticks: the end a plan may keep.
+    fn committed_rest_end(&self, cap: u32) -> Option<u32> {
+        let p = self.prev_endpoint?;
+        let n = self.tree.nodes.get(p as usize)?;
+        (n.rest && n.park_ok && n.ticks <= cap).then_some(p)
     }
 
     /// Whether a car at rest at `s` can drive on without reversing: straight ahead, or a

@@ -762,9 +762,9 @@ pub(crate) fn lane(end: f64, closed: bool) -> String {
 
 #[test]
 fn a_moving_car_whose_every_safe_end_is_a_dead_end_gets_no_plan_and_brakes() {
-    // Driving at 3 m/s up a blind lane, its front 7.5 m from the end wall: wherever it comes to rest it
-    // can neither go straight on nor turn (no reverse gear), so every rest spot the tree finds
-    // is a dead end. It must brake where it is, not drive on to the wall.
+    // Driving at 3 m/s up a blind lane, its front 7.5 m from the end wall: wherever it comes to
+    // rest it can neither go straight on nor turn (no reverse gear), so every rest spot the tree
+    // finds is a dead end. It must brake where it is, not drive on to the wall.
     let moving = |x: f64, v: f64, closed: bool| {
         let scenario = one_agent(
             [0.0, -15.0, 60.0, 15.0],
