@@ -37,6 +37,11 @@ pub struct PlannerRow {
     pub probes_per_s: f64,
     /// Extensions per second of planning.
     pub extensions_per_s: f64,
+    /// Closed-loop states checked, all seeds together (with `planning_s`, the rate's parts: an
+    /// instruction count divided by this is the cost of a step).
+    pub steps_checked: u64,
+    /// Wall-clock time of planning, all seeds together, s.
+    pub planning_s: f64,
 }
 
 fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
@@ -74,6 +79,8 @@ fn row(name: &str, samples: &[BenchSample]) -> PlannerRow {
         steps_checked_per_s: samples.iter().map(|s| s.steps_checked as f64).sum::<f64>() / secs,
         probes_per_s: samples.iter().map(|s| s.probes as f64).sum::<f64>() / secs,
         extensions_per_s: samples.iter().map(|s| s.extensions as f64).sum::<f64>() / secs,
+        steps_checked: samples.iter().map(|s| s.steps_checked).sum(),
+        planning_s: secs,
     }
 }
 

@@ -124,8 +124,8 @@ pub struct Timing {
     /// `prediction_dt` (default: `physics_dt`; > 0, at most the control period and dividing
     /// it into whole steps): the step at which agents integrate their prediction model (SPEC
     /// 1: the same equations at the agent's own step). At the default, prediction and world
-    /// agree bit for bit. A coarser step plans faster (RK4 at 0.04 s stays within 0.2 mm of
-    /// the world's 0.01 s over 5 s, at a quarter of the model's cost per planned tick); the
+    /// agree bit for bit. A coarser step plans faster (at 0.04 s the car model stays within 5 mm
+    /// of the world's 0.01 s over 5 s of weaving, at a quarter of its cost per planned tick); the
     /// planner then keeps 3 cm extra from obstacles, and an agent whose car drifts 2 cm off
     /// its prediction roots its next plan at the measured state. A dead time is rounded to
     /// whole prediction steps.

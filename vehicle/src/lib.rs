@@ -5,8 +5,9 @@
 //! with a slew-rate limit; the longitudinal channel is `v' = (Kn(v) u - v) / tau_v` (eq. 15, 29)
 //! with an optional dead time and the acceleration clamp.
 //!
-//! The free functions ([`derivative`], [`step`]) are the model without memory; [`Plant`] adds the
-//! dead-time delay line and is what the world and the agent's prediction own.
+//! The free functions ([`derivative`], [`step`], and [`rk4_step`], the reference integrator) are
+//! the model without memory; [`Plant`] adds the dead-time delay line and the trigonometry
+//! carried between steps, and is what the world and the agent's prediction own.
 //!
 //! ```
 //! use vehicle::{Actuation, CarState, Plant, VehicleParams};
@@ -27,6 +28,6 @@ mod plant;
 
 pub use params::{VehicleParams, VehicleParamsError};
 pub use plant::{
-    derivative, step, throttle_for_accel, wrap_angle, Actuation, CarState, Plant, PlantNewError,
-    FULL_BRAKE_THROTTLE, MAX_DELAY_STEPS,
+    derivative, rk4_step, step, throttle_for_accel, wrap_angle, Actuation, CarState, Plant,
+    PlantNewError, FULL_BRAKE_THROTTLE, MAX_DELAY_STEPS,
 };

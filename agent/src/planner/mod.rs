@@ -115,9 +115,11 @@
 //!
 //! # Costs
 //!
-//! A control tick of the closed loop is four RK4 steps of the prediction model at the default
-//! `prediction_dt` (the world's 0.01 s; one at 0.04 s), the controllers and a validity check. Nothing
-//! is allocated per tick; a node (about 600 bytes with its memory) every five ticks.
+//! A control tick of the closed loop is four steps of the prediction model at the default
+//! `prediction_dt` (the world's 0.01 s; one at 0.04 s; the split step of [`vehicle::Plant`],
+//! which calls no `sin_cos` or `tan`), the controllers (one `sin_cos` and one `atan2` for the
+//! guidance) and a validity check. Nothing is allocated per tick; a node (about 600 bytes with
+//! its memory) every five ticks.
 //!
 //! # Example
 //!

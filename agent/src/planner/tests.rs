@@ -288,7 +288,7 @@ fn set_obstacles_counts_only_new_ids_and_keeps_obstacles_out_of_range() {
 #[test]
 fn the_propagator_matches_the_worlds_plant_under_the_same_commands_over_five_seconds() {
     // At the world's own step (the default) the two agree bit for bit; at a 0.04 s prediction
-    // step (the control period, one RK4 step a tick) within 1 mm and 1 mrad.
+    // step (the control period, one model step a tick) within 1 mm and 1 mrad.
     for (timing, tolerance) in [("", 1e-9), ("[timing]\nprediction_dt = 0.04\n", 1e-3)] {
         let scenario = one_agent_timed(
             [0.0, -20.0, 60.0, 20.0],
