@@ -28,7 +28,10 @@
 //! stop, say) would see every plan of theirs, even one that drives apart, conflict at its first
 //! step: they would stand there for ever. So between such a pair both the planner and the
 //! check use what is left of the margin ([`residual_margin`]): a car inside another's safety
-//! distance may move, but not closer.
+//! distance may move. The residue is taken from the current gap every cycle, so a car that
+//! drives on may close in by up to [`MARGIN_SLACK`] a cycle: a known gap (a higher-priority car
+//! passed a waiting one at 1.61 m in `intersection` seed 14); it should hold the gap the pair
+//! had when it came inside the safety distance instead.
 
 use crate::planner::{speed_at, trajectory_pose_at, Knowledge, OtherTrajectory};
 use ipc_types::{StopReason, Trajectory, TrajectoryPoint, WATCHDOG_TIMEOUT};

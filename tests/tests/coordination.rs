@@ -7,7 +7,7 @@
 //! The issue asks for 20 seeds of each; one seed of the four built-ins takes about 100 s of this
 //! 2-core machine and an 8-agent generated run about 50 s, so 20 seeds of everything would be
 //! about 50 minutes, past the CI budget of 20. The suite runs seeds 1 and 2 of the four-car
-//! scenarios, seed 10 of `intersection` (once a dead end) and seed 1 of the generated eight-car
+//! scenarios, seed 17 of `intersection` (dead-end brakes) and seed 1 of the generated eight-car
 //! ones; `FLEET_E2E_SEEDS=20 cargo test -p tests --test coordination` runs 20 of each, and
 //! `fleet sweep SCENARIO --seeds 20` (or `fleet sweep --agents 8 --seeds 20`) the same runs
 //! with a table.
@@ -25,8 +25,9 @@ const SEEDS: u64 = 2;
 /// Seeds in `cargo test --workspace` of the generated eight-car scenarios.
 const SEEDS_EIGHT: u64 = 1;
 
-/// The `intersection` seed of `cargo test --workspace`: a car once drove into a dead end in it.
-const INTERSECTION_SEED: u64 = 10;
+/// The `intersection` seed of `cargo test --workspace`: a car in it brakes twice for want of
+/// anything but dead ends to stop in, and still gets home.
+const INTERSECTION_SEED: u64 = 17;
 
 /// Runs `scenario` (a name or file) with seeds 1..=`seeds`, one after another, asserting exit 0,
 /// no collision and every agent at its goal; returns the reports.
@@ -131,9 +132,10 @@ fn four_agents_trade_places_without_collision() {
     ));
 }
 
-/// In `cargo test --workspace`, seed 10 only: there agent 6, moving on after a stop with no
-/// safe plan, had only dead ends left to stop in and drove into one, nose to a building it
-/// could not turn away from, and never got home; it must brake instead and find its way on.
+/// In `cargo test --workspace`, seed 17 only: there agent 4, at 11.8 s and again at 12.2 s,
+/// finds only dead ends to stop in and brakes instead of driving into one (before that rule a
+/// car in seed 10, with the RK4 car model of then, stood nose to a building for the rest of
+/// its run); it must still get home.
 #[test]
 fn eight_cars_cross_the_intersection_without_collision() {
     assert_coordinated(&run_these_seeds(

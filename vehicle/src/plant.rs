@@ -8,9 +8,9 @@
 //!   then heading and position by the trapezoidal rule over the old and new speed, steering
 //!   angle and heading. Second order like a midpoint method, it stays within 1 mm of classic
 //!   RK4 at the same step over 20 s of hard weaving ([`rk4_step`], kept as the reference), at a
-//!   fifth of the cost: [`Plant`] carries the sine, cosine and tangent from step to step, so a
-//!   step calls no `sin_cos` or `tan` (the model was half of the planner's time with RK4, whose
-//!   predictions the agent simulates by the million).
+//!   quarter of the cost: [`Plant`] carries the sine, cosine and tangent from step to step, so a
+//!   step whose angles move less than 0.02 rad calls no `sin_cos` or `tan` (with RK4 the model
+//!   was half of the planner's time).
 //! - The clamps (steering angle, slew rate, acceleration, no reversing) hold at every point the
 //!   step evaluates; the angle and speed bounds are enforced on the result once more.
 //! - The kinematics use `max(v, 0)`: a stage that dips below zero speed does not drive backwards.
@@ -506,7 +506,7 @@ fn steer_lag(p: &VehicleParams, delta: f64, target: f64, k: &StepConstants) -> f
 }
 
 /// One classic RK4 step of the ODE ([`derivative`], with its clamps), the reference the plant's
-/// integrator is measured against; it costs about ten times as much.
+/// integrator is measured against; it costs about four times as much.
 pub fn rk4_step(p: &VehicleParams, s: &CarState, cmd: Actuation, dt: f64) -> CarState {
     let trig = Trig::of(p, s);
     let stage = |k: &CarState, h: f64| {
