@@ -106,14 +106,13 @@ pub enum PlantNewError {
 pub struct Plant {
     params: VehicleParams,
     state: CarState,
-    dt: f64,
     /// Throttle commands waiting out the dead time; empty when there is none. `delay[head]` is
     /// the oldest, applied next.
     delay: Vec<f64>,
     head: usize,
     /// The transcendental functions at `state`, carried from step to step.
     trig: Trig,
-    /// The step's constants at `dt`.
+    /// The step's constants, the physics step `dt` among them.
     constants: StepConstants,
 }
 
@@ -133,7 +132,6 @@ impl Plant {
         let mut plant = Self {
             params,
             state,
-            dt,
             delay: vec![0.0; steps as usize],
             head: 0,
             trig: Trig::of(&params, &state),
@@ -188,12 +186,12 @@ impl Plant {
 
     /// The physics step, s.
     pub fn dt(&self) -> f64 {
-        self.dt
+        self.constants.dt
     }
 
     /// The dead time actually applied: whole physics steps, s.
     pub fn effective_dead_time(&self) -> f64 {
-        self.delay.len() as f64 * self.dt
+        self.delay.len() as f64 * self.constants.dt
     }
 
     /// Advances one physics step `dt` under `cmd`; the throttle reaches the car after the dead
@@ -453,12 +451,11 @@ fn split_step(
 
     // The pose: the trapezoidal rule over the step's two ends, the heading first (its rate at
     // both ends is known now), then the position with both headings.
-    let half = k.half_dt;
     let theta_next = s.theta + k.half_dt_per_wheelbase * (v * trig.tan + v_next * tan_next);
     let (sin_next, cos_next) = trig.turned(theta_next);
     let next = CarState {
-        x: s.x + half * (v * trig.cos + v_next * cos_next),
-        y: s.y + half * (v * trig.sin + v_next * sin_next),
+        x: s.x + k.half_dt * (v * trig.cos + v_next * cos_next),
+        y: s.y + k.half_dt * (v * trig.sin + v_next * sin_next),
         theta: wrap_angle(theta_next),
         v: v_next,
         delta: delta_next,
@@ -575,6 +572,14 @@ mod tests {
         VehicleParams {
             kn: [0.0, 0.0, 49.1208],
             ..VehicleParams::default()
+        }
+    }
+
+    /// A steering command `steer` with no throttle.
+    fn steering(steer: f64) -> Actuation {
+        Actuation {
+            steer,
+            throttle: 0.0,
         }
     }
 
@@ -753,15 +758,7 @@ mod tests {
         let target = 0.05; // initial rate 0.5 rad/s, below the 1.2 rad/s limit
         let mut s = CarState::default();
         for k in 1..=50 {
-            s = step(
-                &p,
-                &s,
-                Actuation {
-                    steer: target,
-                    throttle: 0.0,
-                },
-                DT,
-            );
+            s = step(&p, &s, steering(target), DT);
             let expected = target * (1.0 - (-(k as f64) * DT / p.steer_tau).exp());
             assert!(
                 (s.delta - expected).abs() < 1e-6,
@@ -776,15 +773,7 @@ mod tests {
         let p = VehicleParams::default();
         // Lag rate would be 0.5 / 0.1 = 5 rad/s; the limit 1.2 rad/s holds while
         // (0.5 - delta) / tau > 1.2, i.e. up to delta = 0.38 at t = 0.317 s.
-        let s = run(
-            &p,
-            CarState::default(),
-            Actuation {
-                steer: 0.5,
-                throttle: 0.0,
-            },
-            20,
-        );
+        let s = run(&p, CarState::default(), steering(0.5), 20);
         assert!(
             (s.delta - 1.2 * 0.2).abs() < 1e-9,
             "delta(0.2 s) = {}",
@@ -795,15 +784,7 @@ mod tests {
         let t1 = 0.38 / 1.2;
         let mut s = CarState::default();
         for k in 1..=100 {
-            s = step(
-                &p,
-                &s,
-                Actuation {
-                    steer: 0.5,
-                    throttle: 0.0,
-                },
-                DT,
-            );
+            s = step(&p, &s, steering(0.5), DT);
             let t = k as f64 * DT;
             let exact = if t <= t1 {
                 1.2 * t
@@ -813,15 +794,7 @@ mod tests {
             assert!((s.delta - exact).abs() < 1e-12, "t = {t}: {}", s.delta);
         }
         // A command beyond the limit is clamped: the angle approaches max_steer, never passes it.
-        let s = run(
-            &p,
-            CarState::default(),
-            Actuation {
-                steer: 5.0,
-                throttle: 0.0,
-            },
-            200,
-        );
+        let s = run(&p, CarState::default(), steering(5.0), 200);
         assert!(
             s.delta <= p.max_steer && p.max_steer - s.delta < 1e-6,
             "delta = {}",
