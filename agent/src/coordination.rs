@@ -28,10 +28,11 @@
 //! stop, say) would see every plan of theirs, even one that drives apart, conflict at its first
 //! step: they would stand there for ever. So between such a pair both the planner and the
 //! check use what is left of the margin ([`residual_margin`]): a car inside another's safety
-//! distance may move. The residue is taken from the current gap every cycle, so a car that
-//! drives on may close in by up to [`MARGIN_SLACK`] a cycle: a known gap (a higher-priority car
-//! passed a waiting one at 1.61 m in `intersection` seed 14); it should hold the gap the pair
-//! had when it came inside the safety distance instead.
+//! distance may move, but not closer than the gap the pair had when it came inside, less
+//! [`MARGIN_SLACK`]. The margin is held from that cycle on ([`held_margin`]) until the pair is
+//! the safety distance apart again; taken afresh from the gap every cycle, it would let a car
+//! that drives on close in by the slack a cycle (a higher-priority car once passed a waiting
+//! one at 1.61 m that way).
 
 use crate::planner::{speed_at, trajectory_pose_at, Knowledge, OtherTrajectory};
 use ipc_types::{StopReason, Trajectory, TrajectoryPoint, WATCHDOG_TIMEOUT};
@@ -70,6 +71,29 @@ pub fn residual_margin(safety: f64, gap: f64) -> f64 {
     } else {
         (gap - MARGIN_SLACK).max(MIN_MARGIN).min(safety)
     }
+}
+
+/// The safety distance between a pair `gap` metres apart now that was given `held` when it came
+/// inside the safety distance: `held` while the gap has not shrunk below it, otherwise (no
+/// margin held yet, or something other than a checked plan, a braking car say, brought them
+/// closer) the [`residual_margin`] of the gap now.
+pub fn held_margin(safety: f64, held: Option<f64>, gap: f64) -> f64 {
+    match held {
+        Some(h) if gap >= h => h,
+        _ => residual_margin(safety, gap),
+    }
+}
+
+/// Footprint-to-footprint distance (0 on contact), cheap for footprints far apart: beyond
+/// their bounding discs' gap of 10 m the discs' gap is returned, a lower bound that is enough to
+/// tell "far".
+fn footprint_gap(a: &PlacedFootprint, b: &PlacedFootprint) -> f64 {
+    let (ca, cb) = (a.center(), b.center());
+    let gap = (ca[0] - cb[0]).hypot(ca[1] - cb[1]) - a.bounding_radius() - b.bounding_radius();
+    if gap > 10.0 {
+        return gap;
+    }
+    a.distance(b)
 }
 
 /// Every [`YIELD_CHECK_STEPS`]-th pose of a motion (and its last), placed.
@@ -128,15 +152,7 @@ impl Motion {
 
     /// Footprint-to-footprint distance to `other` at `t` (0 on contact).
     pub fn distance_at(&self, other: &Motion, t: f64) -> f64 {
-        let (a, b) = (self.placed_at(t), other.placed_at(t));
-        let (ca, cb) = (a.center(), b.center());
-        let gap = (ca[0] - cb[0]).hypot(ca[1] - cb[1]) - a.bounding_radius() - b.bounding_radius();
-        // Beyond the bounding discs the exact distance is at least the gap; the discs are enough
-        // to tell "far" and keep the check cheap for the many pairs that are far apart.
-        if gap > 10.0 {
-            return gap;
-        }
-        a.distance(&b)
+        footprint_gap(&self.placed_at(t), &other.placed_at(t))
     }
 
     /// The first safety step `k` in `0..=steps` at which the two cars, at `from + k` steps, come
@@ -412,6 +428,8 @@ struct Peer {
     known_as: Option<KnownAs>,
     /// The safety distance the planner was last given for it.
     margin: f64,
+    /// The margin held since the pair came inside the safety distance ([`held_margin`]).
+    held: Option<f64>,
 }
 
 impl Peer {
@@ -548,10 +566,12 @@ impl Coordinator {
             );
         }
         let known_as = self.peers.get(&t.agent).and_then(|p| p.known_as);
-        let margin = self
+        let (margin, held) = self
             .peers
             .get(&t.agent)
-            .map_or(self.settings.safety_distance, |p| p.margin);
+            .map_or((self.settings.safety_distance, None), |p| {
+                (p.margin, p.held)
+            });
         self.peers.insert(
             t.agent,
             Peer {
@@ -565,6 +585,7 @@ impl Coordinator {
                 changed: true,
                 known_as,
                 margin,
+                held,
             },
         );
     }
@@ -614,16 +635,18 @@ impl Coordinator {
                 KnownAs::Trajectory => peer.motion.clone(),
                 KnownAs::Standing => peer.standing(control_dt),
             });
+            if gone(peer, on_goal) {
+                peer.held = None;
+            } else {
+                let gap = footprint_gap(&mine, &peer.seen(control_dt).placed_at(now));
+                let safety = settings.safety_distance;
+                peer.held = (gap < safety).then(|| held_margin(safety, peer.held, gap));
+            }
             // Steps of a decimetre, so a pair inside the margin does not renew it every cycle.
-            let margin = motion.as_ref().map_or(settings.safety_distance, |m| {
-                let gap = mine.distance(&m.placed_at(now));
-                let left = residual_margin(settings.safety_distance, gap);
-                if left < settings.safety_distance {
-                    (left * 10.0).floor() / 10.0
-                } else {
-                    left
-                }
-            });
+            let margin = match (&motion, peer.held) {
+                (Some(_), Some(left)) => (left * 10.0).floor() / 10.0,
+                _ => settings.safety_distance,
+            };
             let renew = peer.changed || margin != peer.margin;
             if want != peer.known_as || (renew && want.is_some()) {
                 match motion {
@@ -673,7 +696,7 @@ impl Coordinator {
                 continue;
             }
             let other = peer.seen(self.control_dt);
-            let margin = residual_margin(c.safety_distance, own.distance_at(&other, now));
+            let margin = held_margin(c.safety_distance, peer.held, own.distance_at(&other, now));
             let Some(k) = own.first_conflict(&other, now, c.outer_steps, margin) else {
                 continue;
             };
@@ -750,7 +773,11 @@ impl Coordinator {
             } else {
                 Cow::Owned(peer.emergency_stop(&seen, now, self.control_dt))
             };
-            let margin = residual_margin(c.safety_distance, own_stop.distance_at(&theirs, now));
+            let margin = held_margin(
+                c.safety_distance,
+                peer.held,
+                own_stop.distance_at(&theirs, now),
+            );
             let (separation, k) = own_stop.min_distance(&theirs, now, c.outer_steps);
             if separation < margin {
                 out.push(Warning {

@@ -400,3 +400,72 @@ fn a_stop_without_a_plan_warns_the_cars_that_braking_cannot_keep_away() {
     assert_eq!(w.iter().map(|w| w.other).collect::<Vec<_>>(), vec![2, 3]);
     assert!(w[0].separation < 0.5, "{w:?}");
 }
+
+/// Agent 1's own motion (the scenario's default car) from `(0, y)` heading east: sideways by
+/// `dy` over 0.1 s, then standing for 3 s.
+fn sidestep(y: f64, dy: f64, t0: f64) -> Motion {
+    let pts = (0..=77)
+        .map(|k| {
+            let tau = k as f64 * SAFETY_STEP;
+            TrajectoryPoint {
+                t: t0 + tau,
+                x: 0.0,
+                y: y + dy * (tau / 0.1).min(1.0),
+                theta: 0.0,
+                v: 0.0,
+            }
+        })
+        .collect();
+    Motion::new(pts, &VehicleParams::default()).expect("finite")
+}
+
+#[test]
+fn a_car_inside_the_safety_distance_cannot_close_in_a_little_every_cycle() {
+    let s = scenario(&[(1, 1, false), (2, 2, false)]);
+    let mut c = Coordinator::new(&s, 1).expect("agent 1");
+    let standing = straight(0.0, 0.0, 0.0, 0.0, 0.0, 30.0);
+    c.hear(&published(2, 2, 0, 0, &standing));
+    let theirs = Footprint::new(&car()).at(0.0, 0.0, 0.0);
+    let gap = |y: f64| {
+        Footprint::new(&VehicleParams::default())
+            .at(0.0, y, 0.0)
+            .distance(&theirs)
+    };
+    let mut k = Knowledge::new(s.world.bounds);
+    // Agent 1 is 1.9 m from the lower-priority car standing there, inside the 2 m safety
+    // distance; each cycle it would creep 0.1 m closer, less than the 0.2 m slack.
+    let mut y = 3.7;
+    assert!((gap(y) - 1.9).abs() < 1e-9);
+    let mut stopped = None;
+    for cycle in 0..15 {
+        let t = 0.1 * cycle as f64;
+        c.refresh(t, [0.0, y, 0.0], &mut k);
+        if let Some(stop) = c.assess(&sidestep(y, -0.1, t), t).stop {
+            stopped = Some((cycle, stop));
+            break;
+        }
+        y -= 0.1;
+    }
+    let (cycle, stop) = stopped.expect("closing in cycle by cycle is stopped");
+    assert_eq!(stop.other, 2);
+    // The margin held from the first cycle is 1.7 m: one step to 1.8 m is allowed, the next
+    // (to 1.7 m) is not, and the gap never went under 1.7 m.
+    assert_eq!(cycle, 1, "{stop:?}");
+    assert!(gap(y) > 1.7, "{}", gap(y));
+    // Standing or stepping away is still fine.
+    assert_eq!(c.assess(&sidestep(y, 0.0, 0.1), 0.1).stop, None);
+    assert_eq!(c.assess(&sidestep(y, 0.5, 0.1), 0.1).stop, None);
+    // Brought closer some other way (braking short, say), the pair gets a new residue, so
+    // neither stands there for ever.
+    let y = 2.8;
+    c.refresh(0.2, [0.0, y, 0.0], &mut k);
+    assert_eq!(c.assess(&sidestep(y, 0.0, 0.2), 0.2).stop, None);
+    assert_eq!(c.assess(&sidestep(y, 0.5, 0.2), 0.2).stop, None);
+    assert!(c.assess(&sidestep(y, -0.3, 0.2), 0.2).stop.is_some());
+    // Apart by the safety distance, the held margin (0.8 m) is let go: coming inside again at
+    // 1.8 m holds 1.6 m, not the 0.8 m of before.
+    c.refresh(0.3, [0.0, 4.0, 0.0], &mut k);
+    c.refresh(0.4, [0.0, 3.6, 0.0], &mut k);
+    assert_eq!(c.assess(&sidestep(3.6, -0.15, 0.4), 0.4).stop, None);
+    assert!(c.assess(&sidestep(3.6, -0.5, 0.4), 0.4).stop.is_some());
+}
