@@ -4,8 +4,12 @@
 //! Static obstacles sit in a uniform grid over the bounds (compressed rows: one offset array and
 //! one index array, no allocation per query). Each obstacle is registered in every cell its
 //! axis-aligned box, grown by [`GRID_MARGIN`], touches, so a car footprint whose bounding disc is
-//! at most that margin needs only the one cell under its centre. Moving obstacles and other
-//! agents are few and time-indexed: they are tested one by one, each first by bounding discs.
+//! at most that margin needs only the one cell under its centre. A finer clearance map over
+//! the same bounds holds, per small cell, a lower bound on the distance from any point of the
+//! cell to any static obstacle (the gap to the obstacles' boxes, capped): a footprint whose
+//! bounding disc is smaller than that is clear without an exact test, which is where most of a
+//! tree's ticks are. Moving obstacles and other agents are few and
+//! time-indexed: they are tested one by one, each first by bounding discs.
 
 use scenarios::geometry::{Footprint, ObstacleGeometry, PlacedFootprint};
 use scenarios::{Bounds, Obstacle, ObstacleShape, VehicleParams};
@@ -21,6 +25,17 @@ const MIN_CELL: f64 = 4.0;
 
 /// Most grid cells; a larger world gets larger cells.
 const MAX_CELLS: f64 = 262_144.0;
+
+/// Smallest clearance-map cell, m: half a metre makes the bound at most 0.7 m pessimistic.
+const MIN_CLEARANCE_CELL: f64 = 0.5;
+
+/// The largest clearance the map records, m: enough for a disc about a car's rear axle that
+/// covers its footprint, so a pose far from everything is clear before its heading's sine
+/// and cosine are computed.
+pub const CLEARANCE_CAP: f64 = 5.0;
+
+/// Most clearance-map cells (4 MiB of bounds); a larger world gets larger cells.
+const MAX_CLEARANCE_CELLS: f64 = 524_288.0;
 
 /// Revisions are unique across all `Knowledge` values, so a planner can tell "the same
 /// knowledge as last cycle" without comparing it.
@@ -274,6 +289,7 @@ pub(crate) struct Grid {
     /// `items[offsets[c]..offsets[c + 1]]` are the obstacles of cell `c = iy * nx + ix`.
     offsets: Vec<u32>,
     items: Vec<u32>,
+    clearance: ClearanceMap,
 }
 
 impl Grid {
@@ -290,6 +306,7 @@ impl Grid {
             ny,
             offsets: vec![0; nx * ny + 1],
             items: Vec::new(),
+            clearance: ClearanceMap::build(bounds, w, h, obstacles),
         };
         if !(w.is_finite() && h.is_finite()) {
             return grid;
@@ -355,7 +372,14 @@ impl Grid {
         if self.items.is_empty() {
             return true;
         }
-        let extra = (r - GRID_MARGIN).max(0.0);
+        if r <= GRID_MARGIN {
+            // The common case: one cell.
+            let (ix, iy) = self.cell_of(c[0], c[1]);
+            let cell = iy * self.nx + ix;
+            let (a, b) = (self.offsets[cell] as usize, self.offsets[cell + 1] as usize);
+            return self.items[a..b].iter().all(|&i| f(i));
+        }
+        let extra = r - GRID_MARGIN;
         let (x0, y0) = self.cell_of(c[0] - extra, c[1] - extra);
         let (x1, y1) = self.cell_of(c[0] + extra, c[1] + extra);
         for iy in y0..=y1 {
@@ -370,6 +394,88 @@ impl Grid {
             }
         }
         true
+    }
+}
+
+/// Per small cell, a lower bound on the distance from its points to every static obstacle, at
+/// most [`CLEARANCE_CAP`] (module doc); kept squared, so neither building nor asking takes a
+/// square root.
+#[derive(Debug, Clone, Default)]
+struct ClearanceMap {
+    origin: [f64; 2],
+    inv_cell: f64,
+    nx: usize,
+    ny: usize,
+    /// Squared gaps, m², row-major (`iy * nx + ix`); empty when there are no static obstacles.
+    gaps2: Vec<f64>,
+}
+
+impl ClearanceMap {
+    fn build(bounds: &Bounds, w: f64, h: f64, obstacles: &[ObstacleGeometry]) -> Self {
+        if obstacles.is_empty() || !(w.is_finite() && h.is_finite()) {
+            return Self::default();
+        }
+        let cell = MIN_CLEARANCE_CELL.max((w * h / MAX_CLEARANCE_CELLS).sqrt());
+        let nx = ((w / cell).ceil() as usize).max(1);
+        let ny = ((h / cell).ceil() as usize).max(1);
+        let origin = [bounds.xmin, bounds.ymin];
+        let mut gaps2 = vec![CLEARANCE_CAP * CLEARANCE_CAP; nx * ny];
+        let index = |v: f64, n: usize| {
+            if v > 0.0 {
+                ((v / cell) as usize).min(n - 1)
+            } else {
+                0
+            }
+        };
+        // The squared gap along one axis between the cells `0..n` and the interval `[lo, hi]`.
+        let axis_gap2 = |i: usize, o: f64, lo: f64, hi: f64| {
+            let (a, b) = (o + i as f64 * cell, o + (i + 1) as f64 * cell);
+            let d = (lo - b).max(a - hi).max(0.0);
+            d * d
+        };
+        let mut dx2 = Vec::new();
+        for o in obstacles {
+            let b = o.aabb_at(0.0);
+            // A cell more on every side: rounding never leaves a nearer cell at the cap.
+            let x0 = index(b[0] - CLEARANCE_CAP - origin[0], nx).saturating_sub(1);
+            let x1 = (index(b[2] + CLEARANCE_CAP - origin[0], nx) + 1).min(nx - 1);
+            let y0 = index(b[1] - CLEARANCE_CAP - origin[1], ny).saturating_sub(1);
+            let y1 = (index(b[3] + CLEARANCE_CAP - origin[1], ny) + 1).min(ny - 1);
+            dx2.clear();
+            dx2.extend((x0..=x1).map(|ix| axis_gap2(ix, origin[0], b[0], b[2])));
+            for iy in y0..=y1 {
+                let dy2 = axis_gap2(iy, origin[1], b[1], b[3]);
+                let row = &mut gaps2[iy * nx + x0..=iy * nx + x1];
+                // Box to box: no point of the cell is nearer any point of the obstacle.
+                for (g, &d) in row.iter_mut().zip(&dx2) {
+                    *g = g.min(d + dy2);
+                }
+            }
+        }
+        Self {
+            origin,
+            inv_cell: 1.0 / cell,
+            nx,
+            ny,
+            gaps2,
+        }
+    }
+
+    /// Whether a disc about `c` (inside the bounds) of radius `r` certainly touches no static
+    /// obstacle.
+    #[inline]
+    fn disc_clear(&self, c: [f64; 2], r: f64) -> bool {
+        if self.gaps2.is_empty() {
+            return true;
+        }
+        let ix = (((c[0] - self.origin[0]) * self.inv_cell).max(0.0) as usize).min(self.nx - 1);
+        let iy = (((c[1] - self.origin[1]) * self.inv_cell).max(0.0) as usize).min(self.ny - 1);
+        // Strictly (touching is colliding), and a nanometre short, for a point that rounding
+        // puts in the next cell.
+        let reach = r + 1e-9;
+        self.gaps2
+            .get(iy * self.nx + ix)
+            .is_some_and(|&g2| reach * reach < g2)
     }
 }
 
@@ -536,14 +642,26 @@ impl Knowledge {
         self.dynamic_revision
     }
 
+    /// Whether the clearance map alone shows a disc about `c` (inside the bounds) of radius `r`
+    /// clear of every static obstacle (`false`: it cannot tell).
+    #[inline]
+    pub(crate) fn disc_clear(&self, c: [f64; 2], r: f64) -> bool {
+        self.grid.clearance.disc_clear(c, r)
+    }
+
+    /// Calls `f` with every static obstacle that may touch a disc about `c` (inside the bounds)
+    /// of radius `r`, unless the clearance map already says none can; stops and returns
+    /// `false` as soon as `f` does.
     pub(crate) fn grid_clear(
         &self,
         c: [f64; 2],
         r: f64,
         mut f: impl FnMut(&ObstacleGeometry) -> bool,
     ) -> bool {
-        self.grid
-            .all_clear(c, r, |i| self.statics.get(i as usize).is_none_or(&mut f))
+        self.grid.clearance.disc_clear(c, r)
+            || self
+                .grid
+                .all_clear(c, r, |i| self.statics.get(i as usize).is_none_or(&mut f))
     }
 
     pub(crate) fn moving(&self) -> &[ObstacleGeometry] {
@@ -677,5 +795,97 @@ mod tests {
             worst > 0.01,
             "the trajectory turned too little to test the bound: {worst}"
         );
+    }
+
+    #[test]
+    fn the_clearance_map_and_the_grid_answer_as_a_test_against_every_obstacle() {
+        use scenarios::ObstacleShape;
+        let mut rng = PlannerRng::new(11, 3);
+        let bounds = Bounds {
+            xmin: -30.0,
+            ymin: -20.0,
+            xmax: 50.0,
+            ymax: 40.0,
+        };
+        let mut k = Knowledge::new(bounds);
+        let mut u = |lo: f64, hi: f64| lo + (hi - lo) * rng.uniform();
+        let obstacles: Vec<Obstacle> = (0..40)
+            .map(|id| {
+                let center = [u(-30.0, 50.0), u(-20.0, 40.0)];
+                let shape = match id % 3 {
+                    0 => ObstacleShape::Circle {
+                        center,
+                        radius: u(0.3, 3.0),
+                    },
+                    1 => ObstacleShape::Rect {
+                        center,
+                        size: [u(0.5, 6.0), u(0.5, 6.0)],
+                        angle: u(-3.0, 3.0),
+                    },
+                    _ => ObstacleShape::Polygon {
+                        points: vec![
+                            [center[0] - 2.0, center[1] - 1.0],
+                            [center[0] + 2.5, center[1] - 0.5],
+                            [center[0], center[1] + 2.0],
+                        ],
+                    },
+                };
+                Obstacle {
+                    id,
+                    shape,
+                    velocity: [0.0, 0.0],
+                }
+            })
+            .collect();
+        k.set_obstacles(obstacles, 0.0);
+        let own = Footprint::new(&VehicleParams::default());
+        let (mut shortcut, mut clear, mut blocked) = (0, 0, 0);
+        for _ in 0..20_000 {
+            let fp = own.at(u(-30.0, 50.0), u(-20.0, 40.0), u(-3.2, 3.2));
+            let (c, r) = (fp.center(), fp.bounding_radius());
+            if !bounds.contains(c[0], c[1]) {
+                continue;
+            }
+            let exact = k.statics.iter().all(|o| !o.intersects(&fp, 0.0));
+            assert_eq!(
+                k.grid_clear(c, r, |o| !o.intersects(&fp, 0.0)),
+                exact,
+                "centre {c:?}"
+            );
+            shortcut += usize::from(k.grid.clearance.disc_clear(c, r));
+            if exact {
+                clear += 1;
+            } else {
+                blocked += 1;
+            }
+        }
+        // The shortcut decides most clear poses, and both answers came up often.
+        assert!(shortcut > clear / 2, "shortcut {shortcut} of {clear} clear");
+        assert!(
+            blocked > 1000 && clear > 5000,
+            "clear {clear}, blocked {blocked}"
+        );
+        // The checker's pose test, which tries a disc about the rear axle first, agrees with
+        // the exact test too, walls included.
+        let checker = crate::planner::KnowledgeChecker::new(&k, own);
+        let mut axle_shortcut = 0;
+        for _ in 0..20_000 {
+            let (x, y, theta) = (u(-32.0, 52.0), u(-22.0, 42.0), u(-3.2, 3.2));
+            let fp = own.at(x, y, theta);
+            let exact = fp.inside(&bounds) && k.statics.iter().all(|o| !o.intersects(&fp, 0.0));
+            assert_eq!(
+                checker.pose_valid(x, y, theta, 0.0),
+                exact,
+                "({x}, {y}, {theta})"
+            );
+            let axle_r = own.bounding_radius() + own.offset().abs();
+            axle_shortcut += usize::from(k.disc_clear([x, y], axle_r));
+        }
+        assert!(axle_shortcut > 1000, "axle shortcut {axle_shortcut}");
+        // Never for a disc it does not cover: a pose touching an obstacle.
+        for o in &k.statics {
+            let [x, y] = o.center_at(0.0);
+            assert!(!k.grid.clearance.disc_clear([x, y], 0.01));
+        }
     }
 }

@@ -11,6 +11,7 @@
 //! to itself (a range of the pose arena), so an edge can be re-checked against new knowledge
 //! without re-simulating it, and a plan's trajectory is the concatenation of its nodes' ranges.
 
+use super::cl_rrt::NODE_SPACING_TICKS;
 use super::propagator::NodeMemory;
 use super::{Leg, PlanState};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -113,6 +114,9 @@ struct Index {
 /// Where braking nodes sit in the index, m: beyond any world.
 const FAR: f64 = 1e12;
 
+/// Nodes a new tree has room for before its arenas grow.
+const INITIAL_NODES: usize = 2048;
+
 /// The linear tail is re-indexed once it exceeds this or an eighth of the indexed nodes.
 const MIN_LINEAR_TAIL: usize = 512;
 
@@ -202,12 +206,16 @@ impl std::fmt::Debug for Tree {
 impl Tree {
     /// A tree of one root.
     pub fn with_root(root: Node) -> Self {
+        // Room for a first cycle's growth, so the arenas are not copied as they double.
         let mut t = Self {
-            nodes: Vec::new(),
-            poses: Vec::new(),
-            legs: Vec::new(),
+            nodes: Vec::with_capacity(INITIAL_NODES),
+            poses: Vec::with_capacity(INITIAL_NODES * NODE_SPACING_TICKS),
+            legs: Vec::with_capacity(INITIAL_NODES / 8),
             rest_ids: Vec::new(),
-            index: Index::default(),
+            index: Index {
+                points: Vec::with_capacity(INITIAL_NODES),
+                ..Index::default()
+            },
         };
         t.push(root);
         t

@@ -1,10 +1,10 @@
 //! The validity checker: is the car's footprint at a state clear of everything it knows?
 //!
 //! Cheap tests first, exact ones only when they cannot decide: the walls by the footprint's
-//! bounding disc (then its corners), static obstacles through the grid broad phase and bounding
-//! discs (then parry's exact footprint test, [`scenarios::geometry`]), moving obstacles at the
-//! state's time, and other agents at the state's time with their safety distance. Touching
-//! counts as colliding, as in the monitor.
+//! bounding disc (then its corners), static obstacles by the clearance map, then through the
+//! grid broad phase and bounding discs (then parry's exact footprint test,
+//! [`scenarios::geometry`]), moving obstacles at the state's time, and other agents at the
+//! state's time with their safety distance. Touching counts as colliding, as in the monitor.
 
 use super::knowledge::Knowledge;
 use super::PlanState;
@@ -49,10 +49,25 @@ impl<'a> KnowledgeChecker<'a> {
     }
 
     /// Whether the rear-axle pose `(x, y, theta)` is valid at time `t`.
+    ///
+    /// A disc about the rear axle covering every heading's footprint is tried first: far from
+    /// walls and static obstacles it settles the static part without placing the footprint
+    /// (a `sin_cos` a tick), and with nothing moving, the whole answer.
     #[inline]
     pub fn pose_valid(&self, x: f64, y: f64, theta: f64, t: f64) -> bool {
+        let r = self.footprint.bounding_radius() + self.footprint.offset().abs();
+        let b = self.knowledge.bounds();
+        // A NaN position fails the comparisons and takes the full test.
+        let statics_clear = x - r >= b.xmin
+            && x + r <= b.xmax
+            && y - r >= b.ymin
+            && y + r <= b.ymax
+            && self.knowledge.disc_clear([x, y], r);
+        if statics_clear && !self.knowledge.has_time_dependence() {
+            return true;
+        }
         let fp = self.footprint.at(x, y, theta);
-        self.static_valid(&fp) && self.dynamic_valid(&fp, t)
+        (statics_clear || self.static_valid(&fp)) && self.dynamic_valid(&fp, t)
     }
 
     /// Whether the placed footprint is inside the walls and clear of the static obstacles (a
