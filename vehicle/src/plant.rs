@@ -310,8 +310,14 @@ impl Trig {
             // sin(t + a) = sin t cos a + cos t sin a, with the Taylor series of sin a and cos a
             // to a^7 and a^8 (the next terms are below 1e-20 here).
             let a2 = a * a;
-            let sa = a * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0)));
-            let ca = 1.0 - a2 / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0)));
+            // Multiplications by the reciprocals: a division takes several times as long.
+            let sa = a
+                * (1.0 - a2 * (1.0 / 6.0) * (1.0 - a2 * (1.0 / 20.0) * (1.0 - a2 * (1.0 / 42.0))));
+            let ca = 1.0
+                - a2 * 0.5
+                    * (1.0
+                        - a2 * (1.0 / 12.0)
+                            * (1.0 - a2 * (1.0 / 30.0) * (1.0 - a2 * (1.0 / 56.0))));
             (self.sin * ca + self.cos * sa, self.cos * ca - self.sin * sa)
         } else {
             theta.sin_cos()
