@@ -9,6 +9,7 @@
 use super::knowledge::Knowledge;
 use super::PlanState;
 use scenarios::geometry::{Footprint, PlacedFootprint};
+use scenarios::Bounds;
 
 /// Decides whether states (and motions, as sequences of states) are valid, OMPL's
 /// `StateValidityChecker` and `MotionValidator` in one.
@@ -56,13 +57,9 @@ impl<'a> KnowledgeChecker<'a> {
     #[inline]
     pub fn pose_valid(&self, x: f64, y: f64, theta: f64, t: f64) -> bool {
         let r = self.footprint.bounding_radius() + self.footprint.offset().abs();
-        let b = self.knowledge.bounds();
-        // A NaN position fails the comparisons and takes the full test.
-        let statics_clear = x - r >= b.xmin
-            && x + r <= b.xmax
-            && y - r >= b.ymin
-            && y + r <= b.ymax
-            && self.knowledge.disc_clear([x, y], r);
+        // A NaN position fails the disc test and takes the full one.
+        let statics_clear =
+            disc_inside(self.knowledge.bounds(), [x, y], r) && self.knowledge.disc_clear([x, y], r);
         if statics_clear && !self.knowledge.has_time_dependence() {
             return true;
         }
@@ -77,10 +74,8 @@ impl<'a> KnowledgeChecker<'a> {
         let c = fp.center();
         let r = fp.bounding_radius();
         let b = self.knowledge.bounds();
-        let disc_inside =
-            c[0] - r >= b.xmin && c[0] + r <= b.xmax && c[1] - r >= b.ymin && c[1] + r <= b.ymax;
         // A NaN centre fails the disc test, and inside() refuses non-finite poses.
-        if !disc_inside && !fp.inside(b) {
+        if !disc_inside(b, c, r) && !fp.inside(b) {
             return false;
         }
         self.knowledge.grid_clear(c, r, |o| !o.intersects(fp, 0.0))
@@ -116,6 +111,12 @@ impl<'a> KnowledgeChecker<'a> {
     pub fn has_time_dependence(&self) -> bool {
         self.knowledge.has_time_dependence()
     }
+}
+
+/// Whether the disc about `c` of radius `r` lies inside the bounds (`false` for a NaN centre).
+#[inline]
+fn disc_inside(b: &Bounds, c: [f64; 2], r: f64) -> bool {
+    c[0] - r >= b.xmin && c[0] + r <= b.xmax && c[1] - r >= b.ymin && c[1] + r <= b.ymax
 }
 
 impl StateValidityChecker for KnowledgeChecker<'_> {
