@@ -427,7 +427,7 @@ impl ClearanceMap {
                 0
             }
         };
-        // The squared gap along one axis between the cells `0..n` and the interval `[lo, hi]`.
+        // The squared gap along one axis between cell `i` (from `o`) and the interval `[lo, hi]`.
         let axis_gap2 = |i: usize, o: f64, lo: f64, hi: f64| {
             let (a, b) = (o + i as f64 * cell, o + (i + 1) as f64 * cell);
             let d = (lo - b).max(a - hi).max(0.0);
