@@ -279,6 +279,18 @@ fn bracket_index(pts: &[ipc_types::TrajectoryPoint], t: f64) -> (usize, f64) {
     (i, s)
 }
 
+/// The cell, of `n` cells of side `cell` from 0, that holds `offset`, clamped to the row (NaN
+/// maps to cell 0).
+#[inline]
+fn cell_index(offset: f64, cell: f64, n: usize) -> usize {
+    let v = offset / cell;
+    if v > 0.0 {
+        (v as usize).min(n - 1)
+    } else {
+        0
+    }
+}
+
 /// A uniform grid of static-obstacle indices in compressed rows.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Grid {
@@ -352,16 +364,9 @@ impl Grid {
     /// The cell of a point, clamped to the grid (NaN maps to cell 0).
     #[inline]
     fn cell_of(&self, x: f64, y: f64) -> (usize, usize) {
-        let clamp = |v: f64, n: usize| {
-            if v > 0.0 {
-                (v as usize).min(n - 1)
-            } else {
-                0
-            }
-        };
         (
-            clamp((x - self.origin[0]) / self.cell, self.nx),
-            clamp((y - self.origin[1]) / self.cell, self.ny),
+            cell_index(x - self.origin[0], self.cell, self.nx),
+            cell_index(y - self.origin[1], self.cell, self.ny),
         )
     }
 
@@ -420,13 +425,7 @@ impl ClearanceMap {
         let ny = ((h / cell).ceil() as usize).max(1);
         let origin = [bounds.xmin, bounds.ymin];
         let mut gaps2 = vec![CLEARANCE_CAP * CLEARANCE_CAP; nx * ny];
-        let index = |v: f64, n: usize| {
-            if v > 0.0 {
-                ((v / cell) as usize).min(n - 1)
-            } else {
-                0
-            }
-        };
+        let index = |v: f64, n: usize| cell_index(v, cell, n);
         // The squared gap along one axis between cell `i` (from `o`) and the interval `[lo, hi]`.
         let axis_gap2 = |i: usize, o: f64, lo: f64, hi: f64| {
             let (a, b) = (o + i as f64 * cell, o + (i + 1) as f64 * cell);
