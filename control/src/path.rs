@@ -135,13 +135,14 @@ impl RefPath {
         let q = [x, y];
         let last = self.segment_count() - 1;
         let mut best = self.project_on_segment(q, hint.min(last), last);
-        let mut best_dist = dist(q, best.point);
+        // |lateral| is the distance to the projected point, already computed.
+        let mut best_dist = best.lateral.abs();
         for i in hint.min(last) + 1..=last {
             if self.cumulative[i] > best.s + 2.0 * best_dist + 1.0 {
                 break;
             }
             let cand = self.project_on_segment(q, i, last);
-            let d = dist(q, cand.point);
+            let d = cand.lateral.abs();
             if d < best_dist {
                 best = cand;
                 best_dist = d;

@@ -200,7 +200,11 @@ impl Plant {
         let throttle = match self.delay.get_mut(self.head) {
             Some(slot) => {
                 let oldest = std::mem::replace(slot, cmd.throttle);
-                self.head = (self.head + 1) % self.delay.len();
+                // A wrap, not `%`: an integer division every physics step is not free.
+                self.head += 1;
+                if self.head == self.delay.len() {
+                    self.head = 0;
+                }
                 oldest
             }
             None => cmd.throttle,

@@ -291,6 +291,17 @@ fn cell_index(offset: f64, cell: f64, n: usize) -> usize {
     }
 }
 
+/// The cell `v` (in cells from 0) falls in, clamped to `0..n` (NaN maps to cell 0).
+///
+/// Through `i64`, not `usize`: the signed conversion is one instruction on x86-64 and the
+/// unsigned one several, and this runs for every footprint the clearance map is asked about.
+#[inline]
+fn clamped_cell(v: f64, n: usize) -> usize {
+    // `as` saturates (NaN gives 0), so the bounds cover every input; no `clamp`, which
+    // would panic for an empty row.
+    (v as i64).min(n as i64 - 1).max(0) as usize
+}
+
 /// A uniform grid of static-obstacle indices in compressed rows.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Grid {
@@ -467,8 +478,8 @@ impl ClearanceMap {
         if self.gaps2.is_empty() {
             return true;
         }
-        let ix = (((c[0] - self.origin[0]) * self.inv_cell).max(0.0) as usize).min(self.nx - 1);
-        let iy = (((c[1] - self.origin[1]) * self.inv_cell).max(0.0) as usize).min(self.ny - 1);
+        let ix = clamped_cell((c[0] - self.origin[0]) * self.inv_cell, self.nx);
+        let iy = clamped_cell((c[1] - self.origin[1]) * self.inv_cell, self.ny);
         // Strictly (touching is colliding), and a nanometre short, for a point that rounding
         // puts in the next cell.
         let reach = r + 1e-9;
