@@ -163,7 +163,7 @@ struct Frontier {
 impl Frontier {
     /// The frontier of `tree` (its root while nothing else is nearer).
     fn of(tree: &Tree, goal: &Goal) -> Self {
-        // Braking nodes sit far off in the index, so the nearest one is not braking.
+        // Braking nodes are not indexed, so the nearest one is not braking.
         let id = tree
             .nearest([goal.x, goal.y], 1)
             .first()

@@ -5,7 +5,8 @@
 //! assertion when it rebuilds itself after many spatially correlated insertions (nodes along
 //! legs are exactly that), so the index is an immutable k-d tree over the older nodes, rebuilt
 //! when the newer ones, searched linearly, exceed an eighth of it (amortised O(log n) per
-//! insertion, at most a few hundred linear distance tests per query).
+//! insertion, at most a few hundred linear distance tests per query). Only nodes a leg may
+//! start from are indexed: braking ones, about half of a grown tree, never are.
 //!
 //! Node `0` is always the root. Each other node owns the control ticks simulated from its parent
 //! to itself (a range of the pose arena), so an edge can be re-checked against new knowledge
@@ -103,16 +104,18 @@ pub(crate) struct Tree {
     index: Index,
 }
 
-/// The k-d tree over `points[..indexed]`; `points[indexed..]` are searched linearly.
+/// The nodes a leg may start from (not braking, at a finite position), for nearest-node
+/// queries: a k-d tree over `entries[..indexed]`, the rest searched linearly. Braking nodes
+/// (about half of a grown tree: every leg brakes to rest) are never asked for, so they are not
+/// indexed at all.
 #[derive(Default)]
 struct Index {
-    points: Vec<[f64; 2]>,
+    /// Node id and rear-axle position.
+    entries: Vec<(u32, [f64; 2])>,
+    /// Its items are positions in `entries`.
     tree: Option<ImmutableKdTree<f64, 2>>,
     indexed: usize,
 }
-
-/// Where braking nodes sit in the index, m: beyond any world.
-const FAR: f64 = 1e12;
 
 /// Nodes a new tree has room for before its arenas grow.
 const INITIAL_NODES: usize = 2048;
@@ -121,32 +124,36 @@ const INITIAL_NODES: usize = 2048;
 const MIN_LINEAR_TAIL: usize = 512;
 
 impl Index {
-    /// Appends to the linear tail; [`Index::reindex_if_long`] moves the tail into the k-d
-    /// tree, so a caller adding many points at once rebuilds it once, not again and again.
-    fn push_unindexed(&mut self, p: [f64; 2]) {
-        // A non-finite position can never be nearest: keep the ids aligned with a far point.
-        let p = if p[0].is_finite() && p[1].is_finite() {
-            p
-        } else {
-            [f64::MAX, f64::MAX]
-        };
-        self.points.push(p);
+    /// Appends node `id` at `p` to the linear tail (a non-finite position, never nearest, is
+    /// left out); [`Index::reindex_if_long`] moves the tail into the k-d tree, so a caller
+    /// adding many nodes at once rebuilds it once, not again and again.
+    fn push_unindexed(&mut self, id: u32, p: [f64; 2]) {
+        if p[0].is_finite() && p[1].is_finite() {
+            self.entries.push((id, p));
+        }
     }
 
-    /// Rebuilds the k-d tree over every point once the linear tail is long.
+    /// Rebuilds the k-d tree over every entry once the linear tail is long.
     fn reindex_if_long(&mut self) {
-        if self.points.len() - self.indexed > MIN_LINEAR_TAIL.max(self.indexed / 8) {
-            self.tree = ImmutableKdTree::new_from_slice(&self.points).ok();
+        if self.entries.len() - self.indexed > MIN_LINEAR_TAIL.max(self.indexed / 8) {
+            self.tree = ImmutableKdTree::new_from_source(
+                &self.entries,
+                |e, axis| e.1[axis],
+                |i, _| i as u32,
+            )
+            .ok();
             self.indexed = if self.tree.is_some() {
-                self.points.len()
+                self.entries.len()
             } else {
                 0
             };
         }
     }
 
+    /// The ids of the `k` nodes nearest `p`, nearest first, ties by id.
     fn nearest(&self, p: [f64; 2], k: NonZeroUsize) -> Vec<u32> {
         let kk = k.get();
+        let d2 = |q: [f64; 2]| (q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]);
         // The k best so far, sorted by squared distance, then id: an insertion into a tiny
         // array beats collecting and sorting the whole linear tail. The id breaks ties (a
         // parked node sits where its parent stopped), so the answer does not depend on which
@@ -163,13 +170,29 @@ impl Index {
             best.truncate(kk);
         };
         if let Some(t) = &self.tree {
-            for r in t.query(&p).nearest_n::<SquaredEuclidean<f64>>(k).execute() {
-                offer(r.distance, r.item);
+            // One more than asked: the k-d tree picks among nodes tied at the k-th place as
+            // it likes, and an equal (k + 1)-th distance shows such a tie; then every node
+            // within the k-th distance is offered, so the id decides.
+            let mut found = t
+                .query(&p)
+                .nearest_n::<SquaredEuclidean<f64>>(k.saturating_add(1))
+                .execute();
+            if found.len() > kk {
+                let kth = found[kk - 1].distance;
+                if found[kk].distance == kth {
+                    found = t.query(&p).within::<SquaredEuclidean<f64>>(kth).execute();
+                } else {
+                    found.truncate(kk);
+                }
+            }
+            for r in found {
+                if let Some(&(id, q)) = self.entries.get(r.item as usize) {
+                    offer(d2(q), id);
+                }
             }
         }
-        for (i, q) in self.points[self.indexed..].iter().enumerate() {
-            let d2 = (q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]);
-            offer(d2, (self.indexed + i) as u32);
+        for &(id, q) in &self.entries[self.indexed..] {
+            offer(d2(q), id);
         }
         best.into_iter().map(|(_, i)| i).collect()
     }
@@ -213,7 +236,7 @@ impl Tree {
             legs: Vec::with_capacity(INITIAL_NODES / 8),
             rest_ids: Vec::new(),
             index: Index {
-                points: Vec::with_capacity(INITIAL_NODES),
+                entries: Vec::with_capacity(INITIAL_NODES),
                 ..Index::default()
             },
         };
@@ -232,13 +255,9 @@ impl Tree {
     /// [`Index::reindex_if_long`] when it has added all its nodes.
     fn push_unindexed(&mut self, node: Node) -> u32 {
         let id = self.nodes.len() as u32;
-        // A far point (distinct, so the k-d tree's buckets stay balanced) keeps the index
-        // aligned with the ids and is never nearest.
-        self.index.push_unindexed(if node.braking {
-            [FAR + id as f64, FAR]
-        } else {
-            node.pos()
-        });
+        if !node.braking {
+            self.index.push_unindexed(id, node.pos());
+        }
         if node.rest {
             self.rest_ids.push(id);
         }
@@ -531,7 +550,7 @@ mod tests {
         for _ in 0..n / 2 {
             let p = [50.0 * rng.uniform(), 50.0 * rng.uniform()];
             for _ in 0..2 {
-                index.push_unindexed(p);
+                index.push_unindexed(index.entries.len() as u32, p);
                 if !at_once {
                     index.reindex_if_long();
                 }
@@ -553,22 +572,18 @@ mod tests {
             let a = grown.nearest(p, k);
             // Nearest first, twins by id.
             let d2 = |i: u32| {
-                let q = grown.points[i as usize];
+                let q = grown.entries[i as usize].1;
                 (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)
             };
             assert!(a.windows(2).all(|w| (d2(w[0]), w[0]) < (d2(w[1]), w[1])));
-            // The k nearest of all, by brute force.
-            let mut all: Vec<(f64, u32)> =
-                (0..grown.points.len() as u32).map(|i| (d2(i), i)).collect();
+            // The k nearest of all, by brute force, twins by id: exactly, even when the 9th
+            // and 10th are twins (the k-d tree alone may pick either).
+            let mut all: Vec<(f64, u32)> = (0..grown.entries.len() as u32)
+                .map(|i| (d2(i), i))
+                .collect();
             all.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-            let distances = |ids: &[u32]| ids.iter().map(|&i| d2(i)).collect::<Vec<_>>();
             let brute: Vec<u32> = all[..9].iter().map(|x| x.1).collect();
-            assert_eq!(distances(&a), distances(&brute), "query {p:?}");
-            // A query point between the 9th and 10th nearest twins is the one case the k-d
-            // tree may pick either twin; odd k keeps the 9th and 10th apart unless they are.
-            if d2(a[8]) == d2(a[8] ^ 1) {
-                continue;
-            }
+            assert_eq!(a, brute, "query {p:?}");
             assert_eq!(a, at_once.nearest(p, k), "query {p:?}");
         }
     }
