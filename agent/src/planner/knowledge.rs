@@ -283,12 +283,7 @@ fn bracket_index(pts: &[ipc_types::TrajectoryPoint], t: f64) -> (usize, f64) {
 /// maps to cell 0).
 #[inline]
 fn cell_index(offset: f64, cell: f64, n: usize) -> usize {
-    let v = offset / cell;
-    if v > 0.0 {
-        (v as usize).min(n - 1)
-    } else {
-        0
-    }
+    clamped_cell(offset / cell, n)
 }
 
 /// The cell `v` (in cells from 0) falls in, clamped to `0..n` (NaN maps to cell 0).
