@@ -4,7 +4,7 @@
 use super::propagator::{at_rest, ClosedLoopPropagator, NodeMemory};
 use super::sampler::{GaussianSampler, PlannerRng, PointSampler, SampleKind};
 use super::termination::{Progress, TerminationCondition};
-use super::tree::{Node, Reroot, Tree, Verdict, NONE};
+use super::tree::{Brief, Node, Reroot, Tree, Verdict, NONE};
 use super::validity::{KnowledgeChecker, StateValidityChecker};
 use super::{
     ControllerMemory, CycleResult, CycleStats, GoalPath, Guide, Knowledge, Leg, Plan, PlanState,
@@ -898,25 +898,21 @@ impl ClRrt {
         {
             return false;
         }
-        let mut scored = self.candidates(target, kind, NEAREST_CANDIDATES);
+        // One query for both rings: the nearest [`NEAREST_CANDIDATES`] are the first of the
+        // [`WIDE_CANDIDATES`] nearest (ties by id either way), and most samples in a grown tree
+        // need the wide ring, so asking twice cost a second query for most of them.
+        let ring = self.tree.nearest_briefs(target, WIDE_CANDIDATES);
+        let (near, far) = ring.split_at(ring.len().min(NEAREST_CANDIDATES));
+        let scored = self.candidates(target, kind, near);
         // The best candidate whose straight reference is clear of static obstacles (a leg that
         // follows a clear line usually survives). When none of the nearest has one (a target
-        // behind a wall, say), a wider ring is asked first: the nearest nodes then are the ones
-        // pressed against the obstacle, and extending them only adds more nodes there.
-        let mut clear = self.first_clear(&scored, target, checker, stats);
-        if clear.is_none() {
-            let wider = self.candidates(target, kind, WIDE_CANDIDATES);
-            // The nearest ones were just probed and are blocked: probe only the new ones.
-            let new: Vec<(f64, u32)> = wider
-                .iter()
-                .copied()
-                .filter(|&(_, id)| scored.iter().all(|&(_, near)| near != id))
-                .collect();
-            clear = self.first_clear(&new, target, checker, stats);
-            if clear.is_some() {
-                scored = wider;
-            }
-        }
+        // behind a wall, say), the wider ring is probed next: the nearest nodes then are the
+        // ones pressed against the obstacle, and extending them only adds more nodes there.
+        let clear = self
+            .first_clear(&scored, target, checker, stats)
+            .or_else(|| {
+                self.first_clear(&self.candidates(target, kind, far), target, checker, stats)
+            });
         // Failing that the best one, whose leg still adds its collision-free start to the tree.
         let Some(from) = clear.or(scored.first().map(|&(_, id)| id)) else {
             return false;
@@ -927,30 +923,28 @@ impl ClRrt {
         self.extend(from, target, checker, stats)
     }
 
-    /// The `k` nodes nearest `target` that may extend toward it, with their scores (estimated
+    /// Those of the nodes `near` that may extend toward `target`, with their scores (estimated
     /// arrival time at the target: the node's time plus a turn toward it and the straight
-    /// after it, speeding up from the node's speed), best first.
-    fn candidates(&self, target: [f64; 2], kind: SampleKind, k: usize) -> Vec<(f64, u32)> {
+    /// after it, speeding up from the node's speed), best first. Indexed nodes are never
+    /// braking ones.
+    fn candidates(&self, target: [f64; 2], kind: SampleKind, near: &[Brief]) -> Vec<(f64, u32)> {
         let root_t = self.tree.nodes[0].state.t;
         let r_min = self.min_turn_radius;
-        let mut scored: Vec<(f64, u32)> = Vec::with_capacity(k);
-        for id in self.tree.nearest(target, k) {
-            let Some(n) = self.tree.nodes.get(id as usize) else {
-                continue;
-            };
-            if n.braking || n.ticks + MIN_LEG_TICKS > MAX_TREE_TICKS {
+        let mut scored: Vec<(f64, u32)> = Vec::with_capacity(near.len());
+        for n in near {
+            if n.ticks + MIN_LEG_TICKS > MAX_TREE_TICKS {
                 continue;
             }
-            let (dx, dy) = (target[0] - n.state.x, target[1] - n.state.y);
+            let (dx, dy) = (target[0] - n.x, target[1] - n.y);
             // sqrt, not hypot: this runs for every candidate of every sample.
             let d = (dx * dx + dy * dy).sqrt();
             if d < MIN_LEG {
                 continue;
             }
-            let (s, c) = n.state.theta.sin_cos();
+            let (s, c) = (n.sin, n.cos);
             // Inside a minimum turning circle: not reachable without reversing.
             let inside = |side: f64| {
-                let (cx, cy) = (n.state.x - side * r_min * s, n.state.y + side * r_min * c);
+                let (cx, cy) = (n.x - side * r_min * s, n.y + side * r_min * c);
                 let (ex, ey) = (target[0] - cx, target[1] - cy);
                 ex * ex + ey * ey < r_min * r_min
             };
@@ -958,12 +952,12 @@ impl ClRrt {
                 continue;
             }
             // A goal leg shorter than the braking distance overshoots the goal.
-            if kind == SampleKind::Goal && d < self.propagator.braking_length(n.state.v) {
+            if kind == SampleKind::Goal && d < self.propagator.braking_length(n.v) {
                 continue;
             }
-            let alpha = vehicle::wrap_angle(dy.atan2(dx) - n.state.theta).abs();
-            let score = (n.state.t - root_t) + self.travel_time(d + r_min * alpha, n.state.v);
-            scored.push((score, id));
+            let alpha = vehicle::wrap_angle(dy.atan2(dx) - n.theta).abs();
+            let score = (n.t - root_t) + self.travel_time(d + r_min * alpha, n.v);
+            scored.push((score, n.id));
         }
         scored.sort_by(|a, b| a.0.total_cmp(&b.0));
         scored

@@ -104,15 +104,60 @@ pub(crate) struct Tree {
     index: Index,
 }
 
+/// What a sample's nearest-node query reports of a node: the state a leg's start is scored by,
+/// copied beside the node's position in the index. Scoring the 48 nodes nearest a sample then
+/// reads one compact array instead of 48 scattered nodes (a node carries its closed loop's
+/// memory and is several hundred bytes), and the heading's sine and cosine are taken once per
+/// node, not once per sample that finds it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Brief {
+    /// The node's id.
+    pub id: u32,
+    /// Control ticks from the root.
+    pub ticks: u32,
+    /// Rear-axle position, m.
+    pub x: f64,
+    pub y: f64,
+    /// Heading, rad, with its sine and cosine.
+    pub theta: f64,
+    pub sin: f64,
+    pub cos: f64,
+    /// Speed, m/s.
+    pub v: f64,
+    /// Time, s.
+    pub t: f64,
+}
+
+impl Brief {
+    /// The brief of `node`, whose id is `id`.
+    pub fn of(id: u32, node: &Node) -> Self {
+        let s = &node.state;
+        let (sin, cos) = s.theta.sin_cos();
+        Self {
+            id,
+            ticks: node.ticks,
+            x: s.x,
+            y: s.y,
+            theta: s.theta,
+            sin,
+            cos,
+            v: s.v,
+            t: s.t,
+        }
+    }
+}
+
 /// The nodes a leg may start from (not braking, at a finite position), for nearest-node
-/// queries: a k-d tree over `entries[..indexed]`, the rest searched linearly. Braking nodes
+/// queries: a k-d tree over `points[..indexed]`, the rest searched linearly. Braking nodes
 /// (about half of a grown tree: every leg brakes to rest) are never asked for, so they are not
-/// indexed at all.
+/// indexed at all. Entries are pushed in id order, so an entry's position orders like its id.
 #[derive(Default)]
 struct Index {
-    /// Node id and rear-axle position.
-    entries: Vec<(u32, [f64; 2])>,
-    /// Its items are positions in `entries`.
+    /// Rear-axle positions (what the k-d tree and the linear scan read)...
+    points: Vec<[f64; 2]>,
+    /// ...and, at the same positions, the nodes' briefs.
+    briefs: Vec<Brief>,
+    /// Its items are positions in `points`.
     tree: Option<ImmutableKdTree<f64, 2>>,
     indexed: usize,
 }
@@ -124,55 +169,42 @@ const INITIAL_NODES: usize = 2048;
 const MIN_LINEAR_TAIL: usize = 512;
 
 impl Index {
-    /// Appends node `id` at `p` to the linear tail (a non-finite position, never nearest, is
-    /// left out); [`Index::reindex_if_long`] moves the tail into the k-d tree, so a caller
-    /// adding many nodes at once rebuilds it once, not again and again.
-    fn push_unindexed(&mut self, id: u32, p: [f64; 2]) {
-        if p[0].is_finite() && p[1].is_finite() {
-            self.entries.push((id, p));
+    /// Appends a node to the linear tail (a non-finite position, never nearest, is left out);
+    /// [`Index::reindex_if_long`] moves the tail into the k-d tree, so a caller adding many
+    /// nodes at once rebuilds it once, not again and again.
+    fn push_unindexed(&mut self, brief: Brief) {
+        if brief.x.is_finite() && brief.y.is_finite() {
+            self.points.push([brief.x, brief.y]);
+            self.briefs.push(brief);
         }
     }
 
     /// Rebuilds the k-d tree over every entry once the linear tail is long.
     fn reindex_if_long(&mut self) {
-        if self.entries.len() - self.indexed > MIN_LINEAR_TAIL.max(self.indexed / 8) {
-            self.tree = ImmutableKdTree::new_from_source(
-                &self.entries,
-                |e, axis| e.1[axis],
-                |i, _| i as u32,
-            )
-            .ok();
+        if self.points.len() - self.indexed > MIN_LINEAR_TAIL.max(self.indexed / 8) {
+            self.tree =
+                ImmutableKdTree::new_from_source(&self.points, |q, axis| q[axis], |i, _| i as u32)
+                    .ok();
             self.indexed = if self.tree.is_some() {
-                self.entries.len()
+                self.points.len()
             } else {
                 0
             };
         }
     }
 
-    /// The ids of the `k` nodes nearest `p`, nearest first, ties by id.
+    /// The positions (in `points`) of the `k` nodes nearest `p`, nearest first, ties by id.
     fn nearest(&self, p: [f64; 2], k: NonZeroUsize) -> Vec<u32> {
         let kk = k.get();
         let d2 = |q: [f64; 2]| (q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]);
-        // The k best so far, sorted by squared distance, then id: an insertion into a tiny
-        // array beats collecting and sorting the whole linear tail. The id breaks ties (a
-        // parked node sits where its parent stopped), so the answer does not depend on which
-        // nodes the k-d tree holds and which the tail.
+        // The k best so far, by squared distance, then position (that is, id): the id breaks
+        // ties (a parked node sits where its parent stopped), so the answer does not depend on
+        // which nodes the k-d tree holds and which the tail.
         let mut best: Vec<(f64, u32)> = Vec::with_capacity(kk + 1);
-        let mut offer = |d2: f64, id: u32| {
-            let before = |w: &(f64, u32)| w.0 < d2 || (w.0 == d2 && w.1 < id);
-            // Full, and the new one would come last: it is not among the k.
-            if best.len() == kk && best.last().is_some_and(before) {
-                return;
-            }
-            let at = best.partition_point(before);
-            best.insert(at, (d2, id));
-            best.truncate(kk);
-        };
         if let Some(t) = &self.tree {
             // One more than asked: the k-d tree picks among nodes tied at the k-th place as
             // it likes, and an equal (k + 1)-th distance shows such a tie; then every node
-            // within the k-th distance is offered, so the id decides.
+            // within the k-th distance is taken, so the id decides.
             let mut found = t
                 .query(&p)
                 .nearest_n::<SquaredEuclidean<f64>>(k.saturating_add(1))
@@ -185,14 +217,33 @@ impl Index {
                     found.truncate(kk);
                 }
             }
-            for r in found {
-                if let Some(&(id, q)) = self.entries.get(r.item as usize) {
-                    offer(d2(q), id);
-                }
-            }
+            best.extend(found.iter().filter_map(|r| {
+                let q = self.points.get(r.item as usize)?;
+                Some((d2(*q), r.item))
+            }));
+            // Nearly sorted already (by the k-d tree's own distances): one small sort, not an
+            // insertion per node.
+            best.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            best.truncate(kk);
         }
-        for &(id, q) in &self.entries[self.indexed..] {
-            offer(d2(q), id);
+        // The tail's positions all come after the k-d tree's, so a tail node tied with the
+        // k-th is not among the k: only a strictly nearer one gets in.
+        let mut worst = if best.len() == kk {
+            best[kk - 1].0
+        } else {
+            f64::INFINITY
+        };
+        for (i, q) in self.points[self.indexed..].iter().enumerate() {
+            let d = d2(*q);
+            if d >= worst {
+                continue;
+            }
+            let at = best.partition_point(|w| w.0 <= d);
+            best.insert(at, (d, (self.indexed + i) as u32));
+            best.truncate(kk);
+            if best.len() == kk {
+                worst = best[kk - 1].0;
+            }
         }
         best.into_iter().map(|(_, i)| i).collect()
     }
@@ -236,7 +287,8 @@ impl Tree {
             legs: Vec::with_capacity(INITIAL_NODES / 8),
             rest_ids: Vec::new(),
             index: Index {
-                entries: Vec::with_capacity(INITIAL_NODES),
+                points: Vec::with_capacity(INITIAL_NODES),
+                briefs: Vec::with_capacity(INITIAL_NODES),
                 ..Index::default()
             },
         };
@@ -256,7 +308,7 @@ impl Tree {
     fn push_unindexed(&mut self, node: Node) -> u32 {
         let id = self.nodes.len() as u32;
         if !node.braking {
-            self.index.push_unindexed(id, node.pos());
+            self.index.push_unindexed(Brief::of(id, &node));
         }
         if node.rest {
             self.rest_ids.push(id);
@@ -273,10 +325,24 @@ impl Tree {
             .filter(|(_, n)| n.rest)
     }
 
-    /// The ids of up to `k` nodes nearest `p`, nearest first.
+    /// The ids of up to `k` nodes nearest `p`, nearest first (ties by id), among those a leg
+    /// may start from (not braking).
     pub fn nearest(&self, p: [f64; 2], k: usize) -> Vec<u32> {
+        self.nearest_briefs(p, k)
+            .into_iter()
+            .map(|b| b.id)
+            .collect()
+    }
+
+    /// [`Tree::nearest`], with each node's [`Brief`].
+    pub fn nearest_briefs(&self, p: [f64; 2], k: usize) -> Vec<Brief> {
         match NonZeroUsize::new(k) {
-            Some(k) => self.index.nearest(p, k),
+            Some(k) => self
+                .index
+                .nearest(p, k)
+                .into_iter()
+                .filter_map(|i| self.index.briefs.get(i as usize).copied())
+                .collect(),
             None => Vec::new(),
         }
     }
@@ -354,8 +420,13 @@ impl Tree {
         } = how;
         let (offsets, list) = self.children();
         let mut out = Tree::with_root(root);
-        out.nodes.reserve(self.nodes.len());
-        out.poses.reserve(self.poses.len().min(max_poses));
+        // Room for the copy and a cycle's growth after it: a node is several hundred bytes, and
+        // doubling a full arena mid-cycle copied every one of them.
+        let room = |n: usize| n + n / 2;
+        out.nodes.reserve(room(self.nodes.len()));
+        out.poses.reserve(room(self.poses.len().min(max_poses)));
+        out.index.points.reserve(room(self.index.points.len()));
+        out.index.briefs.reserve(room(self.index.briefs.len()));
         let mut remap = vec![NONE; self.nodes.len()];
         let mut leg_map = vec![NONE; self.legs.len()];
         let root_leg = out.nodes[0].leg;
@@ -550,7 +621,17 @@ mod tests {
         for _ in 0..n / 2 {
             let p = [50.0 * rng.uniform(), 50.0 * rng.uniform()];
             for _ in 0..2 {
-                index.push_unindexed(index.entries.len() as u32, p);
+                index.push_unindexed(Brief {
+                    id: index.points.len() as u32,
+                    ticks: 0,
+                    x: p[0],
+                    y: p[1],
+                    theta: 0.0,
+                    sin: 0.0,
+                    cos: 1.0,
+                    v: 0.0,
+                    t: 0.0,
+                });
                 if !at_once {
                     index.reindex_if_long();
                 }
@@ -572,15 +653,14 @@ mod tests {
             let a = grown.nearest(p, k);
             // Nearest first, twins by id.
             let d2 = |i: u32| {
-                let q = grown.entries[i as usize].1;
+                let q = grown.points[i as usize];
                 (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)
             };
             assert!(a.windows(2).all(|w| (d2(w[0]), w[0]) < (d2(w[1]), w[1])));
             // The k nearest of all, by brute force, twins by id: exactly, even when the 9th
             // and 10th are twins (the k-d tree alone may pick either).
-            let mut all: Vec<(f64, u32)> = (0..grown.entries.len() as u32)
-                .map(|i| (d2(i), i))
-                .collect();
+            let mut all: Vec<(f64, u32)> =
+                (0..grown.points.len() as u32).map(|i| (d2(i), i)).collect();
             all.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
             let brute: Vec<u32> = all[..9].iter().map(|x| x.1).collect();
             assert_eq!(a, brute, "query {p:?}");
