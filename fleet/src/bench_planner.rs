@@ -1,4 +1,5 @@
-//! `fleet bench planner [SCENARIO ...] [--seeds N] [--json]`: CL-RRT alone, one core, no bus.
+//! `fleet bench planner [SCENARIO ...] [--seeds N] [--grow CYCLES] [--json]`: CL-RRT alone, one
+//! core, no bus.
 //!
 //! For each scenario (any file or built-in) it plans from the first agent's start to its goal
 //! with every obstacle known, once per seed ([`agent::planner::bench_first_solution`]), and
@@ -8,8 +9,12 @@
 //! node to extend; not counted as checked steps), and extensions per second. Targets (issue 4, this 2-core machine): >= 3 million checked steps
 //! per second on `clutter`; median time to a first path under 10 ms on `clutter`, under 40 ms on
 //! `slalom`. Build with `--release` for meaningful numbers.
+//!
+//! With `--grow CYCLES` it does not stop at the first path but grows the tree for that many
+//! whole cycles ([`agent::planner::bench_grown_tree`]): the cost of the 10 000-node trees of
+//! whole runs, where most samples give no leg.
 
-use agent::planner::{bench_first_solution, BenchSample};
+use agent::planner::{bench_first_solution, bench_grown_tree, BenchSample, GrowSample};
 use anyhow::Context;
 
 /// One scenario's row.
@@ -84,8 +89,64 @@ fn row(name: &str, samples: &[BenchSample]) -> PlannerRow {
     }
 }
 
-/// Runs the planner benchmark on `scenarios` (default: clutter, slalom, moving_obstacles).
-pub fn planner(scenarios: &[String], seeds: u64, json: bool) -> anyhow::Result<()> {
+/// One scenario's row of `--grow`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct GrowRow {
+    /// Scenario name.
+    pub scenario: String,
+    /// Seeds run.
+    pub seeds: u64,
+    /// Cycles per seed.
+    pub cycles: u32,
+    /// Median tree size after the last cycle, nodes.
+    pub tree_size: f64,
+    /// Samples drawn, all seeds together.
+    pub samples: u64,
+    /// Share of the samples that gave no leg (no node near them could extend toward them).
+    pub no_leg_share: f64,
+    /// Milliseconds of planning per cycle (mean).
+    pub ms_per_cycle: f64,
+    /// Extensions per second of planning.
+    pub extensions_per_s: f64,
+    /// Samples per second of planning.
+    pub samples_per_s: f64,
+    /// Closed-loop states checked per second of planning.
+    pub steps_checked_per_s: f64,
+    /// Closed-loop states checked, all seeds together.
+    pub steps_checked: u64,
+    /// Wall-clock time of planning, all seeds together, s.
+    pub planning_s: f64,
+}
+
+fn grow_row(name: &str, cycles: u32, samples: &[GrowSample]) -> GrowRow {
+    let secs: f64 = samples
+        .iter()
+        .map(|s| s.elapsed.as_secs_f64())
+        .sum::<f64>()
+        .max(1e-12);
+    let drawn: u64 = samples.iter().map(|s| s.samples).sum();
+    let extensions: u64 = samples.iter().map(|s| s.extensions).sum();
+    let steps_checked: u64 = samples.iter().map(|s| s.steps_checked).sum();
+    let cycles_run: u32 = samples.iter().map(|s| s.cycles).sum();
+    GrowRow {
+        scenario: name.to_string(),
+        seeds: samples.len() as u64,
+        cycles,
+        tree_size: quantile(samples.iter().map(|s| s.tree_size as f64).collect(), 0.5),
+        samples: drawn,
+        no_leg_share: 1.0 - extensions as f64 / drawn.max(1) as f64,
+        ms_per_cycle: secs * 1e3 / f64::from(cycles_run.max(1)),
+        extensions_per_s: extensions as f64 / secs,
+        samples_per_s: drawn as f64 / secs,
+        steps_checked_per_s: steps_checked as f64 / secs,
+        steps_checked,
+        planning_s: secs,
+    }
+}
+
+/// The scenarios asked for (default: clutter, slalom, moving_obstacles), loaded, with their
+/// first agents' ids.
+fn load(scenarios: &[String]) -> anyhow::Result<Vec<(scenarios::Scenario, u32)>> {
     let names: Vec<String> = if scenarios.is_empty() {
         ["clutter", "slalom", "moving_obstacles"]
             .iter()
@@ -94,16 +155,36 @@ pub fn planner(scenarios: &[String], seeds: u64, json: bool) -> anyhow::Result<(
     } else {
         scenarios.to_vec()
     };
+    names
+        .iter()
+        .map(|name| {
+            let scenario = scenarios::load_named(name)?;
+            let agent = scenario
+                .agents
+                .first()
+                .with_context(|| format!("{name}: the scenario has no agent"))?
+                .id;
+            Ok((scenario, agent))
+        })
+        .collect()
+}
+
+/// Runs the planner benchmark on `scenarios` (default: clutter, slalom, moving_obstacles):
+/// time to a first path, or with `grow` the cost of growing whole runs' trees.
+pub fn planner(
+    scenarios: &[String],
+    seeds: u64,
+    grow: Option<u32>,
+    json: bool,
+) -> anyhow::Result<()> {
+    let loaded = load(scenarios)?;
+    if let Some(cycles) = grow {
+        return grown(&loaded, seeds, cycles, json);
+    }
     let mut rows = Vec::new();
-    for name in &names {
-        let scenario = scenarios::load_named(name)?;
-        let agent = scenario
-            .agents
-            .first()
-            .context("the scenario has no agent")?
-            .id;
+    for (scenario, agent) in &loaded {
         let samples: Vec<BenchSample> = (1..=seeds)
-            .map(|seed| bench_first_solution(&scenario, agent, seed, 200))
+            .map(|seed| bench_first_solution(scenario, *agent, seed, 200))
             .collect();
         rows.push(row(&scenario.name, &samples));
     }
@@ -141,5 +222,50 @@ pub fn planner(scenarios: &[String], seeds: u64, json: bool) -> anyhow::Result<(
         );
     }
     println!("targets: >= 3e6 checked steps/s on clutter; median first path < 10 ms on clutter, < 40 ms on slalom");
+    Ok(())
+}
+
+/// `--grow CYCLES`: each scenario's tree grown for `cycles` whole cycles per seed.
+fn grown(
+    loaded: &[(scenarios::Scenario, u32)],
+    seeds: u64,
+    cycles: u32,
+    json: bool,
+) -> anyhow::Result<()> {
+    let mut rows = Vec::new();
+    for (scenario, agent) in loaded {
+        let samples = (1..=seeds)
+            .map(|seed| {
+                bench_grown_tree(scenario, *agent, seed, cycles)
+                    .with_context(|| format!("{}: no planner for agent {agent}", scenario.name))
+            })
+            .collect::<anyhow::Result<Vec<GrowSample>>>()?;
+        rows.push(grow_row(&scenario.name, cycles, &samples));
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    println!(
+        "fleet bench planner --grow {cycles} ({seeds} seeds; one core, no bus, whole map known, \
+         the car standing at its start)"
+    );
+    println!(
+        "{:<18} {:>10} {:>10} {:>8} {:>10} {:>10} {:>12} {:>14}",
+        "scenario", "tree", "samples", "no leg", "ms/cycle", "ext/s", "samples/s", "checked/s"
+    );
+    for r in &rows {
+        println!(
+            "{:<18} {:>10.0} {:>10} {:>7.0}% {:>10.1} {:>10.0} {:>12.0} {:>14.0}",
+            r.scenario,
+            r.tree_size,
+            r.samples,
+            r.no_leg_share * 100.0,
+            r.ms_per_cycle,
+            r.extensions_per_s,
+            r.samples_per_s,
+            r.steps_checked_per_s
+        );
+    }
     Ok(())
 }

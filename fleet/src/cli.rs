@@ -125,6 +125,12 @@ pub enum BenchCommand {
         /// Seeds per scenario.
         #[arg(long, default_value_t = 20)]
         seeds: u64,
+        /// Instead of stopping at the first path, grow the tree for this many whole cycles of
+        /// the scenario's extension budget (the car standing at its start), as trees grow in
+        /// whole runs, and print the cost of that: extensions, samples and the share that gave
+        /// no leg, tree size, steps per second.
+        #[arg(long, value_name = "CYCLES", value_parser = clap::value_parser!(u32).range(1..))]
+        grow: Option<u32>,
         /// Print JSON instead of the table.
         #[arg(long)]
         json: bool,
@@ -351,8 +357,9 @@ pub fn main() -> ExitCode {
         FleetCommand::Bench(BenchCommand::Planner {
             scenarios,
             seeds,
+            grow,
             json,
-        }) => match crate::bench_planner::planner(&scenarios, seeds.max(1), json) {
+        }) => match crate::bench_planner::planner(&scenarios, seeds.max(1), grow, json) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("fleet: error: {e:#}");

@@ -61,3 +61,37 @@ fn a_bad_run_id_exits_2_naming_the_flag() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--run-id"));
 }
+
+#[test]
+fn bench_planner_grow_prints_the_cost_of_a_grown_tree() {
+    let out = fleet(&[
+        "bench", "planner", "clutter", "--seeds", "1", "--grow", "3", "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: serde_json::Value = serde_json::from_slice(&out.stdout).expect("--json prints JSON");
+    let row = &rows[0];
+    assert_eq!(row["scenario"], "clutter", "{rows}");
+    assert_eq!(row["cycles"], 3, "{rows}");
+    // Three whole cycles of 200 extensions: far more than the first-path benchmark's tree.
+    assert!(
+        row["tree_size"].as_f64().is_some_and(|n| n > 1000.0),
+        "{rows}"
+    );
+    let share = row["no_leg_share"].as_f64().expect("no_leg_share");
+    assert!((0.0..1.0).contains(&share), "{rows}");
+    assert!(
+        row["steps_checked"].as_u64().is_some_and(|n| n > 0),
+        "{rows}"
+    );
+}
+
+#[test]
+fn bench_planner_grow_refuses_zero_cycles() {
+    let out = fleet(&["bench", "planner", "clutter", "--grow", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--grow"));
+}

@@ -1,5 +1,6 @@
-//! Benchmark helpers: time to a first feasible plan with the whole map known, and two maps to
-//! measure it on (a cluttered field and a slalom).
+//! Benchmark helpers: time to a first feasible plan with the whole map known, the cost of
+//! growing a whole run's tree, and two maps to measure them on (a cluttered field and a
+//! slalom).
 //!
 //! `fleet bench planner` runs the measurement and prints the table (build with `--release`;
 //! nothing asserts on time).
@@ -38,6 +39,29 @@ pub struct BenchSample {
     pub elapsed: Duration,
 }
 
+/// The planner of agent `agent_id` of `scenario` seeded by `seed`, what it knows (every
+/// obstacle, no other agents) and its root (its start, standing still); `None` for an unknown
+/// agent or an unbuildable planner.
+fn standing_start(
+    scenario: &Scenario,
+    agent_id: u32,
+    seed: u64,
+) -> Option<(ClRrt, Knowledge, PlanState)> {
+    let spec = scenario.agent(agent_id)?;
+    let planner = ClRrt::with_seed(spec, scenario, seed).ok()?;
+    let mut knowledge = Knowledge::new(scenario.world.bounds);
+    knowledge.set_obstacles(scenario.obstacles.clone(), 0.0);
+    let root = PlanState {
+        x: spec.start.x,
+        y: spec.start.y,
+        theta: spec.start.theta,
+        v: spec.start.speed,
+        delta: 0.0,
+        t: 0.0,
+    };
+    Some((planner, knowledge, root))
+}
+
 /// Plans for agent `agent_id` of `scenario` from its start with every obstacle known (no other
 /// agents, one thread), with the random generator seeded by `seed`, repeating cycles of the
 /// scenario's extension budget (each stopping early at a first plan to the goal) until a plan
@@ -51,21 +75,8 @@ pub fn bench_first_solution(
     max_cycles: u32,
 ) -> BenchSample {
     let mut sample = BenchSample::default();
-    let Some(spec) = scenario.agent(agent_id) else {
+    let Some((mut planner, knowledge, root)) = standing_start(scenario, agent_id, seed) else {
         return sample;
-    };
-    let Ok(mut planner) = ClRrt::with_seed(spec, scenario, seed) else {
-        return sample;
-    };
-    let mut knowledge = Knowledge::new(scenario.world.bounds);
-    knowledge.set_obstacles(scenario.obstacles.clone(), 0.0);
-    let root = PlanState {
-        x: spec.start.x,
-        y: spec.start.y,
-        theta: spec.start.theta,
-        v: spec.start.speed,
-        delta: 0.0,
-        t: 0.0,
     };
     let budget = AnyOf(ExtensionBudget(scenario.planner.extensions), FirstSolution);
     let started = Instant::now();
@@ -92,6 +103,59 @@ pub fn bench_first_solution(
     sample.elapsed = started.elapsed();
     sample.time_to_first_solution = sample.elapsed;
     sample
+}
+
+/// One run of [`bench_grown_tree`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GrowSample {
+    /// Cycles run.
+    pub cycles: u32,
+    /// Extensions (legs simulated), all cycles together.
+    pub extensions: u64,
+    /// Samples drawn, those that gave no leg included, all cycles together.
+    pub samples: u64,
+    /// Closed-loop ticks simulated, all cycles together.
+    pub steps_simulated: u64,
+    /// Closed-loop states checked for validity, all cycles together.
+    pub steps_checked: u64,
+    /// Footprint tests off the closed loop, all cycles together.
+    pub probes: u64,
+    /// Nodes in the tree after the last cycle.
+    pub tree_size: usize,
+    /// Wall-clock time of all cycles.
+    pub elapsed: Duration,
+}
+
+/// Grows agent `agent_id`'s tree (as [`bench_first_solution`]: its start, the car standing,
+/// every obstacle known) for `cycles` whole cycles of the scenario's extension budget, not
+/// stopping at a first path: the trees of whole runs, 10 000 nodes and more, where most samples
+/// give no leg, which the first-path benchmark never reaches. `None` for an unknown agent or an
+/// unbuildable planner.
+pub fn bench_grown_tree(
+    scenario: &Scenario,
+    agent_id: u32,
+    seed: u64,
+    cycles: u32,
+) -> Option<GrowSample> {
+    let (mut planner, knowledge, root) = standing_start(scenario, agent_id, seed)?;
+    let budget = ExtensionBudget(scenario.planner.extensions);
+    let mut sample = GrowSample::default();
+    let started = Instant::now();
+    for _ in 0..cycles {
+        let result = planner.cycle(root, &knowledge, &budget);
+        sample.cycles += 1;
+        sample.extensions += u64::from(result.stats.extensions);
+        sample.samples += u64::from(result.stats.samples);
+        sample.steps_simulated += result.stats.steps_simulated;
+        sample.steps_checked += result.stats.steps_checked;
+        sample.probes += result.stats.probes;
+        sample.tree_size = result.stats.tree_size;
+        if result.status == PlannerStatus::InvalidStart {
+            break;
+        }
+    }
+    sample.elapsed = started.elapsed();
+    Some(sample)
 }
 
 /// A 100 m square with `discs` random discs (radius 1 to 3 m, none within 8 m of the start or

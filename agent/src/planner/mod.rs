@@ -165,7 +165,10 @@ mod validity;
 #[cfg(test)]
 pub(crate) mod tests;
 
-pub use bench::{bench_first_solution, cluttered_scenario, slalom_scenario, BenchSample};
+pub use bench::{
+    bench_first_solution, bench_grown_tree, cluttered_scenario, slalom_scenario, BenchSample,
+    GrowSample,
+};
 pub use cl_rrt::{
     ClRrt, PlannerError, NEAREST_CANDIDATES, NODE_SPACING_TICKS, PLAN_CAPACITY,
     PREDICTION_CLEARANCE,

@@ -1237,3 +1237,28 @@ fn frontier_sampling_is_off_while_another_agent_constrains_the_car() {
     );
     assert_eq!(grow(0.0, true), grow(0.5, true), "among others it is not");
 }
+
+#[test]
+fn a_grown_tree_benchmark_repeats_and_grows_past_the_first_path() {
+    let scenario = match cluttered_scenario(3, 40) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    };
+    let agent = scenario.agents[0].id;
+    let grown = |seed| bench_grown_tree(&scenario, agent, seed, 3).expect("agent 1 plans");
+    let (a, b) = (grown(7), grown(7));
+    assert_eq!(a.cycles, 3);
+    // Whole cycles: at least the budget's extensions each time, whether or not a path was
+    // found (a cycle without a path also tries the goal once from its best node).
+    assert!(a.extensions >= 3 * u64::from(scenario.planner.extensions));
+    assert!(a.samples >= a.extensions);
+    let first = bench_first_solution(&scenario, agent, 7, 200);
+    assert!(first.success);
+    assert!(a.steps_checked > first.steps_checked);
+    // The same seed, the same tree.
+    assert_eq!(
+        (a.steps_checked, a.samples, a.tree_size),
+        (b.steps_checked, b.samples, b.tree_size)
+    );
+    assert!(bench_grown_tree(&scenario, agent + 1, 7, 3).is_none());
+}
