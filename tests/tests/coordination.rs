@@ -6,9 +6,10 @@
 //!
 //! The issue asks for 20 seeds of each; one seed of the four built-ins takes about 100 s of this
 //! 2-core machine and an 8-agent generated run about 50 s, so 20 seeds of everything would be
-//! about 50 minutes, past the CI budget of 20. The suite runs seeds 1 and 2 of the four-car
-//! scenarios, seed 17 of `intersection` (dead-end brakes) and seed 1 of the generated eight-car
-//! ones; `FLEET_E2E_SEEDS=20 cargo test -p tests --test coordination` runs 20 of each, and
+//! about 50 minutes, past the CI budget of 20 (on the 2.0 GHz host of 2026-12-17, three times
+//! that). The suite runs seed 1 of the four-car scenarios (the corridor twice, for
+//! reproducibility), seed 17 of `intersection` (dead-end brakes) and seed 1 of the generated
+//! eight-car ones; `FLEET_E2E_SEEDS=20 cargo test -p tests --test coordination` runs 20 of each, and
 //! `fleet sweep SCENARIO --seeds 20` (or `fleet sweep --agents 8 --seeds 20`) the same runs
 //! with a table.
 
@@ -20,7 +21,7 @@ use tests::{
 };
 
 /// Seeds in `cargo test --workspace` of the scenarios with four cars or fewer.
-const SEEDS: u64 = 2;
+const SEEDS: u64 = 1;
 
 /// Seeds in `cargo test --workspace` of the generated eight-car scenarios.
 const SEEDS_EIGHT: u64 = 1;

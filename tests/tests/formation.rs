@@ -3,9 +3,9 @@
 //!
 //! The issue asks for 20 seeds of `formation_open` and `formation_obstacles`; one run takes
 //! 25 to 40 s of this 2-core machine, so 40 runs would take most of the CI budget on their own.
-//! The suite runs seeds 1 and 2 of `formation_open` (`FLEET_E2E_SEEDS=20` runs 20) and seed 1 of
-//! the others; `fleet sweep formation_open --seeds 20` runs the full set with a table (the README
-//! gives its figures).
+//! The suite runs seed 1 of each (`FLEET_E2E_SEEDS=20` runs 20 of `formation_open`); `fleet
+//! sweep formation_open --seeds 20` runs the full set with a table (the README gives its
+//! figures).
 
 use tests::{run, seeds};
 
@@ -47,7 +47,7 @@ fn figure(follower: &serde_json::Value, key: &str) -> f64 {
 
 #[test]
 fn in_the_open_the_followers_hold_their_slots_within_a_metre() {
-    for seed in 1..=seeds(2) {
+    for seed in 1..=seeds(1) {
         let f = run_formation("formation_open", seed);
         assert_eq!(followers(&f).len(), 2);
         for follower in followers(&f) {

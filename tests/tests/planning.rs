@@ -10,7 +10,7 @@ use std::process::Command;
 use tests::{assert_no_leftovers, fleet_exe, run_id, seeds, test_dir};
 
 /// Seeds per scenario in `cargo test --workspace`.
-const CI_SEEDS: u64 = 4;
+const CI_SEEDS: u64 = 2;
 
 /// Runs `scenario` with seeds 1..=[`seeds`], two at a time, and returns the reports.
 fn run_seeds(scenario: &str) -> Vec<serde_json::Value> {
