@@ -208,7 +208,9 @@ impl Index {
             let mut found = t
                 .query(&p)
                 .nearest_n::<SquaredEuclidean<f64>>(k.saturating_add(1))
+                .unsorted()
                 .execute();
+            found.sort_unstable_by(|a, b| a.distance.total_cmp(&b.distance));
             if found.len() > kk {
                 let kth = found[kk - 1].distance;
                 if found[kk].distance == kth {
