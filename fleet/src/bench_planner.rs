@@ -57,13 +57,14 @@ fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
+/// Seconds of planning, all seeds together (never 0, so rates stay finite).
+fn planning_secs(elapsed: impl Iterator<Item = std::time::Duration>) -> f64 {
+    elapsed.map(|e| e.as_secs_f64()).sum::<f64>().max(1e-12)
+}
+
 fn row(name: &str, samples: &[BenchSample]) -> PlannerRow {
     let ok: Vec<&BenchSample> = samples.iter().filter(|s| s.success).collect();
-    let secs: f64 = samples
-        .iter()
-        .map(|s| s.elapsed.as_secs_f64())
-        .sum::<f64>()
-        .max(1e-12);
+    let secs = planning_secs(samples.iter().map(|s| s.elapsed));
     let times: Vec<f64> = ok
         .iter()
         .map(|s| s.time_to_first_solution.as_secs_f64() * 1e3)
@@ -119,11 +120,7 @@ pub struct GrowRow {
 }
 
 fn grow_row(name: &str, cycles: u32, samples: &[GrowSample]) -> GrowRow {
-    let secs: f64 = samples
-        .iter()
-        .map(|s| s.elapsed.as_secs_f64())
-        .sum::<f64>()
-        .max(1e-12);
+    let secs = planning_secs(samples.iter().map(|s| s.elapsed));
     let drawn: u64 = samples.iter().map(|s| s.samples).sum();
     let extensions: u64 = samples.iter().map(|s| s.extensions).sum();
     let steps_checked: u64 = samples.iter().map(|s| s.steps_checked).sum();

@@ -114,12 +114,8 @@ pub struct GrowSample {
     pub extensions: u64,
     /// Samples drawn, those that gave no leg included, all cycles together.
     pub samples: u64,
-    /// Closed-loop ticks simulated, all cycles together.
-    pub steps_simulated: u64,
     /// Closed-loop states checked for validity, all cycles together.
     pub steps_checked: u64,
-    /// Footprint tests off the closed loop, all cycles together.
-    pub probes: u64,
     /// Nodes in the tree after the last cycle.
     pub tree_size: usize,
     /// Wall-clock time of all cycles.
@@ -146,9 +142,7 @@ pub fn bench_grown_tree(
         sample.cycles += 1;
         sample.extensions += u64::from(result.stats.extensions);
         sample.samples += u64::from(result.stats.samples);
-        sample.steps_simulated += result.stats.steps_simulated;
         sample.steps_checked += result.stats.steps_checked;
-        sample.probes += result.stats.probes;
         sample.tree_size = result.stats.tree_size;
         if result.status == PlannerStatus::InvalidStart {
             break;
