@@ -898,6 +898,17 @@ impl ClRrt {
         {
             return false;
         }
+        if kind == SampleKind::Goal {
+            // A follower free to its slot samples the goal disc thousands of times a cycle.
+            let (centre, radius) = self.sampler.goal_disc();
+            self.tree.focus_on(centre, radius, MIN_LEG);
+            // Most of them land where the tree is thickest: with that many nodes nearer than
+            // the shortest leg, every node of both rings is too near to leave from, and the
+            // sample gives no leg (what `candidates` below would find, at a fraction of the cost).
+            if self.tree.crowded(target, MIN_LEG, WIDE_CANDIDATES) {
+                return false;
+            }
+        }
         // One query for both rings: the nearest [`NEAREST_CANDIDATES`] are the first of the
         // [`WIDE_CANDIDATES`] nearest (ties by id either way), and most samples in a grown tree
         // need the wide ring, so asking twice cost a second query for most of them.

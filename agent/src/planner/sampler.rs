@@ -178,6 +178,11 @@ impl GaussianSampler {
     pub fn goal(&self) -> &Goal {
         &self.goal
     }
+
+    /// The disc every goal sample lies in: its centre and radius (half the goal region's).
+    pub fn goal_disc(&self) -> ([f64; 2], f64) {
+        ([self.goal.x, self.goal.y], 0.5 * self.goal.radius)
+    }
 }
 
 impl PointSampler for GaussianSampler {
@@ -191,7 +196,7 @@ impl PointSampler for GaussianSampler {
         if self.direct || u < self.goal_bias {
             // Uniform in a disc of half the goal radius: sqrt for an even spread over the area.
             let (rho, phi) = (
-                0.5 * self.goal.radius * rng.uniform().sqrt(),
+                self.goal_disc().1 * rng.uniform().sqrt(),
                 std::f64::consts::TAU * rng.uniform(),
             );
             return Sample {

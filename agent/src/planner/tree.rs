@@ -6,7 +6,10 @@
 //! legs are exactly that), so the index is an immutable k-d tree over the older nodes, rebuilt
 //! when the newer ones, searched linearly, exceed an eighth of it (amortised O(log n) per
 //! insertion, at most a few hundred linear distance tests per query). Only nodes a leg may
-//! start from are indexed: braking ones, about half of a grown tree, never are.
+//! start from are indexed: braking ones, about half of a grown tree, never are. Beside it, the
+//! nodes near the goal's sampling disc are kept sorted by their distance from the goal, so a
+//! goal sample with more nodes close by than a query asks for (none of them far enough to
+//! leave from) is told apart without a query.
 //!
 //! Node `0` is always the root. Each other node owns the control ticks simulated from its parent
 //! to itself (a range of the pose arena), so an edge can be re-checked against new knowledge
@@ -160,6 +163,76 @@ struct Index {
     /// Its items are positions in `points`.
     tree: Option<ImmutableKdTree<f64, 2>>,
     indexed: usize,
+    /// The entries near the goal's sampling disc, once asked for.
+    focus: Option<Focus>,
+}
+
+/// The entries near a disc (the goal's sampling disc), sorted by their distance from its
+/// centre, kept up to date as entries are pushed: enough to tell cheaply whether a point of the
+/// disc has many entries close by ([`Index::focus_on`] says why).
+struct Focus {
+    centre: [f64; 2],
+    radius: f64,
+    /// Every entry within `radius + near` of the centre is a member, so every entry within
+    /// `near` of a point of the disc is.
+    near: f64,
+    /// `(distance from the centre, position in points)`, nearest the centre first.
+    members: Vec<(f64, u32)>,
+}
+
+/// A relative margin on the focus's bounds, far above the rounding of any distance, so that
+/// the bounds hold for the computed distances too.
+const FOCUS_MARGIN: f64 = 1e-9;
+
+/// `x` a little larger (for an upper bound).
+fn widened(x: f64) -> f64 {
+    x * (1.0 + FOCUS_MARGIN) + FOCUS_MARGIN
+}
+
+impl Focus {
+    /// Adds the entry `i` at `q` if it is near enough.
+    fn offer(&mut self, i: u32, q: [f64; 2]) {
+        let dc = dist2(q, self.centre).sqrt();
+        if dc <= widened(self.radius + self.near) {
+            let at = self.members.partition_point(|m| m.0 <= dc);
+            self.members.insert(at, (dc, i));
+        }
+    }
+
+    /// Whether at least `k` members lie nearer `p` than `r` (the square root of the squared
+    /// distance below `r`, as `candidates` judges a leg's start too near). The members are
+    /// some of the entries, so a yes holds for the whole index; for `p` in the disc and `r` up
+    /// to `near` the answer is exact.
+    fn crowded(&self, points: &[[f64; 2]], p: [f64; 2], r: f64, k: usize) -> bool {
+        let e = dist2(p, self.centre).sqrt();
+        // Nearer than r to p: between e - r and e + r from the centre.
+        let lo = (e - r) * (1.0 - FOCUS_MARGIN) - FOCUS_MARGIN;
+        let (hi, quick) = (widened(e + r), widened(r * r));
+        let start = self.members.partition_point(|m| m.0 < lo);
+        let mut count = 0;
+        for &(dc, i) in &self.members[start..] {
+            if dc > hi {
+                break;
+            }
+            let Some(&q) = points.get(i as usize) else {
+                continue;
+            };
+            let d2 = dist2(q, p);
+            if d2 <= quick && d2.sqrt() < r {
+                count += 1;
+                if count >= k {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+}
+
+/// Squared distance between two positions: one formula for every query, so that an entry's
+/// distance (and a tie) is the same wherever the entry is held.
+fn dist2(q: [f64; 2], p: [f64; 2]) -> f64 {
+    (q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1])
 }
 
 /// Nodes a new tree has room for before its arenas grow.
@@ -174,7 +247,11 @@ impl Index {
     /// nodes at once rebuilds it once, not again and again.
     fn push_unindexed(&mut self, brief: Brief) {
         if brief.x.is_finite() && brief.y.is_finite() {
-            self.points.push([brief.x, brief.y]);
+            let q = [brief.x, brief.y];
+            if let Some(f) = &mut self.focus {
+                f.offer(self.points.len() as u32, q);
+            }
+            self.points.push(q);
             self.briefs.push(brief);
         }
     }
@@ -193,10 +270,55 @@ impl Index {
         }
     }
 
+    /// Keeps, from now on, the entries within `near` of any point within `radius` of
+    /// `centre` in a list sorted by their distance from it, so that [`Focus::crowded`] answers
+    /// for points of that disc by a short scan. The goal's samples are such points: a
+    /// formation follower with a free way to its slot samples nothing else, thousands of times
+    /// a cycle, most of them where its tree is thickest, and a k-d query for each cost more
+    /// than all the rest of a sample that gives no leg. Nothing changes if already focused so.
+    fn focus_on(&mut self, centre: [f64; 2], radius: f64, near: f64) {
+        if let Some(f) = &self.focus {
+            if f.centre == centre && f.radius == radius && f.near == near {
+                return;
+            }
+        }
+        self.focus = None;
+        let finite = centre[0].is_finite() && centre[1].is_finite();
+        if !(finite && radius.is_finite() && near.is_finite() && radius >= 0.0 && near >= 0.0) {
+            return;
+        }
+        let reach = widened(radius + near);
+        let within: Vec<u32> = match &self.tree {
+            Some(t) => t
+                .query(&centre)
+                .within::<SquaredEuclidean<f64>>(widened(reach * reach))
+                .execute()
+                .iter()
+                .map(|r| r.item)
+                .collect(),
+            None => Vec::new(),
+        };
+        let mut members: Vec<(f64, u32)> = within
+            .into_iter()
+            .chain(self.indexed as u32..self.points.len() as u32)
+            .filter_map(|i| {
+                let dc = dist2(*self.points.get(i as usize)?, centre).sqrt();
+                (dc <= reach).then_some((dc, i))
+            })
+            .collect();
+        members.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        self.focus = Some(Focus {
+            centre,
+            radius,
+            near,
+            members,
+        });
+    }
+
     /// The positions (in `points`) of the `k` nodes nearest `p`, nearest first, ties by id.
     fn nearest(&self, p: [f64; 2], k: NonZeroUsize) -> Vec<u32> {
         let kk = k.get();
-        let d2 = |q: [f64; 2]| (q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]);
+        let d2 = |q: [f64; 2]| dist2(q, p);
         // The k best so far, by squared distance, then position (that is, id): the id breaks
         // ties (a parked node sits where its parent stopped), so the answer does not depend on
         // which nodes the k-d tree holds and which the tail.
@@ -214,7 +336,13 @@ impl Index {
             if found.len() > kk {
                 let kth = found[kk - 1].distance;
                 if found[kk].distance == kth {
-                    found = t.query(&p).within::<SquaredEuclidean<f64>>(kth).execute();
+                    // kiddo's radius query leaves out what lies at exactly the radius (a
+                    // cluster of nodes at the k-th distance, all of the tie): ask a little
+                    // further, the sort below cuts what is beyond.
+                    found = t
+                        .query(&p)
+                        .within::<SquaredEuclidean<f64>>(widened(kth))
+                        .execute();
                 } else {
                     found.truncate(kk);
                 }
@@ -334,6 +462,24 @@ impl Tree {
             .into_iter()
             .map(|b| b.id)
             .collect()
+    }
+
+    /// Prepares [`Tree::crowded`] for points within `radius` of `centre` and distances up to
+    /// `near` (`Index::focus_on`).
+    pub fn focus_on(&mut self, centre: [f64; 2], radius: f64, near: f64) {
+        self.index.focus_on(centre, radius, near);
+    }
+
+    /// Whether at least `k` of the nodes a leg may start from lie nearer `p` than `r`, when the
+    /// focus ([`Tree::focus_on`]) can tell cheaply (exact for `p` in its disc and `r` up to its
+    /// `near`); `false` when it cannot.
+    pub fn crowded(&self, p: [f64; 2], r: f64, k: usize) -> bool {
+        match &self.index.focus {
+            Some(f) if dist2(p, f.centre) <= f.radius * f.radius => {
+                f.crowded(&self.index.points, p, r, k)
+            }
+            _ => false,
+        }
     }
 
     /// [`Tree::nearest`], with each node's [`Brief`].
@@ -615,6 +761,21 @@ mod tests {
     use super::*;
     use crate::planner::PlannerRng;
 
+    /// Pushes an entry at `p`.
+    fn push_at(index: &mut Index, p: [f64; 2]) {
+        index.push_unindexed(Brief {
+            id: index.points.len() as u32,
+            ticks: 0,
+            x: p[0],
+            y: p[1],
+            theta: 0.0,
+            sin: 0.0,
+            cos: 1.0,
+            v: 0.0,
+            t: 0.0,
+        });
+    }
+
     /// An index of `n` points in a 50 m square where every point has a twin at the same spot (as
     /// a parked node has its parent's position), built node by node or all at once.
     fn twins(n: usize, at_once: bool) -> Index {
@@ -623,17 +784,7 @@ mod tests {
         for _ in 0..n / 2 {
             let p = [50.0 * rng.uniform(), 50.0 * rng.uniform()];
             for _ in 0..2 {
-                index.push_unindexed(Brief {
-                    id: index.points.len() as u32,
-                    ticks: 0,
-                    x: p[0],
-                    y: p[1],
-                    theta: 0.0,
-                    sin: 0.0,
-                    cos: 1.0,
-                    v: 0.0,
-                    t: 0.0,
-                });
+                push_at(&mut index, p);
                 if !at_once {
                     index.reindex_if_long();
                 }
@@ -641,6 +792,86 @@ mod tests {
         }
         index.reindex_if_long();
         index
+    }
+
+    /// Brute force: the positions of the `k` entries nearest `p`, ties by position.
+    fn brute(index: &Index, p: [f64; 2], k: usize) -> Vec<u32> {
+        let mut all: Vec<(f64, u32)> = (0..index.points.len() as u32)
+            .map(|i| (dist2(index.points[i as usize], p), i))
+            .collect();
+        all.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        all.iter().take(k).map(|x| x.1).collect()
+    }
+
+    #[test]
+    fn nearest_finds_the_k_nearest_among_clusters() {
+        // Legs toward different targets from one node share their first nodes exactly, so a
+        // grown tree holds clusters of tens of nodes at one spot: a tie at the k-th place then
+        // spans many nodes, some of them in the k-d tree and some in the tail.
+        let mut rng = PlannerRng::new(3, 3);
+        let mut index = Index::default();
+        for c in 0..3000 {
+            let p = [50.0 * rng.uniform(), 50.0 * rng.uniform()];
+            for _ in 0..if c % 100 == 0 { 10 + c / 50 } else { 1 } {
+                push_at(&mut index, p);
+                index.reindex_if_long();
+            }
+        }
+        assert!(index.tree.is_some() && index.indexed < index.points.len());
+        let k = NonZeroUsize::new(48).expect("nonzero");
+        for _ in 0..5000 {
+            let p = [50.0 * rng.uniform(), 50.0 * rng.uniform()];
+            assert_eq!(index.nearest(p, k), brute(&index, p, 48), "query {p:?}");
+        }
+        // A query at a cluster: a tie at distance zero.
+        let at = index.points[0];
+        assert_eq!(index.nearest(at, k), brute(&index, at, 48));
+    }
+
+    #[test]
+    fn a_focused_index_tells_a_crowded_point_as_a_count_does() {
+        let mut index = twins(3000, false);
+        let (centre, radius, near) = ([25.0, 25.0], 0.75, 0.5);
+        index.focus_on(centre, radius, near);
+        let mut rng = PlannerRng::new(7, 2);
+        let in_disc = |rng: &mut PlannerRng, r: f64| {
+            let (rho, phi) = (
+                r * rng.uniform().sqrt(),
+                std::f64::consts::TAU * rng.uniform(),
+            );
+            [centre[0] + rho * phi.cos(), centre[1] + rho * phi.sin()]
+        };
+        let (mut yes, mut no) = (0, 0);
+        for round in 0..40 {
+            let f = index.focus.as_ref().expect("focused");
+            // A small part of the index: the point of it.
+            assert!(f.members.len() * 4 < index.points.len(), "round {round}");
+            for _ in 0..100 {
+                let p = in_disc(&mut rng, radius);
+                for (r, k) in [(0.5, 48), (0.5, 6), (0.2, 3)] {
+                    let count = (0..index.points.len())
+                        .filter(|&i| dist2(index.points[i], p).sqrt() < r)
+                        .count();
+                    let crowded = f.crowded(&index.points, p, r, k);
+                    assert_eq!(crowded, count >= k, "{p:?} {r} {k}: {count}");
+                    if crowded {
+                        yes += 1;
+                    } else {
+                        no += 1;
+                    }
+                }
+            }
+            // New entries crowd the disc in clusters, as legs toward a slot share their first
+            // nodes, some beyond the focus's reach.
+            for _ in 0..3 {
+                let p = in_disc(&mut rng, 3.0 * radius);
+                for _ in 0..6 {
+                    push_at(&mut index, p);
+                }
+                index.reindex_if_long();
+            }
+        }
+        assert!(yes > 500 && no > 500, "{yes} {no}");
     }
 
     #[test]
