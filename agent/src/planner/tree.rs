@@ -235,6 +235,12 @@ fn dist2(q: [f64; 2], p: [f64; 2]) -> f64 {
     (q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1])
 }
 
+/// The order of `(squared distance, position)` pairs every query answers in: nearest first,
+/// ties by position (that is, by id).
+fn nearest_first(a: &(f64, u32), b: &(f64, u32)) -> std::cmp::Ordering {
+    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+}
+
 /// Nodes a new tree has room for before its arenas grow.
 const INITIAL_NODES: usize = 2048;
 
@@ -306,7 +312,7 @@ impl Index {
                 (dc <= reach).then_some((dc, i))
             })
             .collect();
-        members.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        members.sort_unstable_by(nearest_first);
         self.focus = Some(Focus {
             centre,
             radius,
@@ -353,7 +359,7 @@ impl Index {
             }));
             // Nearly sorted already (by the k-d tree's own distances): one small sort, not an
             // insertion per node.
-            best.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            best.sort_unstable_by(nearest_first);
             best.truncate(kk);
         }
         // The tail's positions all come after the k-d tree's, so a tail node tied with the
@@ -799,7 +805,7 @@ mod tests {
         let mut all: Vec<(f64, u32)> = (0..index.points.len() as u32)
             .map(|i| (dist2(index.points[i as usize], p), i))
             .collect();
-        all.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        all.sort_by(nearest_first);
         all.iter().take(k).map(|x| x.1).collect()
     }
 
@@ -892,11 +898,7 @@ mod tests {
             assert!(a.windows(2).all(|w| (d2(w[0]), w[0]) < (d2(w[1]), w[1])));
             // The k nearest of all, by brute force, twins by id: exactly, even when the 9th
             // and 10th are twins (the k-d tree alone may pick either).
-            let mut all: Vec<(f64, u32)> =
-                (0..grown.points.len() as u32).map(|i| (d2(i), i)).collect();
-            all.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-            let brute: Vec<u32> = all[..9].iter().map(|x| x.1).collect();
-            assert_eq!(a, brute, "query {p:?}");
+            assert_eq!(a, brute(&grown, p, 9), "query {p:?}");
             assert_eq!(a, at_once.nearest(p, k), "query {p:?}");
         }
     }
