@@ -128,6 +128,15 @@ pub enum PlannerError {
     Timing(String),
 }
 
+/// A node that may extend toward a sample, with its score (estimated arrival time there).
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    score: f64,
+    id: u32,
+    /// The node's rear-axle position.
+    pos: [f64; 2],
+}
+
 /// The last committed plan, with what re-deriving states on it needs.
 #[derive(Debug, Clone)]
 struct Committed {
@@ -925,7 +934,7 @@ impl ClRrt {
                 self.first_clear(&self.candidates(target, kind, far), target, checker, stats)
             });
         // Failing that the best one, whose leg still adds its collision-free start to the tree.
-        let Some(from) = clear.or(scored.first().map(|&(_, id)| id)) else {
+        let Some(from) = clear.or(scored.first().map(|c| c.id)) else {
             return false;
         };
         if kind == SampleKind::Goal {
@@ -938,10 +947,10 @@ impl ClRrt {
     /// arrival time at the target: the node's time plus a turn toward it and the straight
     /// after it, speeding up from the node's speed), best first. Indexed nodes are never
     /// braking ones.
-    fn candidates(&self, target: [f64; 2], kind: SampleKind, near: &[Brief]) -> Vec<(f64, u32)> {
+    fn candidates(&self, target: [f64; 2], kind: SampleKind, near: &[Brief]) -> Vec<Candidate> {
         let root_t = self.tree.nodes[0].state.t;
         let r_min = self.min_turn_radius;
-        let mut scored: Vec<(f64, u32)> = Vec::with_capacity(near.len());
+        let mut scored: Vec<Candidate> = Vec::with_capacity(near.len());
         for n in near {
             if n.ticks + MIN_LEG_TICKS > MAX_TREE_TICKS {
                 continue;
@@ -968,9 +977,13 @@ impl ClRrt {
             }
             let alpha = vehicle::wrap_angle(dy.atan2(dx) - n.theta).abs();
             let score = (n.t - root_t) + self.travel_time(d + r_min * alpha, n.v);
-            scored.push((score, n.id));
+            scored.push(Candidate {
+                score,
+                id: n.id,
+                pos: [n.x, n.y],
+            });
         }
-        scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+        scored.sort_by(|a, b| a.score.total_cmp(&b.score));
         scored
     }
 
@@ -978,20 +991,27 @@ impl ClRrt {
     /// obstacles.
     fn first_clear(
         &self,
-        scored: &[(f64, u32)],
+        scored: &[Candidate],
         target: [f64; 2],
         checker: &KnowledgeChecker<'_>,
         stats: &mut CycleStats,
     ) -> Option<u32> {
-        scored.iter().map(|&(_, id)| id).find(|&id| {
-            let from = self.tree.nodes[id as usize].pos();
-            self.line_clear(from, self.pulled_in(from, target), checker, stats)
-        })
+        // The position from the candidate, not the node: a node is several hundred bytes, and
+        // reading it here was a cache miss per candidate.
+        scored
+            .iter()
+            .find(|c| self.line_clear(c.pos, self.pulled_in(c.pos, target), checker, stats))
+            .map(|c| c.id)
     }
 
     /// `target`, pulled in toward `origin` to at most the longest leg.
     fn pulled_in(&self, origin: [f64; 2], target: [f64; 2]) -> [f64; 2] {
         let (dx, dy) = (target[0] - origin[0], target[1] - origin[1]);
+        // Plainly within the longest leg (by a margin far beyond `hypot`'s rounding), the
+        // target stays, without the `hypot`; the answer is the one below.
+        if dx * dx + dy * dy < self.max_leg * self.max_leg * (1.0 - 1e-9) {
+            return [origin[0] + dx, origin[1] + dy];
+        }
         let d = dx.hypot(dy);
         let scale = if d > self.max_leg {
             self.max_leg / d

@@ -338,10 +338,16 @@ impl Index {
                 .nearest_n::<SquaredEuclidean<f64>>(k.saturating_add(1))
                 .unsorted()
                 .execute();
-            found.sort_unstable_by(|a, b| a.distance.total_cmp(&b.distance));
             if found.len() > kk {
-                let kth = found[kk - 1].distance;
-                if found[kk].distance == kth {
+                // The k-th and (k + 1)-th distances, without sorting: `best` is sorted below.
+                let (_, kth, rest) =
+                    found.select_nth_unstable_by(kk - 1, |a, b| a.distance.total_cmp(&b.distance));
+                let kth = kth.distance;
+                let next = rest
+                    .iter()
+                    .map(|r| r.distance)
+                    .fold(f64::INFINITY, f64::min);
+                if next == kth {
                     // kiddo's radius query leaves out what lies at exactly the radius (a
                     // cluster of nodes at the k-th distance, all of the tie): ask a little
                     // further, the sort below cuts what is beyond.
@@ -357,8 +363,7 @@ impl Index {
                 let q = self.points.get(r.item as usize)?;
                 Some((d2(*q), r.item))
             }));
-            // Nearly sorted already (by the k-d tree's own distances): one small sort, not an
-            // insertion per node.
+            // One small sort, not an insertion per node.
             best.sort_unstable_by(nearest_first);
             best.truncate(kk);
         }
