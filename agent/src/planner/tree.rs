@@ -167,61 +167,140 @@ struct Index {
     focus: Option<Focus>,
 }
 
-/// The entries near a disc (the goal's sampling disc), sorted by their distance from its
-/// centre, kept up to date as entries are pushed: enough to tell cheaply whether a point of the
-/// disc has many entries close by ([`Index::focus_on`] says why).
+/// The entries near a disc (the goal's sampling disc), binned in a grid of square cells over
+/// the square around it, kept up to date as entries are pushed: enough to tell cheaply whether
+/// a point of the disc has many entries close by ([`Index::focus_on`] says why).
 struct Focus {
     centre: [f64; 2],
     radius: f64,
     /// Every entry within `radius + near` of the centre is a member, so every entry within
     /// `near` of a point of the disc is.
     near: f64,
-    /// `(distance from the centre, position in points)`, nearest the centre first.
-    members: Vec<(f64, u32)>,
+    /// `radius + near`, widened: the members' bound.
+    reach: f64,
+    /// The grid's lower-left corner (`centre - reach`), its cell side and cells per side.
+    origin: [f64; 2],
+    cell: f64,
+    side: usize,
+    /// The members' positions, by cell (row-major, `side * side` of them).
+    cells: Vec<Vec<[f64; 2]>>,
 }
 
 /// A relative margin on the focus's bounds, far above the rounding of any distance, so that
 /// the bounds hold for the computed distances too.
 const FOCUS_MARGIN: f64 = 1e-9;
 
+/// Cells per `near` of the focus's grid: a cell of half the shortest leg lies wholly within a
+/// leg's length of a sample for most of the cells around it, so those count without a test.
+const FOCUS_CELLS_PER_NEAR: f64 = 2.0;
+
+/// The most cells per side of the focus's grid.
+const FOCUS_MAX_SIDE: usize = 64;
+
 /// `x` a little larger (for an upper bound).
 fn widened(x: f64) -> f64 {
     x * (1.0 + FOCUS_MARGIN) + FOCUS_MARGIN
 }
 
+/// `x` a little smaller (for a lower bound).
+fn narrowed(x: f64) -> f64 {
+    x * (1.0 - FOCUS_MARGIN) - FOCUS_MARGIN
+}
+
 impl Focus {
-    /// Adds the entry `i` at `q` if it is near enough.
-    fn offer(&mut self, i: u32, q: [f64; 2]) {
-        let dc = dist2(q, self.centre).sqrt();
-        if dc <= widened(self.radius + self.near) {
-            let at = self.members.partition_point(|m| m.0 <= dc);
-            self.members.insert(at, (dc, i));
+    /// An empty focus on the disc about `centre` of `radius`, for distances up to `near`
+    /// (all finite, not negative).
+    fn new(centre: [f64; 2], radius: f64, near: f64) -> Self {
+        let reach = widened(radius + near);
+        let side = if near > 0.0 {
+            let n = (2.0 * reach * FOCUS_CELLS_PER_NEAR / near).ceil();
+            (n as usize).clamp(1, FOCUS_MAX_SIDE)
+        } else {
+            1
+        };
+        Self {
+            centre,
+            radius,
+            near,
+            reach,
+            origin: [centre[0] - reach, centre[1] - reach],
+            cell: 2.0 * reach / side as f64,
+            side,
+            cells: vec![Vec::new(); side * side],
         }
+    }
+
+    /// The column (or row) of the cells that holds coordinate `v` of axis `axis`, clamped to
+    /// the grid (NaN maps to 0).
+    fn column(&self, v: f64, axis: usize) -> usize {
+        let c = ((v - self.origin[axis]) / self.cell).floor();
+        if c >= 0.0 {
+            (c as usize).min(self.side - 1)
+        } else {
+            0
+        }
+    }
+
+    /// Adds the entry at `q` if it is near enough.
+    fn offer(&mut self, q: [f64; 2]) {
+        if dist2(q, self.centre).sqrt() <= self.reach {
+            let at = self.column(q[1], 1) * self.side + self.column(q[0], 0);
+            self.cells[at].push(q);
+        }
+    }
+
+    /// The number of members.
+    #[cfg(test)]
+    fn len(&self) -> usize {
+        self.cells.iter().map(Vec::len).sum()
     }
 
     /// Whether at least `k` members lie nearer `p` than `r` (the square root of the squared
     /// distance below `r`, as `candidates` judges a leg's start too near). The members are
     /// some of the entries, so a yes holds for the whole index; for `p` in the disc and `r` up
     /// to `near` the answer is exact.
-    fn crowded(&self, points: &[[f64; 2]], p: [f64; 2], r: f64, k: usize) -> bool {
-        let e = dist2(p, self.centre).sqrt();
-        // Nearer than r to p: between e - r and e + r from the centre.
-        let lo = (e - r) * (1.0 - FOCUS_MARGIN) - FOCUS_MARGIN;
-        let (hi, quick) = (widened(e + r), widened(r * r));
-        let start = self.members.partition_point(|m| m.0 < lo);
+    fn crowded(&self, p: [f64; 2], r: f64, k: usize) -> bool {
+        let reach = widened(r);
+        let (x0, x1) = (self.column(p[0] - reach, 0), self.column(p[0] + reach, 0));
+        let (y0, y1) = (self.column(p[1] - reach, 1), self.column(p[1] + reach, 1));
+        // A cell whose farthest corner is nearer than r (by the margin, which covers how the
+        // members were binned) has every member nearer: counted whole.
+        let inner = narrowed(r).max(0.0);
+        let whole = |cx: usize, cy: usize| {
+            let lo = [
+                self.origin[0] + cx as f64 * self.cell,
+                self.origin[1] + cy as f64 * self.cell,
+            ];
+            let far =
+                |axis: usize, l: f64| (p[axis] - l).abs().max((p[axis] - l - self.cell).abs());
+            let (fx, fy) = (far(0, lo[0]), far(1, lo[1]));
+            fx * fx + fy * fy < inner * inner
+        };
         let mut count = 0;
-        for &(dc, i) in &self.members[start..] {
-            if dc > hi {
-                break;
+        for cy in y0..=y1 {
+            for cx in x0..=x1 {
+                if whole(cx, cy) {
+                    count += self.cells[cy * self.side + cx].len();
+                }
             }
-            let Some(&q) = points.get(i as usize) else {
-                continue;
-            };
-            let d2 = dist2(q, p);
-            if d2 <= quick && d2.sqrt() < r {
-                count += 1;
-                if count >= k {
-                    return true;
+        }
+        if count >= k {
+            return true;
+        }
+        let quick = widened(r * r);
+        for cy in y0..=y1 {
+            for cx in x0..=x1 {
+                if whole(cx, cy) {
+                    continue;
+                }
+                for &q in &self.cells[cy * self.side + cx] {
+                    let d2 = dist2(q, p);
+                    if d2 <= quick && d2.sqrt() < r {
+                        count += 1;
+                        if count >= k {
+                            return true;
+                        }
+                    }
                 }
             }
         }
@@ -255,7 +334,7 @@ impl Index {
         if brief.x.is_finite() && brief.y.is_finite() {
             let q = [brief.x, brief.y];
             if let Some(f) = &mut self.focus {
-                f.offer(self.points.len() as u32, q);
+                f.offer(q);
             }
             self.points.push(q);
             self.briefs.push(brief);
@@ -277,8 +356,8 @@ impl Index {
     }
 
     /// Keeps, from now on, the entries within `near` of any point within `radius` of
-    /// `centre` in a list sorted by their distance from it, so that [`Focus::crowded`] answers
-    /// for points of that disc by a short scan. The goal's samples are such points: a
+    /// `centre` binned in a grid about it, so that [`Focus::crowded`] answers for points of
+    /// that disc by counting a few cells. The goal's samples are such points: a
     /// formation follower with a free way to its slot samples nothing else, thousands of times
     /// a cycle, most of them where its tree is thickest, and a k-d query for each cost more
     /// than all the rest of a sample that gives no leg. Nothing changes if already focused so.
@@ -293,7 +372,8 @@ impl Index {
         if !(finite && radius.is_finite() && near.is_finite() && radius >= 0.0 && near >= 0.0) {
             return;
         }
-        let reach = widened(radius + near);
+        let mut focus = Focus::new(centre, radius, near);
+        let reach = focus.reach;
         let within: Vec<u32> = match &self.tree {
             Some(t) => t
                 .query(&centre)
@@ -304,21 +384,15 @@ impl Index {
                 .collect(),
             None => Vec::new(),
         };
-        let mut members: Vec<(f64, u32)> = within
+        for i in within
             .into_iter()
             .chain(self.indexed as u32..self.points.len() as u32)
-            .filter_map(|i| {
-                let dc = dist2(*self.points.get(i as usize)?, centre).sqrt();
-                (dc <= reach).then_some((dc, i))
-            })
-            .collect();
-        members.sort_unstable_by(nearest_first);
-        self.focus = Some(Focus {
-            centre,
-            radius,
-            near,
-            members,
-        });
+        {
+            if let Some(&q) = self.points.get(i as usize) {
+                focus.offer(q);
+            }
+        }
+        self.focus = Some(focus);
     }
 
     /// The positions (in `points`) of the `k` nodes nearest `p`, nearest first, ties by id.
@@ -486,9 +560,7 @@ impl Tree {
     /// `near`); `false` when it cannot.
     pub fn crowded(&self, p: [f64; 2], r: f64, k: usize) -> bool {
         match &self.index.focus {
-            Some(f) if dist2(p, f.centre) <= f.radius * f.radius => {
-                f.crowded(&self.index.points, p, r, k)
-            }
+            Some(f) if dist2(p, f.centre) <= f.radius * f.radius => f.crowded(p, r, k),
             _ => false,
         }
     }
@@ -856,14 +928,14 @@ mod tests {
         for round in 0..40 {
             let f = index.focus.as_ref().expect("focused");
             // A small part of the index: the point of it.
-            assert!(f.members.len() * 4 < index.points.len(), "round {round}");
+            assert!(f.len() * 4 < index.points.len(), "round {round}");
             for _ in 0..100 {
                 let p = in_disc(&mut rng, radius);
                 for (r, k) in [(0.5, 48), (0.5, 6), (0.2, 3)] {
                     let count = (0..index.points.len())
                         .filter(|&i| dist2(index.points[i], p).sqrt() < r)
                         .count();
-                    let crowded = f.crowded(&index.points, p, r, k);
+                    let crowded = f.crowded(p, r, k);
                     assert_eq!(crowded, count >= k, "{p:?} {r} {k}: {count}");
                     if crowded {
                         yes += 1;
@@ -883,6 +955,45 @@ mod tests {
             }
         }
         assert!(yes > 500 && no > 500, "{yes} {no}");
+    }
+
+    #[test]
+    fn a_focused_index_counts_exactly_at_cell_edges_and_at_exactly_the_distance() {
+        // Entries on a lattice of the grid's own spacing (cell corners and edges), queried at
+        // lattice points with r a multiple of it: many entries at exactly r (not nearer), and
+        // cells whose far corner lies at exactly r (not wholly nearer).
+        let (centre, radius, near) = ([10.0, 10.0], 0.75, 0.5);
+        let mut index = Index::default();
+        index.focus_on(centre, radius, near);
+        let step = index.focus.as_ref().expect("focused").cell / 2.0;
+        for i in -20i32..=20 {
+            for j in -20i32..=20 {
+                let q = [centre[0] + i as f64 * step, centre[1] + j as f64 * step];
+                for _ in 0..1 + (i + j).rem_euclid(3) {
+                    push_at(&mut index, q);
+                }
+            }
+        }
+        let f = index.focus.as_ref().expect("focused");
+        let mut checked = 0;
+        for i in -6..=6 {
+            for j in -6..=6 {
+                let p = [centre[0] + i as f64 * step, centre[1] + j as f64 * step];
+                if dist2(p, centre) > radius * radius {
+                    continue;
+                }
+                for r in [near, 4.0 * step, 2.0 * step, 3.0 * step] {
+                    let count = (0..index.points.len())
+                        .filter(|&e| dist2(index.points[e], p).sqrt() < r)
+                        .count();
+                    for k in [count.saturating_sub(1).max(1), count, count + 1] {
+                        assert_eq!(f.crowded(p, r, k), count >= k, "{p:?} {r} {k}: {count}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 300, "{checked}");
     }
 
     #[test]
