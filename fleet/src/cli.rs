@@ -158,7 +158,9 @@ pub struct RunArgs {
     /// Progress display.
     #[arg(long, value_enum, default_value = "auto")]
     pub progress: ProgressMode,
-    /// Lockstep: seconds an agent may stay silent before it is declared dead.
+    /// Seconds of wall-clock time an agent may stay silent before it is declared dead, in
+    /// either clock (in real time the watchdog already brakes a car whose commands are 0.2 s
+    /// old).
     #[arg(long, default_value_t = 10.0)]
     pub agent_timeout: f64,
     /// Run with this seed instead of the scenario's (each agent derives its own from it).

@@ -55,7 +55,7 @@ pub struct LaunchOptions {
     pub world: WorldSource,
     /// Progress display.
     pub progress: ProgressMode,
-    /// Lockstep: seconds an agent may stay silent before the world declares it dead.
+    /// Seconds of silence after which the world declares an agent dead (either clock).
     pub agent_timeout: f64,
     /// Planning agents write their final tree and `paths.svg` is redrawn with it.
     pub draw_tree: bool,

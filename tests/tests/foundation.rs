@@ -158,6 +158,21 @@ fn start_realtime(
     BufReader<std::process::ChildStderr>,
     PathBuf,
 ) {
+    start_realtime_with(test, scenario, &[], Stdio::null())
+}
+
+/// [`start_realtime`] with more flags and the launcher's stdout.
+fn start_realtime_with(
+    test: &str,
+    scenario: &str,
+    flags: &[&str],
+    stdout: Stdio,
+) -> (
+    std::process::Child,
+    String,
+    BufReader<std::process::ChildStderr>,
+    PathBuf,
+) {
     let dir = test_dir(test).join("run");
     let id = run_id(test);
     let mut child = Command::new(fleet_exe())
@@ -172,7 +187,8 @@ fn start_realtime(
         ])
         .arg(&dir)
         .args(["--run-id", &id])
-        .stdout(Stdio::null())
+        .args(flags)
+        .stdout(stdout)
         .stderr(Stdio::piped())
         .spawn()
         .expect("fleet starts");
@@ -200,6 +216,42 @@ fn ctrl_c_stops_every_process_of_the_run() {
     let text = std::fs::read_to_string(&report).expect("the monitor wrote its report");
     let report: serde_json::Value = serde_json::from_str(&text).expect("report.json parses");
     assert_eq!(report["complete"], serde_json::json!(false), "{text}");
+}
+
+/// In real time too an agent that dies is declared dead after `--agent-timeout` of silence:
+/// the run does not wait out its duration for the car, and the report names the agent.
+#[test]
+fn in_real_time_a_killed_agent_is_declared_dead_and_named_in_the_report() {
+    let (child, id, mut err, dir) = start_realtime_with(
+        "realtime_kill",
+        "one_route",
+        &["--agent-timeout", "1"],
+        Stdio::piped(),
+    );
+    let agent = processes_of(&id)
+        .into_iter()
+        .find(|(_, cmd)| cmd.contains(" agent ") && cmd.contains("--id 1"))
+        .expect("agent 1 is running");
+    // SAFETY: killing a process of our own test run.
+    unsafe {
+        libc::kill(agent.0, libc::SIGKILL);
+    }
+    let output = child.wait_with_output().expect("fleet ends");
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).expect("stderr");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(4), "{stdout}\n{rest}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).expect("report"))
+            .expect("JSON");
+    assert_eq!(report["dead_agents"], serde_json::json!([1]), "{stdout}");
+    assert_eq!(report["agents"][0]["dead"], true, "{stdout}");
+    assert_eq!(report["agents"][0]["reached_goal"], false, "{stdout}");
+    // Ended by the death (no car driven any more), not by the scenario's 120 s.
+    let ended = report["sim_time"].as_f64().expect("sim_time");
+    assert!(ended < 60.0, "ran to {ended} s: {stdout}");
+    assert!(stdout.contains("dead agents"), "{stdout}");
+    assert_no_leftovers(&id);
 }
 
 #[test]

@@ -20,7 +20,9 @@ pub struct WorldArgs {
     /// Clock mode.
     #[arg(long, value_enum, default_value = "lockstep")]
     pub clock: ClockMode,
-    /// Lockstep: seconds an agent may stay silent before it is declared dead.
+    /// Seconds of wall-clock time an agent may stay silent before it is declared dead, in
+    /// either clock (in real time the watchdog already brakes a car whose commands are 0.2 s
+    /// old).
     #[arg(long, default_value_t = 10.0)]
     pub agent_timeout: f64,
     /// Seconds to wait for every agent's hello at start-up.

@@ -5,7 +5,9 @@
 //! Each tick k: clock, perception (planning ticks only), states, truth; then, in lockstep, wait
 //! until every driven car's agent has commanded tick k and the monitor has acknowledged it. An
 //! agent silent for `agent_timeout` is declared dead and its car braked. In real time the tick is
-//! paced by the wall clock and whatever commands arrived are used. The run ends when no car is
+//! paced by the wall clock and whatever commands arrived are used; an agent none of whose
+//! commands arrived for `agent_timeout` is declared dead the same way (the world's watchdog has
+//! been braking its car since its commands went stale). The run ends when no car is
 //! driven any more or `duration` has passed; a final clock message says so.
 
 use crate::sim::Sim;
@@ -27,7 +29,8 @@ use vehicle::Actuation;
 pub struct WorldOptions {
     /// Lockstep or real time.
     pub clock: ClockMode,
-    /// In lockstep, how long an agent may stay silent before it counts as dead.
+    /// How long an agent may stay silent before it counts as dead (wall-clock time, in either
+    /// clock mode).
     pub agent_timeout: Duration,
     /// How long to wait for every agent's hello at start-up.
     pub startup_timeout: Duration,
@@ -149,6 +152,8 @@ pub fn run(
     let mut dead = Vec::new();
     let mut interrupted = false;
     let started = Instant::now();
+    // Real time: when each agent was last heard from (a command of any tick).
+    let mut last_heard = vec![started; ids.len()];
     loop {
         let tick = sim.tick();
         let finished = sim.driven().is_empty() || sim.time() >= scenario.duration - 1e-9;
@@ -205,7 +210,11 @@ pub fn run(
                     interrupted = true;
                     break;
                 }
-                drain_commands(&ports, &mut sim, &ids, tick, &mut BTreeSet::new());
+                let mut heard = BTreeSet::new();
+                drain_commands(&ports, &mut sim, &ids, tick, false, &mut heard);
+                let newly_dead =
+                    silent_in_realtime(&mut sim, &ids, &heard, &mut last_heard, options);
+                dead.extend(newly_dead);
             }
         }
         drain_events(&ports, &mut sim, &ids);
@@ -300,7 +309,7 @@ fn collect_lockstep(
         // else it had to say for the tick; it is not waited for again. Its goal-reached event
         // is not taken as that answer: acting on it let the run end before the agent's last
         // event and trajectory reached the monitor.
-        drain_commands(ports, sim, ids, tick, &mut answered);
+        drain_commands(ports, sim, ids, tick, true, &mut answered);
         let missing: Vec<u32> = sim
             .driven()
             .into_iter()
@@ -337,13 +346,47 @@ fn collect_lockstep(
     }
 }
 
+/// In real time: records who was `heard` (sent a command) now, and kills the driven cars whose
+/// agents have not been heard for the timeout; returns those.
+fn silent_in_realtime(
+    sim: &mut Sim,
+    ids: &[u32],
+    heard: &BTreeSet<u32>,
+    last_heard: &mut [Instant],
+    options: &WorldOptions,
+) -> Vec<u32> {
+    let now = Instant::now();
+    for (i, id) in ids.iter().enumerate() {
+        if heard.contains(id) {
+            last_heard[i] = now;
+        }
+    }
+    let driven = sim.driven();
+    let mut newly_dead = Vec::new();
+    for (i, id) in ids.iter().enumerate() {
+        if driven.contains(id) && now.duration_since(last_heard[i]) >= options.agent_timeout {
+            tracing::warn!(
+                agent = id,
+                tick = sim.tick(),
+                "agent silent for {:?}: declared dead, braking its car",
+                options.agent_timeout
+            );
+            sim.kill(*id);
+            newly_dead.push(*id);
+        }
+    }
+    newly_dead
+}
+
 /// Applies every queued command. Commands for an older tick are stale in lockstep and only
-/// update the car in real time; `answered` collects the agents that commanded `tick`.
+/// update the car in real time; `answered` collects the agents that commanded `tick` (with
+/// `exact` false, that sent any command, as in real time).
 fn drain_commands(
     ports: &Ports,
     sim: &mut Sim,
     ids: &[u32],
     tick: u64,
+    exact: bool,
     answered: &mut BTreeSet<u32>,
 ) {
     for (i, id) in ids.iter().enumerate() {
@@ -356,7 +399,7 @@ fn drain_commands(
                 answered.insert(*id);
                 continue;
             }
-            if cmd.header.tick == tick {
+            if cmd.header.tick == tick || !exact {
                 answered.insert(*id);
             }
             if cmd.header.tick <= tick {
