@@ -222,3 +222,51 @@ pub fn read_until(reader: &mut impl std::io::BufRead, needle: &str, what: &str) 
         }
     }
 }
+
+/// What a run whose agent was killed left: the launcher's exit code, its stdout and the rest of
+/// its stderr, and the report.
+pub struct KilledRun {
+    /// The launcher's exit code.
+    pub code: Option<i32>,
+    /// Its standard output.
+    pub stdout: String,
+    /// Its standard error after what the test had read.
+    pub stderr: String,
+    /// `report.json`.
+    pub report: serde_json::Value,
+}
+
+/// Kills agent `agent` of run `id` with SIGKILL, waits for the launcher `child` (whose stderr
+/// the test reads through `err`) and reads the report from `dir`.
+pub fn kill_agent_and_finish(
+    child: std::process::Child,
+    mut err: impl std::io::Read,
+    id: &str,
+    agent: u32,
+    dir: &Path,
+) -> KilledRun {
+    let needle = format!("--id {agent}");
+    let pid = processes_of(id)
+        .into_iter()
+        .find(|(_, cmd)| cmd.contains(" agent ") && cmd.contains(&needle))
+        .unwrap_or_else(|| panic!("agent {agent} is running"))
+        .0;
+    // SAFETY: killing a process of our own test run.
+    unsafe {
+        libc::kill(pid, libc::SIGKILL);
+    }
+    let output = child.wait_with_output().expect("fleet ends");
+    let mut stderr = String::new();
+    err.read_to_string(&mut stderr).expect("stderr");
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
+    let report = std::fs::read_to_string(dir.join("report.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_else(|| panic!("no report: {stdout}\n{stderr}"));
+    KilledRun {
+        code: output.status.code(),
+        stdout,
+        stderr,
+        report,
+    }
+}

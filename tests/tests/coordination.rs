@@ -16,8 +16,8 @@
 use std::io::BufReader;
 use std::process::{Command, Stdio};
 use tests::{
-    assert_no_leftovers, fleet_exe, processes_of, read_until, run_id, seed_list, seeds, test_dir,
-    without_wall_clock,
+    assert_no_leftovers, fleet_exe, kill_agent_and_finish, read_until, run_id, seed_list, seeds,
+    test_dir, without_wall_clock, KilledRun,
 };
 
 /// Seeds in `cargo test --workspace` of the scenarios with four cars or fewer.
@@ -251,23 +251,14 @@ fn a_killed_agent_is_braked_and_avoided_and_named_in_the_report() {
     // Progress lines come every 10 simulated seconds; agent 2 arrives at about 25 s, so at
     // 10 s it is on its way.
     read_until(&mut err, "t =    10.0 s", "fleet's progress");
-    let agent = processes_of(&id)
-        .into_iter()
-        .find(|(_, cmd)| cmd.contains(" agent ") && cmd.contains("--id 2"))
-        .expect("agent 2 is running");
-    // SAFETY: killing a process of our own test run.
-    unsafe {
-        libc::kill(agent.0, libc::SIGKILL);
-    }
-    let output = child.wait_with_output().expect("fleet ends");
-    let mut rest = String::new();
-    std::io::Read::read_to_string(&mut err, &mut rest).expect("stderr");
-    let stdout = String::from_utf8_lossy(&output.stdout);
+    let KilledRun {
+        code,
+        stdout,
+        stderr,
+        report,
+    } = kill_agent_and_finish(child, &mut err, &id, 2, &dir);
     // Agent 2 never arrives, so the run ends with exit 4 (no collision, a goal missed).
-    assert_eq!(output.status.code(), Some(4), "{stdout}\n{rest}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).expect("report"))
-            .expect("JSON");
+    assert_eq!(code, Some(4), "{stdout}\n{stderr}");
     assert_eq!(report["summary"]["collisions"], 0, "{stdout}");
     assert_eq!(report["dead_agents"], serde_json::json!([2]), "{stdout}");
     assert!(stdout.contains("dead agents"), "{stdout}");

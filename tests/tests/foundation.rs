@@ -6,8 +6,8 @@ use std::io::BufReader;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use tests::{
-    assert_no_leftovers, fleet_exe, processes_of, read_until, run, run_id, test_dir,
-    without_wall_clock,
+    assert_no_leftovers, fleet_exe, kill_agent_and_finish, processes_of, read_until, run, run_id,
+    test_dir, without_wall_clock, KilledRun,
 };
 
 #[test]
@@ -228,22 +228,13 @@ fn in_real_time_a_killed_agent_is_declared_dead_and_named_in_the_report() {
         &["--agent-timeout", "1"],
         Stdio::piped(),
     );
-    let agent = processes_of(&id)
-        .into_iter()
-        .find(|(_, cmd)| cmd.contains(" agent ") && cmd.contains("--id 1"))
-        .expect("agent 1 is running");
-    // SAFETY: killing a process of our own test run.
-    unsafe {
-        libc::kill(agent.0, libc::SIGKILL);
-    }
-    let output = child.wait_with_output().expect("fleet ends");
-    let mut rest = String::new();
-    std::io::Read::read_to_string(&mut err, &mut rest).expect("stderr");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert_eq!(output.status.code(), Some(4), "{stdout}\n{rest}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).expect("report"))
-            .expect("JSON");
+    let KilledRun {
+        code,
+        stdout,
+        stderr,
+        report,
+    } = kill_agent_and_finish(child, &mut err, &id, 1, &dir);
+    assert_eq!(code, Some(4), "{stdout}\n{stderr}");
     assert_eq!(report["dead_agents"], serde_json::json!([1]), "{stdout}");
     assert_eq!(report["agents"][0]["dead"], true, "{stdout}");
     assert_eq!(report["agents"][0]["reached_goal"], false, "{stdout}");
