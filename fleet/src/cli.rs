@@ -123,7 +123,7 @@ pub enum BenchCommand {
         /// Scenario files or built-in names (default: clutter, slalom, moving_obstacles).
         scenarios: Vec<String>,
         /// Seeds per scenario.
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
         seeds: u64,
         /// Instead of stopping at the first path, grow the tree for this many whole cycles of
         /// the scenario's extension budget (the car standing at its start), as trees grow in
@@ -361,7 +361,7 @@ pub fn main() -> ExitCode {
             seeds,
             grow,
             json,
-        }) => match crate::bench_planner::planner(&scenarios, seeds.max(1), grow, json) {
+        }) => match crate::bench_planner::planner(&scenarios, seeds, grow, json) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("fleet: error: {e:#}");
@@ -399,5 +399,36 @@ pub fn main() -> ExitCode {
         FleetCommand::World(a) => world::cli::main_with(a),
         FleetCommand::Agent(a) => agent::cli::main_with(a),
         FleetCommand::Monitor(a) => monitor::cli::main_with(a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    fn parses(args: &[&str]) -> Result<FleetArgs, clap::Error> {
+        FleetArgs::try_parse_from(std::iter::once("fleet").chain(args.iter().copied()))
+    }
+
+    #[test]
+    fn zero_seeds_are_refused_not_run_as_one() {
+        assert!(parses(&["sweep", "one_route", "--seeds", "0"]).is_err());
+        assert!(parses(&["bench", "planner", "clutter", "--seeds", "0"]).is_err());
+        assert!(parses(&["sweep", "one_route", "--seeds", "1"]).is_ok());
+        assert!(parses(&["bench", "planner", "clutter", "--seeds", "1"]).is_ok());
+    }
+
+    #[test]
+    fn the_generated_scenarios_flags_are_refused_beside_a_scenario() {
+        for flag in [["--obstacles", "3"], ["--size", "50"]] {
+            let mut with = vec!["sweep", "crossing"];
+            with.extend(flag);
+            assert!(parses(&with).is_err(), "{flag:?}");
+            let mut generated = vec!["sweep", "--agents", "3"];
+            generated.extend(flag);
+            assert!(parses(&generated).is_ok(), "{flag:?}");
+        }
+        assert!(parses(&["sweep", "crossing"]).is_ok());
     }
 }

@@ -26,10 +26,10 @@ pub fn render(s: &Scenario) -> String {
         let p = &a.vehicle;
         let _ = writeln!(
             out,
-            "agent {}: controller {:?}, guidance {:?}, {}",
+            "agent {}: controller {}, guidance {}, {}",
             a.id,
-            a.controller,
-            a.guidance,
+            a.controller.name(),
+            a.guidance.name(),
             if a.route.is_some() {
                 "tracks its route"
             } else {
@@ -90,5 +90,10 @@ mod tests {
         // and -0.65.
         assert!(text.contains("-0.25") && text.contains("-0.65"), "{text}");
         assert!(text.contains("stable"), "{text}");
+        // The kinds by the names scenario files use.
+        assert!(
+            text.contains("controller pi, guidance pure_pursuit"),
+            "{text}"
+        );
     }
 }

@@ -519,6 +519,13 @@ fn launch_registered(
         }
         procs.spawn(&format!("agent {id}"), &args)?;
     }
+    if options.world == WorldSource::External {
+        // Nothing moves until the robots publish: say what the run is waiting for.
+        eprintln!(
+            "fleet: no simulated world: waiting for the robots' state and perception on run id \
+             {run} (fleet/{run}/...; see the README's topic contract)"
+        );
+    }
 
     let mut progress = Progress::new(options.progress, scenario.duration, scenario.agents.len());
     let mut crashed = Vec::new();

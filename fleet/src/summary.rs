@@ -5,7 +5,15 @@ use std::fmt::Write;
 
 fn num(v: &Value, digits: usize) -> String {
     match v.as_f64() {
-        Some(x) => format!("{x:.digits$}"),
+        // A value that rounds to zero is printed without a sign ("0.00", not "-0.00").
+        Some(x) => format!(
+            "{:.digits$}",
+            if x.abs() < 0.5 * 10f64.powi(-(digits as i32)) {
+                0.0
+            } else {
+                x
+            }
+        ),
         None => "-".to_string(),
     }
 }
@@ -189,4 +197,18 @@ pub fn render(report: &Value) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_value_that_rounds_to_zero_has_no_sign() {
+        assert_eq!(num(&serde_json::json!(-0.0), 2), "0.00");
+        assert_eq!(num(&serde_json::json!(-0.001), 2), "0.00");
+        assert_eq!(num(&serde_json::json!(-0.006), 2), "-0.01");
+        assert_eq!(num(&serde_json::json!(1.234), 2), "1.23");
+        assert_eq!(num(&serde_json::Value::Null, 2), "-");
+    }
 }

@@ -17,7 +17,7 @@ pub struct SweepArgs {
     /// scenarios (one per seed, `fleet generate` with that seed).
     pub scenario: Option<String>,
     /// How many seeds: `--first-seed` to `--first-seed + N - 1`.
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
     pub seeds: u64,
     /// The first seed (to split a sweep over machines or cores: `--first-seed 11 --seeds 10`
     /// runs seeds 11 to 20, the same runs a whole sweep makes of them).
@@ -27,10 +27,10 @@ pub struct SweepArgs {
     #[arg(long)]
     pub agents: Option<u32>,
     /// Generated scenarios: disc obstacles per scenario.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, conflicts_with = "scenario")]
     pub obstacles: u32,
     /// Generated scenarios: world side, m (default: from the agent count).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "scenario")]
     pub size: Option<f64>,
     /// Where the runs are written (default: runs/sweep-<run id>); each seed in its own folder.
     #[arg(long)]
@@ -110,7 +110,7 @@ pub struct SweepResult {
 
 /// Runs the sweep and prints its table (or JSON). Errors are bad input or a failed launch.
 pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
-    let seeds = args.seeds.max(1);
+    let seeds = args.seeds;
     let label = match (&args.scenario, args.agents) {
         (Some(s), None) => s.clone(),
         (None, Some(n)) => format!("generated: {n} agents, {} obstacles", args.obstacles),

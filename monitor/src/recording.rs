@@ -136,6 +136,16 @@ pub enum RecordingError {
     },
 }
 
+/// What a failed decode says, in words (bincode's own text for a short file is its debug form).
+fn decode_detail(e: &bincode::error::DecodeError) -> String {
+    match e {
+        bincode::error::DecodeError::UnexpectedEnd { additional } => {
+            format!("the file ends early ({additional} more bytes expected): truncated, or not a recording")
+        }
+        other => other.to_string(),
+    }
+}
+
 impl Recording {
     /// An empty recording of a run.
     pub fn new(run_id: &str, clock: &str, scenario: &str) -> Self {
@@ -242,7 +252,7 @@ impl Recording {
             bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).map_err(
                 |e| RecordingError::Format {
                     path: path.display().to_string(),
-                    detail: e.to_string(),
+                    detail: decode_detail(&e),
                 },
             )?;
         if rec.version != RECORDING_VERSION {
@@ -309,5 +319,24 @@ mod tests {
         let err = Recording::read(&path).unwrap_err().to_string();
         std::fs::remove_dir_all(&dir).unwrap();
         assert!(err.contains("junk.bin"), "{err}");
+    }
+
+    #[test]
+    fn a_truncated_recording_is_refused_in_words() {
+        let dir = std::env::temp_dir().join(format!("fleet-rec-short-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("short.bin");
+        Recording::new("short", "lockstep", "one_route")
+            .write(&path)
+            .unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+        let err = Recording::read(&path).unwrap_err().to_string();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(
+            err.contains("short.bin") && err.contains("ends early"),
+            "{err}"
+        );
+        assert!(!err.contains("UnexpectedEnd"), "{err}");
     }
 }

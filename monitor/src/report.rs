@@ -526,7 +526,11 @@ impl Recorder {
             } else {
                 None
             },
-            sum_of_travel_times: agents.iter().filter_map(|a| a.time_to_goal).sum(),
+            // Folded from +0: `sum()` of no f64 is -0, printed "-0.00" when nobody arrived.
+            sum_of_travel_times: agents
+                .iter()
+                .filter_map(|a| a.time_to_goal)
+                .fold(0.0, |sum, t| sum + t),
             collisions: self.collisions.len() as u32,
             emergency_stops: emergency_stops.len() as u32,
             warnings: by_kind(&["collision_warning"]).len() as u32,

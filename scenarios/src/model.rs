@@ -329,6 +329,26 @@ pub enum ControllerKind {
     Fuzzy,
 }
 
+impl ControllerKind {
+    /// The name scenario files use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Pi => "pi",
+            Self::Fuzzy => "fuzzy",
+        }
+    }
+}
+
+impl GuidanceKind {
+    /// The name scenario files use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::PurePursuit => "pure_pursuit",
+            Self::Los => "los",
+        }
+    }
+}
+
 /// `guidance`: the steering law of SPEC 2.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

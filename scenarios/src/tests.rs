@@ -1161,3 +1161,13 @@ fn formation_rules_are_checked_where_they_are_written() {
     let e = f(&["leader = 1", "followers = [2]", r#"shape = "square""#]);
     assert_eq!(e.field, "formation.shape");
 }
+
+#[test]
+fn the_kinds_names_are_the_ones_scenario_files_use() {
+    for k in [ControllerKind::Pi, ControllerKind::Fuzzy] {
+        assert_eq!(toml::Value::try_from(k), Ok(toml::Value::from(k.name())));
+    }
+    for k in [GuidanceKind::PurePursuit, GuidanceKind::Los] {
+        assert_eq!(toml::Value::try_from(k), Ok(toml::Value::from(k.name())));
+    }
+}
