@@ -56,7 +56,7 @@
 //! length = 3.0                # rear_overhang, max_steer, steer_tau, steer_rate, max_speed,
 //! width = 1.6                 # max_accel, max_decel, speed_tau, kn = [c2, c1, c0], dead_time.
 //! max_speed = 4.0             # Changing length or wheelbase without rear_overhang sets it to
-//!                             # (length - wheelbase) / 2 (at least 0).
+//!                             # (length - wheelbase) / 2 (an error if that is negative).
 //!
 //! [control]                   # optional; the defaults (see ControlSettings)
 //! kp = 0.2                    # PI gains: kp > 0, ki >= 0

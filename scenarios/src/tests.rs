@@ -303,7 +303,7 @@ fn rear_overhang_follows_a_new_length_or_wheelbase_unless_given() {
     let s = ok(&base_with(&[
         "[agent.vehicle]",
         "length = 2.4",
-        "wheelbase = 2.6",
+        "wheelbase = 2.2",
         "[vehicle]",
         "length = 4.0",
         "wheelbase = 2.5",
@@ -322,8 +322,7 @@ fn rear_overhang_follows_a_new_length_or_wheelbase_unless_given() {
         "width = 1.0",
     ]));
     assert_eq!(s.vehicle.rear_overhang, 0.75);
-    // Wheelbase longer than the car: clamped at 0.
-    assert_eq!(s.agents[0].vehicle.rear_overhang, 0.0);
+    assert!((s.agents[0].vehicle.rear_overhang - 0.1).abs() < 1e-12);
     assert_eq!(s.agents[1].vehicle.rear_overhang, 1.0);
     // Neither changed: inherited from [vehicle].
     assert_eq!(s.agents[2].vehicle.rear_overhang, 0.75);
@@ -756,6 +755,22 @@ fn invalid_vehicle_parameters_map_to_the_agent_vehicle_path() {
     let e = bad(&base_with(&["[agent.vehicle]", "max_speed = 0.0"]));
     assert_at(&e, 11, 13, "agent[id=1].vehicle.max_speed");
     assert_eq!(e.message, "must be positive, got 0");
+
+    // A wheelbase longer than the car with no rear_overhang: not clamped quietly.
+    let e = bad(&base_with(&[
+        "[agent.vehicle]",
+        "length = 2.4",
+        "wheelbase = 2.6",
+    ]));
+    assert_at(&e, 12, 13, "agent[id=1].vehicle.wheelbase");
+    assert!(e.message.contains("give rear_overhang"), "{e}");
+    // Given, it is the user's call.
+    ok(&base_with(&[
+        "[agent.vehicle]",
+        "length = 2.4",
+        "wheelbase = 2.3",
+        "rear_overhang = 0.0",
+    ]));
 
     // An overhang as long as the car, checked by VehicleParams::validate.
     let e = bad(&base_with(&["[agent.vehicle]", "rear_overhang = 3.0"]));

@@ -638,7 +638,23 @@ impl Validator<'_> {
         let derived_overhang =
             raw.rear_overhang.is_none() && (raw.length.is_some() || raw.wheelbase.is_some());
         if derived_overhang {
-            p.rear_overhang = ((p.length - p.wheelbase) / 2.0).max(0.0);
+            p.rear_overhang = (p.length - p.wheelbase) / 2.0;
+            if p.rear_overhang < 0.0 {
+                // Not clamped quietly: where the axles sit is the user's to say.
+                let (span, field) = match span_of(&raw.wheelbase) {
+                    Some(s) => (Some(s), "wheelbase"),
+                    None => (span_of(&raw.length), "length"),
+                };
+                return Err(self.err(
+                    first_of(&[span, Some(table.clone())]),
+                    join(prefix, field),
+                    format!(
+                        "the wheelbase {} is longer than the length {}, so the default \
+                         rear_overhang (length - wheelbase) / 2 would be negative: give rear_overhang",
+                        p.wheelbase, p.length
+                    ),
+                ));
+            }
         }
         p.validate().map_err(|e| {
             let given = match e.field {
