@@ -227,6 +227,12 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
             for (name, status) in &result.crashed {
                 eprintln!("fleet: {name} crashed ({status})");
             }
+            if result.interrupted {
+                // The summary above says FAILED for goals not reached: say why the run ended.
+                eprintln!(
+                    "fleet: interrupted: every process stopped; the report covers the run so far"
+                );
+            }
             println!("report: {}", result.report_path.display());
             exit_code(&result)
         }

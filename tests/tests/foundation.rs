@@ -199,7 +199,7 @@ fn start_realtime_with(
 
 #[test]
 fn ctrl_c_stops_every_process_of_the_run() {
-    let (mut child, id, _err, dir) = start_realtime("ctrl_c", "one_route");
+    let (mut child, id, mut err, dir) = start_realtime("ctrl_c", "one_route");
     assert!(
         processes_of(&id).len() >= 3,
         "world, monitor and agent are running"
@@ -210,6 +210,10 @@ fn ctrl_c_stops_every_process_of_the_run() {
     }
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
+    // The launcher says why the run ended, beside the summary's FAILED.
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).expect("stderr");
+    assert!(rest.contains("fleet: interrupted"), "{rest}");
     assert_no_leftovers(&id);
     // What was recorded is kept, and says the run was cut short.
     let report = dir.join("report.json");
