@@ -36,7 +36,8 @@ pub enum FleetCommand {
     },
     /// List the built-in scenarios.
     List,
-    /// Redraw every plot of a run directory (paths.svg, speed.svg) from its recording.bin.
+    /// Redraw every plot of a run directory (paths.svg, speed.svg) from its recording.bin, with
+    /// the planners' trees under the paths when the run drew them (`--draw-tree`).
     ///
     /// Exit status: 0 drawn; 2 the directory, its recording or a plot file is unusable.
     Plot {
@@ -281,6 +282,18 @@ fn plot_dir(dir: &std::path::Path) -> ExitCode {
     }
     match monitor::plot::redraw(dir) {
         Ok(files) => {
+            // A `--draw-tree` run's trees are drawn again under its paths.
+            let trees = std::fs::read_dir(dir)
+                .into_iter()
+                .flatten()
+                .flatten()
+                .any(|e| crate::launcher::is_tree_file(&e.file_name().to_string_lossy()));
+            if trees {
+                if let Err(e) = crate::launcher::draw_trees(dir) {
+                    eprintln!("fleet: error: cannot draw the trees: {e:#}");
+                    return ExitCode::from(exit::BAD_INPUT);
+                }
+            }
             for f in files {
                 println!("{}", f.display());
             }

@@ -403,6 +403,9 @@ pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     let log_dir = options.out.join("logs");
     std::fs::create_dir_all(&log_dir)
         .with_context(|| format!("cannot create {}", log_dir.display()))?;
+    // A previous run's trees in a reused directory would be drawn over this run's paths (by
+    // `--draw-tree` or `fleet plot`): they go; the rest is overwritten as the run writes it.
+    remove_trees(&options.out)?;
     // The children read the scenario from the run's own copy, so the run is self-contained and a
     // built-in name resolves the same way everywhere.
     let scenario_path = options.out.join("scenario.toml");
@@ -597,6 +600,27 @@ fn launch_registered(
     })
 }
 
+/// Removes the `tree-<id>.json` files of run directory `out`.
+fn remove_trees(out: &Path) -> anyhow::Result<()> {
+    let entries =
+        std::fs::read_dir(out).with_context(|| format!("cannot read {}", out.display()))?;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if is_tree_file(&name) {
+            std::fs::remove_file(e.path())
+                .with_context(|| format!("cannot remove {}", e.path().display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// Whether a run directory's file `name` is a planning agent's tree (`tree-<id>.json`).
+pub fn is_tree_file(name: &str) -> bool {
+    name.strip_prefix("tree-")
+        .and_then(|rest| rest.strip_suffix(".json"))
+        .is_some_and(|id| !id.is_empty() && id.bytes().all(|b| b.is_ascii_digit()))
+}
+
 /// Redraws `paths.svg` of run directory `out` with the planning agents' final trees (the
 /// `tree-<id>.json` files they wrote at exit) under the paths.
 pub fn draw_trees(out: &Path) -> anyhow::Result<()> {
@@ -661,4 +685,33 @@ pub fn exit_code(result: &LaunchResult) -> std::process::ExitCode {
     let collisions = report["summary"]["collisions"].as_u64().unwrap_or(0) as u32;
     let all = report["summary"]["agents_at_goal"].as_u64() == report["summary"]["agents"].as_u64();
     exit::for_outcome(collisions, all)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_reused_run_directory_loses_its_old_trees_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("fleet-trees-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in [
+            "tree-1.json",
+            "tree-12.json",
+            "tree-.json",
+            "tree-a.json",
+            "report.json",
+        ] {
+            std::fs::write(dir.join(f), "{}").unwrap();
+        }
+        remove_trees(&dir).unwrap();
+        let mut left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(left, ["report.json", "tree-.json", "tree-a.json"]);
+    }
 }

@@ -333,16 +333,20 @@ impl Recorder {
         self.sim_time = t;
         for car in cars {
             if let Some(track) = self.tracks.get_mut(&car.id) {
+                if dead.contains(&car.id) {
+                    track.dead = true;
+                }
                 if car.active {
                     if let Some([x, y]) = track.last {
                         track.path_length += (car.x - x).hypot(car.y - y);
                     }
-                    track.driven.push((tick, t, car.x, car.y));
+                    // A dead agent's car is braked by the world, not driven along what the
+                    // agent last published: it no longer counts for the tracking error.
+                    if !track.dead {
+                        track.driven.push((tick, t, car.x, car.y));
+                    }
                     track.last = Some([car.x, car.y]);
                     track.pose = [car.x, car.y, car.theta];
-                }
-                if dead.contains(&car.id) {
-                    track.dead = true;
                 }
             }
         }
@@ -686,6 +690,21 @@ goal = { x = 15.0, y = 5.0 }
             .expect("agent 1 measured");
         assert!((agent - 0.5).abs() < 1e-12);
         assert_eq!(report.agents[1].max_tracking_error, None);
+    }
+
+    #[test]
+    fn a_dead_agents_car_is_not_measured_against_what_it_last_published() {
+        let mut r = recorder();
+        r.on_tick(0, 0.0, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]);
+        r.on_trajectory(1, 0, &[point(0.0, 0.0, 0.0), point(0.16, 2.0, 0.0)]);
+        r.on_tick(1, 0.04, &[car(1, 0.5, 0.1), car(2, 0.0, 5.0)], &[]);
+        // Dead from tick 2: braked where it was, far from its trajectory, and not measured.
+        r.on_tick(2, 0.08, &[car(1, 0.6, 0.0), car(2, 0.0, 5.0)], &[1]);
+        r.on_tick(3, 0.12, &[car(1, 0.6, 0.0), car(2, 0.0, 5.0)], &[1]);
+        let report = r.finish("lockstep", "simulated", true, 0.0);
+        let e = report.max_tracking_error.expect("measured");
+        assert!((e.distance - 0.1).abs() < 1e-12, "{e:?}");
+        assert_eq!(report.dead_agents, [1]);
     }
 
     #[test]

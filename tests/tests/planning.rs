@@ -160,4 +160,22 @@ fn draw_tree_puts_the_planners_final_tree_into_paths_svg() {
         );
     }
     assert_no_leftovers(&id);
+    // `fleet plot` redraws the paths with the tree under them (one edge, so there is one to
+    // draw whatever the run's final tree held).
+    std::fs::write(
+        dir.join("tree-1.json"),
+        r#"{"edges": [[10.0, 10.0, 20.0, 20.0]]}"#,
+    )
+    .expect("writable");
+    let plotted = Command::new(fleet_exe())
+        .arg("plot")
+        .arg(&dir)
+        .output()
+        .expect("fleet plots");
+    assert_eq!(plotted.status.code(), Some(0), "{plotted:?}");
+    let svg = std::fs::read_to_string(dir.join("paths.svg")).expect("paths.svg");
+    assert!(
+        svg.contains("CL-RRT tree, agent 1"),
+        "fleet plot drew no tree"
+    );
 }
