@@ -9,9 +9,9 @@
 //! about 50 minutes, past the CI budget of 20 (on the 2.0 GHz host of 2026-12-17, three times
 //! that). The suite runs seed 1 of the four-car scenarios (the corridor twice, for
 //! reproducibility), seed 17 of `intersection` (dead-end brakes) and seed 1 of the generated
-//! eight-car ones; `FLEET_E2E_SEEDS=20 cargo test -p tests --test coordination` runs 20 of each, and
-//! `fleet sweep SCENARIO --seeds 20` (or `fleet sweep --agents 8 --seeds 20`) the same runs
-//! with a table.
+//! eight-car ones; `FLEET_E2E_SEEDS=20 cargo test -p tests --test lockstep coordination::`
+//! runs 20 of each, and `fleet sweep SCENARIO --seeds 20` (or `fleet sweep --agents 8 --seeds
+//! 20`) the same runs with a table.
 
 use std::io::BufReader;
 use std::process::{Command, Stdio};
