@@ -324,13 +324,7 @@ fn collect_lockstep(
         let now = Instant::now();
         if now >= deadline {
             for id in &missing {
-                tracing::warn!(
-                    agent = id,
-                    tick,
-                    "agent silent for {:?}: declared dead, braking its car",
-                    options.agent_timeout
-                );
-                sim.kill(*id);
+                declare_dead(sim, *id, options);
             }
             return Ok(LockstepOutcome {
                 newly_dead: missing,
@@ -365,17 +359,23 @@ fn silent_in_realtime(
     let mut newly_dead = Vec::new();
     for (i, id) in ids.iter().enumerate() {
         if driven.contains(id) && now.duration_since(last_heard[i]) >= options.agent_timeout {
-            tracing::warn!(
-                agent = id,
-                tick = sim.tick(),
-                "agent silent for {:?}: declared dead, braking its car",
-                options.agent_timeout
-            );
-            sim.kill(*id);
+            declare_dead(sim, *id, options);
             newly_dead.push(*id);
         }
     }
     newly_dead
+}
+
+/// Agent `id` was silent for the timeout: its car is braked to rest and held, and the log says
+/// why (either clock).
+fn declare_dead(sim: &mut Sim, id: u32, options: &WorldOptions) {
+    tracing::warn!(
+        agent = id,
+        tick = sim.tick(),
+        "agent silent for {:?}: declared dead, braking its car",
+        options.agent_timeout
+    );
+    sim.kill(id);
 }
 
 /// Applies every queued command. Commands for an older tick are stale in lockstep and only
