@@ -14,7 +14,7 @@ pub struct AgentArgs {
     #[arg(long)]
     pub scenario: String,
     /// This robot's id in the scenario.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub id: u32,
     /// Run id: namespaces every service and shared-memory file of the run.
     #[arg(long)]

@@ -54,16 +54,16 @@ pub enum FleetCommand {
     /// paths cross), disc obstacles between. Exit status: 0 written; 2 impossible request.
     Generate {
         /// Agents, 1 to 64.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         agents: u32,
         /// Disc obstacles.
-        #[arg(long, default_value_t = 10)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 10)]
         obstacles: u32,
         /// Seed (also the scenario's seed).
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
         seed: u64,
         /// World side, m (default: room for the agents' starts 9 m apart).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         size: Option<f64>,
         /// Write to this file instead of standard output.
         #[arg(long, short)]
@@ -83,10 +83,10 @@ pub enum FleetCommand {
         #[arg(long)]
         run_id: String,
         /// This peer's robot id.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         id: u32,
         /// Peers in the benchmark.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         agents: usize,
     },
     /// The world process (started by `fleet run`).
@@ -110,7 +110,7 @@ pub enum BenchCommand {
         #[arg(long, value_delimiter = ',', default_value = "4,16")]
         agents: Vec<usize>,
         /// State ticks sent per agent count for the latency figures.
-        #[arg(long, default_value_t = 2000)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 2000)]
         ticks: u64,
         /// Print JSON instead of the table.
         #[arg(long)]
@@ -124,13 +124,13 @@ pub enum BenchCommand {
         /// Scenario files or built-in names (default: clutter, slalom, moving_obstacles).
         scenarios: Vec<String>,
         /// Seeds per scenario.
-        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
         seeds: u64,
         /// Instead of stopping at the first path, grow the tree for this many whole cycles of
         /// the scenario's extension budget (the car standing at its start), as trees grow in
         /// whole runs, and print the cost of that: extensions, samples and the share that gave
         /// no leg, tree size, steps per second.
-        #[arg(long, value_name = "CYCLES", value_parser = clap::value_parser!(u32).range(1..))]
+        #[arg(long, allow_negative_numbers = true, value_name = "CYCLES", value_parser = clap::value_parser!(u32).range(1..))]
         grow: Option<u32>,
         /// Print JSON instead of the table.
         #[arg(long)]
@@ -162,10 +162,10 @@ pub struct RunArgs {
     /// Seconds of wall-clock time an agent may stay silent before it is declared dead, in
     /// either clock (in real time the watchdog already brakes a car whose commands are 0.2 s
     /// old).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 10.0)]
     pub agent_timeout: f64,
     /// Run with this seed instead of the scenario's (each agent derives its own from it).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Draw each planning agent's final CL-RRT tree under the paths in `paths.svg` (committed
     /// paths over time are always drawn, thin).
@@ -206,6 +206,13 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", scenario.name, run_id)));
+    if out.join("report.json").exists() {
+        // Nothing is lost silently: the user reused a directory on purpose or by a typo.
+        eprintln!(
+            "fleet: warning: {} holds an earlier run; this run's files replace its files",
+            out.display()
+        );
+    }
     let options = LaunchOptions {
         scenario,
         out,
@@ -436,6 +443,29 @@ mod tests {
         assert!(parses(&["bench", "planner", "clutter", "--seeds", "0"]).is_err());
         assert!(parses(&["sweep", "one_route", "--seeds", "1"]).is_ok());
         assert!(parses(&["bench", "planner", "clutter", "--seeds", "1"]).is_ok());
+    }
+
+    #[test]
+    fn a_negative_number_is_read_as_the_flags_value_and_refused_or_checked_as_such() {
+        // Not clap's "unexpected argument '-1'" with its `-- -1` tip, which does not work for a
+        // flag's value: the value itself is named.
+        for args in [
+            &["run", "clutter", "--seed", "-1"][..],
+            &["sweep", "one_route", "--seeds", "-3"],
+            &["generate", "--agents", "-2"],
+            &["bench", "planner", "clutter", "--seeds", "-1"],
+        ] {
+            let e = parses(args).unwrap_err().to_string();
+            assert!(e.contains("invalid value '-"), "{args:?}: {e}");
+        }
+        // A signed number parses, and its own check refuses it later with the flag's name.
+        let Ok(FleetArgs {
+            command: FleetCommand::Run(run),
+        }) = parses(&["run", "clutter", "--agent-timeout", "-5"])
+        else {
+            panic!("--agent-timeout -5 should parse");
+        };
+        assert_eq!(run.agent_timeout, -5.0);
     }
 
     #[test]

@@ -17,20 +17,25 @@ pub struct SweepArgs {
     /// scenarios (one per seed, `fleet generate` with that seed).
     pub scenario: Option<String>,
     /// How many seeds: `--first-seed` to `--first-seed + N - 1`.
-    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
     pub seeds: u64,
     /// The first seed (to split a sweep over machines or cores: `--first-seed 11 --seeds 10`
     /// runs seeds 11 to 20, the same runs a whole sweep makes of them).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub first_seed: u64,
     /// Generated scenarios: agents per scenario.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub agents: Option<u32>,
     /// Generated scenarios: disc obstacles per scenario.
-    #[arg(long, default_value_t = 10, conflicts_with = "scenario")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 10,
+        conflicts_with = "scenario"
+    )]
     pub obstacles: u32,
     /// Generated scenarios: world side, m (default: from the agent count).
-    #[arg(long, conflicts_with = "scenario")]
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "scenario")]
     pub size: Option<f64>,
     /// Where the runs are written (default: runs/sweep-<run id>); each seed in its own folder.
     #[arg(long)]

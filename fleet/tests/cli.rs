@@ -49,6 +49,47 @@ fn an_unknown_scenario_name_exits_2_and_lists_the_built_ins() {
 }
 
 #[test]
+fn a_misspelt_built_in_name_gets_a_suggestion() {
+    let out = fleet(&["run", "cluter", "--progress", "off"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("(did you mean `clutter`?)"), "{err}");
+}
+
+#[test]
+fn a_run_into_a_directory_that_holds_a_run_says_it_replaces_it() {
+    let dir = std::env::temp_dir().join(format!("fleet-reused-out-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    std::fs::write(dir.join("report.json"), "an earlier run's report").expect("writable");
+    let run_id = format!("reuse{}", std::process::id());
+    let run_into = |out: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_fleet"))
+            .args(["run", "one_route", "--progress", "off", "--run-id", &run_id])
+            .arg("--out")
+            .arg(out)
+            .output()
+            .expect("fleet runs")
+    };
+    let out = run_into(&dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("holds an earlier run; this run's files replace its files"),
+        "{err}"
+    );
+    let report = std::fs::read_to_string(dir.join("report.json")).expect("report.json");
+    assert!(
+        report.trim_start().starts_with('{'),
+        "not replaced: {report}"
+    );
+    // A fresh directory gets no warning.
+    let out = run_into(&dir.join("fresh"));
+    assert_eq!(out.status.code(), Some(0));
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("earlier run"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_bad_run_id_exits_2_naming_the_flag() {
     let out = fleet(&[
         "run",

@@ -36,7 +36,7 @@ pub struct MonitorArgs {
     #[arg(long, default_value = "lockstep")]
     pub clock: String,
     /// Simulated seconds between progress lines (0 for none).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub progress_every: f64,
 }
 

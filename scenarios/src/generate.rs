@@ -86,8 +86,13 @@ pub fn generate(o: &GenerateOptions) -> Result<String, GenerateError> {
         )));
     }
     let size = o.size.unwrap_or_else(|| default_size(o.agents));
+    if !(size.is_finite() && size > 0.0) {
+        return Err(GenerateError::Options(format!(
+            "--size must be a positive number of metres, got {size}"
+        )));
+    }
     let radius = 0.4 * size;
-    if !(size.is_finite() && size > 0.0) || TAU * radius / (o.agents as f64) < START_SPACING {
+    if TAU * radius / (o.agents as f64) < START_SPACING {
         return Err(GenerateError::Options(format!(
             "--size {size} is too small for {} agents: starts on a circle of {radius:.1} m \
              would be closer than {START_SPACING} m (at least {} m)",
@@ -254,6 +259,10 @@ mod tests {
         assert!(e.to_string().contains("--agents"), "{e}");
         let e = generate(&o(32, 0, Some(30.0))).expect_err("too small");
         assert!(e.to_string().contains("--size"), "{e}");
+        for bad in [-5.0, 0.0, f64::NAN] {
+            let e = generate(&o(3, 0, Some(bad))).expect_err("not a size");
+            assert!(e.to_string().contains("--size must be a positive"), "{e}");
+        }
         let e = generate(&o(8, 200, None)).expect_err("crowded");
         assert!(e.to_string().contains("obstacles fit"), "{e}");
     }

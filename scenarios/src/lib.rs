@@ -178,16 +178,33 @@ pub fn load_named(name_or_path: &str) -> Result<Scenario, ScenarioError> {
     } else {
         "is not a file"
     };
+    let hint = nearest_builtin(name)
+        .map(|b| format!(" (did you mean `{b}`?)"))
+        .unwrap_or_default();
     Err(ScenarioError {
         origin: name_or_path.to_string(),
         line: 1,
         column: 1,
         field: "file".to_string(),
         message: format!(
-            "{what} and not the name of a built-in scenario; built-ins: {}",
+            "{what} and not the name of a built-in scenario{hint}; built-ins: {}",
             builtin_names().join(", ")
         ),
     })
+}
+
+/// The built-in name a misspelt `name` most likely meant, if one is close (by the Jaro-Winkler
+/// similarity and threshold clap uses for its own suggestions); never for a path.
+fn nearest_builtin(name: &str) -> Option<&'static str> {
+    if name.contains(['/', '\\']) {
+        return None;
+    }
+    builtin_names()
+        .into_iter()
+        .map(|b| (strsim::jaro_winkler(name, b), b))
+        .filter(|(score, _)| *score > 0.7)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, b)| b)
 }
 
 #[cfg(test)]

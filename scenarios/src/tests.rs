@@ -894,6 +894,23 @@ fn load_named_takes_a_builtin_name_or_a_path_and_lists_builtins_otherwise() {
     for name in builtin_names() {
         assert!(e.message.contains(name), "{e}");
     }
+    // A path is not second-guessed...
+    assert!(!e.message.contains("did you mean"), "{e}");
+    // ...a misspelt name is.
+    for (typo, meant) in [
+        ("cluter", "clutter"),
+        ("slalum", "slalom"),
+        ("four_routs", "four_routes"),
+        ("formation-line", "formation_line"),
+    ] {
+        let e = load_named(typo).unwrap_err();
+        assert!(
+            e.message.contains(&format!("(did you mean `{meant}`?)")),
+            "{typo}: {e}"
+        );
+    }
+    let e = load_named("zzqqxx").unwrap_err();
+    assert!(!e.message.contains("did you mean"), "{e}");
 }
 
 #[test]

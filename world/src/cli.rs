@@ -23,10 +23,10 @@ pub struct WorldArgs {
     /// Seconds of wall-clock time an agent may stay silent before it is declared dead, in
     /// either clock (in real time the watchdog already brakes a car whose commands are 0.2 s
     /// old).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 10.0)]
     pub agent_timeout: f64,
     /// Seconds to wait for every agent's hello at start-up.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 60.0)]
     pub startup_timeout: f64,
     /// Wait for the monitor's acknowledgement of every lockstep tick.
     #[arg(long)]
