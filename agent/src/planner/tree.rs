@@ -568,12 +568,17 @@ impl Tree {
     /// [`Tree::nearest`], with each node's [`Brief`].
     pub fn nearest_briefs(&self, p: [f64; 2], k: usize) -> Vec<Brief> {
         match NonZeroUsize::new(k) {
-            Some(k) => self
-                .index
-                .nearest(p, k)
-                .into_iter()
-                .filter_map(|i| self.index.briefs.get(i as usize).copied())
-                .collect(),
+            Some(k) => {
+                let at = self.index.nearest(p, k);
+                // Sized up front: collecting from `filter_map` grows the vector four or five
+                // times for a ring of 48.
+                let mut briefs = Vec::with_capacity(at.len());
+                briefs.extend(
+                    at.into_iter()
+                        .filter_map(|i| self.index.briefs.get(i as usize).copied()),
+                );
+                briefs
+            }
             None => Vec::new(),
         }
     }
