@@ -46,6 +46,6 @@ pub use guidance::{
 pub use path::{PathError, Projection, RefPath};
 pub use profile::{braking_distance, SpeedProfile};
 pub use speed::{
-    pi_closed_loop_poles, AnySpeedController, Fuzzy, FuzzyConfig, FuzzyRules, Pi, PiGains,
-    SpeedController,
+    pi_closed_loop_poles, AnySpeedController, Fuzzy, FuzzyConfig, FuzzyMemory, FuzzyRules, Pi,
+    PiGains, PiMemory, SpeedController, SpeedMemory,
 };

@@ -29,5 +29,5 @@ mod plant;
 pub use params::{VehicleParams, VehicleParamsError};
 pub use plant::{
     derivative, rk4_step, step, throttle_for_accel, wrap_angle, Actuation, CarState, Plant,
-    PlantNewError, FULL_BRAKE_THROTTLE, MAX_DELAY_STEPS,
+    PlantMemory, PlantNewError, FULL_BRAKE_THROTTLE, MAX_DELAY_STEPS,
 };

@@ -116,7 +116,50 @@ pub struct Plant {
     constants: StepConstants,
 }
 
+/// What changes as a [`Plant`] steps, without what does not (its parameters and step): the
+/// state, the transcendental functions carried with it and the dead-time delay line. A planner
+/// keeps one per tree node and resumes a plant from it ([`Plant::resume`]), so each node does
+/// not hold its own copy of the parameters.
+#[derive(Debug, Clone)]
+pub struct PlantMemory {
+    state: CarState,
+    trig: Trig,
+    delay: Vec<f64>,
+    head: usize,
+}
+
+impl PlantMemory {
+    /// The state.
+    pub fn state(&self) -> CarState {
+        self.state
+    }
+}
+
 impl Plant {
+    /// What changes as this plant steps (see [`PlantMemory`]).
+    pub fn memory(&self) -> PlantMemory {
+        PlantMemory {
+            state: self.state,
+            trig: self.trig,
+            delay: self.delay.clone(),
+            head: self.head,
+        }
+    }
+
+    /// This plant's parameters and step in the state `memory` holds: exactly the plant the
+    /// memory was taken from when that one had these parameters and step, its delay line
+    /// included (a memory's line keeps its own length).
+    pub fn resume(&self, memory: &PlantMemory) -> Self {
+        Self {
+            params: self.params,
+            state: memory.state,
+            delay: memory.delay.clone(),
+            head: memory.head,
+            trig: memory.trig,
+            constants: self.constants,
+        }
+    }
+
     /// A plant at `state`, integrating with physics step `dt`.
     ///
     /// Meant for inputs that are already validated (see [`Plant::try_new`] for a checked
@@ -871,6 +914,43 @@ mod tests {
         );
         plant.step(Actuation::full_brake(0.0));
         assert!(plant.state().v < 3.0);
+    }
+
+    #[test]
+    fn a_plant_resumed_from_a_memory_steps_on_bit_for_bit() {
+        let p = VehicleParams {
+            dead_time: 0.2,
+            ..VehicleParams::default()
+        };
+        let cmd = |k: usize| Actuation {
+            steer: 0.3 * (k as f64 * 0.05).sin(),
+            throttle: if k % 70 < 50 { 0.08 } else { -0.1 },
+        };
+        let mut original = Plant::new(p, CarState::default(), DT);
+        // Midway through its dead time and with its angles moving: every part of the memory
+        // matters.
+        for k in 0..137 {
+            original.step(cmd(k));
+        }
+        let memory = original.memory();
+        assert_eq!(memory.state(), original.state());
+        // Resumed on a plant elsewhere, with other commands in its delay line.
+        let mut elsewhere = Plant::new(
+            p,
+            CarState {
+                x: 40.0,
+                v: 5.0,
+                ..CarState::default()
+            },
+            DT,
+        );
+        elsewhere.step(cmd(3));
+        let mut resumed = elsewhere.resume(&memory);
+        for k in 137..400 {
+            original.step(cmd(k));
+            resumed.step(cmd(k));
+            assert_eq!(resumed.state(), original.state(), "step {k}");
+        }
     }
 
     #[test]

@@ -10,16 +10,21 @@
 //! snapshotted in between, which is how the tree stores intermediate nodes.
 
 use super::{ControllerMemory, Leg, PlanState};
-use control::{ClosedLoop, ControlStep, Guidance, RefPath, SpeedProfile};
-use vehicle::{Actuation, CarState, Plant, VehicleParams};
+use control::{AnyGuidance, ClosedLoop, ControlStep, Guidance, RefPath, SpeedMemory, SpeedProfile};
+use vehicle::{Actuation, CarState, Plant, PlantMemory, VehicleParams};
 
-/// The closed loop's memory at one instant (see the module doc).
+/// The closed loop's memory at one instant (see the module doc): what changes as the loop runs,
+/// without the parameters and gains, which the propagator holds once for the whole tree (a tree
+/// node is copied whenever the tree is re-rooted, and the whole plant and controllers made it
+/// several times larger).
 #[derive(Debug, Clone)]
 pub struct NodeMemory {
-    /// The prediction model, with its state and delay line.
-    pub plant: Plant,
-    /// The controllers' state.
-    pub controllers: ControllerMemory,
+    /// The prediction model's state, with its delay line.
+    plant: PlantMemory,
+    /// The steering law (a few words; its state, if any, with it).
+    guidance: AnyGuidance,
+    /// The speed controller's state.
+    speed: SpeedMemory,
 }
 
 impl NodeMemory {
@@ -79,6 +84,9 @@ pub struct ClosedLoopPropagator {
     params: VehicleParams,
     prediction_dt: f64,
     control_dt: f64,
+    /// The prediction model (its state is never used: memories are resumed on it).
+    plant: Plant,
+    /// The controllers with their gains (their state likewise).
     template: ControllerMemory,
     a_accel: f64,
     a_decel: f64,
@@ -105,9 +113,11 @@ impl ClosedLoopPropagator {
                 fallback
             }
         };
+        let prediction_dt = positive(prediction_dt, 0.01);
         Self {
             params,
-            prediction_dt: positive(prediction_dt, 0.01),
+            plant: Plant::new(params, CarState::default(), prediction_dt),
+            prediction_dt,
             control_dt: positive(control_dt, 0.04),
             template,
             a_accel,
@@ -141,12 +151,14 @@ impl ClosedLoopPropagator {
         self.memory_with(s, &self.template)
     }
 
-    /// The memory of a car at `s` whose controllers are in state `controllers`. The plant's
-    /// delay line is filled as if the car had been cruising (its true past is not known).
+    /// The memory of a car at `s` whose controllers are in state `controllers` (configured as
+    /// this propagator's: the memory keeps their state, not their gains). The plant's delay
+    /// line is filled as if the car had been cruising (its true past is not known).
     pub fn memory_with(&self, s: &PlanState, controllers: &ControllerMemory) -> NodeMemory {
         NodeMemory {
-            plant: Plant::new(self.params, s.car(), self.prediction_dt),
-            controllers: controllers.clone(),
+            plant: Plant::new(self.params, s.car(), self.prediction_dt).memory(),
+            guidance: controllers.guidance.clone(),
+            speed: controllers.speed.memory(),
         }
     }
 
@@ -250,11 +262,11 @@ impl ClosedLoopPropagator {
     /// Starts simulating `leg` from `from` (`new_leg`: reset the steering law as a leg switch
     /// does; otherwise continue its state).
     pub fn rollout(&self, from: &NodeMemory, leg: &Leg, new_leg: bool) -> Rollout {
-        let mut guidance = from.controllers.guidance.clone();
+        let mut guidance = from.guidance.clone();
         if new_leg {
             guidance.reset();
         }
-        let speed = from.controllers.speed.clone();
+        let speed = self.template.speed.resumed(&from.speed);
         // The period was sanitised in new(), so this cannot fail; keeping the controllers on
         // the error side keeps the function total anyway.
         let cl = ClosedLoop::new(
@@ -267,7 +279,7 @@ impl ClosedLoopPropagator {
         .map_err(|_| ControllerMemory { guidance, speed });
         Rollout {
             cl,
-            plant: from.plant.clone(),
+            plant: self.plant.resume(&from.plant),
             full_brake: leg.full_brake,
         }
     }
@@ -377,16 +389,14 @@ impl Rollout {
 
     /// A snapshot of the loop's memory now.
     pub fn memory(&self) -> NodeMemory {
-        let controllers = match &self.cl {
-            Ok(cl) => ControllerMemory {
-                guidance: cl.guidance().clone(),
-                speed: cl.speed_controller().clone(),
-            },
-            Err(kept) => kept.clone(),
+        let (guidance, speed) = match &self.cl {
+            Ok(cl) => (cl.guidance(), cl.speed_controller()),
+            Err(kept) => (&kept.guidance, &kept.speed),
         };
         NodeMemory {
-            plant: self.plant.clone(),
-            controllers,
+            plant: self.plant.memory(),
+            guidance: guidance.clone(),
+            speed: speed.memory(),
         }
     }
 }

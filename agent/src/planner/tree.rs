@@ -847,6 +847,15 @@ fn descendants(n: u32, offsets: &[u32], list: &[u32]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_node_holds_the_loops_state_not_its_parameters() {
+        // Nodes are copied whenever the tree is re-rooted: with the plant's parameters and the
+        // controllers' gains in each (as before NodeMemory kept only the state) one was 664
+        // bytes.
+        let size = std::mem::size_of::<Node>();
+        assert!(size <= 320, "a node is {size} bytes");
+    }
     use crate::planner::PlannerRng;
 
     /// Pushes an entry at `p`.

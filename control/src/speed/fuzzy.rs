@@ -160,6 +160,24 @@ impl Fuzzy {
         &self.config
     }
 
+    /// What changes as it runs (see [`super::SpeedMemory`]).
+    pub fn memory(&self) -> FuzzyMemory {
+        FuzzyMemory {
+            scale: self.scale,
+            last_v_cmd: self.last_v_cmd,
+            last_v: self.last_v,
+            primed: self.primed,
+        }
+    }
+
+    /// Takes up the state `memory` holds; the settings and parameters stay.
+    pub fn resume(&mut self, memory: &FuzzyMemory) {
+        self.scale = memory.scale;
+        self.last_v_cmd = memory.last_v_cmd;
+        self.last_v = memory.last_v;
+        self.primed = memory.primed;
+    }
+
     /// The current scale `S`, m/s.
     pub fn scale(&self) -> f64 {
         self.scale
@@ -237,6 +255,15 @@ fn active_sets(x: f64) -> (usize, f64) {
     let pos = (x + 1.0) * 2.0;
     let lower = (pos.floor() as usize).min(3);
     (lower, pos - lower as f64)
+}
+
+/// The state of a [`Fuzzy`] controller without its settings and parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FuzzyMemory {
+    scale: f64,
+    last_v_cmd: f64,
+    last_v: f64,
+    primed: bool,
 }
 
 #[cfg(test)]

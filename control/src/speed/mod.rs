@@ -19,8 +19,8 @@
 mod fuzzy;
 mod pi;
 
-pub use fuzzy::{fuzzy_inference, Fuzzy, FuzzyConfig, FuzzyRules};
-pub use pi::{pi_closed_loop_poles, Pi, PiGains};
+pub use fuzzy::{fuzzy_inference, Fuzzy, FuzzyConfig, FuzzyMemory, FuzzyRules};
+pub use pi::{pi_closed_loop_poles, Pi, PiGains, PiMemory};
 
 use vehicle::{throttle_for_accel, VehicleParams, FULL_BRAKE_THROTTLE};
 
@@ -76,6 +76,41 @@ impl SpeedController for AnySpeedController {
     }
 }
 
+/// What changes in a speed controller as it runs, without its configuration: a planner keeps
+/// one per tree node (a few words instead of the whole controller with its parameters) and
+/// resumes the controller from it ([`AnySpeedController::resumed`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SpeedMemory {
+    /// A [`Pi`]'s.
+    Pi(PiMemory),
+    /// A [`Fuzzy`] controller's.
+    Fuzzy(FuzzyMemory),
+}
+
+impl AnySpeedController {
+    /// What changes as it runs.
+    pub fn memory(&self) -> SpeedMemory {
+        match self {
+            Self::Pi(c) => SpeedMemory::Pi(c.memory()),
+            Self::Fuzzy(c) => SpeedMemory::Fuzzy(c.memory()),
+        }
+    }
+
+    /// This controller (its kind and configuration) in the state `memory` holds: exactly the
+    /// controller the memory was taken from when that one was configured alike. A memory of
+    /// the other kind of controller says nothing about this one: the copy is reset (it starts
+    /// bumpless from the next measured speed).
+    pub fn resumed(&self, memory: &SpeedMemory) -> Self {
+        let mut c = self.clone();
+        match (&mut c, memory) {
+            (Self::Pi(c), SpeedMemory::Pi(m)) => c.resume(m),
+            (Self::Fuzzy(c), SpeedMemory::Fuzzy(m)) => c.resume(m),
+            (c, _) => c.reset(),
+        }
+        c
+    }
+}
+
 impl From<Pi> for AnySpeedController {
     fn from(c: Pi) -> Self {
         Self::Pi(c)
@@ -125,5 +160,62 @@ fn usable_dt(dt: f64) -> f64 {
         dt
     } else {
         0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn both() -> [AnySpeedController; 2] {
+        let p = VehicleParams::default();
+        [
+            Pi::with_default_gains(&p).into(),
+            Fuzzy::with_default_config(&p).into(),
+        ]
+    }
+
+    /// The throttles of `c` over a ramp-and-hold reference from `k0`, the speed following it
+    /// loosely (the controllers only need plausible inputs).
+    fn drive(c: &mut AnySpeedController, k0: usize, n: usize) -> Vec<f64> {
+        (k0..k0 + n)
+            .map(|k| {
+                let v_cmd = (0.1 * k as f64).min(4.0);
+                let v = 0.9 * v_cmd;
+                if k % 3 == 0 {
+                    c.throttle(v_cmd, v, 0.04)
+                } else {
+                    c.throttle_with_feedforward(v_cmd, 1.0, v, 0.04)
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_controller_resumed_from_a_memory_goes_on_exactly_as_the_original() {
+        for mut original in both() {
+            drive(&mut original, 0, 37);
+            let memory = original.memory();
+            let fresh = both()
+                .into_iter()
+                .find(|c| std::mem::discriminant(c) == std::mem::discriminant(&original))
+                .expect("same kind");
+            let mut resumed = fresh.resumed(&memory);
+            assert_eq!(resumed, original);
+            assert_eq!(drive(&mut resumed, 37, 60), drive(&mut original, 37, 60));
+        }
+    }
+
+    #[test]
+    fn a_memory_of_the_other_kind_resets_the_copy() {
+        let [mut pi, mut fuzzy] = both();
+        drive(&mut pi, 0, 37);
+        drive(&mut fuzzy, 0, 37);
+        let mut reset = pi.clone();
+        reset.reset();
+        assert_eq!(pi.resumed(&fuzzy.memory()), reset);
+        let mut reset = fuzzy.clone();
+        reset.reset();
+        assert_eq!(fuzzy.resumed(&pi.memory()), reset);
     }
 }

@@ -110,6 +110,30 @@ impl Pi {
     pub fn poles(&self, v: f64) -> [Complex<f64>; 2] {
         pi_closed_loop_poles(&self.params, self.gains.kp, self.gains.ki, v)
     }
+
+    /// What changes as it runs (see [`super::SpeedMemory`]).
+    pub fn memory(&self) -> PiMemory {
+        PiMemory {
+            integral: self.integral,
+            primed: self.primed,
+            tracking: self.tracking,
+        }
+    }
+
+    /// Takes up the state `memory` holds; gains and parameters stay.
+    pub fn resume(&mut self, memory: &PiMemory) {
+        self.integral = memory.integral;
+        self.primed = memory.primed;
+        self.tracking = memory.tracking;
+    }
+}
+
+/// The state of a [`Pi`] without its gains and parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PiMemory {
+    integral: f64,
+    primed: bool,
+    tracking: bool,
 }
 
 impl Pi {
