@@ -146,9 +146,10 @@ pub struct RunArgs {
     /// Output directory (default: runs/<scenario>-<run id>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Clock: lockstep (reproducible, as fast as possible) or realtime (wall-clock rates).
-    #[arg(long, value_enum, default_value = "lockstep")]
-    pub clock: world::ClockMode,
+    /// Clock: lockstep (reproducible, as fast as possible) or realtime (wall-clock rates);
+    /// default lockstep, and realtime with `--world external` (the only clock it can keep).
+    #[arg(long, value_enum)]
+    pub clock: Option<world::ClockMode>,
     /// Run id (default: a fresh one); concurrent runs need different ids.
     #[arg(long)]
     pub run_id: Option<String>,
@@ -202,6 +203,17 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         );
         return ExitCode::from(exit::BAD_INPUT);
     }
+    let clock = match (args.world, args.clock) {
+        (WorldSource::External, Some(world::ClockMode::Lockstep)) => {
+            eprintln!(
+                "fleet: error: --clock lockstep needs the simulated world: with --world external \
+                 the robots keep their own time, and the run is real time"
+            );
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+        (WorldSource::External, _) => world::ClockMode::Realtime,
+        (WorldSource::Sim, clock) => clock.unwrap_or(world::ClockMode::Lockstep),
+    };
     let out = args
         .out
         .clone()
@@ -216,7 +228,7 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
     let options = LaunchOptions {
         scenario,
         out,
-        clock: args.clock,
+        clock,
         run_id,
         world: args.world,
         progress: args.progress,
@@ -415,6 +427,10 @@ pub fn main() -> ExitCode {
             Ok(r) => {
                 let all_arrived = r.goals_missed == 0;
                 exit::for_outcome(r.collisions as u32, all_arrived)
+            }
+            Err(e) if e.is::<crate::sweep::Interrupted>() => {
+                eprintln!("fleet: {e:#}");
+                ExitCode::from(exit::INTERRUPTED)
             }
             Err(e) => {
                 eprintln!("fleet: error: {e:#}");

@@ -10,7 +10,7 @@
 use crate::exit;
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
-use ipc_types::names::{registered_scenario, RunId};
+use ipc_types::names::{registered_clock, registered_scenario, RunId};
 use scenarios::Scenario;
 use std::io::{BufRead, BufReader, IsTerminal};
 use std::os::unix::process::CommandExt;
@@ -398,6 +398,10 @@ fn narrate(progress: &mut Progress, line: &str) {
 pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     let scenario = &options.scenario;
     let run = &options.run_id;
+    // First, before anything is written: a run id in use by a live run is refused, not shared
+    // (two runs on one id read each other's topics, and the second one's cleanup removed the
+    // first one's registration).
+    let claim = RunClaim::take(run)?;
     std::fs::create_dir_all(&options.out)
         .with_context(|| format!("cannot create {}", options.out.display()))?;
     let log_dir = options.out.join("logs");
@@ -412,17 +416,97 @@ pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     std::fs::write(&scenario_path, &scenario.text)
         .with_context(|| format!("cannot write {}", scenario_path.display()))?;
     let registered = registered_scenario(run);
-    if let Some(dir) = registered.parent() {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    }
     std::fs::write(&registered, &scenario.text)
         .with_context(|| format!("cannot write {}", registered.display()))?;
+    let clock_path = registered_clock(run);
+    std::fs::write(&clock_path, clock_name(options))
+        .with_context(|| format!("cannot write {}", clock_path.display()))?;
     let result = launch_registered(options, &scenario_path, &log_dir);
-    if let Some(dir) = registered.parent() {
-        let _ = std::fs::remove_dir_all(dir);
-    }
     ipc_types::bus::remove_run_files(run);
+    drop(claim);
     result
+}
+
+/// The clock the run's processes keep: an external world is always real time.
+fn clock_name(options: &LaunchOptions) -> &'static str {
+    match (options.world, options.clock) {
+        (WorldSource::External, _) | (_, world::ClockMode::Realtime) => "realtime",
+        _ => "lockstep",
+    }
+}
+
+/// A run id held by this launcher: `launcher.pid` in the run's registration directory
+/// ([`registered_scenario`]), created exclusively, so two launchers cannot both hold the id.
+/// Dropping it removes the registration directory.
+struct RunClaim {
+    dir: PathBuf,
+}
+
+impl RunClaim {
+    fn take(run: &RunId) -> anyhow::Result<Self> {
+        let registered = registered_scenario(run);
+        let Some(dir) = registered.parent() else {
+            bail!("no registration directory for {}", registered.display());
+        };
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let pid_path = dir.join("launcher.pid");
+        // Twice at most: a stale claim is removed once, then the id is taken.
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&pid_path)
+            {
+                Ok(mut f) => {
+                    use std::io::Write as _;
+                    write!(f, "{}", std::process::id())
+                        .with_context(|| format!("cannot write {}", pid_path.display()))?;
+                    return Ok(Self {
+                        dir: dir.to_path_buf(),
+                    });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&pid_path)
+                        .ok()
+                        .and_then(|t| t.trim().parse::<i32>().ok());
+                    if let Some(pid) = holder.filter(|&pid| process_alive(pid)) {
+                        bail!(
+                            "run id {run} is in use by a live run (launcher pid {pid}); give \
+                             this run another --run-id"
+                        );
+                    }
+                    // The launcher that held it died without cleaning up (kill -9, say): its
+                    // leftovers go, and the id is free.
+                    let _ = std::fs::remove_file(&pid_path);
+                    ipc_types::bus::remove_run_files(run);
+                }
+                Err(e) => {
+                    return Err(e).with_context(|| format!("cannot create {}", pid_path.display()))
+                }
+            }
+        }
+        bail!(
+            "cannot claim run id {run}: {} keeps reappearing",
+            pid_path.display()
+        )
+    }
+}
+
+impl Drop for RunClaim {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Whether process `pid` exists (signal 0 tests without sending; `EPERM` means it exists but
+/// belongs to someone else).
+fn process_alive(pid: i32) -> bool {
+    if pid <= 0 {
+        return false;
+    }
+    // SAFETY: kill with signal 0 sends nothing; it only reports whether the process exists.
+    let r = unsafe { libc::kill(pid, 0) };
+    r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
 }
 
 fn launch_registered(
@@ -442,10 +526,7 @@ fn launch_registered(
         log_dir: log_dir.to_path_buf(),
     };
     let scenario_arg = scenario_path.display().to_string();
-    let clock = match (options.world, options.clock) {
-        (WorldSource::External, _) | (_, world::ClockMode::Realtime) => "realtime",
-        _ => "lockstep",
-    };
+    let clock = clock_name(options);
     let startup = Duration::from_secs(60);
 
     let world_idx = if options.world == WorldSource::Sim {

@@ -113,7 +113,31 @@ pub struct SweepResult {
     pub runs_formed_at_end: Option<u64>,
 }
 
-/// Runs the sweep and prints its table (or JSON). Errors are bad input or a failed launch.
+/// A sweep stopped by SIGINT or SIGTERM during the run of `seed` (whose partial run is in
+/// `dir`); the seeds before it were printed.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// The seed whose run was interrupted.
+    pub seed: u64,
+    /// Its run directory.
+    pub dir: PathBuf,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "interrupted at seed {} (its partial run is in {})",
+            self.seed,
+            self.dir.display()
+        )
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// Runs the sweep and prints its table (or JSON). Errors are bad input, a failed launch, or
+/// [`Interrupted`].
 pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
     let seeds = args.seeds;
     let label = match (&args.scenario, args.agents) {
@@ -162,7 +186,17 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
         let started = std::time::Instant::now();
         let result = launch(&LaunchOptions::quiet_lockstep(scenario, dir.clone()))?;
         if result.interrupted {
-            anyhow::bail!("interrupted at seed {seed}");
+            bar.finish_and_clear();
+            // The seeds that finished are not lost: their table, then the interruption.
+            if !runs.is_empty() {
+                let done = summarize(format!("{label} (interrupted)"), runs);
+                if args.json {
+                    println!("{}", serde_json::to_string_pretty(&done)?);
+                } else {
+                    print!("{}", render(&done));
+                }
+            }
+            return Err(Interrupted { seed, dir }.into());
         }
         let report = result
             .report

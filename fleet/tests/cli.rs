@@ -90,6 +90,79 @@ fn a_run_into_a_directory_that_holds_a_run_says_it_replaces_it() {
 }
 
 #[test]
+fn a_run_id_held_by_a_live_launcher_is_refused_and_a_dead_ones_is_taken_over() {
+    let run_id = format!("held{}", std::process::id());
+    let dir = std::env::temp_dir().join("fleet-runs").join(&run_id);
+    std::fs::create_dir_all(&dir).expect("registration dir");
+    let out = std::env::temp_dir().join(format!("fleet-held-out-{}", std::process::id()));
+    let run = || {
+        Command::new(env!("CARGO_BIN_EXE_fleet"))
+            .args(["run", "one_route", "--progress", "off", "--run-id", &run_id])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("fleet runs")
+    };
+    // This test process stands for a live launcher holding the id.
+    std::fs::write(dir.join("launcher.pid"), std::process::id().to_string()).expect("pid");
+    std::fs::write(dir.join("scenario.toml"), "the live run's").expect("scenario");
+    let refused = run();
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!(
+            "run id {run_id} is in use by a live run (launcher pid {})",
+            std::process::id()
+        )),
+        "{err}"
+    );
+    // The live run's registration is left alone.
+    assert_eq!(
+        std::fs::read_to_string(dir.join("scenario.toml"))
+            .ok()
+            .as_deref(),
+        Some("the live run's")
+    );
+    // A launcher that died without cleaning up: a process that has exited.
+    let mut gone = Command::new("true").spawn().expect("true runs");
+    let dead = gone.id();
+    gone.wait().expect("true exits");
+    std::fs::write(dir.join("launcher.pid"), dead.to_string()).expect("pid");
+    let taken = run();
+    assert_eq!(
+        taken.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&taken.stderr)
+    );
+    assert!(
+        !dir.exists(),
+        "the run removes its registration when it ends"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn an_external_world_refuses_the_lockstep_clock_instead_of_ignoring_it() {
+    let out = fleet(&[
+        "run",
+        "one_route",
+        "--world",
+        "external",
+        "--clock",
+        "lockstep",
+        "--progress",
+        "off",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--clock lockstep needs the simulated world"),
+        "{err}"
+    );
+}
+
+#[test]
 fn a_bad_run_id_exits_2_naming_the_flag() {
     let out = fleet(&[
         "run",

@@ -97,6 +97,12 @@ pub fn registered_scenario(run: &RunId) -> std::path::PathBuf {
         .join("scenario.toml")
 }
 
+/// Beside [`registered_scenario`], the run's clock mode (`lockstep` or `realtime`), so an
+/// attached monitor labels its report as the run is.
+pub fn registered_clock(run: &RunId) -> std::path::PathBuf {
+    registered_scenario(run).with_file_name("clock")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

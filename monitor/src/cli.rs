@@ -8,7 +8,7 @@
 use crate::run::{run, MonitorOptions, Source};
 use anyhow::Context;
 use clap::Parser;
-use ipc_types::names::{registered_scenario, RunId};
+use ipc_types::names::{registered_clock, registered_scenario, RunId};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -32,9 +32,10 @@ pub struct MonitorArgs {
     /// Where the cars come from: the world's truth, or the robots' state topics.
     #[arg(long, value_enum, default_value = "truth")]
     pub source: Source,
-    /// Clock mode of the run, for the report.
-    #[arg(long, default_value = "lockstep")]
-    pub clock: String,
+    /// Clock mode of the run, for the report (`lockstep` or `realtime`); by default the one the
+    /// launcher registered for the run (`unknown` for a run not started by fleet).
+    #[arg(long, value_parser = ["lockstep", "realtime"])]
+    pub clock: Option<String>,
     /// Simulated seconds between progress lines (0 for none).
     #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub progress_every: f64,
@@ -78,7 +79,12 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
     let options = MonitorOptions {
         source: args.source,
         sync: args.sync,
-        clock: args.clock.clone(),
+        clock: match &args.clock {
+            Some(c) => c.clone(),
+            None => std::fs::read_to_string(registered_clock(&run_id))
+                .map(|c| c.trim().to_string())
+                .unwrap_or_else(|_| "unknown".to_string()),
+        },
         progress_every: args.progress_every,
     };
     let (report, recording) = run(&scenario, &run_id, &options)?;

@@ -93,9 +93,11 @@ pub fn generate(o: &GenerateOptions) -> Result<String, GenerateError> {
     }
     let radius = 0.4 * size;
     if TAU * radius / (o.agents as f64) < START_SPACING {
+        // The smallest size that spaces the starts, rounded up to a decimetre.
+        let least = (START_SPACING * o.agents as f64 / (TAU * 0.4) * 10.0).ceil() / 10.0;
         return Err(GenerateError::Options(format!(
             "--size {size} is too small for {} agents: starts on a circle of {radius:.1} m \
-             would be closer than {START_SPACING} m (at least {} m)",
+             would be closer than {START_SPACING} m (at least {least} m; the default is {} m)",
             o.agents,
             default_size(o.agents)
         )));
@@ -259,6 +261,11 @@ mod tests {
         assert!(e.to_string().contains("--agents"), "{e}");
         let e = generate(&o(32, 0, Some(30.0))).expect_err("too small");
         assert!(e.to_string().contains("--size"), "{e}");
+        // The least size it names is enough (and a decimetre less is not).
+        let e = generate(&o(4, 0, Some(5.0))).expect_err("too small");
+        assert!(e.to_string().contains("(at least 14.4 m;"), "{e}");
+        assert!(generate(&o(4, 0, Some(14.4))).is_ok());
+        assert!(generate(&o(4, 0, Some(14.3))).is_err());
         for bad in [-5.0, 0.0, f64::NAN] {
             let e = generate(&o(3, 0, Some(bad))).expect_err("not a size");
             assert!(e.to_string().contains("--size must be a positive"), "{e}");

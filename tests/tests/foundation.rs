@@ -222,6 +222,44 @@ fn ctrl_c_stops_every_process_of_the_run() {
     assert_eq!(report["complete"], serde_json::json!(false), "{text}");
 }
 
+#[test]
+fn ctrl_c_stops_a_sweep_with_the_interrupted_status_and_says_where() {
+    let out = test_dir("sweep_ctrl_c");
+    let child = Command::new(fleet_exe())
+        .args(["sweep", "moving_obstacles", "--seeds", "2", "--out"])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("fleet starts");
+    // The agent is the last process a run starts, after the launcher's signal handling: once its
+    // log exists, the first seed's run is going.
+    let agent_log = out.join("seed-1/logs/agent-1.log");
+    let started = std::time::Instant::now();
+    while !agent_log.exists() {
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(120),
+            "the first seed's agent never started"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    // SAFETY: signalling our own child.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let output = child.wait_with_output().expect("fleet exits");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(130), "{stderr}");
+    assert!(
+        stderr.contains("fleet: interrupted at seed 1 (its partial run is in"),
+        "{stderr}"
+    );
+    assert!(
+        out.join("seed-1/report.json").exists(),
+        "the partial run is kept"
+    );
+}
+
 /// In real time too an agent that dies is declared dead after `--agent-timeout` of silence:
 /// the run does not wait out its duration for the car, and the report names the agent.
 #[test]
@@ -270,10 +308,13 @@ fn a_crashed_world_ends_the_run_with_a_message_naming_it() {
 
 #[test]
 fn an_attached_monitor_streams_the_collision_of_a_running_run_as_json_lines() {
-    let (mut run, id, _err, _dir) = start_realtime("attach", "crossing");
-    // The run is ticking: attach an observer by run id alone (it finds the registered scenario).
+    let (mut run, id, _err, dir) = start_realtime("attach", "crossing");
+    // The run is ticking: attach an observer by run id alone (it finds the registered scenario
+    // and clock).
+    let observed = dir.join("observer");
     let observer = Command::new(fleet_exe())
-        .args(["monitor", "--run-id", &id, "--progress-every", "0"])
+        .args(["monitor", "--run-id", &id, "--progress-every", "0", "--out"])
+        .arg(&observed)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -294,5 +335,10 @@ fn an_attached_monitor_streams_the_collision_of_a_running_run_as_json_lines() {
         ),
         (Some(1), Some(2))
     );
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(observed.join("report.json")).expect("the observer's report"),
+    )
+    .expect("JSON");
+    assert_eq!(report["clock"], "realtime", "the observer's report label");
     assert_no_leftovers(&id);
 }
