@@ -535,6 +535,42 @@ fn zero_agents_is_an_error() {
 }
 
 #[test]
+fn a_goal_the_car_cannot_stop_in_points_at_the_goal() {
+    // The whole goal region under a disc.
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [90.0, 10.0]",
+        "radius = 3.5",
+    ]));
+    assert_at(&e, 9, 8, "agent[id=1].goal");
+    assert!(e.message.contains("cannot stop in its goal region"), "{e}");
+    // A corner no footprint fits into with its rear axle within the region.
+    let e = bad(&base_with(&[
+        "[[agent]]",
+        "id = 2",
+        "start = { x = 10.0, y = 30.0, theta = 0.0 }",
+        "goal = { x = 99.9, y = 49.9, radius = 0.5 }",
+    ]));
+    assert_at(&e, 13, 8, "agent[id=2].goal");
+    // A region whose centre is covered but whose rim is free is reachable...
+    ok(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [90.0, 10.0]",
+        "radius = 0.5",
+    ]));
+    // ...and a moving obstacle over the goal at t = 0 moves on.
+    ok(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [90.0, 10.0]",
+        "radius = 3.5",
+        "velocity = [0.0, 1.0]",
+    ]));
+}
+
+#[test]
 fn start_inside_an_obstacle_points_at_the_start() {
     let e = bad(&base_with(&[
         "[[obstacle]]",

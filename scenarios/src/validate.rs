@@ -244,6 +244,22 @@ impl Validator<'_> {
                     ),
                 ));
             }
+            if spec.route.is_none() && !goal_has_clear_pose(&spec, &world.bounds, &geometries) {
+                return Err(self.err(
+                    ra.goal.span(),
+                    join(&prefix, "goal"),
+                    format!(
+                        "the car cannot stop in its goal region: no footprint with its rear axle \
+                         within {} m of ({}, {}), at any heading, is inside the bounds and clear \
+                         of the static obstacles (checked every {GOAL_PROBE_SPACING} m and every \
+                         {} degrees)",
+                        spec.goal.radius,
+                        spec.goal.x,
+                        spec.goal.y,
+                        360 / GOAL_PROBE_HEADINGS
+                    ),
+                ));
+            }
             ids.insert(spec.id, agents.len());
             priorities.insert(spec.priority, spec.id);
             placed.push(footprint);
@@ -1281,4 +1297,37 @@ fn format_corners(c: &[[f64; 2]; 4]) -> String {
         .map(|p| format!("({:.3}, {:.3})", p[0], p[1]))
         .collect::<Vec<_>>()
         .join(", ")
+}
+/// Spacing (m) of the rear-axle positions [`goal_has_clear_pose`] tries, at most: rings and
+/// points along them; a goal region wider than 16 spacings is tried on 16 rings.
+const GOAL_PROBE_SPACING: f64 = 0.25;
+
+/// Headings [`goal_has_clear_pose`] tries at each position.
+const GOAL_PROBE_HEADINGS: usize = 32;
+
+/// Whether some footprint of the agent's car with its rear axle in its goal region lies inside
+/// the bounds and clear of the static obstacles (moving ones pass by), tried on rings of
+/// positions about the goal's centre at every [`GOAL_PROBE_HEADINGS`]-th of a turn. A goal that
+/// fails cannot be reached: the planner would search until the run's end.
+fn goal_has_clear_pose(spec: &AgentSpec, bounds: &Bounds, obstacles: &[ObstacleGeometry]) -> bool {
+    let footprint = Footprint::new(&spec.vehicle);
+    let g = &spec.goal;
+    let statics: Vec<&ObstacleGeometry> = obstacles.iter().filter(|o| !o.is_moving()).collect();
+    let clear = |x: f64, y: f64| {
+        (0..GOAL_PROBE_HEADINGS).any(|k| {
+            let theta = std::f64::consts::TAU * k as f64 / GOAL_PROBE_HEADINGS as f64;
+            let fp = footprint.at(x, y, theta);
+            fp.inside(bounds) && !statics.iter().any(|o| o.intersects(&fp, 0.0))
+        })
+    };
+    let spacing = GOAL_PROBE_SPACING.max(g.radius / 16.0);
+    let rings = (g.radius / spacing).floor() as usize;
+    (0..=rings).any(|i| {
+        let r = i as f64 * spacing;
+        let points = ((std::f64::consts::TAU * r / spacing).ceil() as usize).max(1);
+        (0..points).any(|j| {
+            let a = std::f64::consts::TAU * j as f64 / points as f64;
+            clear(g.x + r * a.cos(), g.y + r * a.sin())
+        })
+    })
 }
