@@ -248,7 +248,7 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
                 eprintln!("fleet: {name} crashed ({status})");
             }
             if result.interrupted {
-                // The summary above says FAILED for goals not reached: say why the run ended.
+                // The summary above says INCOMPLETE: say on stderr too why the run ended.
                 eprintln!(
                     "fleet: interrupted: every process stopped; the report covers the run so far"
                 );

@@ -85,7 +85,10 @@ pub fn render(report: &Value) -> String {
     let _ = writeln!(
         s,
         "{}: at goal {}/{}; makespan {} s; sum of travel times {} s; collisions {}; emergency stops {}; warnings {}; yields {}",
-        if summary["success"].as_bool() == Some(true) {
+        if report["complete"].as_bool() == Some(false) {
+            // Stopped before its end (Ctrl-C, a killed sweep): not a verdict on the planners.
+            "INCOMPLETE (stopped early; figures so far)"
+        } else if summary["success"].as_bool() == Some(true) {
             "success"
         } else {
             "FAILED"
@@ -93,7 +96,12 @@ pub fn render(report: &Value) -> String {
         summary["agents_at_goal"],
         summary["agents"],
         num(&summary["makespan"], 2),
-        num(&summary["sum_of_travel_times"], 2),
+        // Over the cars that arrived: none arrived, no sum (as no makespan).
+        if summary["agents_at_goal"].as_u64() == Some(0) {
+            "-".to_string()
+        } else {
+            num(&summary["sum_of_travel_times"], 2)
+        },
         summary["collisions"],
         summary["emergency_stops"],
         summary["warnings"],
@@ -103,6 +111,15 @@ pub fn render(report: &Value) -> String {
     // Printed in millimetres: at the default (exact) prediction it is 0, and the interesting
     // values (a coarser prediction step, a real robot) are small.
     match report["max_tracking_error"]["distance"].as_f64() {
+        Some(d) if d > 0.0 && d < 0.05e-3 => {
+            let tracking = &report["max_tracking_error"];
+            let _ = writeln!(
+                s,
+                "largest tracking error: under 0.05 mm, rounding only (agent {}, t = {} s: every car on its published trajectory)",
+                tracking["agent"],
+                num(&tracking["time"], 2)
+            );
+        }
         Some(d) if d > 0.0 => {
             let tracking = &report["max_tracking_error"];
             let _ = writeln!(
@@ -192,7 +209,7 @@ pub fn render(report: &Value) -> String {
         let ids: Vec<String> = dead.iter().map(|d| d.to_string()).collect();
         let _ = writeln!(
             s,
-            "dead agents (their cars were braked by the world): {}",
+            "dead agents (the world brakes a dead agent's car to rest): {}",
             ids.join(", ")
         );
     }
@@ -210,5 +227,41 @@ mod tests {
         assert_eq!(num(&serde_json::json!(-0.006), 2), "-0.01");
         assert_eq!(num(&serde_json::json!(1.234), 2), "1.23");
         assert_eq!(num(&serde_json::Value::Null, 2), "-");
+    }
+
+    fn report(complete: bool, at_goal: u64, tracking: f64) -> Value {
+        serde_json::json!({
+            "scenario": "s", "seed": 1, "clock": "lockstep", "world": "sim",
+            "sim_time": 10.0, "wall_time": 1.0, "complete": complete,
+            "agents": [],
+            "summary": {
+                "success": false, "agents_at_goal": at_goal, "agents": 1,
+                "makespan": null, "sum_of_travel_times": 0.0, "collisions": 0,
+                "emergency_stops": 0, "warnings": 0, "yields": 0
+            },
+            "min_separation": null,
+            "max_tracking_error": {"distance": tracking, "agent": 1, "time": 2.0},
+        })
+    }
+
+    #[test]
+    fn a_run_stopped_early_says_so_rather_than_failed() {
+        let text = render(&report(false, 0, 0.0));
+        assert!(text.contains("INCOMPLETE (stopped early"), "{text}");
+        assert!(!text.contains("FAILED"), "{text}");
+        let text = render(&report(true, 0, 0.0));
+        assert!(text.contains("FAILED: at goal 0/1"), "{text}");
+    }
+
+    #[test]
+    fn no_arrival_has_no_sum_of_travel_times_and_rounding_is_not_a_tracking_error() {
+        let text = render(&report(true, 0, 4e-15));
+        assert!(
+            text.contains("makespan - s; sum of travel times - s"),
+            "{text}"
+        );
+        assert!(text.contains("under 0.05 mm, rounding only"), "{text}");
+        let text = render(&report(true, 0, 0.0284));
+        assert!(text.contains("largest tracking error: 28.4 mm"), "{text}");
     }
 }

@@ -210,7 +210,7 @@ fn ctrl_c_stops_every_process_of_the_run() {
     }
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
-    // The launcher says why the run ended, beside the summary's FAILED.
+    // The launcher says why the run ended, beside the summary's INCOMPLETE.
     let mut rest = String::new();
     std::io::Read::read_to_string(&mut err, &mut rest).expect("stderr");
     assert!(rest.contains("fleet: interrupted"), "{rest}");
