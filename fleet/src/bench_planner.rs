@@ -251,6 +251,7 @@ fn grown(
         "{:<18} {:>10} {:>10} {:>8} {:>10} {:>10} {:>12} {:>14}",
         "scenario", "tree", "samples", "no leg", "ms/cycle", "ext/s", "samples/s", "checked/s"
     );
+    println!("{:<18} {:>10} {:>10}", "", "(median)", "(all seeds)");
     for r in &rows {
         println!(
             "{:<18} {:>10.0} {:>10} {:>7.0}% {:>10.1} {:>10.0} {:>12.0} {:>14.0}",
