@@ -183,7 +183,8 @@ pub struct Report {
     pub world: String,
     /// Whether the run ended normally (all done or duration reached) rather than being cut short.
     pub complete: bool,
-    /// Ticks observed.
+    /// Ticks observed: truth frames from tick 0 (the start) to the last, one more than the
+    /// world's steps (its log's `last_tick`).
     pub ticks: u64,
     /// Simulated seconds.
     pub sim_time: f64,

@@ -66,7 +66,8 @@ fn run_args(args: &WorldArgs) -> anyhow::Result<()> {
         monitor_sync: args.monitor_sync,
     };
     let summary = run(&scenario, &run_id, &options)?;
-    tracing::info!(ticks = summary.ticks, sim_time = summary.sim_time, dead = ?summary.dead, "world finished");
+    // The last tick stepped to; the monitor's `ticks` counts frames, tick 0 included: one more.
+    tracing::info!(last_tick = summary.ticks, sim_time = summary.sim_time, dead = ?summary.dead, "world finished");
     Ok(())
 }
 
