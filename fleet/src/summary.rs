@@ -194,7 +194,7 @@ pub fn render(report: &Value) -> String {
         for x in f["followers"].as_array().into_iter().flatten() {
             let _ = writeln!(
                 s,
-                "  follower {}: mean {}, p95 {}, max {}; after 10 s p95 {}; detours {}, longest re-form {} s",
+                "  follower {}: mean {}, p95 {}, max {}; after 10 s p95 {}; detours {}, longest re-form {} s; in formation at the end: {}",
                 x["id"],
                 num(&x["mean"], 2),
                 num(&x["p95"], 2),
@@ -202,6 +202,11 @@ pub fn render(report: &Value) -> String {
                 num(&x["p95_settled"], 2),
                 x["detours"],
                 num(&x["longest_reform_time"], 2),
+                match x["in_formation_at_end"].as_bool() {
+                    Some(true) => "yes",
+                    Some(false) => "NO",
+                    None => "-",
+                },
             );
         }
     }
@@ -242,6 +247,20 @@ mod tests {
             "min_separation": null,
             "max_tracking_error": {"distance": tracking, "agent": 1, "time": 2.0},
         })
+    }
+
+    #[test]
+    fn a_follower_line_says_whether_it_ended_in_formation() {
+        let mut r = report(true, 1, 0.0);
+        r["formation"] = serde_json::json!({"leader": 1, "followers": [
+            {"id": 2, "mean": 0.2, "p95": 0.5, "max": 0.9, "p95_settled": 0.4, "detours": 0,
+             "longest_reform_time": 0.0, "in_formation_at_end": true},
+            {"id": 3, "mean": 0.2, "p95": 0.5, "max": 3.0, "p95_settled": 0.4, "detours": 1,
+             "longest_reform_time": 4.0, "in_formation_at_end": false},
+        ]});
+        let text = render(&r);
+        assert!(text.contains("in formation at the end: yes"), "{text}");
+        assert!(text.contains("in formation at the end: NO"), "{text}");
     }
 
     #[test]

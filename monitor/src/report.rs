@@ -114,7 +114,8 @@ pub struct AgentReport {
     pub id: u32,
     /// Priority (lower is more important).
     pub priority: u32,
-    /// `route` (tracks its scripted route) or `planner` (plans with CL-RRT).
+    /// `route` (tracks its scripted route), `follower` (a formation follower: plans with CL-RRT
+    /// toward its slot) or `planner` (plans with CL-RRT toward its goal).
     pub mode: &'static str,
     /// Whether it reached its goal region.
     pub reached_goal: bool,
@@ -485,6 +486,13 @@ impl Recorder {
                     priority: a.priority,
                     mode: if a.route.is_some() {
                         "route"
+                    } else if self
+                        .scenario
+                        .formation
+                        .as_ref()
+                        .is_some_and(|f| f.followers.contains(&a.id))
+                    {
+                        "follower"
                     } else {
                         "planner"
                     },
@@ -726,5 +734,28 @@ goal = { x = 15.0, y = 5.0 }
         assert!(!report.agents[1].reached_goal);
         assert_eq!(report.summary.makespan, None);
         assert_eq!(report.summary.agents_at_goal, 1);
+    }
+
+    #[test]
+    fn each_agent_is_named_by_how_it_moves() {
+        let report = recorder().finish("lockstep", "simulated", true, 1.0);
+        assert_eq!(
+            (report.agents[0].mode, report.agents[1].mode),
+            ("planner", "planner")
+        );
+        let s = scenarios::load_named("formation_open").expect("built-in");
+        let f = s.formation.clone().expect("a formation");
+        let report = Recorder::new(&s).finish("lockstep", "simulated", true, 1.0);
+        for a in &report.agents {
+            let want = if f.followers.contains(&a.id) {
+                "follower"
+            } else {
+                "planner"
+            };
+            assert_eq!(a.mode, want, "agent {}", a.id);
+        }
+        let s = scenarios::load_named("one_route").expect("built-in");
+        let report = Recorder::new(&s).finish("lockstep", "simulated", true, 1.0);
+        assert_eq!(report.agents[0].mode, "route");
     }
 }
