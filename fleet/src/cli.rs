@@ -34,7 +34,7 @@ pub enum FleetCommand {
         #[arg(long)]
         explain: bool,
     },
-    /// List the built-in scenarios.
+    /// List the built-in scenarios, each with what it is.
     List,
     /// Redraw every plot of a run directory (paths.svg, speed.svg) from its recording.bin, with
     /// the planners' trees under the paths when the run drew them (`--draw-tree`).
@@ -371,8 +371,12 @@ pub fn main() -> ExitCode {
         FleetCommand::Run(run) => run_scenario(&run),
         FleetCommand::Check { scenario, explain } => check(&scenario, explain),
         FleetCommand::List => {
+            // The name first on every line, so `fleet list | cut -d' ' -f1` gives the names.
             for name in scenarios::builtin_names() {
-                println!("{name}");
+                match scenarios::builtin_summary(name) {
+                    Some(what) => println!("{name:<20} {what}"),
+                    None => println!("{name}"),
+                }
             }
             ExitCode::SUCCESS
         }

@@ -16,10 +16,25 @@ fn list_names_every_built_in_scenario() {
     let text = String::from_utf8_lossy(&out.stdout);
     for name in scenarios::builtin_names() {
         assert!(
-            text.lines().any(|l| l == name),
+            text.lines()
+                .any(|l| l.split_whitespace().next() == Some(name)),
             "{name} missing from {text}"
         );
     }
+}
+
+#[test]
+fn list_says_what_each_built_in_is() {
+    let out = fleet(&["list"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let clutter = text
+        .lines()
+        .find(|l| l.starts_with("clutter "))
+        .expect("a clutter line");
+    assert!(
+        clutter.ends_with("A cluttered field (issue 4)"),
+        "{clutter}"
+    );
 }
 
 #[test]

@@ -54,9 +54,68 @@ pub fn builtin_text(name: &str) -> Option<&'static str> {
     BUILTINS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
 }
 
+/// What a built-in scenario is, in a line: the first sentence of the comment it opens with
+/// (up to the first `: ` or `. `), or `None` for a file without one.
+pub fn builtin_summary(name: &str) -> Option<String> {
+    let text = builtin_text(name)?;
+    let lead: Vec<&str> = text
+        .lines()
+        .map_while(|l| l.strip_prefix('#'))
+        .map(str::trim)
+        .collect();
+    let joined = lead.join(" ");
+    // The first `: ` or `. ` outside parentheses ("Fig. 16" in a reference is not an end).
+    let mut depth = 0i32;
+    let mut cut = joined.len();
+    let bytes = joined.as_bytes();
+    for (i, &b) in bytes.iter().enumerate() {
+        match b {
+            b'(' => depth += 1,
+            b')' => depth -= 1,
+            b':' | b'.' if depth <= 0 && bytes.get(i + 1) == Some(&b' ') => {
+                cut = i;
+                break;
+            }
+            _ => {}
+        }
+    }
+    let first = joined[..cut].trim_end_matches('.').trim();
+    (!first.is_empty()).then(|| first.to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_summary_is_the_first_sentence_of_the_leading_comment() {
+        assert_eq!(
+            builtin_summary("corridor").as_deref(),
+            Some("Two cars head-on through a passage only one can use at a time")
+        );
+        assert_eq!(
+            builtin_summary("unknown_map").as_deref(),
+            Some("The clutter field, unknown at the start (online planning, SPEC 5 step 1)")
+        );
+        // A sentence over two comment lines is joined.
+        assert_eq!(
+            builtin_summary("four_routes").as_deref(),
+            Some(
+                "Four cars, each tracking its own route in its own lane, with a few static \
+                 obstacles beside the lanes"
+            )
+        );
+        // A reference's "Fig. 16" inside parentheses does not end the sentence.
+        assert_eq!(
+            builtin_summary("four_agents_swap").as_deref(),
+            Some(
+                "Four planning agents that must trade places (the paper's section 9, Fig. 16, \
+                 Tables 5 and 6)"
+            )
+        );
+        assert_eq!(builtin_summary("contract_example"), None);
+        assert_eq!(builtin_summary("no_such"), None);
+    }
 
     #[test]
     fn every_toml_file_in_the_builtin_folder_is_listed_and_loads() {

@@ -130,7 +130,7 @@ mod validate;
 
 use std::path::Path;
 
-pub use builtin::{builtin_names, builtin_text};
+pub use builtin::{builtin_names, builtin_summary, builtin_text};
 pub use error::ScenarioError;
 pub use model::{
     AgentSpec, Bounds, ControlSettings, ControllerKind, CoordinationSettings, Goal, GuidanceKind,
