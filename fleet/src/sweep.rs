@@ -189,12 +189,10 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
             bar.finish_and_clear();
             // The seeds that finished are not lost: their table, then the interruption.
             if !runs.is_empty() {
-                let done = summarize(format!("{label} (interrupted)"), runs);
-                if args.json {
-                    println!("{}", serde_json::to_string_pretty(&done)?);
-                } else {
-                    print!("{}", render(&done));
-                }
+                print_result(
+                    &summarize(format!("{label} (interrupted)"), runs),
+                    args.json,
+                )?;
             }
             return Err(Interrupted { seed, dir }.into());
         }
@@ -232,12 +230,18 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
     }
     bar.finish_and_clear();
     let result = summarize(label, runs);
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&result)?);
-    } else {
-        print!("{}", render(&result));
-    }
+    print_result(&result, args.json)?;
     Ok(result)
+}
+
+/// Prints the table, or the JSON with `--json`.
+fn print_result(result: &SweepResult, json: bool) -> anyhow::Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(result)?);
+    } else {
+        print!("{}", render(result));
+    }
+    Ok(())
 }
 
 /// The totals over `runs`.
