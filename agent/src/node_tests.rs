@@ -14,6 +14,8 @@ struct Run {
     events: Vec<(u64, AgentEvent)>,
     /// The car's state at the end.
     last: CarState,
+    /// The car's highest speed, m/s.
+    top_speed: f64,
 }
 
 /// Runs agent 1 of `scenario` to its goal in lockstep against a plant with parameters `car`
@@ -50,11 +52,13 @@ fn drive(
         max_tracking_error: 0.0,
         events: Vec::new(),
         last: start,
+        top_speed: 0.0,
     };
     for tick in 0..(max_time / dt).round() as u64 {
         let time = tick as f64 * dt;
         let s = world.state();
         out.last = s;
+        out.top_speed = out.top_speed.max(s.v);
         before(&mut agent, tick, &s);
         if let Some(p) = published.iter().find(|p| (p.t - time).abs() < 1e-9) {
             let e = (p.x - s.x).hypot(p.y - s.y);
@@ -289,4 +293,26 @@ fn a_stop_for_want_of_anything_but_dead_ends_says_so() {
     };
     assert_eq!(text(true), "no safe continuation but into a dead end");
     assert_eq!(text(false), "no safe continuation found");
+}
+
+#[test]
+fn a_car_turning_onto_a_new_leg_does_not_speed_up_past_its_top_speed() {
+    // A wall across the way: the car swerves round it, and at 14 s a new plan turns it
+    // through about 115 degrees onto a leg whose reference ramps up from its speed. Its rear
+    // axle stays behind that leg's start for most of a second; the ramp's feed-forward pushed
+    // on all that time and took the car to 4.9 m/s (top speed 4).
+    let scenario = load(
+        "name = \"wall\"\nseed = 1\nduration = 60.0\n[world]\nbounds = [0.0, 0.0, 100.0, 40.0]\n\
+         [[agent]]\nid = 1\nstart = { x = 5.0, y = 5.0, theta = 0.0 }\ngoal = { x = 95.0, y = 5.0 }\n\
+         [[obstacle]]\nshape = \"rect\"\ncenter = [50.0, 10.0]\nsize = [1.0, 20.0]\nangle = 0.0\n",
+    );
+    let top = scenario.agents[0].vehicle.max_speed;
+    let r = run(&scenario, scenario.agents[0].vehicle, 60.0);
+    assert!(r.reached);
+    // The PI's own overshoot after the launch from rest is about 1% (4.04 m/s).
+    assert!(
+        r.top_speed <= top * 1.02,
+        "top speed {} m/s, limit {top} m/s",
+        r.top_speed
+    );
 }

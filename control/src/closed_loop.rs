@@ -94,7 +94,15 @@ impl ClosedLoop {
         let v_ref = self.profile.speed_at(progress.s);
         let steer = self.guidance.steer(state, &self.path, &progress, v_ref);
         let throttle = if self.feedforward {
-            let a_ref = self.profile.accel_at(progress.s);
+            // No feed-forward while the reference does not advance (the car behind the path's
+            // start), and on the ramp none past the speed it heads for: see
+            // `SpeedProfile::feedforward_at`.
+            let a_ref = if self.behind_start(state, &progress) {
+                0.0
+            } else {
+                self.profile
+                    .feedforward_at(progress.s, state.v, self.dt_control)
+            };
             self.speed
                 .throttle_with_feedforward(v_ref, a_ref, state.v, self.dt_control)
         } else {
@@ -109,6 +117,19 @@ impl ClosedLoop {
             progress,
             margin: steer.margin,
         }
+    }
+
+    /// Whether the rear axle is behind the path's start (its projection held there): moving
+    /// does not advance the reference then.
+    fn behind_start(&self, state: &CarState, progress: &Projection) -> bool {
+        if progress.segment != 0 || progress.s > 0.0 {
+            return false;
+        }
+        let (a, b) = match self.path.points() {
+            [a, b, ..] => (*a, *b),
+            _ => return false,
+        };
+        (state.x - a[0]) * (b[0] - a[0]) + (state.y - a[1]) * (b[1] - a[1]) < 0.0
     }
 
     /// The reference path.
@@ -238,6 +259,38 @@ mod tests {
             "stopped at x = {}",
             end.x
         );
+    }
+
+    #[test]
+    fn a_car_turning_round_behind_a_ramping_leg_is_not_pushed_past_the_reference() {
+        // The car at 3.975 m/s heading north-north-west; the leg turns it through 115 degrees
+        // and its reference ramps up to 4 m/s. The rear axle stays behind the leg's start
+        // while it turns, so the reference holds at 3.975; the ramp's feed-forward used to push
+        // on regardless (4.87 m/s after 0.9 s), and its first tick alone gave 4.035.
+        let p = VehicleParams::default();
+        let path = RefPath::new(vec![[0.0, 0.0], [26.5, -7.1]]).expect("valid path");
+        let profile = SpeedProfile::plan(path.length(), 3.975, 4.0, 1.5, 3.0, 0.5);
+        let mut cl = ClosedLoop::new(
+            PurePursuit::with_default_anchor(&p),
+            Pi::with_default_gains(&p),
+            path,
+            profile,
+            0.04,
+        )
+        .expect("valid loop");
+        let start = CarState {
+            theta: 100f64.to_radians(),
+            v: 3.975,
+            ..CarState::default()
+        };
+        let mut plant = Plant::new(p, start, 0.01);
+        let mut top: f64 = 0.0;
+        simulate_with(&mut cl, &mut plant, 50, |s, _| {
+            top = top.max(s.v);
+            true
+        });
+        // The ramp's last 2.5 cm/s, fed forward over one tick, lands within 0.1 mm/s of 4.
+        assert!(top <= 4.0 + 1e-4, "top speed {top} m/s");
     }
 
     #[test]

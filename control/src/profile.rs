@@ -191,6 +191,31 @@ impl SpeedProfile {
         0.0
     }
 
+    /// The feed-forward acceleration for a car at speed `v` at travelled distance `s`, for a
+    /// control tick of `dt` seconds: [`SpeedProfile::accel_at`], except that on the ramp it
+    /// asks for no more than takes the car to the speed the ramp heads for (`v_coast`) within
+    /// the tick, and for none once the car is there.
+    ///
+    /// The ramp is a function of distance, so its acceleration in time holds only while the car
+    /// advances along the path at the reference speed. One that does not (turning round behind
+    /// the start of a leg, its projection held at the start) was pushed on for as long as it
+    /// stayed there: measured, 0.9 s at 1.5 m/s^2 took a car from 4.0 to 4.9 m/s, past its top
+    /// speed, while the reference said 4.0. And a ramp shorter than a tick's travel (a few
+    /// centimetres from 3.975 to 4 m/s) was fed forward for the whole tick.
+    pub fn feedforward_at(&self, s: f64, v: f64, dt: f64) -> f64 {
+        let a = self.accel_at(s);
+        let on_ramp = !s.is_nan() && s < self.ramp_end && s < self.brake_start;
+        if !on_ramp || dt.is_nan() || dt <= 0.0 || v.is_nan() {
+            return a;
+        }
+        let to_coast = (self.v_coast - v) / dt;
+        if a > 0.0 {
+            a.min(to_coast.max(0.0))
+        } else {
+            a.max(to_coast.min(0.0))
+        }
+    }
+
     /// Where braking starts, m.
     pub fn brake_start(&self) -> f64 {
         self.brake_start
@@ -216,6 +241,25 @@ mod tests {
     const A_ACC: f64 = 1.5;
     const A_DEC: f64 = 3.0;
     const T_MIN: f64 = 0.5;
+
+    #[test]
+    fn the_feed_forward_on_the_ramp_never_asks_past_the_coast_speed() {
+        let dt = 0.04;
+        let up = SpeedProfile::plan(40.0, 1.0, 4.0, A_ACC, A_DEC, T_MIN);
+        assert_eq!(up.feedforward_at(1.0, 2.0, dt), A_ACC);
+        assert_eq!(up.feedforward_at(1.0, 4.0, dt), 0.0);
+        assert_eq!(up.feedforward_at(1.0, 4.5, dt), 0.0);
+        // 2 cm/s short of the coast speed: 0.5 m/s^2 gets there in the tick.
+        assert!((up.feedforward_at(1.0, 3.98, dt) - 0.5).abs() < 1e-9);
+        let down = SpeedProfile::plan(40.0, 4.0, 2.0, A_ACC, A_DEC, T_MIN);
+        assert_eq!(down.feedforward_at(0.5, 3.5, dt), -A_DEC);
+        assert_eq!(down.feedforward_at(0.5, 2.0, dt), 0.0);
+        // Braking to rest is fed forward at any speed, and the coast has none.
+        let brake = up.brake_start() + 1.0;
+        assert!(up.accel_at(brake) < 0.0);
+        assert_eq!(up.feedforward_at(brake, 1.0, dt), up.accel_at(brake));
+        assert_eq!(up.feedforward_at(up.ramp_end() + 1.0, 4.0, dt), 0.0);
+    }
 
     #[test]
     fn the_braking_distance_follows_eq_34_and_is_clamped_at_zero() {
