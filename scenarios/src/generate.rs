@@ -79,9 +79,10 @@ pub fn generate(o: &GenerateOptions) -> Result<String, GenerateError> {
             o.agents
         )));
     }
-    if o.obstacles > 256 {
+    if o.obstacles as usize > crate::MAX_OBSTACLES {
         return Err(GenerateError::Options(format!(
-            "--obstacles must be at most 256, got {}",
+            "--obstacles must be at most {}, got {}",
+            crate::MAX_OBSTACLES,
             o.obstacles
         )));
     }

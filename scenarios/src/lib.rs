@@ -135,7 +135,7 @@ pub use error::ScenarioError;
 pub use model::{
     AgentSpec, Bounds, ControlSettings, ControllerKind, CoordinationSettings, Goal, GuidanceKind,
     Obstacle, ObstacleShape, OnGoal, PlannerSettings, Scenario, StartState, Timing, World,
-    DEFAULT_FUZZY_RULES, MAX_AGENTS, MAX_POLYGON_POINTS,
+    DEFAULT_FUZZY_RULES, MAX_AGENTS, MAX_OBSTACLES, MAX_POLYGON_POINTS,
 };
 pub use vehicle::VehicleParams;
 

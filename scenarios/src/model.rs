@@ -9,6 +9,11 @@ use vehicle::VehicleParams;
 /// Largest number of agents a scenario may hold; agent ids run from 1 to this.
 pub const MAX_AGENTS: u32 = 64;
 
+/// Most obstacles (static and moving together) a scenario may hold: what one perception
+/// message and one truth message carry (`ipc_types::MAX_OBSTACLES`). More would reach neither
+/// the planners nor the monitor.
+pub const MAX_OBSTACLES: usize = 256;
+
 /// Most corners a polygon obstacle may have: what one perception message carries per obstacle
 /// (`ipc_types::MAX_POLYGON_VERTICES`); a larger outline is several polygons.
 pub const MAX_POLYGON_POINTS: usize = 16;

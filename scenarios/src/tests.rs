@@ -827,13 +827,26 @@ fn timing_rules_are_checked() {
     let e = bad(&base_with(&["[timing]", "physics_dt = 0.007"]));
     assert_at(&e, 11, 14, "timing.physics_dt");
     assert!(e.message.contains("whole steps"), "{e}");
+    // The physics step at its default: control_hz is the key at fault, at its place.
     let e = bad(&base_with(&[
         "[timing]",
         "control_hz = 200.0",
         "plan_hz = 10.0",
     ]));
-    assert_at(&e, 11, 14, "timing.physics_dt");
-    assert!(e.message.contains("must not exceed"), "{e}");
+    assert_at(&e, 11, 14, "timing.control_hz");
+    assert!(
+        e.message.contains("shorter than one step of `physics_dt`"),
+        "{e}"
+    );
+    let e = bad(&base_with(&["[timing]", "control_hz = 30.0"]));
+    assert_at(&e, 11, 14, "timing.control_hz");
+    assert!(e.message.contains("not a whole number of steps"), "{e}");
+    let e = bad(&base_with(&[
+        "[timing]",
+        "control_hz = 50.0",
+        "physics_dt = 0.04",
+    ]));
+    assert_at(&e, 12, 14, "timing.physics_dt");
     let e = bad(&base_with(&["[timing]", "physics_dt = 0.02"]));
     assert_at(&e, 11, 14, "timing.physics_dt");
     assert!(e.message.contains("at most 0.01"), "{e}");
@@ -1238,4 +1251,25 @@ fn the_kinds_names_are_the_ones_scenario_files_use() {
     for k in [GuidanceKind::PurePursuit, GuidanceKind::Los] {
         assert_eq!(toml::Value::try_from(k), Ok(toml::Value::from(k.name())));
     }
+}
+
+#[test]
+fn more_obstacles_than_a_perception_message_carries_are_refused_at_the_first_extra_one() {
+    let disc = |i: usize| {
+        format!(
+            "[[obstacle]]\nshape = \"circle\"\ncenter = [{}.0, 40.0]\nradius = 0.1",
+            i % 90 + 5
+        )
+    };
+    let tables: Vec<String> = (0..MAX_OBSTACLES).map(disc).collect();
+    let refs: Vec<&str> = tables.iter().map(String::as_str).collect();
+    assert_eq!(ok(&base_with(&refs)).obstacles.len(), MAX_OBSTACLES);
+    let mut tables = tables;
+    tables.push(disc(MAX_OBSTACLES));
+    let refs: Vec<&str> = tables.iter().map(String::as_str).collect();
+    let e = bad(&base_with(&refs));
+    // Each table is 4 lines after the 9 of the base: the 257th opens on line 9 + 4 * 256 + 1.
+    assert_at(&e, 9 + 4 * MAX_OBSTACLES + 1, 1, "obstacle[256]");
+    assert!(e.message.contains("at most 256 obstacles"), "{e}");
+    assert!(e.message.contains("got 257"), "{e}");
 }

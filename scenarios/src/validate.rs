@@ -183,6 +183,17 @@ impl Validator<'_> {
         let planner = self.planner(raw.planner.as_ref(), &timing, raw.timing.as_ref())?;
         let coordination = self.coordination(raw.coordination.as_ref())?;
 
+        if let Some(extra) = raw.obstacle.get(MAX_OBSTACLES) {
+            return Err(self.err(
+                extra.span(),
+                format!("obstacle[{MAX_OBSTACLES}]"),
+                format!(
+                    "a scenario holds at most {MAX_OBSTACLES} obstacles (what one perception \
+                     message carries), got {}",
+                    raw.obstacle.len()
+                ),
+            ));
+        }
         let mut obstacles = Vec::with_capacity(raw.obstacle.len());
         for (i, o) in raw.obstacle.iter().enumerate() {
             obstacles.push(self.obstacle(i, o)?);
@@ -541,13 +552,25 @@ impl Validator<'_> {
                 format!("must be at most 0.01 s (SPEC 1: the plant is integrated no coarser), got {physics_dt}"),
             ));
         }
-        self.divides_period(physics_dt, period, at, "timing.physics_dt")?;
+        self.divides_period(
+            physics_dt,
+            period,
+            at,
+            "timing.physics_dt",
+            t.physics_dt.is_some(),
+        )?;
         let at = first_of(&[
             span_of(&t.prediction_dt),
             span_of(&t.control_hz),
             Some(table.clone()),
         ]);
-        self.divides_period(prediction_dt, period, at, "timing.prediction_dt")?;
+        self.divides_period(
+            prediction_dt,
+            period,
+            at,
+            "timing.prediction_dt",
+            t.prediction_dt.is_some(),
+        )?;
         Ok(Timing {
             plan_hz,
             control_hz,
@@ -557,23 +580,44 @@ impl Validator<'_> {
     }
 
     /// A step `dt` that is at most the control `period` and divides it into whole steps.
-    fn divides_period(&self, dt: f64, period: f64, at: Range<usize>, field: &str) -> Result<()> {
-        if dt > period * (1.0 + DIVIDES_TOLERANCE) {
-            return Err(self.err(
-                at.clone(),
+    /// `written` says whether the file gives the step: when it does not (its default is in
+    /// force), the error is control_hz's, at its place.
+    fn divides_period(
+        &self,
+        dt: f64,
+        period: f64,
+        at: Range<usize>,
+        field: &str,
+        written: bool,
+    ) -> Result<()> {
+        let key = field.trim_start_matches("timing.");
+        let (field, too_long, not_whole) = if written {
+            (
                 field,
                 format!("must not exceed the control period 1 / control_hz = {period}, got {dt}"),
-            ));
+                format!(
+                    "must divide the control period 1 / control_hz = {period} into whole steps, got {dt} ({} steps)",
+                    period / dt
+                ),
+            )
+        } else {
+            (
+                "timing.control_hz",
+                format!(
+                    "gives a control period 1 / control_hz = {period} s, shorter than one step of `{key}` ({dt} s, its default)"
+                ),
+                format!(
+                    "gives a control period 1 / control_hz = {period} s that is not a whole number of steps of `{key}` ({dt} s, its default): {} steps",
+                    period / dt
+                ),
+            )
+        };
+        if dt > period * (1.0 + DIVIDES_TOLERANCE) {
+            return Err(self.err(at.clone(), field, too_long));
         }
         let ratio = period / dt;
         if (ratio - ratio.round()).abs() > DIVIDES_TOLERANCE * ratio {
-            return Err(self.err(
-                at,
-                field,
-                format!(
-                    "must divide the control period 1 / control_hz = {period} into whole steps, got {dt} ({ratio} steps)"
-                ),
-            ));
+            return Err(self.err(at, field, not_whole));
         }
         Ok(())
     }

@@ -308,6 +308,14 @@ pub fn obstacle_msg(o: &Obstacle, t: f64) -> ObstacleMsg {
 mod tests {
     use super::*;
 
+    #[test]
+    fn a_valid_scenario_fits_the_messages() {
+        // Validation refuses what a message could not carry, so nothing is cut off here.
+        assert_eq!(scenarios::MAX_OBSTACLES, MAX_OBSTACLES);
+        assert_eq!(scenarios::MAX_POLYGON_POINTS, MAX_POLYGON_VERTICES);
+        assert_eq!(scenarios::MAX_AGENTS as usize, MAX_AGENTS);
+    }
+
     fn scenario(extra: &str) -> Scenario {
         let text = format!(
             r#"
