@@ -121,6 +121,17 @@ pub fn run(
                 continue;
             }
             if s.flags & StateFlags::ACTIVE == 0 || s.flags & StateFlags::DEAD != 0 {
+                // Say which: a driver that leaves ACTIVE unset stops its agent at once.
+                tracing::warn!(
+                    tick = s.header.tick,
+                    flags = s.flags,
+                    "the car's state says {}: the agent stops",
+                    if s.flags & StateFlags::DEAD != 0 {
+                        "DEAD (flag 4): the world declared this agent dead"
+                    } else {
+                        "not ACTIVE (flag 1 clear): it left the run, or its driver does not set ACTIVE"
+                    }
+                );
                 return Ok(AgentExit::Removed);
             }
             let input = TickInput {

@@ -162,7 +162,8 @@ pub struct RunArgs {
     pub progress: ProgressMode,
     /// Seconds of wall-clock time an agent may stay silent before it is declared dead, in
     /// either clock (in real time the watchdog already brakes a car whose commands are 0.2 s
-    /// old).
+    /// old); with `--world external`, how long a robot's state may stop arriving before the
+    /// monitor declares it dead.
     #[arg(long, allow_negative_numbers = true, default_value_t = 10.0)]
     pub agent_timeout: f64,
     /// Run with this seed instead of the scenario's (each agent derives its own from it).

@@ -374,6 +374,11 @@ fn narrate(progress: &mut Progress, line: &str) {
             v["x"].as_f64().unwrap_or(0.0),
             v["y"].as_f64().unwrap_or(0.0),
         )),
+        Some("silent") => progress.say(&format!(
+            "fleet: robot {} published no state for {:.1} s: declared dead (is its driver running?)",
+            v["robot"],
+            v["seconds"].as_f64().unwrap_or(0.0),
+        )),
         Some("event") => {
             let kind = v["kind"].as_str().unwrap_or("?");
             if kind != "goal_reached" {
@@ -579,6 +584,13 @@ fn launch_registered(
     .collect();
     if clock == "lockstep" && world_idx.is_some() {
         args.push("--sync".into());
+    }
+    if world_idx.is_none() {
+        // No world to declare a silent agent dead: the monitor declares a silent robot so.
+        args.extend([
+            "--robot-timeout".to_string(),
+            options.agent_timeout.to_string(),
+        ]);
     }
     let monitor_idx = procs.spawn("monitor", &args)?;
     await_ready(&mut procs, &rx, monitor_idx, startup)?;

@@ -11,6 +11,7 @@ use clap::Parser;
 use ipc_types::names::{registered_clock, registered_scenario, RunId};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 /// The fleet monitor: checks every footprint at every tick and reports collisions.
 #[derive(Debug, Parser)]
@@ -39,6 +40,10 @@ pub struct MonitorArgs {
     /// Simulated seconds between progress lines (0 for none).
     #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub progress_every: f64,
+    /// With `--source states`: wall-clock seconds after which a robot whose state stopped
+    /// arriving (its driver gone quiet) is declared dead, so the run can end.
+    #[arg(long, allow_negative_numbers = true, default_value_t = 10.0)]
+    pub robot_timeout: f64,
 }
 
 /// Runs with parsed arguments; exit 0 when the report was written (or the watch ended), 2 on
@@ -76,6 +81,11 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
         "--progress-every must be a number >= 0, got {}",
         args.progress_every
     );
+    anyhow::ensure!(
+        args.robot_timeout.is_finite() && args.robot_timeout > 0.0,
+        "--robot-timeout must be a positive number of seconds, got {}",
+        args.robot_timeout
+    );
     let options = MonitorOptions {
         source: args.source,
         sync: args.sync,
@@ -86,6 +96,7 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
                 .unwrap_or_else(|_| "unknown".to_string()),
         },
         progress_every: args.progress_every,
+        robot_timeout: Duration::from_secs_f64(args.robot_timeout),
     };
     let (report, recording) = run(&scenario, &run_id, &options)?;
     if let Some(dir) = &args.out {

@@ -455,6 +455,18 @@ impl Recorder {
         self.tracks.values().filter(|t| t.reached.is_some()).count()
     }
 
+    /// Declares agent `id` dead because its robot's state stopped arriving; `false` when it
+    /// already is settled (at its goal or dead) or unknown, so nothing changed.
+    pub fn declare_silent(&mut self, id: u32) -> bool {
+        match self.tracks.get_mut(&id) {
+            Some(t) if t.reached.is_none() && !t.dead => {
+                t.dead = true;
+                true
+            }
+            _ => false,
+        }
+    }
+
     /// Agents that reached their goal or are dead: nothing more will happen to them.
     pub fn agents_settled(&self) -> usize {
         self.tracks

@@ -42,6 +42,9 @@ pub struct MonitorOptions {
     pub clock: String,
     /// Print progress lines every this many simulated seconds (0: never).
     pub progress_every: f64,
+    /// With [`Source::States`]: a robot that published a state and then none for this long
+    /// (wall clock) is declared dead; nothing else would end a run whose driver went quiet.
+    pub robot_timeout: Duration,
 }
 
 /// The tick of the monitor's hello on `monitor/ack`.
@@ -128,6 +131,8 @@ pub fn run(
     let mut last_tick: Option<u64> = None;
     let mut next_progress = 0.0;
     let mut latest_states: BTreeMap<u32, RobotState> = BTreeMap::new();
+    // When each robot's state last arrived (wall clock), from its first one on.
+    let mut heard: BTreeMap<u32, Instant> = BTreeMap::new();
     let mut complete = false;
     loop {
         drain_agents(&agents, &ids, &mut recorder, &mut recording);
@@ -186,12 +191,30 @@ pub fn run(
             }
             Source::States => {
                 let mut newest: Option<(u64, f64)> = None;
+                let now = Instant::now();
                 for inbox in &states {
                     while let Some(s) = inbox.next_valid(&ids) {
                         if newest.is_none_or(|(k, _)| s.header.tick > k) {
                             newest = Some((s.header.tick, s.header.sim_time));
                         }
+                        heard.insert(s.id, now);
                         latest_states.insert(s.id, s);
+                    }
+                }
+                for (&id, &at) in &heard {
+                    let quiet = now.duration_since(at);
+                    if quiet >= options.robot_timeout && recorder.declare_silent(id) {
+                        tracing::warn!(
+                            robot = id,
+                            seconds = quiet.as_secs_f64(),
+                            "no state from the robot: declared dead"
+                        );
+                        emit(json!({
+                            "type": "silent",
+                            "robot": id,
+                            "seconds": quiet.as_secs_f64(),
+                            "time": recorder.sim_time(),
+                        }));
                     }
                 }
                 if let Some((tick, t)) = newest {

@@ -2,7 +2,7 @@
 //! publishing the state and perception topics by the README's contract and applying the agent's
 //! commands to its own model of the car, as a real robot's driver would.
 
-use ipc_types::bus::Bus;
+use ipc_types::bus::{Bus, Waiter};
 use ipc_types::names::RunId;
 use ipc_types::{
     is_plan_tick, Command, Header, Inbox, Outbox, Perception, RobotState, StateFlags, WaitOutcome,
@@ -12,72 +12,69 @@ use std::time::Duration;
 use tests::{assert_no_leftovers, fleet_exe, run_id, test_dir};
 use vehicle::{Actuation, CarState, Plant};
 
-#[test]
-fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
-    let scenario = scenarios::load_named("one_route").expect("built-in");
-    let spec = scenario.agents[0].clone();
-    let id = run_id("external_world");
-    let run = RunId::new(&id).unwrap();
-    let bus = Bus::open(&run, 1, "robot-driver").unwrap();
-    let mut state_out: Outbox<RobotState> = bus.outbox(&run.robot_state(spec.id), 0).unwrap();
-    let mut perception_out: Outbox<Perception> =
-        bus.outbox(&run.robot_perception(spec.id), 0).unwrap();
-    let commands: Inbox<Command> = bus.inbox(&run.robot_command(spec.id), 16).unwrap();
-    let waiter = bus.waiter(&[&commands]).unwrap();
+/// The robot's side of the contract: its topics and its model of the car.
+struct Driver {
+    scenario: scenarios::Scenario,
+    spec: scenarios::AgentSpec,
+    state_out: Outbox<RobotState>,
+    perception_out: Outbox<Perception>,
+    car: Plant,
+    tick: u64,
+}
 
-    let dir = test_dir("external_world").join("run");
-    let mut fleet = Process::new(fleet_exe())
-        .args([
-            "run",
-            "one_route",
-            "--world",
-            "external",
-            "--progress",
-            "off",
-            "--run-id",
-            &id,
-            "--out",
-        ])
-        .arg(&dir)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("fleet starts");
+impl Driver {
+    fn new(bus: &Bus, run: &RunId) -> Self {
+        let scenario = scenarios::load_named("one_route").expect("built-in");
+        let spec = scenario.agents[0].clone();
+        let start = CarState {
+            x: spec.start.x,
+            y: spec.start.y,
+            theta: spec.start.theta,
+            v: spec.start.speed,
+            delta: 0.0,
+        };
+        Self {
+            state_out: bus.outbox(&run.robot_state(spec.id), 0).unwrap(),
+            perception_out: bus.outbox(&run.robot_perception(spec.id), 0).unwrap(),
+            car: Plant::new(spec.vehicle, start, scenario.timing.physics_dt),
+            scenario,
+            spec,
+            tick: 0,
+        }
+    }
 
-    let start = CarState {
-        x: spec.start.x,
-        y: spec.start.y,
-        theta: spec.start.theta,
-        v: spec.start.speed,
-        delta: 0.0,
-    };
-    let mut car = Plant::new(spec.vehicle, start, scenario.timing.physics_dt);
-    let steps = scenario.physics_steps_per_control();
-    let (dt, ids) = (scenario.control_period(), [spec.id]);
-    let mut done = false;
-    let mut tick = 0u64;
-    while !done && (tick as f64) * dt < scenario.duration {
-        let t = tick as f64 * dt;
+    /// Publishes the next tick's perception and state until the agent answers it (it may still
+    /// be starting up), then applies the command; `true` once the agent says it is done.
+    fn step(
+        &mut self,
+        commands: &Inbox<Command>,
+        waiter: &Waiter<'_>,
+        fleet: &mut std::process::Child,
+    ) -> bool {
+        let (scenario, id) = (&self.scenario, self.spec.id);
         let header = Header {
-            sim_time: t,
-            tick,
+            sim_time: self.tick as f64 * scenario.control_period(),
+            tick: self.tick,
             ..Header::default()
         };
-        let s = car.state();
-        // Resend this tick until the agent answers it (it may still be starting up).
+        let s = self.car.state();
         let command = loop {
-            if is_plan_tick(tick, scenario.timing.control_hz, scenario.timing.plan_hz) {
-                perception_out
+            if is_plan_tick(
+                self.tick,
+                scenario.timing.control_hz,
+                scenario.timing.plan_hz,
+            ) {
+                self.perception_out
                     .send(&Perception {
                         header,
-                        robot: spec.id,
+                        robot: id,
                         ..Perception::default()
                     })
                     .unwrap();
             }
             let state = RobotState {
                 header,
-                id: spec.id,
+                id,
                 flags: StateFlags::ACTIVE,
                 x: s.x,
                 y: s.y,
@@ -85,13 +82,13 @@ fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
                 v: s.v,
                 delta: s.delta,
             };
-            state_out.send(&state).unwrap();
+            self.state_out.send(&state).unwrap();
             let mut answer = None;
             for _ in 0..50 {
                 if let Some(c) = commands
-                    .receive(&ids)
+                    .receive(&[id])
                     .unwrap()
-                    .filter(|c| c.header.tick == tick || c.flags & Command::DONE != 0)
+                    .filter(|c| c.header.tick == self.tick || c.flags & Command::DONE != 0)
                 {
                     answer = Some(c);
                     break;
@@ -109,16 +106,56 @@ fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
             );
         };
         if command.flags & Command::DONE != 0 {
-            done = true;
-            continue;
+            return true;
         }
-        for _ in 0..steps {
-            car.step(Actuation {
+        for _ in 0..scenario.physics_steps_per_control() {
+            self.car.step(Actuation {
                 steer: command.steer,
                 throttle: command.throttle,
             });
         }
-        tick += 1;
+        self.tick += 1;
+        false
+    }
+}
+
+/// `fleet run one_route --world external --progress PROGRESS` with `extra` flags, writing into
+/// `dir`.
+fn launch(id: &str, dir: &std::path::Path, progress: &str, extra: &[&str]) -> std::process::Child {
+    Process::new(fleet_exe())
+        .args([
+            "run",
+            "one_route",
+            "--world",
+            "external",
+            "--progress",
+            progress,
+            "--run-id",
+            id,
+        ])
+        .args(extra)
+        .arg("--out")
+        .arg(dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("fleet starts")
+}
+
+#[test]
+fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
+    let id = run_id("external_world");
+    let run = RunId::new(&id).unwrap();
+    let bus = Bus::open(&run, 1, "robot-driver").unwrap();
+    let mut driver = Driver::new(&bus, &run);
+    let commands: Inbox<Command> = bus.inbox(&run.robot_command(driver.spec.id), 16).unwrap();
+    let waiter = bus.waiter(&[&commands]).unwrap();
+    let dir = test_dir("external_world").join("run");
+    let mut fleet = launch(&id, &dir, "off", &[]);
+    let limit = (driver.scenario.duration / driver.scenario.control_period()) as u64;
+    let mut done = false;
+    while !done && driver.tick < limit {
+        done = driver.step(&commands, &waiter, &mut fleet);
     }
     assert!(done, "the agent never said it reached its goal");
     let status = fleet.wait().unwrap();
@@ -127,10 +164,60 @@ fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["world"], "external");
     assert_eq!(report["agents"][0]["reached_goal"], true);
-    let end = car.state();
-    assert!((end.x - spec.goal.x).hypot(end.y - spec.goal.y) <= spec.goal.radius);
+    let (end, goal) = (driver.car.state(), driver.spec.goal);
+    assert!((end.x - goal.x).hypot(end.y - goal.y) <= goal.radius);
     drop(waiter);
-    drop((commands, state_out, perception_out, bus));
+    drop((driver, commands, bus));
+    ipc_types::bus::remove_run_files(&run);
+    assert_no_leftovers(&id);
+}
+
+#[test]
+fn a_robot_whose_driver_goes_quiet_is_declared_dead_and_the_run_ends() {
+    let id = run_id("external_quiet");
+    let run = RunId::new(&id).unwrap();
+    let bus = Bus::open(&run, 1, "robot-driver").unwrap();
+    let mut driver = Driver::new(&bus, &run);
+    let commands: Inbox<Command> = bus.inbox(&run.robot_command(driver.spec.id), 16).unwrap();
+    let waiter = bus.waiter(&[&commands]).unwrap();
+    let dir = test_dir("external_quiet").join("run");
+    // Plain progress: the launcher's lines (what it says of the robot) go to stderr.
+    let mut fleet = launch(&id, &dir, "plain", &["--agent-timeout", "1"]);
+    // A second of driving, then the driver stops publishing (it crashed, say).
+    while driver.tick < 25 {
+        assert!(
+            !driver.step(&commands, &waiter, &mut fleet),
+            "arrived in a second"
+        );
+    }
+    // Without the watchdog the run waited for ever: bound the wait (the timeout is 1 s).
+    let mut status = None;
+    for _ in 0..600 {
+        status = fleet.try_wait().unwrap();
+        if status.is_some() {
+            break;
+        }
+        if waiter.wait(Duration::from_millis(100)).unwrap() == WaitOutcome::Terminate {
+            panic!("interrupted");
+        }
+    }
+    let Some(status) = status else {
+        let _ = fleet.kill();
+        panic!("the run did not end within 60 s of the robot going quiet");
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut fleet.stderr.take().unwrap(), &mut stderr).unwrap();
+    assert_eq!(status.code(), Some(4), "{stderr}");
+    assert!(
+        stderr.contains("robot 1 published no state for"),
+        "{stderr}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["dead_agents"], serde_json::json!([1]));
+    assert_eq!(report["agents"][0]["reached_goal"], false);
+    drop(waiter);
+    drop((driver, commands, bus));
     ipc_types::bus::remove_run_files(&run);
     assert_no_leftovers(&id);
 }
