@@ -222,7 +222,7 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
     if out.join("report.json").exists() {
         // Nothing is lost silently: the user reused a directory on purpose or by a typo.
         eprintln!(
-            "fleet: warning: {} holds an earlier run; this run's files replace its files",
+            "fleet: warning: {} holds an earlier run; its files (report, recording, plots, logs, trees) are removed and this run's written in their place",
             out.display()
         );
     }

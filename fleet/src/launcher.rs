@@ -412,9 +412,10 @@ pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     let log_dir = options.out.join("logs");
     std::fs::create_dir_all(&log_dir)
         .with_context(|| format!("cannot create {}", log_dir.display()))?;
-    // A previous run's trees in a reused directory would be drawn over this run's paths (by
-    // `--draw-tree` or `fleet plot`): they go; the rest is overwritten as the run writes it.
-    remove_trees(&options.out)?;
+    // A reused directory loses what an earlier run wrote there, and only that: its trees would
+    // be drawn over this run's paths, its formation plot and other agents' logs would sit
+    // beside this run's files as if they were this run's.
+    remove_earlier_run(&options.out)?;
     // The children read the scenario from the run's own copy, so the run is self-contained and a
     // built-in name resolves the same way everywhere.
     let scenario_path = options.out.join("scenario.toml");
@@ -693,18 +694,48 @@ fn launch_registered(
     })
 }
 
-/// Removes the `tree-<id>.json` files of run directory `out`.
-fn remove_trees(out: &Path) -> anyhow::Result<()> {
-    let entries =
-        std::fs::read_dir(out).with_context(|| format!("cannot read {}", out.display()))?;
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if is_tree_file(&name) {
-            std::fs::remove_file(e.path())
-                .with_context(|| format!("cannot remove {}", e.path().display()))?;
+/// The files a run writes into its directory, besides the trees and the logs.
+const RUN_FILES: [&str; 6] = [
+    "report.json",
+    "recording.bin",
+    "scenario.toml",
+    monitor::plot::PATHS_FILE,
+    monitor::plot::SPEED_FILE,
+    monitor::plot::FORMATION_FILE,
+];
+
+/// Removes from run directory `out` the files a run writes there ([`RUN_FILES`], the trees
+/// `tree-<id>.json`, and the processes' logs `logs/<name>.log`); nothing else.
+fn remove_earlier_run(out: &Path) -> anyhow::Result<()> {
+    let remove = |dir: &Path, is_ours: &dyn Fn(&str) -> bool| -> anyhow::Result<()> {
+        let entries = match std::fs::read_dir(dir) {
+            Ok(entries) => entries,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+            Err(e) => return Err(e).with_context(|| format!("cannot read {}", dir.display())),
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if e.path().is_file() && is_ours(&name) {
+                std::fs::remove_file(e.path())
+                    .with_context(|| format!("cannot remove {}", e.path().display()))?;
+            }
         }
+        Ok(())
+    };
+    remove(out, &|name| RUN_FILES.contains(&name) || is_tree_file(name))?;
+    remove(&out.join("logs"), &is_log_file)
+}
+
+/// Whether a file of a run's `logs/` is a process's log: `world.log`, `monitor.log` or
+/// `agent-<id>.log`.
+fn is_log_file(name: &str) -> bool {
+    match name.strip_suffix(".log") {
+        Some("world" | "monitor") => true,
+        Some(stem) => stem
+            .strip_prefix("agent-")
+            .is_some_and(|id| !id.is_empty() && id.bytes().all(|b| b.is_ascii_digit())),
+        None => false,
     }
-    Ok(())
 }
 
 /// Whether a run directory's file `name` is a planning agent's tree (`tree-<id>.json`).
@@ -785,26 +816,48 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_reused_run_directory_loses_its_old_trees_and_nothing_else() {
-        let dir = std::env::temp_dir().join(format!("fleet-trees-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        for f in [
+    fn a_reused_run_directory_loses_what_a_run_wrote_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("fleet-reuse-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("logs")).unwrap();
+        let ours = [
             "tree-1.json",
             "tree-12.json",
+            "report.json",
+            "recording.bin",
+            "scenario.toml",
+            "paths.svg",
+            "speed.svg",
+            "formation.svg",
+            "logs/agent-2.log",
+            "logs/agent-14.log",
+            "logs/world.log",
+            "logs/monitor.log",
+        ];
+        let theirs = [
             "tree-.json",
             "tree-a.json",
-            "report.json",
-        ] {
+            "notes.txt",
+            "report.json.bak",
+            "logs/agent-.log",
+            "logs/mine.log",
+        ];
+        for f in ours.iter().chain(&theirs) {
             std::fs::write(dir.join(f), "{}").unwrap();
         }
-        remove_trees(&dir).unwrap();
-        let mut left: Vec<String> = std::fs::read_dir(&dir)
-            .unwrap()
-            .flatten()
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .collect();
-        left.sort();
+        remove_earlier_run(&dir).unwrap();
+        let present = |f: &&str| dir.join(f).exists();
+        let (kept, removed): (Vec<&str>, Vec<&str>) = (
+            theirs.iter().copied().filter(present).collect(),
+            ours.iter().copied().filter(present).collect(),
+        );
         std::fs::remove_dir_all(&dir).unwrap();
-        assert_eq!(left, ["report.json", "tree-.json", "tree-a.json"]);
+        assert_eq!(kept, theirs);
+        assert!(removed.is_empty(), "left behind: {removed:?}");
+        // A directory without logs yet is fine.
+        let fresh = std::env::temp_dir().join(format!("fleet-fresh-{}", std::process::id()));
+        std::fs::create_dir_all(&fresh).unwrap();
+        let made = remove_earlier_run(&fresh);
+        std::fs::remove_dir_all(&fresh).unwrap();
+        assert!(made.is_ok(), "{made:?}");
     }
 }

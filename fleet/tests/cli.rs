@@ -76,6 +76,11 @@ fn a_run_into_a_directory_that_holds_a_run_says_it_replaces_it() {
     let dir = std::env::temp_dir().join(format!("fleet-reused-out-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     std::fs::write(dir.join("report.json"), "an earlier run's report").expect("writable");
+    // What a four-agent formation run left that this one-agent run does not write.
+    std::fs::create_dir_all(dir.join("logs")).expect("temp dir");
+    std::fs::write(dir.join("formation.svg"), "<svg/>").expect("writable");
+    std::fs::write(dir.join("logs/agent-4.log"), "old").expect("writable");
+    std::fs::write(dir.join("notes.txt"), "mine").expect("writable");
     let run_id = format!("reuse{}", std::process::id());
     let run_into = |out: &std::path::Path| {
         Command::new(env!("CARGO_BIN_EXE_fleet"))
@@ -89,7 +94,9 @@ fn a_run_into_a_directory_that_holds_a_run_says_it_replaces_it() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(
-        err.contains("holds an earlier run; this run's files replace its files"),
+        err.contains(
+            "holds an earlier run; its files (report, recording, plots, logs, trees) are removed"
+        ),
         "{err}"
     );
     let report = std::fs::read_to_string(dir.join("report.json")).expect("report.json");
@@ -97,6 +104,10 @@ fn a_run_into_a_directory_that_holds_a_run_says_it_replaces_it() {
         report.trim_start().starts_with('{'),
         "not replaced: {report}"
     );
+    assert!(!dir.join("formation.svg").exists());
+    assert!(!dir.join("logs/agent-4.log").exists());
+    assert!(dir.join("logs/agent-1.log").exists());
+    assert!(dir.join("notes.txt").exists(), "not a run's file: kept");
     // A fresh directory gets no warning.
     let out = run_into(&dir.join("fresh"));
     assert_eq!(out.status.code(), Some(0));
