@@ -95,26 +95,44 @@ pub fn config_for_run(run: &RunId) -> Config {
 
 /// Removes what iceoryx2 leaves of a finished run: the per-prefix global management segment in
 /// `/dev/shm` (iceoryx2 keeps it after the last node is gone) and anything else carrying the run's
-/// prefix there or under the root path. Call it only when every process of the run has ended.
-/// Returns how many files were removed.
+/// prefix there or under the root path: the event sockets in the root itself, the node and
+/// service records, and the tags in each node's own folder (`nodes/<node id>/`, removed once
+/// empty). A run whose processes were killed (`kill -9`) leaves all of these. Call it only when
+/// every process of the run has ended. Returns how many files were removed.
 pub fn remove_run_files(run: &RunId) -> usize {
     let prefix = run.file_prefix();
-    let mut removed = 0;
     let config = Config::default();
     let root = String::from_utf8_lossy(config.global.root_path().as_bytes()).into_owned();
-    for dir in [
-        "/dev/shm".to_string(),
-        format!("{root}nodes"),
-        format!("{root}services"),
-    ] {
-        let Ok(entries) = std::fs::read_dir(&dir) else {
-            continue;
+    let root = std::path::Path::new(&root);
+    // Removes the entries of `dir` with the run's prefix; how many.
+    let remove_prefixed = |dir: &std::path::Path| {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return 0;
         };
-        for entry in entries.flatten() {
-            if entry.file_name().to_string_lossy().starts_with(&prefix)
-                && std::fs::remove_file(entry.path()).is_ok()
-            {
-                removed += 1;
+        entries
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+            .filter(|e| std::fs::remove_file(e.path()).is_ok())
+            .count()
+    };
+    let mut removed = 0;
+    for dir in [
+        std::path::Path::new("/dev/shm"),
+        root,
+        &root.join("nodes"),
+        &root.join("services"),
+    ] {
+        removed += remove_prefixed(dir);
+    }
+    if let Ok(entries) = std::fs::read_dir(root.join("nodes")) {
+        for node in entries.flatten().filter(|e| e.path().is_dir()) {
+            let ours = remove_prefixed(&node.path());
+            removed += ours;
+            // A node's folder holds one node's tags: one that held this run's is this run's,
+            // and goes once empty. Any other is left alone (a live run's may be empty for a
+            // moment while its node starts).
+            if ours > 0 {
+                let _ = std::fs::remove_dir(node.path());
             }
         }
     }
@@ -587,6 +605,44 @@ mod tests {
             })
             .unwrap();
         assert!(inbox_b.receive(&[1]).unwrap().is_none());
+    }
+
+    #[test]
+    fn a_killed_runs_files_are_all_removed() {
+        let run = run("killed");
+        let bus = Bus::open(&run, 1, "k").unwrap();
+        let inbox: Inbox<RobotState> = bus.inbox(&run.robot_state(1), 4).unwrap();
+        // What `kill -9` leaves: nothing is dropped, so nothing is cleaned up.
+        std::mem::forget(inbox);
+        std::mem::forget(bus);
+        let config = Config::default();
+        let root = String::from_utf8_lossy(config.global.root_path().as_bytes()).into_owned();
+        let root = std::path::Path::new(&root);
+        let prefixed = |dir: &std::path::Path| -> Vec<String> {
+            std::fs::read_dir(dir)
+                .map(|d| {
+                    d.flatten()
+                        .map(|e| e.file_name().to_string_lossy().into_owned())
+                        .filter(|n| n.starts_with(&run.file_prefix()))
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        let everywhere = || {
+            let mut dirs = vec![
+                std::path::PathBuf::from("/dev/shm"),
+                root.to_path_buf(),
+                root.join("nodes"),
+                root.join("services"),
+            ];
+            if let Ok(d) = std::fs::read_dir(root.join("nodes")) {
+                dirs.extend(d.flatten().map(|e| e.path()).filter(|p| p.is_dir()));
+            }
+            dirs.iter().flat_map(|d| prefixed(d)).collect::<Vec<_>>()
+        };
+        assert!(!everywhere().is_empty(), "the run left nothing to clean");
+        assert!(remove_run_files(&run) > 0);
+        assert_eq!(everywhere(), Vec::<String>::new());
     }
 
     #[test]
