@@ -1179,6 +1179,17 @@ fn formation_rules_are_checked_where_they_are_written() {
         "spacing = 7.0",
     ]);
     assert!(e.message.contains("twice"), "{e}");
+    // Agent 3 (the last table before the formation) with a route.
+    let e = bad(&three_with(&[
+        "route = [[50.0, 30.0], [90.0, 30.0]]",
+        "[formation]",
+        "leader = 1",
+        "followers = [2, 3]",
+        r#"shape = "line""#,
+        "spacing = 7.0",
+    ]));
+    assert_at(&e, 21, 17, "formation.followers");
+    assert!(e.message.contains("agent 3 has a `route`"), "{e}");
     let e = f(&[
         "leader = 1",
         "followers = [4]",

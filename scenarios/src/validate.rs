@@ -332,6 +332,11 @@ impl Validator<'_> {
                 Some(format!("agent {v} is the leader; it cannot also follow"))
             } else if followers.contains(&v) {
                 Some(format!("agent {v} is listed twice"))
+            } else if known(v).is_some_and(|a| a.route.is_some()) {
+                Some(format!(
+                    "agent {v} has a `route`: a follower drives to its slot, not along a route \
+                     (drop one or the other)"
+                ))
             } else {
                 None
             };
