@@ -272,12 +272,15 @@ fn check(name: &str, explain: bool) -> ExitCode {
             }
             let moving = s.obstacles.iter().filter(|o| o.is_moving()).count();
             let routes = s.agents.iter().filter(|a| a.route.is_some()).count();
+            let count = |n: usize, one: &str, many: &str| {
+                format!("{n} {}", if n == 1 { one } else { many })
+            };
             println!(
-                "{}: ok: {} agents ({} on routes), {} obstacles ({} moving), duration {} s, seed {}",
+                "{}: ok: {} ({} on routes), {} ({} moving), duration {} s, seed {}",
                 s.origin,
-                s.agents.len(),
+                count(s.agents.len(), "agent", "agents"),
                 routes,
-                s.obstacles.len(),
+                count(s.obstacles.len(), "obstacle", "obstacles"),
                 moving,
                 s.duration,
                 s.seed

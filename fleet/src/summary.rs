@@ -84,7 +84,7 @@ pub fn render(report: &Value) -> String {
     };
     let _ = writeln!(
         s,
-        "{}: at goal {}/{}; makespan {} s; sum of travel times {} s; collisions {}; emergency stops {}; warnings {}; yields {}",
+        "{}: at goal {}/{}; makespan {} s; sum of travel times {}; collisions {}; emergency stops {}; warnings {}; yields {}",
         if report["complete"].as_bool() == Some(false) {
             // Stopped before its end (Ctrl-C, a killed sweep): not a verdict on the planners.
             "INCOMPLETE (stopped early; figures so far)"
@@ -96,11 +96,14 @@ pub fn render(report: &Value) -> String {
         summary["agents_at_goal"],
         summary["agents"],
         num(&summary["makespan"], 2),
-        // Over the cars that arrived: none arrived, no sum (as no makespan).
-        if summary["agents_at_goal"].as_u64() == Some(0) {
-            "-".to_string()
-        } else {
-            num(&summary["sum_of_travel_times"], 2)
+        // Over the cars that arrived (none arrived: no sum, as no makespan); say so when that
+        // is not all of them, or the sum reads as the run's.
+        match (summary["agents_at_goal"].as_u64(), summary["agents"].as_u64()) {
+            (Some(at), Some(all)) if at > 0 && at < all => format!(
+                "{} s (the {at} that arrived)",
+                num(&summary["sum_of_travel_times"], 2)
+            ),
+            _ => format!("{} s", num(&summary["sum_of_travel_times"], 2)),
         },
         summary["collisions"],
         summary["emergency_stops"],
@@ -241,7 +244,7 @@ mod tests {
             "agents": [],
             "summary": {
                 "success": false, "agents_at_goal": at_goal, "agents": 1,
-                "makespan": null, "sum_of_travel_times": 0.0, "collisions": 0,
+                "makespan": null, "sum_of_travel_times": null, "collisions": 0,
                 "emergency_stops": 0, "warnings": 0, "yields": 0
             },
             "min_separation": null,
@@ -282,5 +285,20 @@ mod tests {
         assert!(text.contains("under 0.05 mm, rounding only"), "{text}");
         let text = render(&report(true, 0, 0.0284));
         assert!(text.contains("largest tracking error: 28.4 mm"), "{text}");
+    }
+
+    #[test]
+    fn a_sum_over_some_of_the_agents_says_over_which() {
+        let mut r = report(true, 3, 0.0);
+        r["summary"]["agents"] = 4.into();
+        r["summary"]["sum_of_travel_times"] = 62.4.into();
+        let text = render(&r);
+        assert!(
+            text.contains("sum of travel times 62.40 s (the 3 that arrived);"),
+            "{text}"
+        );
+        r["summary"]["agents_at_goal"] = 4.into();
+        let text = render(&r);
+        assert!(text.contains("sum of travel times 62.40 s;"), "{text}");
     }
 }

@@ -157,8 +157,9 @@ pub struct RunSummary {
     pub agents: u32,
     /// Time until the last agent reached its goal, s (None if one did not).
     pub makespan: Option<f64>,
-    /// Sum of the agents' travel times to their goals, s (those that arrived).
-    pub sum_of_travel_times: f64,
+    /// Sum of the agents' travel times to their goals, s, over those that arrived (None if none
+    /// did).
+    pub sum_of_travel_times: Option<f64>,
     /// Collisions.
     pub collisions: u32,
     /// Emergency stops.
@@ -187,6 +188,10 @@ pub struct Report {
     /// Ticks observed: truth frames from tick 0 (the start) to the last, one more than the
     /// world's steps (its log's `last_tick`).
     pub ticks: u64,
+    /// The first tick this monitor saw: 0 for the launcher's own; an observer attached mid-run
+    /// saw only the ticks from there (`complete` then says the run ended normally, not that
+    /// everything in it was watched).
+    pub first_tick: Option<u64>,
     /// Simulated seconds.
     pub sim_time: f64,
     /// Wall-clock seconds the monitor ran (the only field that differs between identical runs).
@@ -293,6 +298,7 @@ pub struct Recorder {
     min_separation: Option<Separation>,
     min_clearance: Option<Separation>,
     ticks: u64,
+    first_tick: Option<u64>,
     sim_time: f64,
     formation: Option<crate::formation::FormationMeter>,
 }
@@ -314,6 +320,7 @@ impl Recorder {
             min_separation: None,
             min_clearance: None,
             ticks: 0,
+            first_tick: None,
             sim_time: 0.0,
             formation: scenario
                 .formation
@@ -332,6 +339,7 @@ impl Recorder {
         dead: &[u32],
     ) -> Vec<CollisionRecord> {
         self.ticks += 1;
+        self.first_tick.get_or_insert(tick);
         self.sim_time = t;
         for car in cars {
             if let Some(track) = self.tracks.get_mut(&car.id) {
@@ -551,11 +559,10 @@ impl Recorder {
             } else {
                 None
             },
-            // Folded from +0: `sum()` of no f64 is -0, printed "-0.00" when nobody arrived.
             sum_of_travel_times: agents
                 .iter()
                 .filter_map(|a| a.time_to_goal)
-                .fold(0.0, |sum, t| sum + t),
+                .reduce(|sum, t| sum + t),
             collisions: self.collisions.len() as u32,
             emergency_stops: emergency_stops.len() as u32,
             warnings: by_kind(&["collision_warning"]).len() as u32,
@@ -569,6 +576,7 @@ impl Recorder {
             world: world.to_string(),
             complete,
             ticks: self.ticks,
+            first_tick: self.first_tick,
             sim_time: self.sim_time,
             wall_time,
             summary,
@@ -677,6 +685,21 @@ goal = { x = 15.0, y = 5.0 }
         assert_eq!(report.summary.collisions, 2);
         assert!(!report.summary.success);
         assert_eq!(report.min_separation.unwrap().distance, 0.0);
+    }
+
+    #[test]
+    fn a_monitor_that_attached_late_says_where_it_started_and_a_silent_robot_is_dead() {
+        let mut r = recorder();
+        r.on_tick(417, 16.68, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]);
+        r.on_tick(418, 16.72, &[car(1, 0.1, 0.0), car(2, 0.1, 5.0)], &[]);
+        assert!(r.declare_silent(2));
+        assert!(!r.declare_silent(2), "already dead");
+        assert!(!r.declare_silent(9), "not in the run");
+        assert_eq!(r.agents_settled(), 1);
+        let report = r.finish("realtime", "external", true, 0.0);
+        assert_eq!((report.first_tick, report.ticks), (Some(417), 2));
+        assert_eq!(report.dead_agents, vec![2]);
+        assert_eq!(report.summary.sum_of_travel_times, None);
     }
 
     fn point(t: f64, x: f64, y: f64) -> TrajectoryPoint {
