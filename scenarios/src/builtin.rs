@@ -113,7 +113,13 @@ mod tests {
                  Tables 5 and 6)"
             )
         );
-        assert_eq!(builtin_summary("contract_example"), None);
+        assert_eq!(
+            builtin_summary("contract_example").as_deref(),
+            Some(
+                "The README's scenario file example (every kind of key, with comments); loaded \
+                 as written"
+            )
+        );
         assert_eq!(builtin_summary("no_such"), None);
     }
 

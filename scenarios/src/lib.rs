@@ -174,9 +174,11 @@ pub fn load_named(name_or_path: &str) -> Result<Scenario, ScenarioError> {
         return load_str(text, &format!("builtin:{name}"));
     }
     let what = if path.is_dir() {
-        "is a directory, not a file"
+        "is a directory, not a file,"
+    } else if path.exists() {
+        "is not a regular file"
     } else {
-        "is not a file"
+        "no such file,"
     };
     let hint = nearest_builtin(name)
         .map(|b| format!(" (did you mean `{b}`?)"))

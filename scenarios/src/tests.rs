@@ -937,8 +937,14 @@ fn load_named_takes_a_builtin_name_or_a_path_and_lists_builtins_otherwise() {
     let e = load_named("no/such/four_routs").unwrap_err();
     assert_eq!(e.origin, "no/such/four_routs");
     assert!(
-        e.message.contains("not the name of a built-in scenario"),
+        e.message
+            .starts_with("no such file, and not the name of a built-in scenario"),
         "{e}"
+    );
+    let dir = load_named(env!("CARGO_MANIFEST_DIR")).unwrap_err();
+    assert!(
+        dir.message.starts_with("is a directory, not a file,"),
+        "{dir}"
     );
     for name in builtin_names() {
         assert!(e.message.contains(name), "{e}");
