@@ -1290,3 +1290,30 @@ fn more_obstacles_than_a_perception_message_carries_are_refused_at_the_first_ext
     assert!(e.message.contains("at most 256 obstacles"), "{e}");
     assert!(e.message.contains("got 257"), "{e}");
 }
+
+#[test]
+fn a_static_obstacle_wholly_outside_the_bounds_is_refused_and_a_moving_one_may_enter() {
+    // The base's bounds are [0, 0, 100, 50].
+    let e = bad(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [150.0, 10.0]",
+        "radius = 2.0",
+    ]));
+    assert_at(&e, 10, 1, "obstacle[0]");
+    assert!(e.message.contains("wholly outside the world bounds"), "{e}");
+    // Half in: fine (the part inside is a wall's bite).
+    ok(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [101.0, 10.0]",
+        "radius = 2.0",
+    ]));
+    ok(&base_with(&[
+        "[[obstacle]]",
+        r#"shape = "circle""#,
+        "center = [110.0, 40.0]",
+        "radius = 1.0",
+        "velocity = [-1.0, 0.0]",
+    ]));
+}

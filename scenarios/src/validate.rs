@@ -200,6 +200,23 @@ impl Validator<'_> {
         }
         let geometries: Vec<ObstacleGeometry> =
             obstacles.iter().map(ObstacleGeometry::new).collect();
+        let b = &world.bounds;
+        for (i, (g, raw_o)) in geometries.iter().zip(&raw.obstacle).enumerate() {
+            let [x0, y0, x1, y1] = g.aabb_at(0.0);
+            // A moving one may come in; a static one wholly outside is a slip of the keyboard.
+            if !g.is_moving() && (x1 < b.xmin || x0 > b.xmax || y1 < b.ymin || y0 > b.ymax) {
+                return Err(self.err(
+                    raw_o.span(),
+                    format!("obstacle[{i}]"),
+                    format!(
+                        "lies wholly outside the world bounds [{}, {}, {}, {}] (its box is \
+                         [{x0}, {y0}, {x1}, {y1}]): no car can meet it; a typo in its \
+                         coordinates?",
+                        b.xmin, b.ymin, b.xmax, b.ymax
+                    ),
+                ));
+            }
+        }
 
         if raw.agent.is_empty() {
             return Err(self.err(0..0, "agent", "a scenario needs at least one [[agent]]"));
