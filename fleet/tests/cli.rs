@@ -32,9 +32,16 @@ fn list_says_what_each_built_in_is() {
         .find(|l| l.starts_with("clutter "))
         .expect("a clutter line");
     assert!(
-        clutter.ends_with("A cluttered field (issue 4)"),
+        clutter.ends_with("one car crosses with CL-RRT (the planner's standard test)"),
         "{clutter}"
     );
+    // Every built-in has a description after its name.
+    for line in text.lines() {
+        assert!(
+            line.split_whitespace().count() > 1,
+            "no description: {line}"
+        );
+    }
 }
 
 #[test]
