@@ -282,7 +282,12 @@ fn check(name: &str, explain: bool) -> ExitCode {
                 routes,
                 count(s.obstacles.len(), "obstacle", "obstacles"),
                 moving,
-                s.duration,
+                // Display never uses an exponent: 1e300 would print 301 digits.
+                if s.duration >= 1e9 {
+                    format!("{:e}", s.duration)
+                } else {
+                    s.duration.to_string()
+                },
                 s.seed
             );
             ExitCode::SUCCESS

@@ -242,3 +242,22 @@ fn bench_planner_grow_refuses_zero_cycles() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--grow"));
 }
+
+#[test]
+fn check_counts_in_words_and_a_huge_duration_in_an_exponent() {
+    let path = std::env::temp_dir().join(format!("fleet-huge-{}.toml", std::process::id()));
+    std::fs::write(
+        &path,
+        "name = \"huge\"\nseed = 1\nduration = 1e300\n[world]\nbounds = [0.0, 0.0, 50.0, 20.0]\n\
+         [[agent]]\nid = 1\nstart = { x = 5.0, y = 5.0, theta = 0.0 }\ngoal = { x = 40.0, y = 5.0 }\n",
+    )
+    .expect("writable");
+    let out = fleet(&["check", &path.to_string_lossy()]);
+    let _ = std::fs::remove_file(&path);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(
+        text.contains("ok: 1 agent (0 on routes), 0 obstacles (0 moving), duration 1e300 s"),
+        "{text}"
+    );
+}
