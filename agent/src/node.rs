@@ -193,8 +193,11 @@ impl Agent {
                 Mode::Route(Box::new(tracker))
             }
             None => {
-                let planner = ClRrt::new(&spec, scenario)
+                let mut planner = ClRrt::new(&spec, scenario)
                     .map_err(|source| AgentStartError::Planner { id, source })?;
+                if matches!(budget, Budget::WallClock(_)) {
+                    planner.keep_clearance(crate::planner::REALTIME_CLEARANCE);
+                }
                 let (guidance, speed) = controllers(&spec, &scenario.control).map_err(|e| {
                     AgentStartError::Tracker {
                         id,

@@ -316,3 +316,22 @@ fn a_car_turning_onto_a_new_leg_does_not_speed_up_past_its_top_speed() {
         r.top_speed
     );
 }
+
+#[test]
+fn in_real_time_the_planner_keeps_a_clearance_for_the_cars_timing() {
+    let scenario = open_road("");
+    let clearance = |budget| match Agent::start(&scenario, 1, budget) {
+        Ok(Agent {
+            mode: Mode::Plan(p),
+            ..
+        }) => p.planner.clearance(),
+        Ok(_) => panic!("agent 1 plans"),
+        Err(e) => panic!("{e}"),
+    };
+    // Lockstep at the world's step: the prediction is exact, no margin.
+    assert_eq!(clearance(Budget::Extensions(10)), 0.0);
+    assert_eq!(
+        clearance(Budget::WallClock(Duration::from_millis(70))),
+        crate::planner::REALTIME_CLEARANCE
+    );
+}

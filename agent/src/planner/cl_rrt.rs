@@ -30,6 +30,13 @@ pub const NEAREST_CANDIDATES: usize = 6;
 /// 2 cm off (`agent::node`); a plan that grazed an obstacle by less would touch it.
 pub const PREDICTION_CLEARANCE: f64 = 0.03;
 
+/// Clearance (m) the planner keeps from obstacles and walls in real time
+/// ([`ClRrt::keep_clearance`]): the world steps on its own clock there, so a command meets the
+/// car a little earlier or later than the prediction assumed, and the car runs up to about 3 cm
+/// off what it published (29 mm measured in `slalom` and `moving_obstacles`); plans that passed
+/// a wall by under a millimetre then touched it (1 run in 5 of `slalom`). Twice that.
+pub const REALTIME_CLEARANCE: f64 = 0.06;
+
 /// Nodes asked when none of the nearest [`NEAREST_CANDIDATES`] has a clear line to a sample.
 const WIDE_CANDIDATES: usize = 48;
 
@@ -206,6 +213,8 @@ impl Frontier {
 pub struct ClRrt {
     propagator: ClosedLoopPropagator,
     footprint: Footprint,
+    /// How much `footprint` is grown over the car's (m).
+    clearance: f64,
     sampler: GaussianSampler,
     rng: PlannerRng,
     goal: Goal,
@@ -282,14 +291,16 @@ impl ClRrt {
             ..PlanState::default()
         };
         let tree = Tree::with_root(root_node(root, propagator.fresh_memory(&root), NONE));
+        let clearance = if prediction_dt == scenario.timing.physics_dt {
+            0.0
+        } else {
+            PREDICTION_CLEARANCE
+        };
         Ok(Self {
             max_leg: propagator.max_leg_length(horizon),
             propagator,
-            footprint: Footprint::new(p).grown(if prediction_dt == scenario.timing.physics_dt {
-                0.0
-            } else {
-                PREDICTION_CLEARANCE
-            }),
+            footprint: Footprint::new(p).grown(clearance),
+            clearance,
             sampler: GaussianSampler::new(&scenario.planner, spec.goal, scenario.world.bounds),
             rng: PlannerRng::new(seed, spec.id),
             goal: spec.goal,
@@ -309,6 +320,21 @@ impl ClRrt {
             guides: Vec::new(),
             guide_end: None,
         })
+    }
+
+    /// Keeps at least `margin` metres from obstacles and walls from now on (the checked
+    /// footprint grows to it; a smaller margin than the one kept changes nothing).
+    pub fn keep_clearance(&mut self, margin: f64) {
+        let more = margin - self.clearance;
+        if more > 0.0 {
+            self.footprint = self.footprint.grown(more);
+            self.clearance = margin;
+        }
+    }
+
+    /// The clearance it keeps from obstacles and walls, m.
+    pub fn clearance(&self) -> f64 {
+        self.clearance
     }
 
     /// The goal it plans to.
