@@ -215,11 +215,12 @@ pub fn render(report: &Value) -> String {
     }
     if let Some(dead) = report["dead_agents"].as_array().filter(|d| !d.is_empty()) {
         let ids: Vec<String> = dead.iter().map(|d| d.to_string()).collect();
-        let _ = writeln!(
-            s,
-            "dead agents (the world brakes a dead agent's car to rest): {}",
-            ids.join(", ")
-        );
+        let why = if report["world"].as_str() == Some("external") {
+            "robots whose state stopped arriving"
+        } else {
+            "the world brakes a dead agent's car to rest"
+        };
+        let _ = writeln!(s, "dead agents ({why}): {}", ids.join(", "));
     }
     s
 }
@@ -285,6 +286,19 @@ mod tests {
         assert!(text.contains("under 0.05 mm, rounding only"), "{text}");
         let text = render(&report(true, 0, 0.0284));
         assert!(text.contains("largest tracking error: 28.4 mm"), "{text}");
+    }
+
+    #[test]
+    fn dead_agents_of_an_external_world_are_silent_robots() {
+        let mut r = report(true, 0, 0.0);
+        r["dead_agents"] = serde_json::json!([1]);
+        assert!(render(&r).contains("dead agents (the world brakes"));
+        r["world"] = "external".into();
+        let text = render(&r);
+        assert!(
+            text.contains("dead agents (robots whose state stopped arriving): 1"),
+            "{text}"
+        );
     }
 
     #[test]
