@@ -142,15 +142,30 @@ fn launch(id: &str, dir: &std::path::Path, progress: &str, extra: &[&str]) -> st
         .expect("fleet starts")
 }
 
-#[test]
-fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
-    let id = run_id("external_world");
+/// A test's run id, the driver's bus and ports on it, and the run directory.
+fn driver_side(
+    test: &str,
+) -> (
+    String,
+    RunId,
+    Bus,
+    Driver,
+    Inbox<Command>,
+    std::path::PathBuf,
+) {
+    let id = run_id(test);
     let run = RunId::new(&id).unwrap();
     let bus = Bus::open(&run, 1, "robot-driver").unwrap();
-    let mut driver = Driver::new(&bus, &run);
+    let driver = Driver::new(&bus, &run);
     let commands: Inbox<Command> = bus.inbox(&run.robot_command(driver.spec.id), 16).unwrap();
+    let dir = test_dir(test).join("run");
+    (id, run, bus, driver, commands, dir)
+}
+
+#[test]
+fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
+    let (id, run, bus, mut driver, commands, dir) = driver_side("external_world");
     let waiter = bus.waiter(&[&commands]).unwrap();
-    let dir = test_dir("external_world").join("run");
     let mut fleet = launch(&id, &dir, "off", &[]);
     let limit = (driver.scenario.duration / driver.scenario.control_period()) as u64;
     let mut done = false;
@@ -174,13 +189,8 @@ fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
 
 #[test]
 fn a_robot_whose_driver_goes_quiet_is_declared_dead_and_the_run_ends() {
-    let id = run_id("external_quiet");
-    let run = RunId::new(&id).unwrap();
-    let bus = Bus::open(&run, 1, "robot-driver").unwrap();
-    let mut driver = Driver::new(&bus, &run);
-    let commands: Inbox<Command> = bus.inbox(&run.robot_command(driver.spec.id), 16).unwrap();
+    let (id, run, bus, mut driver, commands, dir) = driver_side("external_quiet");
     let waiter = bus.waiter(&[&commands]).unwrap();
-    let dir = test_dir("external_quiet").join("run");
     // Plain progress: the launcher's lines (what it says of the robot) go to stderr.
     let mut fleet = launch(&id, &dir, "plain", &["--agent-timeout", "1"]);
     // A second of driving, then the driver stops publishing (it crashed, say).
