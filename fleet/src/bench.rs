@@ -51,21 +51,17 @@ pub struct Latency {
     pub p99_us: f64,
 }
 
-fn percentiles(agents: usize, mut v: Vec<f64>) -> Latency {
+/// The latency figures of samples in seconds; `None` when there are none.
+fn percentiles(agents: usize, mut v: Vec<f64>) -> Option<Latency> {
     v.sort_by(f64::total_cmp);
-    let at = |q: f64| {
-        if v.is_empty() {
-            f64::NAN
-        } else {
-            v[((v.len() - 1) as f64 * q).round() as usize] * 1e6
-        }
-    };
-    Latency {
+    let last = v.len().checked_sub(1)?;
+    let at = |q: f64| v[(last as f64 * q).round() as usize] * 1e6;
+    Some(Latency {
         agents,
         samples: v.len(),
         p50_us: at(0.5),
         p99_us: at(0.99),
-    }
+    })
 }
 
 /// The peer side (`fleet bench-peer`): receives states, publishes a trajectory when it is its
@@ -126,8 +122,9 @@ pub fn peer(run: &str, id: u32, agents: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Latency of states (world to agent) and trajectories (agent to all others) with `agents` peers.
-fn latency(agents: usize, ticks: u64) -> anyhow::Result<(Latency, Latency)> {
+/// Latency of states (world to agent) and trajectories (agent to all others) with `agents` peers;
+/// a single agent has nobody to send its trajectory to, so no trajectory figure.
+fn latency(agents: usize, ticks: u64) -> anyhow::Result<(Latency, Option<Latency>)> {
     let run = fresh_run_id();
     let ids: Vec<u32> = (1..=agents as u32).collect();
     let exe = std::env::current_exe().context("cannot find the fleet executable")?;
@@ -211,7 +208,12 @@ fn latency(agents: usize, ticks: u64) -> anyhow::Result<(Latency, Latency)> {
     drop(outs);
     drop(bus);
     ipc_types::bus::remove_run_files(&run);
-    Ok((percentiles(agents, state), percentiles(agents, traj)))
+    let state = percentiles(agents, state).context("the bench peers received no state")?;
+    let traj = percentiles(agents, traj);
+    if traj.is_none() && agents > 1 {
+        bail!("the bench peers received no trajectory");
+    }
+    Ok((state, traj))
 }
 
 /// `agents` cars on parallel straight routes 5 m apart, 40 m long.
@@ -247,13 +249,20 @@ pub struct RunCost {
     pub shm_bytes: u64,
 }
 
-fn peak_from_log(path: &Path) -> u64 {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
+/// The first number after `label` on a line of the log at `path`, largest if several; an error
+/// naming the log when it has none (a figure of 0 would read as a measurement).
+fn figure_from_log(path: &Path, label: &str) -> anyhow::Result<u64> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the bench run's log {}", path.display()))?;
     text.lines()
-        .filter_map(|l| l.split("peak resident memory: ").nth(1))
+        .filter_map(|l| l.split(label).nth(1))
         .filter_map(|rest| rest.split_whitespace().next()?.parse().ok())
         .max()
-        .unwrap_or(0)
+        .with_context(|| format!("{} has no line with \"{label}\"", path.display()))
+}
+
+fn peak_from_log(path: &Path) -> anyhow::Result<u64> {
+    figure_from_log(path, "peak resident memory: ")
 }
 
 fn run_cost(agents: usize, dir: &Path) -> anyhow::Result<RunCost> {
@@ -264,24 +273,23 @@ fn run_cost(agents: usize, dir: &Path) -> anyhow::Result<RunCost> {
     let result = launch(&options)?;
     let report = result.report.context("the bench run wrote no report")?;
     let logs = out.join("logs");
-    let world_log = std::fs::read_to_string(logs.join("world.log")).unwrap_or_default();
-    let shm_bytes = world_log
-        .lines()
-        .filter_map(|l| l.split("shared memory of the run: ").nth(1))
-        .filter_map(|rest| rest.split_whitespace().next()?.parse().ok())
-        .next()
-        .unwrap_or(0);
+    let seconds = |field: &str| {
+        report[field]
+            .as_f64()
+            .filter(|t| t.is_finite() && *t > 0.0)
+            .with_context(|| format!("the bench run's report has no positive {field}"))
+    };
+    let mut agent_kib = 0;
+    for i in 1..=agents {
+        agent_kib = agent_kib.max(peak_from_log(&logs.join(format!("agent-{i}.log")))?);
+    }
     Ok(RunCost {
         agents,
-        sim_per_wall: report["sim_time"].as_f64().unwrap_or(0.0)
-            / report["wall_time"].as_f64().unwrap_or(f64::NAN),
-        world_kib: peak_from_log(&logs.join("world.log")),
-        monitor_kib: peak_from_log(&logs.join("monitor.log")),
-        agent_kib: (1..=agents)
-            .map(|i| peak_from_log(&logs.join(format!("agent-{i}.log"))))
-            .max()
-            .unwrap_or(0),
-        shm_bytes,
+        sim_per_wall: seconds("sim_time")? / seconds("wall_time")?,
+        world_kib: peak_from_log(&logs.join("world.log"))?,
+        monitor_kib: peak_from_log(&logs.join("monitor.log"))?,
+        agent_kib,
+        shm_bytes: figure_from_log(&logs.join("world.log"), "shared memory of the run: ")?,
     })
 }
 
@@ -292,9 +300,14 @@ pub fn bus(
     json: bool,
     dir: Option<PathBuf>,
 ) -> anyhow::Result<()> {
-    let dir = dir.unwrap_or_else(|| {
-        std::env::temp_dir().join(format!("fleet-bench-{}", std::process::id()))
-    });
+    // Without `--out` the runs are scratch: removed when the benchmark ends, failed or not.
+    let (dir, scratch) = match dir {
+        Some(dir) => (dir, None),
+        None => {
+            let dir = std::env::temp_dir().join(format!("fleet-bench-{}", std::process::id()));
+            (dir.clone(), Some(ScratchDir(dir)))
+        }
+    };
     let mut rows = Vec::new();
     for &n in agent_counts {
         let (state, traj) = latency(n, ticks)?;
@@ -309,7 +322,7 @@ pub fn bus(
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!("fleet bench bus ({ticks} state ticks per agent count; targets in brackets)");
+    println!("fleet bench bus ({ticks} state ticks per agent count; targets below the table)");
     println!(
         "{:>6} | {:>22} | {:>22} | {:>14} | {:>8} {:>8} {:>13} | {:>9}",
         "agents",
@@ -322,13 +335,15 @@ pub fn bus(
         "shm [MiB]"
     );
     for (s, t, c) in &rows {
+        let traj = match t {
+            Some(t) => format!("{:>10.1} / {:>9.1}", t.p50_us, t.p99_us),
+            None => format!("{:>22}", "- (one agent)"),
+        };
         println!(
-            "{:>6} | {:>10.1} / {:>9.1} | {:>10.1} / {:>9.1} | {:>14.0} | {:>8.1} {:>8.1} {:>13.1} | {:>9.1}",
+            "{:>6} | {:>10.1} / {:>9.1} | {traj} | {:>14.0} | {:>8.1} {:>8.1} {:>13.1} | {:>9.1}",
             s.agents,
             s.p50_us,
             s.p99_us,
-            t.p50_us,
-            t.p99_us,
             c.sim_per_wall,
             c.world_kib as f64 / 1024.0,
             c.monitor_kib as f64 / 1024.0,
@@ -337,5 +352,18 @@ pub fn bus(
         );
     }
     println!("targets: state p99 < 200 us at 16 agents; lockstep >= 50x for 4 cars; agent < 32 MiB resident");
+    if scratch.is_none() {
+        println!("runs written to {}", dir.display());
+    }
     Ok(())
+}
+
+/// A directory removed when dropped.
+struct ScratchDir(PathBuf);
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        // Nothing to report if it was never made.
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }

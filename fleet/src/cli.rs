@@ -7,6 +7,9 @@ use ipc_types::names::RunId;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// The fewest state ticks `fleet bench bus` sends: a 99th percentile of fewer says nothing.
+const MIN_BENCH_TICKS: u64 = 100;
+
 /// fleet: decentralized multi-robot motion planning (CL-RRT) on iceoryx2.
 #[derive(Debug, Parser)]
 #[command(name = "fleet", version, about)]
@@ -109,7 +112,7 @@ pub enum BenchCommand {
         /// Agent counts to measure.
         #[arg(long, value_delimiter = ',', default_value = "4,16")]
         agents: Vec<usize>,
-        /// State ticks sent per agent count for the latency figures.
+        /// State ticks sent per agent count for the latency figures (at least 100).
         #[arg(long, allow_negative_numbers = true, default_value_t = 2000)]
         ticks: u64,
         /// Print JSON instead of the table.
@@ -397,6 +400,12 @@ pub fn main() -> ExitCode {
         }) => {
             if agents.iter().any(|n| *n == 0 || *n > 64) {
                 eprintln!("fleet: error: --agents takes counts from 1 to 64, got {agents:?}");
+                return ExitCode::from(exit::BAD_INPUT);
+            }
+            if ticks < MIN_BENCH_TICKS {
+                eprintln!(
+                    "fleet: error: --ticks must be at least {MIN_BENCH_TICKS} (a p99 needs 100 samples), got {ticks}"
+                );
                 return ExitCode::from(exit::BAD_INPUT);
             }
             match crate::bench::bus(&agents, ticks, json, out) {

@@ -9,6 +9,14 @@ fn fleet(args: &[&str]) -> std::process::Output {
         .expect("fleet runs")
 }
 
+/// Runs fleet, asserts it refused with exit 2, and returns what it printed on stderr.
+fn refused(args: &[&str]) -> String {
+    let out = fleet(args);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    err
+}
+
 #[test]
 fn list_names_every_built_in_scenario() {
     let out = fleet(&["list"]);
@@ -61,9 +69,7 @@ fn check_accepts_a_built_in_scenario_by_name_from_any_directory() {
 
 #[test]
 fn an_unknown_scenario_name_exits_2_and_lists_the_built_ins() {
-    let out = fleet(&["run", "no_such_scenario", "--progress", "off"]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused(&["run", "no_such_scenario", "--progress", "off"]);
     assert!(
         err.contains("no_such_scenario") && err.contains("four_routes"),
         "{err}"
@@ -72,9 +78,7 @@ fn an_unknown_scenario_name_exits_2_and_lists_the_built_ins() {
 
 #[test]
 fn a_misspelt_built_in_name_gets_a_suggestion() {
-    let out = fleet(&["run", "cluter", "--progress", "off"]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused(&["run", "cluter", "--progress", "off"]);
     assert!(err.contains("(did you mean `clutter`?)"), "{err}");
 }
 
@@ -177,7 +181,7 @@ fn a_run_id_held_by_a_live_launcher_is_refused_and_a_dead_ones_is_taken_over() {
 
 #[test]
 fn an_external_world_refuses_the_lockstep_clock_instead_of_ignoring_it() {
-    let out = fleet(&[
+    let err = refused(&[
         "run",
         "one_route",
         "--world",
@@ -187,8 +191,6 @@ fn an_external_world_refuses_the_lockstep_clock_instead_of_ignoring_it() {
         "--progress",
         "off",
     ]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("--clock lockstep needs the simulated world"),
         "{err}"
@@ -260,4 +262,38 @@ fn check_counts_in_words_and_a_huge_duration_in_an_exponent() {
         text.contains("ok: 1 agent (0 on routes), 0 obstacles (0 moving), duration 1e300 s"),
         "{text}"
     );
+}
+
+#[test]
+fn bench_bus_refuses_too_few_ticks() {
+    let err = refused(&["bench", "bus", "--ticks", "0"]);
+    assert!(err.contains("--ticks must be at least 100"), "{err}");
+}
+
+#[test]
+fn bench_bus_measures_one_agent_and_removes_its_scratch_runs() {
+    let child = Command::new(env!("CARGO_BIN_EXE_fleet"))
+        .args(["bench", "bus", "--agents", "1", "--ticks", "100", "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("fleet runs");
+    let scratch = std::env::temp_dir().join(format!("fleet-bench-{}", child.id()));
+    let out = child.wait_with_output().expect("fleet ends");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: serde_json::Value = serde_json::from_slice(&out.stdout).expect("--json prints JSON");
+    let row = &rows[0];
+    assert_eq!(row["state_latency"]["agents"], 1, "{rows}");
+    assert_eq!(row["state_latency"]["samples"], 100, "{rows}");
+    for figure in ["sim_per_wall", "world_kib", "agent_kib", "shm_bytes"] {
+        assert!(
+            row["run"][figure].as_f64().is_some_and(|x| x > 0.0),
+            "{figure} in {rows}"
+        );
+    }
+    assert!(!scratch.exists(), "{} left behind", scratch.display());
 }
