@@ -74,6 +74,10 @@ pub struct SeedResult {
     pub makespan: Option<f64>,
     /// Smallest car-to-car distance, m.
     pub min_separation: Option<f64>,
+    /// Smallest distance from a car to an obstacle or wall, m.
+    pub min_obstacle_clearance: Option<f64>,
+    /// Largest distance of a car from its published trajectory, m.
+    pub max_tracking_error: Option<f64>,
     /// Wall-clock seconds of the run.
     pub wall_time: f64,
     /// With a formation: the largest of the followers' 95th-percentile errors after the first
@@ -107,6 +111,12 @@ pub struct SweepResult {
     /// Median makespan of the runs where all arrived (of an even number, the upper one: a
     /// makespan some run had), s.
     pub median_makespan: Option<f64>,
+    /// Smallest car-to-car distance over all runs, m.
+    pub min_separation: Option<f64>,
+    /// Smallest car-to-obstacle distance over all runs, m.
+    pub min_obstacle_clearance: Option<f64>,
+    /// Largest tracking error over all runs, m.
+    pub max_tracking_error: Option<f64>,
     /// With a formation: the largest follower p95 error after 10 s over all runs, m.
     pub worst_formation_p95: Option<f64>,
     /// With a formation: runs that ended with every follower in formation.
@@ -150,6 +160,15 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
         Some(name) => Source::File(Box::new(scenarios::load_named(name)?)),
         None => Source::Generated(args.agents.unwrap_or(1)),
     };
+    if let Source::Generated(agents) = base {
+        // Bad options are refused before the output folder is made.
+        generate(&GenerateOptions {
+            agents,
+            obstacles: args.obstacles,
+            seed: args.first_seed,
+            size: args.size,
+        })?;
+    }
     let out = args
         .out
         .clone()
@@ -221,6 +240,8 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
             warnings: n(&s["warnings"]),
             makespan: s["makespan"].as_f64(),
             min_separation: report["min_separation"]["distance"].as_f64(),
+            min_obstacle_clearance: report["min_obstacle_clearance"]["distance"].as_f64(),
+            max_tracking_error: report["max_tracking_error"]["distance"].as_f64(),
             wall_time: started.elapsed().as_secs_f64(),
             formation_p95,
             formed_at_end,
@@ -257,6 +278,18 @@ fn summarize(scenario: String, runs: Vec<SeedResult>) -> SweepResult {
         warnings: runs.iter().map(|r| r.warnings).sum(),
         goals_missed: runs.iter().map(|r| r.agents - r.at_goal).sum(),
         median_makespan: makespans.get(makespans.len() / 2).copied(),
+        min_separation: runs
+            .iter()
+            .filter_map(|r| r.min_separation)
+            .reduce(f64::min),
+        min_obstacle_clearance: runs
+            .iter()
+            .filter_map(|r| r.min_obstacle_clearance)
+            .reduce(f64::min),
+        max_tracking_error: runs
+            .iter()
+            .filter_map(|r| r.max_tracking_error)
+            .reduce(f64::max),
         worst_formation_p95: runs.iter().filter_map(|r| r.formation_p95).reduce(f64::max),
         runs_formed_at_end: runs.iter().any(|r| r.formed_at_end.is_some()).then(|| {
             runs.iter()
@@ -270,10 +303,16 @@ fn summarize(scenario: String, runs: Vec<SeedResult>) -> SweepResult {
 fn render(r: &SweepResult) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(s, "sweep {}: {} seeds", r.scenario, r.runs.len());
+    let seeds = r.runs.len();
     let _ = writeln!(
         s,
-        "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>9} {:>8}",
+        "sweep {}: {seeds} seed{}",
+        r.scenario,
+        if seeds == 1 { "" } else { "s" }
+    );
+    let _ = writeln!(
+        s,
+        "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>11} {:>13} {:>14} {:>8}",
         "seed",
         "success",
         "at goal",
@@ -281,14 +320,17 @@ fn render(r: &SweepResult) -> String {
         "e-stops",
         "warnings",
         "makespan [s]",
-        "min sep",
+        "min sep [m]",
+        "clearance [m]",
+        "track err [mm]",
         "wall [s]"
     );
     let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.2}"));
+    let mm = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:.0}", 1000.0 * x));
     for run in &r.runs {
         let _ = writeln!(
             s,
-            "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>9} {:>8.1}",
+            "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>11} {:>13} {:>14} {:>8.1}",
             run.seed,
             if run.success { "yes" } else { "NO" },
             format!("{}/{}", run.at_goal, run.agents),
@@ -297,6 +339,8 @@ fn render(r: &SweepResult) -> String {
             run.warnings,
             opt(run.makespan),
             opt(run.min_separation),
+            opt(run.min_obstacle_clearance),
+            mm(run.max_tracking_error),
             run.wall_time
         );
     }
@@ -311,6 +355,20 @@ fn render(r: &SweepResult) -> String {
         r.warnings,
         r.goals_missed,
         opt(r.median_makespan)
+    );
+    let or_none = |v: String, unit: &str| {
+        if v == "-" {
+            "none".to_string()
+        } else {
+            format!("{v} {unit}")
+        }
+    };
+    let _ = writeln!(
+        s,
+        "closest cars {}; closest to an obstacle {}; largest tracking error {}",
+        or_none(opt(r.min_separation), "m"),
+        or_none(opt(r.min_obstacle_clearance), "m"),
+        or_none(mm(r.max_tracking_error), "mm")
     );
     if let (Some(worst), Some(formed)) = (r.worst_formation_p95, r.runs_formed_at_end) {
         let p95s: Vec<String> = r.runs.iter().map(|run| opt(run.formation_p95)).collect();
@@ -339,7 +397,9 @@ mod tests {
             emergency_stops: 1,
             warnings: 0,
             makespan: Some(40.0 + seed as f64),
-            min_separation: Some(3.0),
+            min_separation: Some(3.0 + seed as f64),
+            min_obstacle_clearance: Some(0.5 / seed as f64),
+            max_tracking_error: Some(0.001 * seed as f64),
             wall_time: 10.0,
             formation_p95: formation.map(|f| f.0),
             formed_at_end: formation.map(|f| f.1),
@@ -350,10 +410,23 @@ mod tests {
     #[test]
     fn the_table_has_a_row_per_seed_and_the_totals() {
         let text = render(&summarize("s".into(), vec![seed(1, None), seed(2, None)]));
-        assert_eq!(text.lines().count(), 5, "{text}");
+        assert_eq!(text.lines().count(), 6, "{text}");
+        assert!(text.starts_with("sweep s: 2 seeds\n"), "{text}");
         assert!(text.contains("success rate 100%"), "{text}");
+        assert!(
+            text.contains(
+                "closest cars 4.00 m; closest to an obstacle 0.25 m; largest tracking error 2 mm"
+            ),
+            "{text}"
+        );
         assert!(text.contains("emergency stops 2"), "{text}");
         assert!(!text.contains("formation"), "{text}");
+    }
+
+    #[test]
+    fn one_seed_is_one_seed() {
+        let text = render(&summarize("s".into(), vec![seed(1, None)]));
+        assert!(text.starts_with("sweep s: 1 seed\n"), "{text}");
     }
 
     #[test]

@@ -297,3 +297,19 @@ fn bench_bus_measures_one_agent_and_removes_its_scratch_runs() {
     }
     assert!(!scratch.exists(), "{} left behind", scratch.display());
 }
+
+#[test]
+fn sweep_refuses_bad_generator_options_before_making_its_folder() {
+    let dir = std::env::temp_dir().join(format!("fleet-sweep-zero-{}", std::process::id()));
+    let err = refused(&[
+        "sweep",
+        "--agents",
+        "0",
+        "--seeds",
+        "1",
+        "--out",
+        &dir.to_string_lossy(),
+    ]);
+    assert!(err.contains("agent"), "{err}");
+    assert!(!dir.exists(), "{} was made", dir.display());
+}
