@@ -26,9 +26,10 @@ const SEEDS: u64 = 1;
 /// Seeds in `cargo test --workspace` of the generated eight-car scenarios.
 const SEEDS_EIGHT: u64 = 1;
 
-/// The `intersection` seed of `cargo test --workspace`: a car in it brakes twice for want of
-/// anything but dead ends to stop in, and still gets home.
-const INTERSECTION_SEED: u64 = 17;
+/// The `intersection` seed of `cargo test --workspace`: a car in it brakes for want of anything
+/// but dead ends to stop in, and still gets home (the test asserts the brake, so that it says
+/// when planner changes move it: then pick another seed from `fleet sweep intersection`).
+const INTERSECTION_SEED: u64 = 1;
 
 /// Runs `scenario` (a name or file) with seeds 1..=`seeds`, one after another, asserting exit 0,
 /// no collision and every agent at its goal; returns the reports.
@@ -133,17 +134,30 @@ fn four_agents_trade_places_without_collision() {
     ));
 }
 
-/// In `cargo test --workspace`, seed 17 only: there agent 4, at 11.8 s and again at 12.2 s,
-/// finds only dead ends to stop in and brakes instead of driving into one (before that rule a
-/// car in seed 10, with the RK4 car model of then, stood nose to a building for the rest of
-/// its run); it must still get home.
+/// In `cargo test --workspace`, seed 1 only: there agent 8, at 12.12 s, finds only dead ends to
+/// stop in and brakes instead of driving into one (before that rule a car in seed 10, with the
+/// RK4 car model of then, stood nose to a building for the rest of its run); it must still get
+/// home. (Seed 17 did this at e239c58 and no longer did at 446b476.)
 #[test]
 fn eight_cars_cross_the_intersection_without_collision() {
-    assert_coordinated(&run_these_seeds(
+    let reports = run_these_seeds(
         "intersection",
         "intersection",
         seed_list(&[INTERSECTION_SEED]),
-    ));
+    );
+    assert_coordinated(&reports);
+    let seed = reports
+        .iter()
+        .find(|r| r["seed"] == INTERSECTION_SEED)
+        .expect("the CI seed ran");
+    let events = seed["events"].as_array().expect("events");
+    assert!(
+        events.iter().any(|e| e["kind"] == "emergency_stop"
+            && e["reason"] == "no_safe_plan"
+            && e["text"] == "no safe continuation but into a dead end"),
+        "intersection seed {INTERSECTION_SEED} no longer brakes at a dead end, so this test no \
+         longer exercises that rule: pick a seed that does (`fleet sweep intersection`): {events:?}"
+    );
 }
 
 /// In the corridor the lower-priority car gives way: a yield or an emergency stop for car 1
