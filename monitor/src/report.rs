@@ -11,6 +11,18 @@ use scenarios::Scenario;
 use serde::Serialize;
 use std::collections::{BTreeMap, BTreeSet};
 
+/// A time in seconds to the nanosecond. Times on the bus are `tick * dt`, and `dt` (0.04) has
+/// no exact binary form, so tick 303 is 12.120000000000001 s; the report says 12.12. Times past
+/// a million seconds are left as they are (no run is that long, and the product would lose
+/// digits).
+pub fn clean_time(t: f64) -> f64 {
+    if t.abs() < 1e6 {
+        (t * 1e9).round() / 1e9
+    } else {
+        t
+    }
+}
+
 /// A collision: the first tick of a contact between a car and something else.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CollisionRecord {
@@ -340,6 +352,7 @@ impl Recorder {
     ) -> Vec<CollisionRecord> {
         self.ticks += 1;
         self.first_tick.get_or_insert(tick);
+        let t = clean_time(t);
         self.sim_time = t;
         for car in cars {
             if let Some(track) = self.tracks.get_mut(&car.id) {
@@ -410,7 +423,7 @@ impl Recorder {
         let kind = e.kind()?;
         let record = EventRecord {
             tick: e.header.tick,
-            time: e.header.sim_time,
+            time: clean_time(e.header.sim_time),
             agent: e.agent,
             kind: kind.name(),
             other: (e.other != 0).then_some(e.other),
@@ -425,7 +438,7 @@ impl Recorder {
         };
         if let Some(track) = self.tracks.get_mut(&e.agent) {
             match kind {
-                EventKind::GoalReached => track.reached = track.reached.or(Some(e.header.sim_time)),
+                EventKind::GoalReached => track.reached = track.reached.or(Some(record.time)),
                 EventKind::EmergencyStop => track.emergency_stops += 1,
                 EventKind::CollisionWarning => track.warnings += 1,
                 EventKind::Yield => track.yields += 1,
@@ -562,7 +575,8 @@ impl Recorder {
             sum_of_travel_times: agents
                 .iter()
                 .filter_map(|a| a.time_to_goal)
-                .reduce(|sum, t| sum + t),
+                .reduce(|sum, t| sum + t)
+                .map(clean_time),
             collisions: self.collisions.len() as u32,
             emergency_stops: emergency_stops.len() as u32,
             warnings: by_kind(&["collision_warning"]).len() as u32,
@@ -769,6 +783,37 @@ goal = { x = 15.0, y = 5.0 }
         assert!(!report.agents[1].reached_goal);
         assert_eq!(report.summary.makespan, None);
         assert_eq!(report.summary.agents_at_goal, 1);
+    }
+
+    #[test]
+    fn times_in_the_report_are_to_the_nanosecond() {
+        let dt = 0.04;
+        let noisy = 303.0 * dt;
+        assert_ne!(noisy, 12.12, "the case this guards against");
+        let mut r = recorder();
+        r.on_tick(303, noisy, &[car(1, 0.0, 0.0), car(2, 0.0, 5.0)], &[]);
+        for (agent, tick) in [(1, 303u64), (2, 170)] {
+            let mut e = AgentEvent {
+                agent,
+                kind: EventKind::GoalReached as u32,
+                ..Default::default()
+            };
+            e.header.tick = tick;
+            e.header.sim_time = tick as f64 * dt;
+            r.on_event(&e);
+        }
+        let report = r.finish("lockstep", "simulated", true, 1.0);
+        assert_eq!(report.sim_time, 12.12);
+        let first = report.events.iter().find(|e| e.agent == 1).expect("listed");
+        assert_eq!(first.time, 12.12);
+        assert_eq!(report.agents[0].time_to_goal, Some(12.12));
+        assert_eq!(report.agents[1].time_to_goal, Some(6.8));
+        // 12.12 + 6.8 is 18.919999999999998 in floating point.
+        assert_eq!(report.summary.sum_of_travel_times, Some(18.92));
+        assert_eq!(report.min_separation.expect("measured").time, 12.12);
+        // Nothing past a million seconds is touched.
+        assert_eq!(clean_time(1e300), 1e300);
+        assert_eq!(clean_time(0.123_456_789_4), 0.123_456_789);
     }
 
     #[test]
