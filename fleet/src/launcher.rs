@@ -10,7 +10,7 @@
 use crate::exit;
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
-use ipc_types::names::{registered_clock, registered_scenario, RunId};
+use ipc_types::names::{registered_clock, registered_scenario, registered_world, RunId};
 use scenarios::Scenario;
 use std::io::{BufRead, BufReader, IsTerminal};
 use std::os::unix::process::CommandExt;
@@ -427,6 +427,13 @@ pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     let clock_path = registered_clock(run);
     std::fs::write(&clock_path, clock_name(options))
         .with_context(|| format!("cannot write {}", clock_path.display()))?;
+    let world_path = registered_world(run);
+    let world_name = match options.world {
+        WorldSource::Sim => "simulated",
+        WorldSource::External => "external",
+    };
+    std::fs::write(&world_path, world_name)
+        .with_context(|| format!("cannot write {}", world_path.display()))?;
     let result = launch_registered(options, &scenario_path, &log_dir);
     ipc_types::bus::remove_run_files(run);
     drop(claim);

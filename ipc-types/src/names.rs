@@ -103,6 +103,12 @@ pub fn registered_clock(run: &RunId) -> std::path::PathBuf {
     registered_scenario(run).with_file_name("clock")
 }
 
+/// Beside [`registered_scenario`], the run's world (`simulated` or `external`), so an attached
+/// monitor reading the robots' state topics still labels a simulated run's report as such.
+pub fn registered_world(run: &RunId) -> std::path::PathBuf {
+    registered_scenario(run).with_file_name("world")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

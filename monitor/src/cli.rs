@@ -8,7 +8,7 @@
 use crate::run::{run, MonitorOptions, Source};
 use anyhow::Context;
 use clap::Parser;
-use ipc_types::names::{registered_clock, registered_scenario, RunId};
+use ipc_types::names::{registered_clock, registered_scenario, registered_world, RunId};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -95,8 +95,20 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
                 .map(|c| c.trim().to_string())
                 .unwrap_or_else(|_| "unknown".to_string()),
         },
+        // A run not started by fleet: the source tells (states stand for a world of robots).
+        world: std::fs::read_to_string(registered_world(&run_id))
+            .map(|w| w.trim().to_string())
+            .unwrap_or_else(|_| match args.source {
+                Source::Truth => "simulated".to_string(),
+                Source::States => "external".to_string(),
+            }),
         progress_every: args.progress_every,
-        robot_timeout: Duration::from_secs_f64(args.robot_timeout),
+        robot_timeout: Duration::try_from_secs_f64(args.robot_timeout).map_err(|_| {
+            anyhow::anyhow!(
+                "--robot-timeout must be a positive number of seconds a clock can hold, got {}",
+                args.robot_timeout
+            )
+        })?,
     };
     let (report, recording) = run(&scenario, &run_id, &options)?;
     if let Some(dir) = &args.out {

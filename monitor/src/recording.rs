@@ -1,12 +1,13 @@
 //! `recording.bin`: what crossed the bus during a run, enough to redraw and analyse it.
 //!
-//! It holds the scenario text, every truth frame (every control tick), every committed
+//! It holds the scenario text, every truth frame (every control tick; with `--source states`,
+//! a frame of the robots' newest states at every new tick instead), every committed
 //! trajectory, every command and every agent event, each with its tick and simulated time.
 //! Perception is not stored: it is a function of the scenario and the truth. The file is one
 //! [`Recording`] encoded with bincode 2 (standard configuration, serde); [`Recording::read`] and
 //! [`Recording::write`] are the only ways in and out, and `version` says which layout it is.
 
-use ipc_types::{AgentEvent, Command, Trajectory, Truth};
+use ipc_types::{AgentEvent, Command, RobotState, Trajectory, Truth};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -173,6 +174,29 @@ impl Recording {
                 })
                 .collect(),
             obstacles: t.valid_obstacles().to_vec(),
+        });
+    }
+
+    /// Adds a frame made of robot states (`--source states`: there is no truth): each robot's
+    /// newest state, no obstacles (the monitor does not see what a real robot senses).
+    pub fn push_states<'a>(
+        &mut self,
+        tick: u64,
+        time: f64,
+        states: impl IntoIterator<Item = &'a RobotState>,
+    ) {
+        self.frames.push(Frame {
+            tick,
+            time,
+            cars: states
+                .into_iter()
+                .map(|s| CarRecord {
+                    id: s.id,
+                    flags: s.flags,
+                    state: [s.x, s.y, s.theta, s.v, s.delta],
+                })
+                .collect(),
+            obstacles: Vec::new(),
         });
     }
 

@@ -40,6 +40,9 @@ pub struct MonitorOptions {
     pub sync: bool,
     /// Label for the report: `lockstep` or `realtime`.
     pub clock: String,
+    /// Label for the report: `simulated` or `external` (the world the run has, which an
+    /// observer reading the state topics of a simulated run cannot tell from them).
+    pub world: String,
     /// Print progress lines every this many simulated seconds (0: never).
     pub progress_every: f64,
     /// With [`Source::States`]: a robot that published a state and then none for this long
@@ -220,6 +223,7 @@ pub fn run(
                 if let Some((tick, t)) = newest {
                     if last_tick.is_none_or(|l| tick > l) {
                         last_tick = Some(tick);
+                        recording.push_states(tick, t, latest_states.values());
                         let cars: Vec<CarPose> = latest_states
                             .values()
                             .map(|s| CarPose {
@@ -270,14 +274,10 @@ pub fn run(
     drain_agents(&agents, &ids, &mut recorder, &mut recording);
     recording.normalise();
     tracing::info!(ticks = recording.frames.len(), complete, "monitor finished");
-    let world = match options.source {
-        Source::Truth => "simulated",
-        Source::States => "external",
-    };
     Ok((
         recorder.finish(
             &options.clock,
-            world,
+            &options.world,
             complete,
             started.elapsed().as_secs_f64(),
         ),

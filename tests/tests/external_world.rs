@@ -7,6 +7,7 @@ use ipc_types::names::RunId;
 use ipc_types::{
     is_plan_tick, Command, Header, Inbox, Outbox, Perception, RobotState, StateFlags, WaitOutcome,
 };
+use monitor::recording::Recording;
 use std::process::{Command as Process, Stdio};
 use std::time::Duration;
 use tests::{assert_no_leftovers, fleet_exe, run_id, test_dir};
@@ -181,6 +182,20 @@ fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
     assert_eq!(report["agents"][0]["reached_goal"], true);
     let (end, goal) = (driver.car.state(), driver.spec.goal);
     assert!((end.x - goal.x).hypot(end.y - goal.y) <= goal.radius);
+    // The recording holds the driven motion, from the states (there is no truth): a frame per
+    // tick, the last one where the driver left the car.
+    let rec = Recording::read(&dir.join("recording.bin")).expect("recording");
+    let ticks = report["ticks"].as_u64().expect("ticks");
+    assert_eq!(
+        rec.frames.len() as u64,
+        ticks,
+        "one frame per observed tick"
+    );
+    let last = rec.frames.last().expect("frames").cars[0].state;
+    assert!(
+        (last[0] - end.x).hypot(last[1] - end.y) < 1e-9,
+        "{last:?} vs {end:?}"
+    );
     drop(waiter);
     drop((driver, commands, bus));
     ipc_types::bus::remove_run_files(&run);

@@ -319,8 +319,34 @@ fn an_attached_monitor_streams_the_collision_of_a_running_run_as_json_lines() {
         .stderr(Stdio::null())
         .spawn()
         .expect("the observer starts");
+    // A second one reads the robots' state topics, as it would a real robot's.
+    let from_states = dir.join("observer-states");
+    let states_observer = Command::new(fleet_exe())
+        .args(["monitor", "--run-id", &id, "--progress-every", "0"])
+        .args(["--source", "states", "--out"])
+        .arg(&from_states)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("the second observer starts");
     let output = observer.wait_with_output().unwrap();
+    assert!(states_observer.wait_with_output().unwrap().status.success());
     assert_eq!(run.wait().unwrap().code(), Some(3));
+    let states_report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(from_states.join("report.json")).expect("its report"),
+    )
+    .expect("JSON");
+    // The run's world is simulated, whatever topics the observer read the cars from; and the
+    // motion it saw is in its recording.
+    assert_eq!(states_report["world"], "simulated", "{states_report}");
+    let rec = Recording::read(&from_states.join("recording.bin")).expect("its recording");
+    assert_eq!(
+        Some(rec.frames.len() as u64),
+        states_report["ticks"].as_u64(),
+        "a frame per tick it saw"
+    );
+    // (Its first frames may lack a car whose first state had not arrived yet.)
+    assert!(rec.frames.iter().filter(|f| f.cars.len() == 2).count() > 10);
     let stdout = String::from_utf8_lossy(&output.stdout);
     let collisions: Vec<serde_json::Value> = stdout
         .lines()
