@@ -47,5 +47,5 @@ pub use path::{PathError, Projection, RefPath};
 pub use profile::{braking_distance, SpeedProfile};
 pub use speed::{
     pi_closed_loop_poles, AnySpeedController, Fuzzy, FuzzyConfig, FuzzyMemory, FuzzyRules, Pi,
-    PiGains, PiMemory, SpeedController, SpeedMemory,
+    PiGains, PiMemory, SpeedController, SpeedMemory, GOVERNOR_GAIN,
 };

@@ -189,3 +189,45 @@ fn with_a_ten_percent_gain_error_in_the_model_pi_has_no_offset_and_fuzzy_a_small
     );
     assert!(fz.overshoot < 0.01);
 }
+
+/// Neither controller carries the car past its top speed, whatever its state: a PI whose
+/// integral wound up while the car was held at rest under a walking-pace reference (as behind
+/// a leg's start after a stop), then a reference at the top speed; and both asked for more
+/// than the top speed.
+#[test]
+fn no_controller_state_or_reference_takes_the_car_past_its_top_speed() {
+    let p = VehicleParams::default();
+    let top_of = |mut c: AnySpeedController, wind_up: bool, v_cmd: f64| {
+        if wind_up {
+            // Held at rest for 4 s: the integral gathers 0.5 m/s * 4 s.
+            for _ in 0..100 {
+                c.throttle_with_feedforward(0.5, 0.0, 0.0, CONTROL_DT);
+            }
+        }
+        let mut plant = Plant::new(p, CarState::default(), PHYSICS_DT);
+        let mut top: f64 = 0.0;
+        for _ in 0..1000 {
+            let throttle = c.throttle_with_feedforward(v_cmd, 0.0, plant.state().v, CONTROL_DT);
+            for _ in 0..4 {
+                plant.step(Actuation {
+                    steer: 0.0,
+                    throttle,
+                });
+            }
+            top = top.max(plant.state().v);
+        }
+        (top, plant.state().v)
+    };
+    let pi = || AnySpeedController::from(Pi::with_default_gains(&p));
+    let fuzzy = || AnySpeedController::from(Fuzzy::with_default_config(&p));
+    for (name, c, wind_up, v_cmd) in [
+        ("wound-up PI", pi(), true, p.max_speed),
+        ("PI asked for 6 m/s", pi(), false, 6.0),
+        ("fuzzy asked for 6 m/s", fuzzy(), false, 6.0),
+    ] {
+        let (top, end) = top_of(c, wind_up, v_cmd);
+        assert!(top <= p.max_speed, "{name}: {top} m/s");
+        // And it does get there.
+        assert!(end > p.max_speed - 0.01, "{name}: ends at {end} m/s");
+    }
+}

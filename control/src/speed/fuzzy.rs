@@ -34,7 +34,7 @@
 //! fraction `k`, holding `v` needs `a = -k v / tau_v` from the law, so the car settles about
 //! `k v / (4 tau_v)` off: 0.006 m/s at 3 m/s for a 10 % error.
 
-use super::{preamble, usable_accel, usable_dt, SpeedController};
+use super::{preamble, top_accel, usable_accel, usable_dt, SpeedController};
 use crate::ConfigError;
 use vehicle::{throttle_for_accel, VehicleParams};
 
@@ -223,7 +223,7 @@ impl SpeedController for Fuzzy {
         self.last_v_cmd = v_cmd;
         self.last_v = v;
         let accel = usable_accel(a_cmd) + self.desired_accel(e, de);
-        let accel = accel.clamp(-self.params.max_decel, self.params.max_accel);
+        let accel = accel.clamp(-self.params.max_decel, top_accel(&self.params, v));
         throttle_for_accel(&self.params, v, accel)
     }
 

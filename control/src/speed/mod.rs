@@ -2,7 +2,9 @@
 //!
 //! Both output the plant's gas/brake command `u` and respect the acceleration clamp: `u` is
 //! kept in the range that [`vehicle::throttle_for_accel`] maps to `[-max_decel, max_accel]`
-//! at the current speed, so the controllers' anti-windup knows when the car cannot follow.
+//! at the current speed, so the controllers' anti-windup knows when the car cannot follow;
+//! near the top speed the upper end shrinks ([`top_accel`], a speed governor) so the car
+//! never passes `max_speed`.
 //! The hot path uses [`AnySpeedController`], an enum that dispatches by `match`.
 //!
 //! Shared behaviour, in [`SpeedController::throttle`] of both:
@@ -136,12 +138,26 @@ fn preamble(params: &VehicleParams, v_cmd: f64, v: f64) -> Result<f64, f64> {
     Ok(v_cmd)
 }
 
-/// The throttle range `[u_lo, u_hi]` that the plant turns into `[-max_decel, max_accel]` at
+/// How fast the speed governor ([`top_accel`]) lets the car close on its top speed: the
+/// acceleration it allows is this times the speed still to go, 1/s (a 0.2 s time constant;
+/// 0.2 of the gap per 0.04 s control tick, so it never steps over).
+pub const GOVERNOR_GAIN: f64 = 5.0;
+
+/// The largest acceleration either controller asks for at speed `v`: `max_accel`, less near
+/// the top speed, `GOVERNOR_GAIN (max_speed - v)`, so the car never passes `max_speed` (above
+/// it, a deceleration back to it, at most `max_decel`). Without it a PI integral wound up
+/// during a slow launch carried the car 2 % past its top speed for seconds; whatever the
+/// controller's state, this is a limit of the car.
+pub fn top_accel(params: &VehicleParams, v: f64) -> f64 {
+    (GOVERNOR_GAIN * (params.max_speed - v)).clamp(-params.max_decel, params.max_accel)
+}
+
+/// The throttle range `[u_lo, u_hi]` that the plant turns into `[-max_decel, top_accel(v)]` at
 /// speed `v`.
 fn throttle_limits(params: &VehicleParams, v: f64) -> (f64, f64) {
     (
         throttle_for_accel(params, v, -params.max_decel),
-        throttle_for_accel(params, v, params.max_accel),
+        throttle_for_accel(params, v, top_accel(params, v)),
     )
 }
 
