@@ -82,7 +82,7 @@
 //! outer_steps = 50            # outer safety horizon in 0.04 s steps, >= 1
 //! inner_steps = 20            # inner horizon, >= 1 and < outer_steps
 //! safety_distance = 2.0       # > 0
-//! stale_timeout = 0.5         # > 0
+//! stale_timeout = 0.5         # >= 2 / plan_hz; default 0.5 or 5 / plan_hz if longer
 //!
 //! [[obstacle]]                # any number; id = index in file order, from 0
 //! shape = "circle"            # "circle": center, radius > 0

@@ -54,27 +54,19 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// The same scenario with another seed: its text's top-level `seed` line is rewritten (so
-    /// the copy a run saves, and every process reading it, has the new seed) and re-loaded.
+    /// The same scenario with another seed: the text of its `seed` value is replaced (so the
+    /// copy a run saves, and every process reading it, has the new seed), however the key is
+    /// written (`seed = 1`, `"seed" = 1`, `seed=0x1`), and the text re-loaded.
     pub fn with_seed(&self, seed: u64) -> Result<Scenario, crate::ScenarioError> {
-        let mut out = Vec::new();
-        let mut done = false;
-        for line in self.text.lines() {
-            let trimmed = line.trim_start();
-            if trimmed.starts_with('[') {
-                done = true;
-            }
-            let is_seed = trimmed
-                .strip_prefix("seed")
-                .is_some_and(|rest| rest.trim_start().starts_with('='));
-            if !done && is_seed {
-                out.push(format!("seed = {seed}"));
-                done = true;
-            } else {
-                out.push(line.to_string());
-            }
-        }
-        let text = out.join("\n") + "\n";
+        let src = crate::error::Source {
+            origin: &self.origin,
+            text: &self.text,
+        };
+        let raw: crate::raw::ScenarioFile =
+            toml::from_str(&self.text).map_err(|e| crate::error::from_toml(src, &e))?;
+        let span = raw.seed.span();
+        let mut text = self.text.clone();
+        text.replace_range(span, &seed.to_string());
         crate::load_str(&text, &self.origin)
     }
 
@@ -488,7 +480,8 @@ pub struct CoordinationSettings {
     pub inner_steps: u32,
     /// `safety_distance` (2.0, > 0): footprints closer than this at the same time conflict.
     pub safety_distance: f64,
-    /// `stale_timeout` (0.5, > 0): seconds after which another agent's trajectory is stale.
+    /// `stale_timeout` (0.5, or five planning periods if longer; at least two planning
+    /// periods): seconds after which another agent's trajectory is stale.
     pub stale_timeout: f64,
 }
 

@@ -1093,6 +1093,27 @@ fn a_scenario_can_be_given_another_seed() {
     );
 }
 
+#[test]
+fn a_seed_written_any_way_toml_allows_is_replaced() {
+    for (written, hint) in [
+        ("\"seed\" = 1", "quoted key"),
+        ("'seed'=1 # the first", "literal key, comment"),
+        ("seed = 0x1", "hexadecimal"),
+        ("  seed   =   1", "indented"),
+    ] {
+        let text = format!(
+            "name = \"s\"\n{written}\nduration = 20.0\n[world]\nbounds = [0.0, 0.0, 40.0, 20.0]\n\
+             [[agent]]\nid = 1\nstart = {{ x = 5.0, y = 5.0, theta = 0.0 }}\ngoal = {{ x = 30.0, y = 5.0 }}\n"
+        );
+        let s = load_str(&text, "t").expect(hint);
+        assert_eq!(s.seed, 1, "{hint}");
+        let t = s.with_seed(99).expect(hint);
+        assert_eq!(t.seed, 99, "{hint}: {}", t.text);
+        // Only the value changed.
+        assert_eq!(t.text.lines().count(), text.lines().count(), "{hint}");
+    }
+}
+
 /// Three agents (ids 1 to 3), then `extra` lines.
 fn three_with(extra: &[&str]) -> String {
     let mut lines = vec![
@@ -1316,4 +1337,47 @@ fn a_static_obstacle_wholly_outside_the_bounds_is_refused_and_a_moving_one_may_e
         "radius = 1.0",
         "velocity = [-1.0, 0.0]",
     ]));
+}
+
+#[test]
+fn a_throttle_gain_that_turns_negative_below_the_top_speed_is_refused() {
+    // Kn(0) = 0.5 > 0 but Kn(4) = -2.7: gas brakes the car at speed.
+    let e = bad(&base_with(&["[vehicle]", "kn = [-0.2, 0.0, 0.5]"]));
+    assert_at(&e, 11, 6, "vehicle.kn");
+    assert!(e.message.contains("Kn(4) = -2.7"), "{e}");
+    // Negative only past the top speed: fine.
+    ok(&base_with(&["[vehicle]", "kn = [-0.2, 0.0, 4.0]"]));
+}
+
+#[test]
+fn a_stale_timeout_under_two_planning_periods_is_refused() {
+    let e = bad(&base_with(&["[coordination]", "stale_timeout = 0.01"]));
+    assert_at(&e, 11, 17, "coordination.stale_timeout");
+    assert!(e.message.contains("two planning periods"), "{e}");
+    assert_eq!(
+        ok(&base_with(&["[coordination]", "stale_timeout = 0.2"]))
+            .coordination
+            .stale_timeout,
+        0.2
+    );
+    // Unwritten, it follows a slow planner: five periods at 2 Hz.
+    for extra in [
+        &["[timing]", "plan_hz = 2.0"][..],
+        &[
+            "[timing]",
+            "plan_hz = 2.0",
+            "[coordination]",
+            "safety_distance = 2.0",
+        ],
+    ] {
+        assert_eq!(ok(&base_with(extra)).coordination.stale_timeout, 2.5);
+    }
+}
+
+#[test]
+fn a_route_that_ends_outside_its_goal_region_is_refused() {
+    let e = bad(&base_with(&["route = [[50.0, 10.0], [80.0, 10.0]]"]));
+    assert_at(&e, 10, 24, "agent[id=1].route[1]");
+    assert!(e.message.contains("10.00 m from the goal centre"), "{e}");
+    ok(&base_with(&["route = [[50.0, 10.0], [89.0, 10.5]]"]));
 }

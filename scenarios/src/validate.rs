@@ -181,7 +181,7 @@ impl Validator<'_> {
         };
         let control = self.control(raw.control.as_ref(), &vehicle, raw.vehicle.as_ref())?;
         let planner = self.planner(raw.planner.as_ref(), &timing, raw.timing.as_ref())?;
-        let coordination = self.coordination(raw.coordination.as_ref())?;
+        let coordination = self.coordination(raw.coordination.as_ref(), &timing)?;
 
         if let Some(extra) = raw.obstacle.get(MAX_OBSTACLES) {
             return Err(self.err(
@@ -284,7 +284,7 @@ impl Validator<'_> {
                         spec.goal.radius,
                         spec.goal.x,
                         spec.goal.y,
-                        360 / GOAL_PROBE_HEADINGS
+                        360.0 / GOAL_PROBE_HEADINGS as f64
                     ),
                 ));
             }
@@ -1000,9 +1000,16 @@ impl Validator<'_> {
         })
     }
 
-    fn coordination(&self, raw: Option<&Spanned<RawCoordination>>) -> Result<CoordinationSettings> {
-        let d = CoordinationSettings::default();
-        let Some(c) = raw else { return Ok(d) };
+    fn coordination(
+        &self,
+        raw: Option<&Spanned<RawCoordination>>,
+        timing: &Timing,
+    ) -> Result<CoordinationSettings> {
+        let mut d = CoordinationSettings::default();
+        let Some(c) = raw else {
+            d.stale_timeout = default_stale_timeout(d.stale_timeout, timing);
+            return Ok(d);
+        };
         let table = c.span();
         let c = c.get_ref();
         let steps = |v: &Option<Spanned<u32>>, default: u32, field: &str| match v {
@@ -1034,13 +1041,30 @@ impl Validator<'_> {
                 "coordination.safety_distance",
                 Self::positive,
             )?,
-            stale_timeout: self.opt(
-                &c.stale_timeout,
-                d.stale_timeout,
-                "coordination.stale_timeout",
-                Self::positive,
-            )?,
+            stale_timeout: self.stale_timeout(c, d.stale_timeout, timing)?,
         })
+    }
+
+    /// `coordination.stale_timeout`: positive and at least two planning periods. Agents publish
+    /// a trajectory once a period, so a shorter timeout calls every one of them stale and each
+    /// agent plans around the others as standing obstacles all run long.
+    fn stale_timeout(&self, c: &RawCoordination, default: f64, timing: &Timing) -> Result<f64> {
+        let field = "coordination.stale_timeout";
+        let default = default_stale_timeout(default, timing);
+        let t = self.opt(&c.stale_timeout, default, field, Self::positive)?;
+        let least = 2.0 / timing.plan_hz;
+        match &c.stale_timeout {
+            Some(raw) if t < least => Err(self.err(
+                raw.span(),
+                field,
+                format!(
+                    "must be at least two planning periods (2 / plan_hz = {least} s): agents \
+                     publish a trajectory once a period, so a shorter timeout calls every one \
+                     stale; got {t}"
+                ),
+            )),
+            _ => Ok(t),
+        }
     }
 
     fn obstacle(&self, index: usize, raw: &Spanned<RawObstacle>) -> Result<Obstacle> {
@@ -1307,6 +1331,22 @@ impl Validator<'_> {
             None => None,
             Some(r) => Some(self.route(r, &join(&prefix, "route"), &world.bounds)?),
         };
+        // A car on a route stops at its last point: there must be the goal.
+        if let (Some(r), Some(&[x, y])) = (&a.route, route.as_ref().and_then(|p| p.last())) {
+            let off = (x - goal.x).hypot(y - goal.y);
+            if off > goal.radius {
+                let last = r.get_ref().len() - 1;
+                return Err(self.err(
+                    r.get_ref()[last].span(),
+                    format!("{}[{last}]", join(&prefix, "route")),
+                    format!(
+                        "the route ends at ({x}, {y}), {off:.2} m from the goal centre ({}, {}): \
+                         outside the goal region (radius {}), so the car can never reach its goal",
+                        goal.x, goal.y, goal.radius
+                    ),
+                ));
+            }
+        }
 
         Ok(AgentSpec {
             id,
@@ -1396,4 +1436,10 @@ fn goal_has_clear_pose(spec: &AgentSpec, bounds: &Bounds, obstacles: &[ObstacleG
             clear(g.x + r * a.cos(), g.y + r * a.sin())
         })
     })
+}
+
+/// An unwritten `coordination.stale_timeout`: `default`, or five planning periods where those
+/// are longer (a slow planner's trajectories are older when the next one comes).
+fn default_stale_timeout(default: f64, timing: &Timing) -> f64 {
+    default.max(5.0 / timing.plan_hz)
 }

@@ -145,10 +145,21 @@ impl VehicleParams {
                 message: "must be below pi/2".into(),
             });
         }
-        if self.kn_at(0.0) <= 0.0 {
+        // Kn(v) is the throttle's gain: where it is not positive, gas slows the car and the
+        // speed loop turns unstable. A quadratic is least at an end or at its vertex.
+        let [c2, c1, _] = self.kn;
+        let vertex = if c2 != 0.0 { -c1 / (2.0 * c2) } else { 0.0 };
+        let worst = [0.0, self.max_speed, vertex.clamp(0.0, self.max_speed)]
+            .into_iter()
+            .map(|v| (v, self.kn_at(v)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((v, kn)) = worst.filter(|&(_, kn)| kn <= 0.0) {
             return Err(VehicleParamsError {
                 field: "kn",
-                message: "Kn(0) must be positive".into(),
+                message: format!(
+                    "Kn(v) must be positive at every speed from 0 to max_speed ({}); Kn({v}) = {kn}",
+                    self.max_speed
+                ),
             });
         }
         Ok(())
