@@ -200,9 +200,12 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         },
         None => fresh_run_id(),
     };
-    if !(args.agent_timeout.is_finite() && args.agent_timeout > 0.0) {
+    // (A duration too long for a clock, 1e300 say, is refused here: the world would fail on it.)
+    if !(args.agent_timeout > 0.0
+        && std::time::Duration::try_from_secs_f64(args.agent_timeout).is_ok())
+    {
         eprintln!(
-            "fleet: error: --agent-timeout must be a positive number of seconds, got {}",
+            "fleet: error: --agent-timeout must be a positive number of seconds a clock can hold, got {}",
             args.agent_timeout
         );
         return ExitCode::from(exit::BAD_INPUT);
@@ -221,14 +224,7 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-{}", scenario.name, run_id)));
-    if out.join("report.json").exists() {
-        // Nothing is lost silently: the user reused a directory on purpose or by a typo.
-        eprintln!(
-            "fleet: warning: {} holds an earlier run; its files (report, recording, plots, logs, trees) are removed and this run's written in their place",
-            out.display()
-        );
-    }
+        .unwrap_or_else(|| PathBuf::from("runs").join(run_dir_name(&scenario.name, &run_id)));
     let options = LaunchOptions {
         scenario,
         out,
@@ -466,10 +462,50 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// The default run directory's name under `runs/`: `<scenario name>-<run id>`, the name cut
+/// down to letters, digits, `-`, `_` and inner dots (a name is free text: `/tmp/x` or `../x`
+/// must not choose where a run writes).
+fn run_dir_name(name: &str, run_id: &RunId) -> String {
+    let safe: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let safe = safe.trim_start_matches('.');
+    if safe.is_empty() {
+        format!("run-{run_id}")
+    } else {
+        format!("{safe}-{run_id}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use clap::Parser;
+
+    #[test]
+    fn a_scenario_name_does_not_choose_where_a_run_writes() {
+        let id = RunId::new("r1").expect("valid id");
+        assert_eq!(run_dir_name("clutter", &id), "clutter-r1");
+        assert_eq!(run_dir_name("/tmp/abs", &id), "_tmp_abs-r1");
+        assert_eq!(run_dir_name("../../escaped", &id), "_.._escaped-r1");
+        assert_eq!(run_dir_name("a b/c", &id), "a_b_c-r1");
+        assert_eq!(run_dir_name("..", &id), "run-r1");
+        assert_eq!(run_dir_name("", &id), "run-r1");
+        for name in ["/tmp/abs", "../../escaped", "..", "a/../../b"] {
+            let dir = PathBuf::from("runs").join(run_dir_name(name, &id));
+            assert_eq!(dir.components().count(), 2, "{name}: {}", dir.display());
+            assert!(!dir
+                .components()
+                .any(|c| matches!(c, std::path::Component::ParentDir)));
+        }
+    }
 
     fn parses(args: &[&str]) -> Result<FleetArgs, clap::Error> {
         FleetArgs::try_parse_from(std::iter::once("fleet").chain(args.iter().copied()))

@@ -407,6 +407,14 @@ pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     // (two runs on one id read each other's topics, and the second one's cleanup removed the
     // first one's registration).
     let claim = RunClaim::take(run)?;
+    if options.out.join("report.json").exists() {
+        // Nothing is lost silently: the user reused a directory on purpose or by a typo. Said
+        // here, once the run id is ours, so a refused run does not claim to have removed it.
+        eprintln!(
+            "fleet: warning: {} holds an earlier run; its files (report, recording, plots, logs, trees) are removed and this run's written in their place",
+            options.out.display()
+        );
+    }
     std::fs::create_dir_all(&options.out)
         .with_context(|| format!("cannot create {}", options.out.display()))?;
     let log_dir = options.out.join("logs");
@@ -778,6 +786,7 @@ pub fn draw_trees(out: &Path) -> anyhow::Result<()> {
         extra.line_sets.push(monitor::plot::LineSet {
             label: format!("CL-RRT tree, agent {}", a.id),
             lines,
+            agent: Some(a.id),
         });
     }
     monitor::plot::paths_svg(&rec, &scenario, &out.join("paths.svg"), &extra)?;

@@ -143,9 +143,20 @@ fn a_run_id_held_by_a_live_launcher_is_refused_and_a_dead_ones_is_taken_over() {
     // This test process stands for a live launcher holding the id.
     std::fs::write(dir.join("launcher.pid"), std::process::id().to_string()).expect("pid");
     std::fs::write(dir.join("scenario.toml"), "the live run's").expect("scenario");
+    // An earlier run's report in the output folder: a refused run neither removes it nor says
+    // it does.
+    std::fs::create_dir_all(&out).expect("out dir");
+    std::fs::write(out.join("report.json"), "earlier").expect("writable");
     let refused = run();
     let err = String::from_utf8_lossy(&refused.stderr);
     assert_eq!(refused.status.code(), Some(2), "{err}");
+    assert!(!err.contains("earlier run"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("report.json"))
+            .ok()
+            .as_deref(),
+        Some("earlier")
+    );
     assert!(
         err.contains(&format!(
             "run id {run_id} is in use by a live run (launcher pid {})",
@@ -312,4 +323,28 @@ fn sweep_refuses_bad_generator_options_before_making_its_folder() {
     ]);
     assert!(err.contains("agent"), "{err}");
     assert!(!dir.exists(), "{} was made", dir.display());
+}
+
+#[test]
+fn timeouts_too_long_for_a_clock_are_refused_not_a_panic() {
+    let err = refused(&[
+        "run",
+        "one_route",
+        "--agent-timeout",
+        "1e300",
+        "--progress",
+        "off",
+    ]);
+    assert!(err.contains("--agent-timeout must be"), "{err}");
+    let err = refused(&[
+        "monitor",
+        "--run-id",
+        "never-started",
+        "--scenario",
+        "one_route",
+        "--robot-timeout",
+        "1e300",
+    ]);
+    assert!(err.contains("--robot-timeout must be"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
 }

@@ -963,8 +963,8 @@ pub fn arrow(a: [f64; 2], b: [f64; 2], head: f64, style: LineStyle) -> Vec<Shape
 /// Extra things [`paths_svg`] can draw.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PathsExtra {
-    /// Extra line sets (e.g. a planner tree), drawn very thin and grey under the agents' paths,
-    /// each with a legend entry.
+    /// Extra line sets (e.g. a planner tree), drawn very thin under the agents' paths (grey, or
+    /// tinted with their agent's colour), each with a legend entry.
     pub line_sets: Vec<LineSet>,
     /// Draw every agent's footprint at t = 0, N, 2N, ... seconds (e.g. to show a formation).
     pub snapshot_every: Option<f64>,
@@ -977,6 +977,9 @@ pub struct LineSet {
     pub label: String,
     /// The polylines, in metres.
     pub lines: Vec<Vec<[f64; 2]>>,
+    /// The agent it belongs to (a planner tree): drawn in a faint tint of that agent's colour
+    /// rather than grey, so each agent's tree can be told from the others'.
+    pub agent: Option<u32>,
 }
 
 /// Width of a driven path in `paths.svg`, pixels.
@@ -1167,8 +1170,12 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
         });
     }
 
-    let extra_style = LineStyle::solid(Rgba(120, 120, 120, 0.45), 1);
+    let grey = LineStyle::solid(Rgba(120, 120, 120, 0.45), 1);
     for set in &extra.line_sets {
+        let extra_style = set
+            .agent
+            .and_then(|id| scenario.agents.iter().position(|a| a.id == id))
+            .map_or(grey, |i| LineStyle::solid(series_colour(i).alpha(0.35), 1));
         for line in &set.lines {
             shapes.push(Shape::Line {
                 points: line.clone(),
@@ -1742,14 +1749,35 @@ goal = { x = 35.0, y = 4.0 }
     fn paths_svg_draws_extra_line_sets_and_snapshots_when_asked() {
         let (rec, scenario) = recording();
         let extra = PathsExtra {
-            line_sets: vec![LineSet {
-                label: "planner tree".into(),
-                lines: vec![vec![[5.0, 5.0], [6.0, 6.0]]],
-            }],
+            line_sets: vec![
+                LineSet {
+                    label: "planner tree".into(),
+                    lines: vec![vec![[5.0, 5.0], [6.0, 6.0]]],
+                    agent: None,
+                },
+                LineSet {
+                    label: "tree of agent 2".into(),
+                    lines: vec![vec![[7.0, 5.0], [8.0, 6.0]]],
+                    agent: Some(scenario.agents[1].id),
+                },
+            ],
             snapshot_every: Some(2.0),
         };
         let fig = paths_figure(&rec, &scenario, &extra);
         assert!(fig.legend.iter().any(|e| e.label == "planner tree"));
+        // An agent's tree is tinted with its colour, line and legend alike; the other is grey.
+        let style_of = |label: &str| {
+            fig.legend
+                .iter()
+                .find(|e| e.label == label)
+                .map(|e| e.swatch.clone())
+        };
+        let tinted = LineStyle::solid(series_colour(1).alpha(0.35), 1);
+        assert_eq!(style_of("tree of agent 2"), Some(Swatch::Line(tinted)));
+        assert_ne!(style_of("planner tree"), style_of("tree of agent 2"));
+        assert!(fig.shapes.iter().any(
+            |s| matches!(s, Shape::Line { points, style } if points[0] == [7.0, 5.0] && *style == tinted)
+        ));
         assert!(fig.legend.iter().any(|e| e.label == "footprint every 2 s"));
         // Snapshots at 0, 2 and 4 s for both agents: four-corner areas in the agents' colours.
         let snapshots = fig

@@ -34,11 +34,13 @@ pub struct WorldArgs {
 }
 
 fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
-    anyhow::ensure!(
-        value.is_finite() && value > 0.0,
-        "--{name} must be a positive number of seconds, got {value}"
-    );
-    Ok(Duration::from_secs_f64(value))
+    let refused = || {
+        anyhow::anyhow!(
+            "--{name} must be a positive number of seconds a clock can hold, got {value}"
+        )
+    };
+    anyhow::ensure!(value > 0.0, refused());
+    Duration::try_from_secs_f64(value).map_err(|_| refused())
 }
 
 /// Parses the arguments and runs; exit 0 on a completed run, 2 on bad input or a failed start.
