@@ -309,9 +309,10 @@ fn a_car_turning_onto_a_new_leg_does_not_speed_up_past_its_top_speed() {
     let top = scenario.agents[0].vehicle.max_speed;
     let r = run(&scenario, scenario.agents[0].vehicle, 60.0);
     assert!(r.reached);
-    // The PI's own overshoot after the launch from rest is about 1% (4.04 m/s).
+    // Nor past it at all: the speed governor (`control::speed::top_accel`) also stops the PI's
+    // overshoot after the launch from rest (4.04 m/s before it).
     assert!(
-        r.top_speed <= top * 1.02,
+        r.top_speed <= top,
         "top speed {} m/s, limit {top} m/s",
         r.top_speed
     );
