@@ -140,7 +140,8 @@ fn preamble(params: &VehicleParams, v_cmd: f64, v: f64) -> Result<f64, f64> {
 
 /// How fast the speed governor ([`top_accel`]) lets the car close on its top speed: the
 /// acceleration it allows is this times the speed still to go, 1/s (a 0.2 s time constant;
-/// 0.2 of the gap per 0.04 s control tick, so it never steps over).
+/// 0.2 of the gap per 0.04 s control tick, so it never steps over; with a `dead_time` the
+/// throttle of the last `dead_time` seconds still arrives, and can carry the car a little past).
 pub const GOVERNOR_GAIN: f64 = 5.0;
 
 /// The largest acceleration either controller asks for at speed `v`: `max_accel`, less near
