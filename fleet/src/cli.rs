@@ -205,7 +205,7 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         && std::time::Duration::try_from_secs_f64(args.agent_timeout).is_ok())
     {
         eprintln!(
-            "fleet: error: --agent-timeout must be a positive number of seconds a clock can hold, got {}",
+            "fleet: error: --agent-timeout must be a positive number of seconds a clock can hold, got {:?}",
             args.agent_timeout
         );
         return ExitCode::from(exit::BAD_INPUT);

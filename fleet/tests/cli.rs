@@ -335,7 +335,8 @@ fn timeouts_too_long_for_a_clock_are_refused_not_a_panic() {
         "--progress",
         "off",
     ]);
-    assert!(err.contains("--agent-timeout must be"), "{err}");
+    // The number as written, not 300 digits.
+    assert!(err.contains("can hold, got 1e300"), "{err}");
     let err = refused(&[
         "monitor",
         "--run-id",
@@ -346,5 +347,6 @@ fn timeouts_too_long_for_a_clock_are_refused_not_a_panic() {
         "1e300",
     ]);
     assert!(err.contains("--robot-timeout must be"), "{err}");
+    assert!(err.contains("got 1e300"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }

@@ -105,7 +105,7 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
         progress_every: args.progress_every,
         robot_timeout: Duration::try_from_secs_f64(args.robot_timeout).map_err(|_| {
             anyhow::anyhow!(
-                "--robot-timeout must be a positive number of seconds a clock can hold, got {}",
+                "--robot-timeout must be a positive number of seconds a clock can hold, got {:?}",
                 args.robot_timeout
             )
         })?,

@@ -36,7 +36,7 @@ pub struct WorldArgs {
 fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
     let refused = || {
         anyhow::anyhow!(
-            "--{name} must be a positive number of seconds a clock can hold, got {value}"
+            "--{name} must be a positive number of seconds a clock can hold, got {value:?}"
         )
     };
     anyhow::ensure!(value > 0.0, refused());
