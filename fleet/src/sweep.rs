@@ -356,19 +356,18 @@ fn render(r: &SweepResult) -> String {
         r.goals_missed,
         opt(r.median_makespan)
     );
-    let or_none = |v: String, unit: &str| {
-        if v == "-" {
-            "none".to_string()
-        } else {
-            format!("{v} {unit}")
-        }
+    // Over all seeds: "none" when no seed measured it (no other car, no obstacle).
+    let total = |v: Option<f64>, scale: f64, digits: usize, unit: &str| {
+        v.map_or("none".to_string(), |x| {
+            format!("{:.digits$} {unit}", scale * x)
+        })
     };
     let _ = writeln!(
         s,
         "closest cars {}; closest to an obstacle {}; largest tracking error {}",
-        or_none(opt(r.min_separation), "m"),
-        or_none(opt(r.min_obstacle_clearance), "m"),
-        or_none(mm(r.max_tracking_error), "mm")
+        total(r.min_separation, 1.0, 2, "m"),
+        total(r.min_obstacle_clearance, 1.0, 2, "m"),
+        total(r.max_tracking_error, 1000.0, 0, "mm")
     );
     if let (Some(worst), Some(formed)) = (r.worst_formation_p95, r.runs_formed_at_end) {
         let p95s: Vec<String> = r.runs.iter().map(|run| opt(run.formation_p95)).collect();
