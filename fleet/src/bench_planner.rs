@@ -16,6 +16,31 @@
 
 use agent::planner::{bench_first_solution, bench_grown_tree, BenchSample, GrowSample};
 use anyhow::Context;
+use std::fmt::Write as _;
+
+/// `1 seed`, `3 seeds`.
+fn seeds_phrase(seeds: u64) -> String {
+    if seeds == 1 {
+        "1 seed".to_string()
+    } else {
+        format!("{seeds} seeds")
+    }
+}
+
+/// The first column's width: as wide as the longest label (a file's path, say), at least 18.
+fn label_width<'a>(labels: impl Iterator<Item = &'a str>) -> usize {
+    labels.map(str::len).max().unwrap_or(0).max(18)
+}
+
+/// A figure of the table, right-aligned in `width` with `decimals`, or `-` where there is none
+/// (no seed found a path: the JSON says `null`).
+fn cell(v: f64, width: usize, decimals: usize) -> String {
+    if v.is_finite() {
+        format!("{v:>width$.decimals$}")
+    } else {
+        format!("{:>width$}", "-")
+    }
+}
 
 /// One scenario's row.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -141,9 +166,9 @@ fn grow_row(name: &str, cycles: u32, samples: &[GrowSample]) -> GrowRow {
     }
 }
 
-/// The scenarios asked for (default: clutter, slalom, moving_obstacles), loaded, with their
-/// first agents' ids.
-fn load(scenarios: &[String]) -> anyhow::Result<Vec<(scenarios::Scenario, u32)>> {
+/// The scenarios asked for (default: clutter, slalom, moving_obstacles), each with its label
+/// (as asked for), loaded, with its first agent's id.
+fn load(scenarios: &[String]) -> anyhow::Result<Vec<(String, scenarios::Scenario, u32)>> {
     let names: Vec<String> = if scenarios.is_empty() {
         ["clutter", "slalom", "moving_obstacles"]
             .iter()
@@ -161,7 +186,8 @@ fn load(scenarios: &[String]) -> anyhow::Result<Vec<(scenarios::Scenario, u32)>>
                 .first()
                 .with_context(|| format!("{name}: the scenario has no agent"))?
                 .id;
-            Ok((scenario, agent))
+            // Rows are labelled as the scenario was asked for: two files may share a `name`.
+            Ok((name.clone(), scenario, agent))
         })
         .collect()
 }
@@ -179,19 +205,25 @@ pub fn planner(
         return grown(&loaded, seeds, cycles, json);
     }
     let mut rows = Vec::new();
-    for (scenario, agent) in &loaded {
+    for (label, scenario, agent) in &loaded {
         let samples: Vec<BenchSample> = (1..=seeds)
             .map(|seed| bench_first_solution(scenario, *agent, seed, 200))
             .collect();
-        rows.push(row(&scenario.name, &samples));
+        rows.push(row(label, &samples));
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
-        return Ok(());
+        return emit(&format!("{}\n", serde_json::to_string_pretty(&rows)?));
     }
-    println!("fleet bench planner ({seeds} seeds; one core, no bus, whole map known)");
-    println!(
-        "{:<18} {:>7} {:>11} {:>9} {:>8} {:>7} {:>14} {:>14} {:>12} {:>10}",
+    let mut out = String::new();
+    let w = label_width(rows.iter().map(|r| r.scenario.as_str()));
+    writeln!(
+        out,
+        "fleet bench planner ({}; one core, no bus, whole map known)",
+        seeds_phrase(seeds)
+    )?;
+    writeln!(
+        out,
+        "{:<w$} {:>7} {:>11} {:>9} {:>8} {:>7} {:>14} {:>14} {:>12} {:>10}",
         "scenario",
         "success",
         "median [ms]",
@@ -202,68 +234,91 @@ pub fn planner(
         "checked/s",
         "probes/s",
         "ext/s"
-    );
+    )?;
     for r in &rows {
-        println!(
-            "{:<18} {:>6.0}% {:>11.2} {:>9.2} {:>8.1} {:>7.1} {:>14.0} {:>14.0} {:>12.0} {:>10.0}",
+        writeln!(
+            out,
+            "{:<w$} {:>6.0}% {} {} {} {} {} {} {} {}",
             r.scenario,
             r.success_rate * 100.0,
-            r.median_ms,
-            r.p90_ms,
-            r.length_m,
-            r.duration_s,
-            r.steps_simulated_per_s,
-            r.steps_checked_per_s,
-            r.probes_per_s,
-            r.extensions_per_s
-        );
+            cell(r.median_ms, 11, 2),
+            cell(r.p90_ms, 9, 2),
+            cell(r.length_m, 8, 1),
+            cell(r.duration_s, 7, 1),
+            cell(r.steps_simulated_per_s, 14, 0),
+            cell(r.steps_checked_per_s, 14, 0),
+            cell(r.probes_per_s, 12, 0),
+            cell(r.extensions_per_s, 10, 0)
+        )?;
     }
-    println!("targets: >= 3e6 checked steps/s on clutter; median first path < 10 ms on clutter, < 40 ms on slalom");
-    Ok(())
+    writeln!(
+        out,
+        "targets: >= 3e6 checked steps/s on clutter; median first path < 10 ms on clutter, < 40 ms on slalom"
+    )?;
+    emit(&out)
+}
+
+/// Writes `text` to stdout. A reader that has gone away (`fleet bench planner | head`) ends
+/// the output quietly, as it does any Unix tool's, where `println!` panicked.
+pub(crate) fn emit(text: &str) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    let mut stdout = std::io::stdout().lock();
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => r.context("writing to stdout"),
+    }
 }
 
 /// `--grow CYCLES`: each scenario's tree grown for `cycles` whole cycles per seed.
 fn grown(
-    loaded: &[(scenarios::Scenario, u32)],
+    loaded: &[(String, scenarios::Scenario, u32)],
     seeds: u64,
     cycles: u32,
     json: bool,
 ) -> anyhow::Result<()> {
     let mut rows = Vec::new();
-    for (scenario, agent) in loaded {
+    for (label, scenario, agent) in loaded {
         let samples = (1..=seeds)
             .map(|seed| {
                 bench_grown_tree(scenario, *agent, seed, cycles)
-                    .with_context(|| format!("{}: no planner for agent {agent}", scenario.name))
+                    .with_context(|| format!("{label}: no planner for agent {agent}"))
             })
             .collect::<anyhow::Result<Vec<GrowSample>>>()?;
-        rows.push(grow_row(&scenario.name, cycles, &samples));
+        rows.push(grow_row(label, cycles, &samples));
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
-        return Ok(());
+        return emit(&format!("{}\n", serde_json::to_string_pretty(&rows)?));
     }
-    println!(
-        "fleet bench planner --grow {cycles} ({seeds} seeds; one core, no bus, whole map known, \
-         the car standing at its start)"
-    );
-    println!(
-        "{:<18} {:>10} {:>10} {:>8} {:>10} {:>10} {:>12} {:>14}",
+    let mut out = String::new();
+    let w = label_width(rows.iter().map(|r| r.scenario.as_str()));
+    writeln!(
+        out,
+        "fleet bench planner --grow {cycles} ({}; one core, no bus, whole map known, \
+         the car standing at its start)",
+        seeds_phrase(seeds)
+    )?;
+    writeln!(
+        out,
+        "{:<w$} {:>10} {:>10} {:>8} {:>10} {:>10} {:>12} {:>14}",
         "scenario", "tree", "samples", "no leg", "ms/cycle", "ext/s", "samples/s", "checked/s"
-    );
-    println!("{:<18} {:>10} {:>10}", "", "(median)", "(all seeds)");
+    )?;
+    writeln!(out, "{:<w$} {:>10} {:>10}", "", "(median)", "(all seeds)")?;
     for r in &rows {
-        println!(
-            "{:<18} {:>10.0} {:>10} {:>7.0}% {:>10.1} {:>10.0} {:>12.0} {:>14.0}",
+        writeln!(
+            out,
+            "{:<w$} {} {:>10} {}% {} {} {} {}",
             r.scenario,
-            r.tree_size,
+            cell(r.tree_size, 10, 0),
             r.samples,
-            r.no_leg_share * 100.0,
-            r.ms_per_cycle,
-            r.extensions_per_s,
-            r.samples_per_s,
-            r.steps_checked_per_s
-        );
+            cell(r.no_leg_share * 100.0, 7, 0),
+            cell(r.ms_per_cycle, 10, 1),
+            cell(r.extensions_per_s, 10, 0),
+            cell(r.samples_per_s, 12, 0),
+            cell(r.steps_checked_per_s, 14, 0)
+        )?;
     }
-    Ok(())
+    emit(&out)
 }

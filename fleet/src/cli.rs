@@ -76,7 +76,8 @@ pub enum FleetCommand {
     /// collisions, emergency stops, warnings and makespans. Exit status: 0 every run succeeded;
     /// 3 a run had a collision; 4 no collision but a goal was missed; 2 bad input.
     Sweep(crate::sweep::SweepArgs),
-    /// Benchmarks that print a table (`fleet bench bus`).
+    /// Benchmarks that print a table: `fleet bench planner` (the CL-RRT alone, no bus) and
+    /// `fleet bench bus` (the processes and topics)
     #[command(subcommand)]
     Bench(BenchCommand),
     /// One peer of `fleet bench bus` (started by it).

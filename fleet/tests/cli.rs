@@ -350,3 +350,51 @@ fn timeouts_too_long_for_a_clock_are_refused_not_a_panic() {
     assert!(err.contains("got 1e300"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn bench_planner_labels_rows_as_asked_and_prints_a_dash_where_no_seed_found_a_path() {
+    // A wall across the whole map: no seed finds a path, so there is no median to print.
+    let path = std::env::temp_dir().join(format!("fleet-walled-{}.toml", std::process::id()));
+    std::fs::write(
+        &path,
+        "name = \"t\"\nseed = 1\nduration = 30.0\n[world]\nbounds = [0.0, 0.0, 40.0, 20.0]\n\
+         [[agent]]\nid = 1\nstart = { x = 4.0, y = 10.0, theta = 0.0 }\ngoal = { x = 36.0, y = 10.0 }\n\
+         [[obstacle]]\nshape = \"rect\"\ncenter = [20.0, 10.0]\nsize = [2.0, 20.0]\n",
+    )
+    .expect("writable");
+    let file = path.to_string_lossy().into_owned();
+    let out = fleet(&["bench", "planner", &file, "--seeds", "1"]);
+    let _ = std::fs::remove_file(&path);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("(1 seed;"), "{text}");
+    let row = text
+        .lines()
+        .find(|l| l.starts_with(file.as_str()))
+        .unwrap_or_else(|| panic!("no row labelled {file}: {text}"));
+    let cells: Vec<&str> = row[file.len()..].split_whitespace().collect();
+    // success, then median, p90, length and duration: none.
+    assert_eq!(cells[..5], ["0%", "-", "-", "-", "-"], "{row}");
+    assert!(!text.contains("NaN"), "{text}");
+}
+
+#[test]
+fn bench_planner_into_a_closed_pipe_ends_quietly() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fleet"))
+        .args(["bench", "planner", "clutter", "--seeds", "1", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("fleet runs");
+    // The reader goes away before anything is written (`fleet bench planner | head -0`).
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("fleet ends");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{:?}: {err}", out.status);
+    assert!(!err.contains("panicked"), "{err}");
+}

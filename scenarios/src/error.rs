@@ -17,9 +17,11 @@ use toml::de::{DeTable, DeValue};
 /// bytes. `field` is the path of the offending key, e.g. `agent[id=2].vehicle.max_speed`,
 /// `obstacle[3].radius`, `world.bounds[1]` (array indexes count from 0 in file order; agents are
 /// named by their id once it is known). Errors with no place in the text (an unreadable file, a
-/// missing required top-level key) point at line 1, column 1.
+/// missing required top-level key) point at line 1, column 1; one about the file itself (field
+/// `file`: missing, a directory, unreadable) is displayed `<origin>: <message>`, since there is
+/// no text to point into.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{origin}:{line}:{column}: {field}: {message}")]
+#[error("{}", self.located())]
 pub struct ScenarioError {
     /// Where the text came from: a file path, or `builtin:<name>`, or what the caller passed to
     /// [`crate::load_str`].
@@ -32,6 +34,24 @@ pub struct ScenarioError {
     pub field: String,
     /// What is wrong, for a human.
     pub message: String,
+}
+
+impl ScenarioError {
+    /// The displayed form (the type's doc).
+    fn located(&self) -> String {
+        let Self {
+            origin,
+            line,
+            column,
+            field,
+            message,
+        } = self;
+        if field == "file" {
+            format!("{origin}: {message}")
+        } else {
+            format!("{origin}:{line}:{column}: {field}: {message}")
+        }
+    }
 }
 
 /// The text being loaded and its name: turns spans into located errors.

@@ -438,6 +438,20 @@ fn a_top_level_key_after_a_table_header_is_an_unknown_key_of_that_table() {
 // ---- bad input, each located ------------------------------------------------------------
 
 #[test]
+fn a_run_shorter_than_one_planning_period_is_refused() {
+    let e = bad(&base_with(&[]).replace("duration = 60.0", "duration = 1e-9"));
+    assert_at(&e, 3, 12, "duration");
+    assert!(e.message.contains("one planning period"), "{e}");
+    // Exactly one period (the default 10 Hz) is a run.
+    let s = crate::load_str(
+        &base_with(&[]).replace("duration = 60.0", "duration = 0.1"),
+        "t",
+    )
+    .expect("one period is enough");
+    assert_eq!(s.duration, 0.1);
+}
+
+#[test]
 fn non_finite_numbers_are_rejected_where_they_are_written() {
     let e = bad(&base_with(&[]).replace("duration = 60.0", "duration = nan"));
     assert_at(&e, 3, 12, "duration");
@@ -919,6 +933,12 @@ fn load_reports_an_unreadable_path() {
     let e = load(Path::new("/nonexistent/dir/x.toml")).unwrap_err();
     assert_eq!((e.line, e.column, e.field.as_str()), (1, 1, "file"));
     assert_eq!(e.origin, "/nonexistent/dir/x.toml");
+    // No text to point into: no line and column in the message.
+    assert!(
+        e.to_string()
+            .starts_with("/nonexistent/dir/x.toml: cannot read the scenario file"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -168,6 +168,19 @@ impl Validator<'_> {
             .unwrap_or_default();
 
         let timing = self.timing(raw.timing.as_ref())?;
+        // A run shorter than one planning period plans nothing and ends at once, a failure
+        // that only says the goal was missed.
+        let plan_period = 1.0 / timing.plan_hz;
+        if duration < plan_period {
+            return Err(self.err(
+                raw.duration.span(),
+                "duration",
+                format!(
+                    "must be at least one planning period (1 / timing.plan_hz = {plan_period} s), \
+                     got {duration}"
+                ),
+            ));
+        }
         let world = self.world(&raw.world)?;
         let vehicle_span = first_of(&[span_of(&raw.vehicle)]);
         let vehicle = match &raw.vehicle {
