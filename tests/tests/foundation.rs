@@ -330,7 +330,10 @@ fn an_attached_monitor_streams_the_collision_of_a_running_run_as_json_lines() {
         .spawn()
         .expect("the second observer starts");
     let output = observer.wait_with_output().unwrap();
-    assert!(states_observer.wait_with_output().unwrap().status.success());
+    let states_exit = states_observer
+        .wait_with_output()
+        .expect("the states observer ends");
+    assert!(states_exit.status.success());
     assert_eq!(run.wait().unwrap().code(), Some(3));
     let states_report: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(from_states.join("report.json")).expect("its report"),
