@@ -14,18 +14,10 @@
 //! whole cycles ([`agent::planner::bench_grown_tree`]): the cost of the 10 000-node trees of
 //! whole runs, where most samples give no leg.
 
+use crate::table::{count_of, emit, fixed_or_dash};
 use agent::planner::{bench_first_solution, bench_grown_tree, BenchSample, GrowSample};
 use anyhow::Context;
 use std::fmt::Write as _;
-
-/// `1 seed`, `3 seeds`.
-fn seeds_phrase(seeds: u64) -> String {
-    if seeds == 1 {
-        "1 seed".to_string()
-    } else {
-        format!("{seeds} seeds")
-    }
-}
 
 /// The first column's width: as wide as the longest label (a file's path, say), at least 18.
 fn label_width<'a>(labels: impl Iterator<Item = &'a str>) -> usize {
@@ -35,11 +27,10 @@ fn label_width<'a>(labels: impl Iterator<Item = &'a str>) -> usize {
 /// A figure of the table, right-aligned in `width` with `decimals`, or `-` where there is none
 /// (no seed found a path: the JSON says `null`).
 fn cell(v: f64, width: usize, decimals: usize) -> String {
-    if v.is_finite() {
-        format!("{v:>width$.decimals$}")
-    } else {
-        format!("{:>width$}", "-")
-    }
+    format!(
+        "{:>width$}",
+        fixed_or_dash(v.is_finite().then_some(v), decimals)
+    )
 }
 
 /// One scenario's row.
@@ -219,7 +210,7 @@ pub fn planner(
     writeln!(
         out,
         "fleet bench planner ({}; one core, no bus, whole map known)",
-        seeds_phrase(seeds)
+        count_of(seeds, "seed")
     )?;
     writeln!(
         out,
@@ -258,20 +249,6 @@ pub fn planner(
     emit(&out)
 }
 
-/// Writes `text` to stdout. A reader that has gone away (`fleet bench planner | head`) ends
-/// the output quietly, as it does any Unix tool's, where `println!` panicked.
-pub(crate) fn emit(text: &str) -> anyhow::Result<()> {
-    use std::io::Write as _;
-    let mut stdout = std::io::stdout().lock();
-    match stdout
-        .write_all(text.as_bytes())
-        .and_then(|()| stdout.flush())
-    {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        r => r.context("writing to stdout"),
-    }
-}
-
 /// `--grow CYCLES`: each scenario's tree grown for `cycles` whole cycles per seed.
 fn grown(
     loaded: &[(String, scenarios::Scenario, u32)],
@@ -298,7 +275,7 @@ fn grown(
         out,
         "fleet bench planner --grow {cycles} ({}; one core, no bus, whole map known, \
          the car standing at its start)",
-        seeds_phrase(seeds)
+        count_of(seeds, "seed")
     )?;
     writeln!(
         out,

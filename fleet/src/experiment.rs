@@ -59,6 +59,7 @@
 
 use crate::exit;
 use crate::launcher::{fresh_run_id, launch, LaunchOptions, ProgressMode, WorldSource};
+use crate::table::fixed_or_dash;
 use anyhow::{bail, Context};
 use control::RefPath;
 use ipc_types::names::RunId;
@@ -539,10 +540,6 @@ pub fn run_numbers(
     }
 }
 
-fn opt(x: Option<f64>, digits: usize) -> String {
-    x.map_or_else(|| "-".to_string(), |x| format!("{x:.digits$}"))
-}
-
 /// Table 4 as a Markdown table (also what the terminal shows).
 pub fn table_markdown(rows: &[RunNumbers]) -> String {
     let mut s = String::new();
@@ -565,12 +562,12 @@ pub fn table_markdown(rows: &[RunNumbers]) -> String {
             r.time,
             r.max_distance,
             r.rms_distance,
-            opt(step.map(|s| s.peak), 3),
-            opt(step.map(|s| 100.0 * s.overshoot), 2),
-            opt(step.and_then(|s| s.rise_time), 2),
-            opt(step.and_then(|s| s.settling_time), 2),
-            opt(step.and_then(|s| s.steady_state_error), 4),
-            opt(step.and_then(|s| s.ripple), 3),
+            fixed_or_dash(step.map(|s| s.peak), 3),
+            fixed_or_dash(step.map(|s| 100.0 * s.overshoot), 2),
+            fixed_or_dash(step.and_then(|s| s.rise_time), 2),
+            fixed_or_dash(step.and_then(|s| s.settling_time), 2),
+            fixed_or_dash(step.and_then(|s| s.steady_state_error), 4),
+            fixed_or_dash(step.and_then(|s| s.ripple), 3),
             r.rms_accel,
             r.rms_jerk,
             r.rms_steer_rate,

@@ -19,3 +19,4 @@ pub mod explain;
 pub mod launcher;
 pub mod summary;
 pub mod sweep;
+pub mod table;

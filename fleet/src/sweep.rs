@@ -306,9 +306,9 @@ fn render(r: &SweepResult) -> String {
     let seeds = r.runs.len();
     let _ = writeln!(
         s,
-        "sweep {}: {seeds} seed{}",
+        "sweep {}: {}",
         r.scenario,
-        if seeds == 1 { "" } else { "s" }
+        crate::table::count_of(seeds as u64, "seed")
     );
     let _ = writeln!(
         s,
@@ -325,7 +325,7 @@ fn render(r: &SweepResult) -> String {
         "track err [mm]",
         "wall [s]"
     );
-    let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.2}"));
+    let opt = |v: Option<f64>| crate::table::fixed_or_dash(v, 2);
     let mm = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:.0}", 1000.0 * x));
     for run in &r.runs {
         let _ = writeln!(

@@ -36,6 +36,9 @@ pub struct ScenarioError {
     pub message: String,
 }
 
+/// The `field` of an error about the file itself rather than its text.
+pub(crate) const FILE_FIELD: &str = "file";
+
 impl ScenarioError {
     /// The displayed form (the type's doc).
     fn located(&self) -> String {
@@ -46,7 +49,7 @@ impl ScenarioError {
             field,
             message,
         } = self;
-        if field == "file" {
+        if field == FILE_FIELD {
             format!("{origin}: {message}")
         } else {
             format!("{origin}:{line}:{column}: {field}: {message}")

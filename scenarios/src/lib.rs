@@ -148,7 +148,7 @@ pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
         origin: origin.clone(),
         line: 1,
         column: 1,
-        field: "file".to_string(),
+        field: error::FILE_FIELD.to_string(),
         message: format!("cannot read the scenario file: {e}"),
     })?;
     load_str(&text, &origin)
@@ -187,7 +187,7 @@ pub fn load_named(name_or_path: &str) -> Result<Scenario, ScenarioError> {
         origin: name_or_path.to_string(),
         line: 1,
         column: 1,
-        field: "file".to_string(),
+        field: error::FILE_FIELD.to_string(),
         message: format!(
             "{what} and not the name of a built-in scenario{hint}; built-ins: {}",
             builtin_names().join(", ")
