@@ -13,10 +13,12 @@
 //! are printed next to the figures; nothing here asserts on time (the machine is shared).
 
 use crate::launcher::{fresh_run_id, launch, LaunchOptions};
+use crate::table::emit;
 use anyhow::{bail, Context};
 use ipc_types::bus::Bus;
 use ipc_types::names::RunId;
 use ipc_types::{Header, Inbox, Outbox, RobotState, Trajectory, TrajectoryPoint, WaitOutcome};
+use std::fmt::Write as _;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -319,11 +321,15 @@ pub fn bus(
             .iter()
             .map(|(s, t, c)| serde_json::json!({"state_latency": s, "trajectory_latency": t, "run": c}))
             .collect();
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
+        return emit(&format!("{}\n", serde_json::to_string_pretty(&v)?));
     }
-    println!("fleet bench bus ({ticks} state ticks per agent count; targets below the table)");
-    println!(
+    let mut out = String::new();
+    writeln!(
+        out,
+        "fleet bench bus ({ticks} state ticks per agent count; targets below the table)"
+    )?;
+    writeln!(
+        out,
         "{:>6} | {:>22} | {:>22} | {:>14} | {:>8} {:>8} {:>13} | {:>9}",
         "agents",
         "state p50/p99 [us]",
@@ -333,13 +339,14 @@ pub fn bus(
         "monitor",
         "agent [MiB]",
         "shm [MiB]"
-    );
+    )?;
     for (s, t, c) in &rows {
         let traj = match t {
             Some(t) => format!("{:>10.1} / {:>9.1}", t.p50_us, t.p99_us),
             None => format!("{:>22}", "- (one agent)"),
         };
-        println!(
+        writeln!(
+            out,
             "{:>6} | {:>10.1} / {:>9.1} | {traj} | {:>14.0} | {:>8.1} {:>8.1} {:>13.1} | {:>9.1}",
             s.agents,
             s.p50_us,
@@ -349,13 +356,16 @@ pub fn bus(
             c.monitor_kib as f64 / 1024.0,
             c.agent_kib as f64 / 1024.0,
             c.shm_bytes as f64 / (1024.0 * 1024.0),
-        );
+        )?;
     }
-    println!("targets: state p99 < 200 us at 16 agents; lockstep >= 50x for 4 cars; agent < 32 MiB resident");
+    writeln!(
+        out,
+        "targets: state p99 < 200 us at 16 agents; lockstep >= 50x for 4 cars; agent < 32 MiB resident"
+    )?;
     if scratch.is_none() {
-        println!("runs written to {}", dir.display());
+        writeln!(out, "runs written to {}", dir.display())?;
     }
-    Ok(())
+    emit(&out)
 }
 
 /// A directory removed when dropped.

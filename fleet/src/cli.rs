@@ -2,6 +2,7 @@
 
 use crate::exit;
 use crate::launcher::{exit_code, fresh_run_id, launch, LaunchOptions, ProgressMode, WorldSource};
+use crate::table::{count_of, emit};
 use clap::{Parser, Subcommand};
 use ipc_types::names::RunId;
 use std::path::PathBuf;
@@ -239,7 +240,9 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
     match launch(&options) {
         Ok(result) => {
             match &result.report {
-                Some(report) => print!("{}", crate::summary::render(report)),
+                Some(report) => {
+                    say(&crate::summary::render(report));
+                }
                 None => eprintln!(
                     "fleet: no report was written ({} missing)",
                     result.report_path.display()
@@ -254,7 +257,7 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
                     "fleet: interrupted: every process stopped; the report covers the run so far"
                 );
             }
-            println!("report: {}", result.report_path.display());
+            say(&format!("report: {}\n", result.report_path.display()));
             exit_code(&result)
         }
         Err(e) => {
@@ -267,20 +270,19 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
 fn check(name: &str, explain: bool) -> ExitCode {
     match scenarios::load_named(name) {
         Ok(s) => {
-            if explain {
-                print!("{}", crate::explain::render(&s));
-            }
+            let mut text = if explain {
+                crate::explain::render(&s)
+            } else {
+                String::new()
+            };
             let moving = s.obstacles.iter().filter(|o| o.is_moving()).count();
             let routes = s.agents.iter().filter(|a| a.route.is_some()).count();
-            let count = |n: usize, one: &str, many: &str| {
-                format!("{n} {}", if n == 1 { one } else { many })
-            };
-            println!(
-                "{}: ok: {} ({} on routes), {} ({} moving), duration {} s, seed {}",
+            text += &format!(
+                "{}: ok: {} ({} on routes), {} ({} moving), duration {} s, seed {}\n",
                 s.origin,
-                count(s.agents.len(), "agent", "agents"),
+                count_of(s.agents.len() as u64, "agent"),
                 routes,
-                count(s.obstacles.len(), "obstacle", "obstacles"),
+                count_of(s.obstacles.len() as u64, "obstacle"),
                 moving,
                 // Display never uses an exponent: 1e300 would print 301 digits.
                 if s.duration >= 1e9 {
@@ -290,7 +292,7 @@ fn check(name: &str, explain: bool) -> ExitCode {
                 },
                 s.seed
             );
-            ExitCode::SUCCESS
+            written(say(&text))
         }
         Err(e) => {
             eprintln!("fleet: error: {e}");
@@ -366,10 +368,28 @@ fn generate(
                 ExitCode::from(exit::BAD_INPUT)
             }
         },
-        None => {
-            print!("{text}");
-            ExitCode::SUCCESS
+        None => written(say(&text)),
+    }
+}
+
+/// Prints `text` on stdout ([`emit`]: quietly not, once the reader has gone); an error
+/// writing it is said on stderr. Returns whether it was written or not wanted.
+fn say(text: &str) -> bool {
+    match emit(text) {
+        Ok(()) => true,
+        Err(e) => {
+            eprintln!("fleet: error: {e:#}");
+            false
         }
+    }
+}
+
+/// The exit status of a command whose work is its output.
+fn written(ok: bool) -> ExitCode {
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
     }
 }
 
@@ -381,13 +401,14 @@ pub fn main() -> ExitCode {
         FleetCommand::Check { scenario, explain } => check(&scenario, explain),
         FleetCommand::List => {
             // The name first on every line, so `fleet list | cut -d' ' -f1` gives the names.
-            for name in scenarios::builtin_names() {
-                match scenarios::builtin_summary(name) {
-                    Some(what) => println!("{name:<20} {what}"),
-                    None => println!("{name}"),
-                }
-            }
-            ExitCode::SUCCESS
+            let text: String = scenarios::builtin_names()
+                .iter()
+                .map(|name| match scenarios::builtin_summary(name) {
+                    Some(what) => format!("{name:<20} {what}\n"),
+                    None => format!("{name}\n"),
+                })
+                .collect();
+            written(say(&text))
         }
         FleetCommand::Bench(BenchCommand::Bus {
             agents,

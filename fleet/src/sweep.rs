@@ -258,11 +258,10 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
 /// Prints the table, or the JSON with `--json`.
 fn print_result(result: &SweepResult, json: bool) -> anyhow::Result<()> {
     if json {
-        println!("{}", serde_json::to_string_pretty(result)?);
+        crate::table::emit(&format!("{}\n", serde_json::to_string_pretty(result)?))
     } else {
-        print!("{}", render(result));
+        crate::table::emit(&render(result))
     }
-    Ok(())
 }
 
 /// The totals over `runs`.

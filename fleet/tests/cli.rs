@@ -383,18 +383,25 @@ fn bench_planner_labels_rows_as_asked_and_prints_a_dash_where_no_seed_found_a_pa
 }
 
 #[test]
-fn bench_planner_into_a_closed_pipe_ends_quietly() {
+fn output_into_a_closed_pipe_ends_quietly() {
     use std::process::Stdio;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fleet"))
-        .args(["bench", "planner", "clutter", "--seeds", "1", "--json"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("fleet runs");
-    // The reader goes away before anything is written (`fleet bench planner | head -0`).
-    drop(child.stdout.take());
-    let out = child.wait_with_output().expect("fleet ends");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{:?}: {err}", out.status);
-    assert!(!err.contains("panicked"), "{err}");
+    for args in [
+        &["bench", "planner", "clutter", "--seeds", "1", "--json"][..],
+        &["list"],
+        &["check", "clutter", "--explain"],
+        &["generate", "--agents", "3"],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_fleet"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("fleet runs");
+        // The reader goes away before anything is written (`fleet list | head -0`).
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("fleet ends");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{args:?}: {:?}: {err}", out.status);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
 }
