@@ -985,6 +985,14 @@ pub struct LineSet {
 /// Width of a driven path in `paths.svg`, pixels.
 pub const DRIVEN_WIDTH: u32 = 3;
 
+/// Opacity of the committed paths in `paths.svg`, over the agent's colour.
+const COMMITTED_ALPHA: f64 = 0.35;
+
+/// Opacity of a planner tree (a [`LineSet`] of an agent), fainter than its committed paths,
+/// which are drawn over it in the same colour and width: at the same opacity the two could not
+/// be told apart.
+const TREE_ALPHA: f64 = 0.15;
+
 /// One agent's driven path from the truth frames: rear-axle (x, y) while the car is active.
 pub fn driven_path(rec: &Recording, id: u32) -> Vec<[f64; 2]> {
     rec.frames
@@ -1175,7 +1183,9 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
         let extra_style = set
             .agent
             .and_then(|id| scenario.agents.iter().position(|a| a.id == id))
-            .map_or(grey, |i| LineStyle::solid(series_colour(i).alpha(0.35), 1));
+            .map_or(grey, |i| {
+                LineStyle::solid(series_colour(i).alpha(TREE_ALPHA), 1)
+            });
         for line in &set.lines {
             shapes.push(Shape::Line {
                 points: line.clone(),
@@ -1222,10 +1232,11 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
             let pts: Vec<[f64; 2]> = t.points.iter().map(|p| [p[1], p[2]]).collect();
             shapes.push(Shape::Line {
                 points: pts,
-                style: LineStyle::solid(colour.alpha(0.35), 1),
+                style: LineStyle::solid(colour.alpha(COMMITTED_ALPHA), 1),
             });
         }
     }
+    // Line kinds in grey: each agent's are drawn in its colour (its own entry below).
     if !rec.trajectories.is_empty() {
         legend.push(LegendEntry::line(
             "committed paths (thin)",
@@ -1772,7 +1783,12 @@ goal = { x = 35.0, y = 4.0 }
                 .find(|e| e.label == label)
                 .map(|e| e.swatch.clone())
         };
-        let tinted = LineStyle::solid(series_colour(1).alpha(0.35), 1);
+        let tinted = LineStyle::solid(series_colour(1).alpha(TREE_ALPHA), 1);
+        // Not the style of the same agent's committed paths, which are drawn over it.
+        assert_ne!(
+            tinted,
+            LineStyle::solid(series_colour(1).alpha(COMMITTED_ALPHA), 1)
+        );
         assert_eq!(style_of("tree of agent 2"), Some(Swatch::Line(tinted)));
         assert_ne!(style_of("planner tree"), style_of("tree of agent 2"));
         assert!(fig.shapes.iter().any(

@@ -381,13 +381,23 @@ impl ClRrt {
         &mut self.sampler
     }
 
-    /// Every edge of the tree as (parent, child) rear-axle positions, for drawing.
+    /// Every edge of the tree as (parent, child) rear-axle positions, for drawing: each drawn
+    /// line once. Legs toward different targets from one node share their first nodes exactly
+    /// (the steering and the brake saturate alike), and a rest node sits where its parent
+    /// stopped, so a grown tree held each line many times over (10 001 edges, 675 distinct, in
+    /// `clutter`'s final tree).
     pub fn tree_edges(&self) -> Vec<([f64; 2], [f64; 2])> {
         let nodes = &self.tree.nodes;
-        nodes
+        let mut edges: Vec<([f64; 2], [f64; 2])> = nodes
             .iter()
             .filter_map(|n| nodes.get(n.parent as usize).map(|p| (p.pos(), n.pos())))
-            .collect()
+            .filter(|(a, b)| a != b)
+            .collect();
+        // By bit pattern: only equal edges need to end up side by side.
+        let key = |(a, b): &([f64; 2], [f64; 2])| [a[0], a[1], b[0], b[1]].map(f64::to_bits);
+        edges.sort_unstable_by_key(key);
+        edges.dedup_by_key(|e| key(e));
+        edges
     }
 
     /// The tree, for the tests' structural checks.

@@ -1275,3 +1275,30 @@ fn a_grown_tree_benchmark_repeats_and_grows_past_the_first_path() {
     );
     assert!(bench_grown_tree(&scenario, agent + 1, 7, 3).is_none());
 }
+
+#[test]
+fn the_drawn_tree_holds_each_line_once_and_every_node_it_reaches() {
+    let wall = "[[obstacle]]\nshape = \"rect\"\ncenter = [25.0, -5.5]\nsize = [1.0, 19.0]\n";
+    let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 0.0], wall);
+    let mut k = Knowledge::new(scenario.world.bounds);
+    k.set_obstacles(scenario.obstacles.clone(), 0.0);
+    let mut planner = planner_for(&scenario);
+    for _ in 0..3 {
+        planner.cycle(start_of(&scenario), &k, &ExtensionBudget(200));
+    }
+    let edges = planner.tree_edges();
+    let tree = planner.tree();
+    let bits = |(a, b): &([f64; 2], [f64; 2])| [a[0], a[1], b[0], b[1]].map(f64::to_bits);
+    let distinct: std::collections::HashSet<_> = edges.iter().map(bits).collect();
+    assert_eq!(distinct.len(), edges.len(), "an edge drawn twice");
+    assert!(edges.iter().all(|(a, b)| a != b), "a zero-length edge");
+    // Every node off its parent's spot ends some drawn line, so nothing is lost.
+    for n in &tree.nodes[1..] {
+        let p = tree.nodes[n.parent as usize].pos();
+        if p != n.pos() {
+            assert!(distinct.contains(&bits(&(p, n.pos()))));
+        }
+    }
+    // Fewer lines than nodes: the clusters and the parked nodes are drawn once.
+    assert!(edges.len() < tree.nodes.len() - 1, "{} edges", edges.len());
+}
