@@ -179,6 +179,21 @@ pub fn render(report: &Value) -> String {
             e["reason"].as_str().unwrap_or("?"),
         );
     }
+    for a in report["agents"].as_array().into_iter().flatten() {
+        let planning = &a["planning"];
+        let cycles = planning["cycles"].as_u64().unwrap_or(0);
+        if a["reached_goal"].as_bool() != Some(true)
+            && cycles > 0
+            && planning["cycles_without_goal_path"].as_u64() == Some(cycles)
+        {
+            // A goal the planner never reached in its tree: walled off, or too far for the run.
+            let _ = writeln!(
+                s,
+                "  agent {} found no path to its goal in any of its {cycles} planning cycles",
+                a["id"]
+            );
+        }
+    }
     for e in report["warnings"].as_array().into_iter().flatten() {
         if e["kind"].as_str() != Some("collision_warning") {
             continue;
@@ -286,6 +301,24 @@ mod tests {
         assert!(text.contains("under 0.05 mm, rounding only"), "{text}");
         let text = render(&report(true, 0, 0.0284));
         assert!(text.contains("largest tracking error: 28.4 mm"), "{text}");
+    }
+
+    #[test]
+    fn an_agent_that_never_had_a_path_to_its_goal_is_named() {
+        let mut r = report(true, 0, 0.0);
+        let agent = |id: u32, reached: bool, short: u64| {
+            serde_json::json!({"id": id, "priority": id, "mode": "planner",
+                "reached_goal": reached, "planning": {"cycles": 600,
+                "cycles_without_goal_path": short}})
+        };
+        r["agents"] = serde_json::json!([agent(1, false, 600), agent(2, false, 12)]);
+        let text = render(&r);
+        assert!(
+            text.contains("agent 1 found no path to its goal in any of its 600 planning cycles"),
+            "{text}"
+        );
+        // One that had a path and lost it (or ran out of time) is not.
+        assert!(!text.contains("agent 2 found"), "{text}");
     }
 
     #[test]

@@ -117,6 +117,10 @@ pub struct PlanningReport {
     pub replans_new_obstacles: u32,
     /// Cycles that found no plan at all.
     pub failed_cycles: u32,
+    /// Cycles whose plan does not end in the goal region: no path to it known yet, or none at
+    /// all (a goal walled off from the start counts every cycle, where `failed_cycles` stays 0
+    /// as long as a safe plan short of it exists).
+    pub cycles_without_goal_path: u32,
 }
 
 /// One agent's line of the report.
@@ -632,12 +636,30 @@ fn planning(stats: &[PlanStats]) -> Option<PlanningReport> {
         final_tree_size: stats.last().map(|s| s.tree_size).unwrap_or(0),
         replans_new_obstacles: stats.iter().filter(|s| s.replanned != 0).count() as u32,
         failed_cycles: stats.iter().filter(|s| s.status == 1).count() as u32,
+        cycles_without_goal_path: stats.iter().filter(|s| s.reaches_goal == 0).count() as u32,
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn planning_counts_the_cycles_whose_plan_falls_short_of_the_goal() {
+        let cycle = |status: u32, reaches_goal: u32| PlanStats {
+            status,
+            reaches_goal,
+            cycle_time: 0.01,
+            ..PlanStats::default()
+        };
+        // Two cycles short of the goal (one of them with no plan), then two reaching it.
+        let report = planning(&[cycle(1, 0), cycle(3, 0), cycle(4, 1), cycle(4, 1)])
+            .expect("cycles were reported");
+        assert_eq!(report.cycles, 4);
+        assert_eq!(report.failed_cycles, 1);
+        assert_eq!(report.cycles_without_goal_path, 2);
+        assert!(planning(&[]).is_none());
+    }
 
     fn recorder() -> Recorder {
         let s = scenarios::load_str(
