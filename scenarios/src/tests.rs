@@ -452,6 +452,20 @@ fn a_run_shorter_than_one_planning_period_is_refused() {
 }
 
 #[test]
+fn a_start_heading_beyond_a_whole_turn_is_refused_as_likely_degrees() {
+    let e = bad(&base_with(&[]).replace("theta = 0.0", "theta = 100.0"));
+    assert_eq!(e.field, "agent[id=1].start.theta");
+    assert!(
+        e.message.contains("radians") && e.message.contains("1.7453"),
+        "{e}"
+    );
+    // Within a turn it is wrapped, as before.
+    let s = crate::load_str(&base_with(&[]).replace("theta = 0.0", "theta = -6.0"), "t")
+        .expect("within a turn");
+    assert!((s.agents[0].start.theta - (-6.0 + std::f64::consts::TAU)).abs() < 1e-12);
+}
+
+#[test]
 fn non_finite_numbers_are_rejected_where_they_are_written() {
     let e = bad(&base_with(&[]).replace("duration = 60.0", "duration = nan"));
     assert_at(&e, 3, 12, "duration");

@@ -1299,7 +1299,21 @@ impl Validator<'_> {
         let sp = join(&prefix, "start");
         let x = self.finite(&s.x, &join(&sp, "x"))?;
         let y = self.finite(&s.y, &join(&sp, "y"))?;
-        let theta = normalize_angle(self.finite(&s.theta, &join(&sp, "theta"))?);
+        let raw_theta = self.finite(&s.theta, &join(&sp, "theta"))?;
+        // Radians: beyond a whole turn either way it is most likely degrees, which wrapping
+        // would silently turn into some other heading.
+        if raw_theta.abs() > std::f64::consts::TAU {
+            return Err(self.err(
+                s.theta.span(),
+                join(&sp, "theta"),
+                format!(
+                    "is in radians, within one turn (-2 pi to 2 pi), got {raw_theta} \
+                     ({raw_theta} degrees would be {:.4} rad)",
+                    raw_theta.to_radians()
+                ),
+            ));
+        }
+        let theta = normalize_angle(raw_theta);
         let speed = match &s.speed {
             Some(v) => {
                 let field = join(&sp, "speed");
