@@ -1085,6 +1085,19 @@ fn state_near(rec: &Recording, id: u32, t: f64) -> Option<[f64; 5]> {
         .map(|c| c.state)
 }
 
+/// Outlines drawn along a moving obstacle's trail, at even times up to the run's end.
+const TRAIL_MARKS: usize = 4;
+
+/// The time of the `k`-th trail outline (0: the start).
+fn trail_time(t_end: f64, k: usize) -> f64 {
+    t_end * k as f64 / TRAIL_MARKS as f64
+}
+
+/// A time as marked on `paths.svg`.
+fn time_mark(t: f64) -> String {
+    format!("{t:.1} s")
+}
+
 /// Most committed trajectories drawn per agent; above this every k-th one is drawn.
 const MAX_TRAJECTORIES_DRAWN: usize = 80;
 
@@ -1122,14 +1135,23 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
     for o in &scenario.obstacles {
         if o.is_moving() {
             any_moving = true;
-            for k in 1..=4 {
-                let t = t_end * k as f64 / 4.0;
+            for k in 1..=TRAIL_MARKS {
+                let t = trail_time(t_end, k);
                 let shift = [o.velocity[0] * t, o.velocity[1] * t];
                 let a = 0.75 - 0.1 * k as f64;
                 shapes.push(Shape::Area {
                     points: obstacle_outline(&o.shape, shift),
                     fill: None,
                     outline: Some(LineStyle::dashed(moving_edge.colour.alpha(a), 1)),
+                });
+                // Its time, to match against the cars' marks at the same times: a driven
+                // path crossing a trail is only a collision if the times agree.
+                let c = o.center_at(t);
+                shapes.push(Shape::Label {
+                    at: [c[0] + o.bounding_radius(), c[1]],
+                    text: time_mark(t),
+                    colour: moving_edge.colour,
+                    size: 11,
                 });
             }
             shapes.push(Shape::Area {
@@ -1174,6 +1196,13 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
             swatch: Swatch::Area {
                 fill: None,
                 outline: Some(LineStyle::dashed(moving_edge.colour.alpha(0.6), 1)),
+            },
+        });
+        legend.push(LegendEntry {
+            label: "car at the trail's times".into(),
+            swatch: Swatch::Marker {
+                kind: MarkerKind::Dot,
+                colour: Rgba::BLACK,
             },
         });
     }
@@ -1277,6 +1306,25 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
             points: driven_path(rec, a.id),
             style: LineStyle::solid(colour, DRIVEN_WIDTH),
         });
+        if any_moving {
+            for k in 0..=TRAIL_MARKS {
+                let t = trail_time(t_end, k);
+                if let Some(s) = state_near(rec, a.id, t) {
+                    shapes.push(Shape::Marker {
+                        at: [s[0], s[1]],
+                        kind: MarkerKind::Dot,
+                        size: 4,
+                        colour: Rgba::BLACK,
+                    });
+                    shapes.push(Shape::Label {
+                        at: [s[0] + 0.6, s[1] + 0.6],
+                        text: time_mark(t),
+                        colour,
+                        size: 11,
+                    });
+                }
+            }
+        }
         shapes.push(Shape::Area {
             points: circle_points([a.goal.x, a.goal.y], a.goal.radius),
             fill: Some(colour.alpha(0.12)),
@@ -1754,6 +1802,50 @@ goal = { x = 35.0, y = 4.0 }
         let sx = layout.plot_size[0] as f64 / (layout.x_range[1] - layout.x_range[0]);
         let sy = layout.plot_size[1] as f64 / (layout.y_range[1] - layout.y_range[0]);
         assert!((sx - sy).abs() < 1e-9 * sx);
+    }
+
+    #[test]
+    fn moving_obstacles_trails_and_the_cars_carry_the_same_time_marks() {
+        let (rec, scenario) = recording();
+        let fig = paths_figure(&rec, &scenario, &PathsExtra::default());
+        let labels: Vec<(&str, [f64; 2])> = fig
+            .shapes
+            .iter()
+            .filter_map(|s| match s {
+                Shape::Label { text, at, .. } => Some((text.as_str(), *at)),
+                _ => None,
+            })
+            .collect();
+        // The run ends at 5 s: the trail's outlines at 1.25, 2.5, 3.75 and 5 s, and each car
+        // marked at those times and at 0 (car 1 at x = 2 + t, car 2 at x = 2 + 2t).
+        for t in [1.25, 2.5, 3.75, 5.0] {
+            let mark = time_mark(t);
+            let at: Vec<[f64; 2]> = labels
+                .iter()
+                .filter(|(text, _)| *text == mark)
+                .map(|(_, at)| *at)
+                .collect();
+            assert_eq!(at.len(), 3, "{mark}: {at:?}");
+            assert!(
+                at.iter().any(|p| (p[0] - (2.6 + t)).abs() < 0.05),
+                "{mark}: {at:?}"
+            );
+        }
+        assert!(fig
+            .legend
+            .iter()
+            .any(|e| e.label == "car at the trail's times"));
+        // Without moving obstacles there is nothing to match, so no marks.
+        let still = scenarios::load_str(
+            &SCENARIO.replace("velocity = [0.0, 0.5]\n", ""),
+            "plot-test",
+        )
+        .expect("valid scenario");
+        let fig = paths_figure(&rec, &still, &PathsExtra::default());
+        assert!(!fig
+            .shapes
+            .iter()
+            .any(|s| matches!(s, Shape::Label { text, .. } if text.ends_with(" s"))));
     }
 
     #[test]
