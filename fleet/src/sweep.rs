@@ -311,7 +311,7 @@ fn render(r: &SweepResult) -> String {
     );
     let _ = writeln!(
         s,
-        "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>11} {:>13} {:>14} {:>8}",
+        "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>11} {:>14} {:>14} {:>8}",
         "seed",
         "success",
         "at goal",
@@ -320,16 +320,19 @@ fn render(r: &SweepResult) -> String {
         "warnings",
         "makespan [s]",
         "min sep [m]",
-        "clearance [m]",
+        "clearance [mm]",
         "track err [mm]",
         "wall [s]"
     );
     let opt = |v: Option<f64>| crate::table::fixed_or_dash(v, 2);
-    let mm = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:.0}", 1000.0 * x));
+    // Millimetres: a lockstep plan passes obstacles by a few (the exact prediction keeps no
+    // margin), which in metres all read 0.00.
+    let mm =
+        |v: Option<f64>, digits: usize| crate::table::fixed_or_dash(v.map(|x| 1000.0 * x), digits);
     for run in &r.runs {
         let _ = writeln!(
             s,
-            "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>11} {:>13} {:>14} {:>8.1}",
+            "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>11} {:>14} {:>14} {:>8.1}",
             run.seed,
             if run.success { "yes" } else { "NO" },
             format!("{}/{}", run.at_goal, run.agents),
@@ -338,8 +341,8 @@ fn render(r: &SweepResult) -> String {
             run.warnings,
             opt(run.makespan),
             opt(run.min_separation),
-            opt(run.min_obstacle_clearance),
-            mm(run.max_tracking_error),
+            mm(run.min_obstacle_clearance, 1),
+            mm(run.max_tracking_error, 0),
             run.wall_time
         );
     }
@@ -365,7 +368,7 @@ fn render(r: &SweepResult) -> String {
         s,
         "closest cars {}; closest to an obstacle {}; largest tracking error {}",
         total(r.min_separation, 1.0, 2, "m"),
-        total(r.min_obstacle_clearance, 1.0, 2, "m"),
+        total(r.min_obstacle_clearance, 1000.0, 1, "mm"),
         total(r.max_tracking_error, 1000.0, 0, "mm")
     );
     if let (Some(worst), Some(formed)) = (r.worst_formation_p95, r.runs_formed_at_end) {
@@ -413,7 +416,7 @@ mod tests {
         assert!(text.contains("success rate 100%"), "{text}");
         assert!(
             text.contains(
-                "closest cars 4.00 m; closest to an obstacle 0.25 m; largest tracking error 2 mm"
+                "closest cars 4.00 m; closest to an obstacle 250.0 mm; largest tracking error 2 mm"
             ),
             "{text}"
         );
