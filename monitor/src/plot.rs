@@ -468,7 +468,10 @@ fn label_formatter(span: f64) -> impl Fn(&f64) -> String {
         } else {
             *v
         };
-        if span >= 20.0 {
+        if span >= 1e6 || v.abs() >= 1e6 {
+            // A map kilometres wide or far out: every digit of 1e300 ran into its neighbours.
+            format!("{v:.3e}")
+        } else if span >= 20.0 {
             format!("{v:.0}")
         } else if span >= 2.0 {
             format!("{v:.1}")
@@ -1802,6 +1805,16 @@ goal = { x = 35.0, y = 4.0 }
         let sx = layout.plot_size[0] as f64 / (layout.x_range[1] - layout.x_range[0]);
         let sy = layout.plot_size[1] as f64 / (layout.y_range[1] - layout.y_range[0]);
         assert!((sx - sy).abs() < 1e-9 * sx);
+    }
+
+    #[test]
+    fn axis_labels_stay_short_on_any_map() {
+        assert_eq!(label_formatter(100.0)(&40.0), "40");
+        assert_eq!(label_formatter(10.0)(&2.5), "2.5");
+        assert_eq!(label_formatter(1.0)(&0.25), "0.25");
+        assert_eq!(label_formatter(1e300)(&2e299), "2.000e299");
+        assert_eq!(label_formatter(100.0)(&3e6), "3.000e6");
+        assert_eq!(label_formatter(1e300)(&1e-10), "0.000e0");
     }
 
     #[test]
