@@ -760,6 +760,12 @@ pub fn is_tree_file(name: &str) -> bool {
         .is_some_and(|id| !id.is_empty() && id.bytes().all(|b| b.is_ascii_digit()))
 }
 
+/// A planning agent's `tree-<id>.json`: its final tree's edges, each `[x0, y0, x1, y1]`.
+#[derive(serde::Deserialize)]
+struct TreeFile {
+    edges: Vec<[f64; 4]>,
+}
+
 /// Redraws `paths.svg` of run directory `out` with the planning agents' final trees (the
 /// `tree-<id>.json` files they wrote at exit) under the paths.
 pub fn draw_trees(out: &Path) -> anyhow::Result<()> {
@@ -769,19 +775,23 @@ pub fn draw_trees(out: &Path) -> anyhow::Result<()> {
     let mut extra = monitor::plot::PathsExtra::default();
     for a in &scenario.agents {
         let path = out.join(format!("tree-{}.json", a.id));
-        let Ok(text) = std::fs::read_to_string(&path) else {
-            continue;
+        let text = match std::fs::read_to_string(&path) {
+            Ok(text) => text,
+            // An agent that wrote no tree (it follows a route, or the run drew none).
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+            Err(e) => anyhow::bail!("cannot read {}: {e}", path.display()),
         };
-        let v: serde_json::Value =
-            serde_json::from_str(&text).with_context(|| format!("{}", path.display()))?;
-        let lines: Vec<Vec<[f64; 2]>> = v["edges"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter_map(|e| {
-                let c: Vec<f64> = e.as_array()?.iter().filter_map(|x| x.as_f64()).collect();
-                (c.len() == 4).then(|| vec![[c[0], c[1]], [c[2], c[3]]])
-            })
+        // Strictly: an edge that is not four numbers is an error, not a line left out.
+        let tree: TreeFile = serde_json::from_str(&text).with_context(|| {
+            format!(
+                "{}: not a tree file ({{\"edges\": [[x0, y0, x1, y1], ...]}})",
+                path.display()
+            )
+        })?;
+        let lines: Vec<Vec<[f64; 2]>> = tree
+            .edges
+            .iter()
+            .map(|c| vec![[c[0], c[1]], [c[2], c[3]]])
             .collect();
         extra.line_sets.push(monitor::plot::LineSet {
             label: format!("CL-RRT tree, agent {}", a.id),

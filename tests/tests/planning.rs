@@ -179,4 +179,21 @@ fn draw_tree_puts_the_planners_final_tree_into_paths_svg() {
         svg.contains("CL-RRT tree, agent 1"),
         "fleet plot drew no tree"
     );
+    // An edge of three numbers is an error that names the file, not a line left out.
+    std::fs::write(
+        dir.join("tree-1.json"),
+        r#"{"edges": [[10.0, 10.0, 20.0]]}"#,
+    )
+    .expect("writable");
+    let refused = Command::new(fleet_exe())
+        .arg("plot")
+        .arg(&dir)
+        .output()
+        .expect("fleet plots");
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("tree-1.json") && err.contains("expected an array of length 4"),
+        "{err}"
+    );
 }
