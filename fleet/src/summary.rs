@@ -141,6 +141,9 @@ pub fn render(report: &Value) -> String {
         }
         None => {}
     }
+    if let Some(line) = planning_line(report) {
+        let _ = writeln!(s, "{line}");
+    }
     for c in report["collisions"].as_array().into_iter().flatten() {
         let other = &c["other"];
         let _ = writeln!(
@@ -240,6 +243,49 @@ pub fn render(report: &Value) -> String {
     s
 }
 
+/// One line over the planning agents' `planning` figures (none: no agent plans): the worst
+/// agent's figure where one matters, the sum where a count does. Cycle times are wall clock.
+fn planning_line(report: &Value) -> Option<String> {
+    let planners: Vec<(&Value, &Value)> = report["agents"]
+        .as_array()?
+        .iter()
+        .filter(|a| a["planning"].is_object())
+        .map(|a| (&a["id"], &a["planning"]))
+        .collect();
+    if planners.is_empty() {
+        return None;
+    }
+    let worst = |key: &str| {
+        planners
+            .iter()
+            .filter_map(|(id, p)| Some((p[key].as_f64()?, *id)))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+    };
+    let sum = |key: &str| {
+        planners
+            .iter()
+            .filter_map(|(_, p)| p[key].as_u64())
+            .sum::<u64>()
+    };
+    let (p99, p99_agent) = worst("p99_cycle_ms")?;
+    let (tree, tree_agent) = worst("max_tree_size")?;
+    let cycles = sum("cycles");
+    let mean_ms = planners
+        .iter()
+        .filter_map(|(_, p)| Some(p["mean_cycle_ms"].as_f64()? * p["cycles"].as_f64()?))
+        .sum::<f64>()
+        / cycles.max(1) as f64;
+    Some(format!(
+        "planning: {} ({cycles} cycles): mean cycle {mean_ms:.1} ms, worst p99 {p99:.1} ms \
+         (agent {p99_agent}); largest tree {tree:.0} nodes (agent {tree_agent}); {} extensions; \
+         replans for new obstacles {}; cycles with no plan {}",
+        crate::table::count_of(planners.len() as u64, "planning agent"),
+        sum("extensions"),
+        sum("replans_new_obstacles"),
+        sum("failed_cycles"),
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -301,6 +347,34 @@ mod tests {
         assert!(text.contains("under 0.05 mm, rounding only"), "{text}");
         let text = render(&report(true, 0, 0.0284));
         assert!(text.contains("largest tracking error: 28.4 mm"), "{text}");
+    }
+
+    #[test]
+    fn the_planning_agents_figures_are_summed_up_in_one_line() {
+        let mut r = report(true, 1, 0.0);
+        let agent = |id: u32, cycles: u64, mean: f64, p99: f64, tree: u64| {
+            serde_json::json!({"id": id, "reached_goal": true, "planning": {
+                "cycles": cycles, "mean_cycle_ms": mean, "p99_cycle_ms": p99,
+                "extensions": 200 * cycles, "max_tree_size": tree, "replans_new_obstacles": 1,
+                "failed_cycles": 0, "cycles_without_goal_path": 3}})
+        };
+        r["agents"] = serde_json::json!([
+            agent(1, 100, 40.0, 60.0, 9000),
+            agent(2, 300, 20.0, 90.0, 5000),
+            {"id": 3, "reached_goal": true, "planning": null},
+        ]);
+        let text = render(&r);
+        assert!(
+            text.contains(
+                "planning: 2 planning agents (400 cycles): mean cycle 25.0 ms, worst p99 90.0 ms \
+                 (agent 2); largest tree 9000 nodes (agent 1); 80000 extensions; replans for new \
+                 obstacles 2; cycles with no plan 0"
+            ),
+            "{text}"
+        );
+        // A run of route followers only has no such line.
+        r["agents"] = serde_json::json!([{"id": 3, "reached_goal": true, "planning": null}]);
+        assert!(!render(&r).contains("planning:"));
     }
 
     #[test]
