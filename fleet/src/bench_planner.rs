@@ -1,14 +1,15 @@
 //! `fleet bench planner [SCENARIO ...] [--seeds N] [--grow CYCLES] [--json]`: CL-RRT alone, one
 //! core, no bus.
 //!
-//! For each scenario (any file or built-in) it plans from the first agent's start to its goal
-//! with every obstacle known, once per seed ([`agent::planner::bench_first_solution`]), and
-//! prints the success rate, the time to the first feasible path to the goal region (median,
-//! p90), that path's length and duration, closed-loop steps simulated and checked per second,
-//! footprint probes off the closed loop per second (the straight-line tests that choose which
-//! node to extend; not counted as checked steps), and extensions per second. Targets (issue 4, this 2-core machine): >= 3 million checked steps
-//! per second on `clutter`; median time to a first path under 10 ms on `clutter`, under 40 ms on
-//! `slalom`. Build with `--release` for meaningful numbers.
+//! For each scenario (any file or built-in) it plans from the start of its first planning agent
+//! (the first without a `route`) to its goal with every obstacle known, once per seed
+//! ([`agent::planner::bench_first_solution`]), and prints the success rate, the time to the
+//! first feasible path to the goal region (median, p90), that path's length and duration,
+//! closed-loop steps simulated and checked per second, footprint probes off the closed loop per
+//! second (the straight-line tests that choose which node to extend; not counted as checked
+//! steps), and extensions per second. Targets (issue 4, this 2-core machine): >= 3 million
+//! checked steps per second on `clutter`; median time to a first path under 10 ms on
+//! `clutter`, under 40 ms on `slalom`. Build with `--release` for meaningful numbers.
 //!
 //! With `--grow CYCLES` it does not stop at the first path but grows the tree for that many
 //! whole cycles ([`agent::planner::bench_grown_tree`]): the cost of the 10 000-node trees of
@@ -158,7 +159,7 @@ fn grow_row(name: &str, cycles: u32, samples: &[GrowSample]) -> GrowRow {
 }
 
 /// The scenarios asked for (default: clutter, slalom, moving_obstacles), each with its label
-/// (as asked for), loaded, with its first agent's id.
+/// (as asked for), loaded, with its first planning agent's id.
 fn load(scenarios: &[String]) -> anyhow::Result<Vec<(String, scenarios::Scenario, u32)>> {
     let names: Vec<String> = if scenarios.is_empty() {
         ["clutter", "slalom", "moving_obstacles"]
@@ -172,10 +173,15 @@ fn load(scenarios: &[String]) -> anyhow::Result<Vec<(String, scenarios::Scenario
         .iter()
         .map(|name| {
             let scenario = scenarios::load_named(name)?;
+            // An agent on a route only tracks it in a run: its planner would be measured for
+            // nothing it ever does.
             let agent = scenario
                 .agents
-                .first()
-                .with_context(|| format!("{name}: the scenario has no agent"))?
+                .iter()
+                .find(|a| a.route.is_none())
+                .with_context(|| {
+                    format!("{name}: every agent follows a route; none plans, so there is nothing to measure")
+                })?
                 .id;
             // Rows are labelled as the scenario was asked for: two files may share a `name`.
             Ok((name.clone(), scenario, agent))

@@ -405,3 +405,10 @@ fn output_into_a_closed_pipe_ends_quietly() {
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn bench_planner_refuses_a_scenario_where_no_agent_plans() {
+    // `one_route`'s only car tracks its route: there is no planner to measure.
+    let err = refused(&["bench", "planner", "one_route", "--seeds", "1"]);
+    assert!(err.contains("every agent follows a route"), "{err}");
+}
