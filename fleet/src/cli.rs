@@ -324,10 +324,8 @@ fn plot_dir(dir: &std::path::Path) -> ExitCode {
                     return ExitCode::from(exit::BAD_INPUT);
                 }
             }
-            for f in files {
-                println!("{}", f.display());
-            }
-            ExitCode::SUCCESS
+            let listed: String = files.iter().map(|f| format!("{}\n", f.display())).collect();
+            written(say(&listed))
         }
         Err(e) => {
             eprintln!("fleet: error: {e}");
@@ -359,10 +357,7 @@ fn generate(
     };
     match out {
         Some(path) => match std::fs::write(&path, text) {
-            Ok(()) => {
-                println!("{}", path.display());
-                ExitCode::SUCCESS
-            }
+            Ok(()) => written(say(&format!("{}\n", path.display()))),
             Err(e) => {
                 eprintln!("fleet: error: writing {}: {e}", path.display());
                 ExitCode::from(exit::BAD_INPUT)

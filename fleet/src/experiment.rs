@@ -1160,8 +1160,12 @@ pub fn main_with(args: &ExperimentArgs) -> ExitCode {
             ExitCode::from(exit::INTERRUPTED)
         }
         Ok(outcome) => {
-            print!("{}", outcome.table);
-            println!("figures: {}", out.display());
+            // The figures are written whatever becomes of stdout (`| head`).
+            if let Err(e) =
+                crate::table::emit(&format!("{}figures: {}\n", outcome.table, out.display()))
+            {
+                eprintln!("fleet: error: {e:#}");
+            }
             let collisions: u64 = outcome.runs.iter().map(|r| r.numbers.collisions).sum();
             let all = outcome.runs.iter().all(|r| r.numbers.reached_end);
             exit::for_outcome(collisions as u32, all)
