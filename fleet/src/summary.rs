@@ -185,7 +185,11 @@ pub fn render(report: &Value) -> String {
     for a in report["agents"].as_array().into_iter().flatten() {
         let planning = &a["planning"];
         let cycles = planning["cycles"].as_u64().unwrap_or(0);
-        if a["reached_goal"].as_bool() != Some(true)
+        // Not for an agent that died or a run stopped early: their planners were cut short.
+        let cut_short =
+            a["dead"].as_bool() == Some(true) || report["complete"].as_bool() == Some(false);
+        if !cut_short
+            && a["reached_goal"].as_bool() != Some(true)
             && cycles > 0
             && planning["cycles_without_goal_path"].as_u64() == Some(cycles)
         {
@@ -393,6 +397,12 @@ mod tests {
         );
         // One that had a path and lost it (or ran out of time) is not.
         assert!(!text.contains("agent 2 found"), "{text}");
+        // Nor one that died (killed), nor any in a run stopped early.
+        r["agents"][0]["dead"] = true.into();
+        assert!(!render(&r).contains("found no path"), "{}", render(&r));
+        r["agents"][0]["dead"] = false.into();
+        r["complete"] = false.into();
+        assert!(!render(&r).contains("found no path"), "{}", render(&r));
     }
 
     #[test]
