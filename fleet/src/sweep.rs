@@ -108,8 +108,8 @@ pub struct SweepResult {
     pub warnings: u64,
     /// Agents that did not reach their goal, all runs.
     pub goals_missed: u64,
-    /// Median makespan of the runs where all arrived (of an even number, the upper one: a
-    /// makespan some run had), s.
+    /// Median makespan of the runs that succeeded (every car home, no collision; of an even
+    /// number, the upper one: a makespan some run had), s.
     pub median_makespan: Option<f64>,
     /// Smallest car-to-car distance over all runs, m.
     pub min_separation: Option<f64>,
@@ -169,6 +169,11 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
             size: args.size,
         })?;
     }
+    // Refused before the output folder is made, as bad generator options are.
+    let last = args
+        .first_seed
+        .checked_add(seeds.saturating_sub(1))
+        .context("--first-seed plus --seeds overflows")?;
     let out = args
         .out
         .clone()
@@ -181,10 +186,6 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
     );
     bar.set_prefix(label.clone());
     let mut runs = Vec::new();
-    let last = args
-        .first_seed
-        .checked_add(seeds - 1)
-        .context("--first-seed plus --seeds overflows")?;
     for seed in args.first_seed..=last {
         let scenario = match &base {
             Source::File(s) => s.with_seed(seed)?,
@@ -266,7 +267,13 @@ fn print_result(result: &SweepResult, json: bool) -> anyhow::Result<()> {
 
 /// The totals over `runs`.
 fn summarize(scenario: String, runs: Vec<SeedResult>) -> SweepResult {
-    let mut makespans: Vec<f64> = runs.iter().filter_map(|r| r.makespan).collect();
+    // Of the runs that succeeded: every car home and no collision (a run whose cars collided
+    // and then arrived has a makespan, but not one to quote).
+    let mut makespans: Vec<f64> = runs
+        .iter()
+        .filter(|r| r.success)
+        .filter_map(|r| r.makespan)
+        .collect();
     makespans.sort_by(f64::total_cmp);
     SweepResult {
         scenario,
@@ -422,6 +429,25 @@ mod tests {
         );
         assert!(text.contains("emergency stops 2"), "{text}");
         assert!(!text.contains("formation"), "{text}");
+    }
+
+    #[test]
+    fn the_median_makespan_leaves_out_runs_with_a_collision() {
+        let mut collided = seed(3, None);
+        collided.success = false;
+        collided.collisions = 1;
+        let r = summarize("s".into(), vec![seed(1, None), collided]);
+        // Seed 1's 41 s, not seed 3's 43 s (the upper of two).
+        assert_eq!(r.median_makespan, Some(41.0));
+        let r = summarize(
+            "s".into(),
+            vec![{
+                let mut c = seed(1, None);
+                c.success = false;
+                c
+            }],
+        );
+        assert_eq!(r.median_makespan, None);
     }
 
     #[test]

@@ -323,6 +323,19 @@ fn sweep_refuses_bad_generator_options_before_making_its_folder() {
     ]);
     assert!(err.contains("agent"), "{err}");
     assert!(!dir.exists(), "{} was made", dir.display());
+    // Nor a seed range past the last seed there is.
+    let err = refused(&[
+        "sweep",
+        "one_route",
+        "--first-seed",
+        "18446744073709551615",
+        "--seeds",
+        "2",
+        "--out",
+        &dir.to_string_lossy(),
+    ]);
+    assert!(err.contains("overflows"), "{err}");
+    assert!(!dir.exists(), "{} was made", dir.display());
 }
 
 #[test]
