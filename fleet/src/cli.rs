@@ -66,7 +66,7 @@ pub enum FleetCommand {
         /// Seed (also the scenario's seed).
         #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
         seed: u64,
-        /// World side, m (default: room for the agents' starts 9 m apart).
+        /// World side, m, at most 10 000 (default: room for the agents' starts 9 m apart).
         #[arg(long, allow_negative_numbers = true)]
         size: Option<f64>,
         /// Write to this file instead of standard output.

@@ -71,6 +71,9 @@ pub fn default_size(agents: u32) -> f64 {
     (2.0 * radius / 0.8).ceil()
 }
 
+/// The largest world side `--size` takes, m.
+pub const MAX_SIZE: f64 = 10_000.0;
+
 /// A random scenario as TOML text (already validated).
 pub fn generate(o: &GenerateOptions) -> Result<String, GenerateError> {
     if !(1..=64).contains(&o.agents) {
@@ -90,6 +93,12 @@ pub fn generate(o: &GenerateOptions) -> Result<String, GenerateError> {
     if !(size.is_finite() && size > 0.0) {
         return Err(GenerateError::Options(format!(
             "--size must be a positive number of metres, got {size}"
+        )));
+    }
+    if size > MAX_SIZE {
+        return Err(GenerateError::Options(format!(
+            "--size must be at most {MAX_SIZE} m (the duration grows with it: a run across a \
+             larger world takes hours), got {size}"
         )));
     }
     let radius = 0.4 * size;
@@ -271,6 +280,16 @@ mod tests {
             let e = generate(&o(3, 0, Some(bad))).expect_err("not a size");
             assert!(e.to_string().contains("--size must be a positive"), "{e}");
         }
+        // A world too large to drive across in a run (1e20 was written as an integer TOML
+        // could not read back).
+        for huge in [MAX_SIZE + 1.0, 1e20, 1e308] {
+            let e = generate(&o(8, 0, Some(huge))).expect_err("too large");
+            assert!(
+                e.to_string().contains("--size must be at most 10000 m"),
+                "{e}"
+            );
+        }
+        assert!(generate(&o(8, 0, Some(MAX_SIZE))).is_ok());
         let e = generate(&o(8, 200, None)).expect_err("crowded");
         assert!(e.to_string().contains("obstacles fit"), "{e}");
     }
