@@ -26,9 +26,9 @@ pub struct MonitorArgs {
     /// Write `report.json`, `recording.bin` and the plots into this directory at the end.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Acknowledge every tick so a lockstep world waits for this monitor (the launcher's own
-    /// monitor only: observers must not).
-    #[arg(long)]
+    /// Acknowledge every tick so a lockstep world waits for this monitor: what the launcher
+    /// starts its own monitor with, so hidden from the help (an observer must not pace a run).
+    #[arg(long, hide = true)]
     pub sync: bool,
     /// Where the cars come from: the world's truth, or the robots' state topics.
     #[arg(long, value_enum, default_value = "truth")]
