@@ -8,7 +8,7 @@
 
 use crate::check::CarPose;
 use crate::recording::Recording;
-use crate::report::{Recorder, Report};
+use crate::report::{clean_time, Recorder, Report};
 use ipc_types::bus::{Bus, BusError, Wakeable};
 use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
@@ -216,7 +216,7 @@ pub fn run(
                             "type": "silent",
                             "robot": id,
                             "seconds": quiet.as_secs_f64(),
-                            "time": recorder.sim_time(),
+                            "time": clean_time(recorder.sim_time()),
                         }));
                     }
                 }
@@ -302,7 +302,8 @@ fn observe_tick(
     if options.progress_every > 0.0 && t + 1e-9 >= *next_progress {
         *next_progress = t + options.progress_every;
         emit(
-            json!({"type": "progress", "time": t, "tick": tick, "at_goal": recorder.agents_at_goal(), "agents": cars.len()}),
+            // Times as the report writes them: `tick * dt` to the nanosecond, not 4.6000000000000005.
+            json!({"type": "progress", "time": clean_time(t), "tick": tick, "at_goal": recorder.agents_at_goal(), "agents": cars.len()}),
         );
     }
 }

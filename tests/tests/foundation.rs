@@ -313,7 +313,14 @@ fn an_attached_monitor_streams_the_collision_of_a_running_run_as_json_lines() {
     // and clock).
     let observed = dir.join("observer");
     let observer = Command::new(fleet_exe())
-        .args(["monitor", "--run-id", &id, "--progress-every", "0", "--out"])
+        .args([
+            "monitor",
+            "--run-id",
+            &id,
+            "--progress-every",
+            "0.2",
+            "--out",
+        ])
         .arg(&observed)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -357,6 +364,18 @@ fn an_attached_monitor_streams_the_collision_of_a_running_run_as_json_lines() {
         .filter(|v| v["type"] == "collision")
         .collect();
     assert!(!collisions.is_empty(), "no collision line in: {stdout}");
+    // Progress lines carry times as the report writes them (to the nanosecond, no 0.1 + 0.2
+    // noise).
+    let times: Vec<f64> = stdout
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["type"] == "progress")
+        .filter_map(|v| v["time"].as_f64())
+        .collect();
+    assert!(!times.is_empty(), "no progress line in: {stdout}");
+    for t in times {
+        assert_eq!(t, (t * 1e9).round() / 1e9, "{t}");
+    }
     assert_eq!(
         (
             collisions[0]["agent"].as_u64(),
