@@ -43,6 +43,10 @@ pub struct RefPath {
     points: Vec<[f64; 2]>,
     /// `cumulative[i]` is the arc length at `points[i]`; `cumulative[0] = 0`.
     cumulative: Vec<f64>,
+    /// `1 / (cumulative[i + 1] - cumulative[i])`, segment `i`'s reciprocal length: projecting
+    /// and interpolating then multiply (a division costs as much as ten multiplications, and
+    /// both run at every simulated tick).
+    inv_length: Vec<f64>,
 }
 
 /// Segments shorter than this are duplicates of their start point.
@@ -79,9 +83,11 @@ impl RefPath {
         if kept.len() < 2 {
             return Err(PathError::ZeroLength);
         }
+        let inv_length = cumulative.windows(2).map(|c| 1.0 / (c[1] - c[0])).collect();
         Ok(Self {
             points: kept,
             cumulative,
+            inv_length,
         })
     }
 
@@ -110,7 +116,7 @@ impl RefPath {
             .partition_point(|&c| c < s)
             .min(self.segment_count() - 1);
         let (a, b) = (self.points[i], self.points[i + 1]);
-        let t = (s - self.cumulative[i]) / (self.cumulative[i + 1] - self.cumulative[i]);
+        let t = (s - self.cumulative[i]) * self.inv_length[i];
         lerp(a, b, t)
     }
 
@@ -163,15 +169,29 @@ impl RefPath {
     fn project_on_segment(&self, q: [f64; 2], i: usize, last: usize) -> Projection {
         let (a, b) = (self.points[i], self.points[i + 1]);
         let len = self.cumulative[i + 1] - self.cumulative[i];
+        let inv_len = self.inv_length[i];
         let (ab, aq) = ([b[0] - a[0], b[1] - a[1]], [q[0] - a[0], q[1] - a[1]]);
-        let t = (ab[0] * aq[0] + ab[1] * aq[1]) / (len * len);
+        // How far along the segment the foot of the perpendicular lies, m.
+        let along = (ab[0] * aq[0] + ab[1] * aq[1]) * inv_len;
+        let cross = ab[0] * aq[1] - ab[1] * aq[0];
+        if along >= 0.0 && (i == last || along <= len) {
+            // The foot lies on the segment (or the last one's extension): the distance is the
+            // cross product over the length, no square root.
+            return Projection {
+                segment: i,
+                s: self.cumulative[i] + along,
+                // `+ 0.0`: on the line the distance is +0, as the square root gives it.
+                lateral: cross * inv_len + 0.0,
+                point: lerp(a, b, along * inv_len),
+            };
+        }
+        let t = along * inv_len;
         let t = if i == last {
             t.max(0.0)
         } else {
             t.clamp(0.0, 1.0)
         };
         let point = lerp(a, b, t);
-        let cross = ab[0] * aq[1] - ab[1] * aq[0];
         let d = dist(q, point);
         Projection {
             segment: i,
@@ -251,6 +271,35 @@ mod tests {
         assert_eq!(p.point_at(-3.0), [0.0, 0.0]);
         assert_eq!(p.point_at(23.0), [10.0, 13.0]);
         assert_eq!(p.point_at(f64::NAN), [0.0, 0.0]);
+    }
+
+    proptest::proptest! {
+        /// Projecting onto one segment, by the cross product where the foot lies on it and by
+        /// the distance to the nearer end otherwise, agrees with the plain geometry: |lateral|
+        /// is the distance to the projected point, its sign the side of the segment, and the
+        /// point lies `s` along the path (the last segment extended).
+        #[test]
+        fn a_projection_is_the_nearest_point_of_its_segment(
+            ax in -50.0f64..50.0, ay in -50.0f64..50.0,
+            bx in -50.0f64..50.0, by in -50.0f64..50.0,
+            qx in -80.0f64..80.0, qy in -80.0f64..80.0,
+        ) {
+            let Ok(p) = RefPath::new(vec![[ax, ay], [bx, by]]) else { return Ok(()) };
+            let pr = p.project(qx, qy, 0);
+            let d = dist([qx, qy], pr.point);
+            proptest::prop_assert!((pr.lateral.abs() - d).abs() < 1e-9, "{pr:?} at {d}");
+            let cross = (bx - ax) * (qy - ay) - (by - ay) * (qx - ax);
+            if cross.abs() > 1e-6 {
+                proptest::prop_assert_eq!(pr.lateral > 0.0, cross > 0.0);
+            }
+            let along = p.point_at(pr.s);
+            proptest::prop_assert!(dist(along, pr.point) < 1e-9, "{along:?} against {pr:?}");
+            // Nothing on the (extended) segment is nearer.
+            for k in 0..=20 {
+                let s = p.length() * 1.5 * k as f64 / 20.0;
+                proptest::prop_assert!(dist([qx, qy], p.point_at(s)) >= d - 1e-9);
+            }
+        }
     }
 
     #[test]

@@ -29,7 +29,7 @@ const SEEDS_EIGHT: u64 = 1;
 /// The `intersection` seed of `cargo test --workspace`: a car in it brakes for want of anything
 /// but dead ends to stop in, and still gets home (the test asserts the brake, so that it says
 /// when planner changes move it: then pick another seed from `fleet sweep intersection`).
-const INTERSECTION_SEED: u64 = 7;
+const INTERSECTION_SEED: u64 = 6;
 
 /// Runs `scenario` (a name or file) with seeds 1..=`seeds`, one after another, asserting exit 0,
 /// no collision and every agent at its goal; returns the reports.
@@ -134,11 +134,12 @@ fn four_agents_trade_places_without_collision() {
     ));
 }
 
-/// In `cargo test --workspace`, seed 7 only: there agent 6, at 11.92 s, finds only dead ends to
+/// In `cargo test --workspace`, seed 6 only: there agent 7, at 26.8 s, finds only dead ends to
 /// stop in and brakes instead of driving into one (before that rule a car in seed 10, with the
 /// RK4 car model of then, stood nose to a building for the rest of its run); it must still get
 /// home. (Seed 17 did this at e239c58 and no longer did at 446b476; seed 1 did at 446b476 and
-/// no longer did with the speed governor of 94edfc2.)
+/// no longer did with the speed governor of 94edfc2; seed 7 did, agent 6 at 11.92 s, until the
+/// cheaper pure pursuit and projection of this commit moved the motion by rounding.)
 #[test]
 fn eight_cars_cross_the_intersection_without_collision() {
     let reports = run_these_seeds(

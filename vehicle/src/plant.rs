@@ -385,7 +385,7 @@ impl Trig {
             let tb = b
                 * (1.0
                     + b2 * (1.0 / 3.0
-                        + b2 * (2.0 / 15.0 + b2 * (17.0 / 315.0 + b2 * 62.0 / 2835.0))));
+                        + b2 * (2.0 / 15.0 + b2 * (17.0 / 315.0 + b2 * (62.0 / 2835.0)))));
             (self.tan + tb) / (1.0 - self.tan * tb)
         } else {
             delta.tan()
@@ -546,11 +546,13 @@ fn steer_lag(p: &VehicleParams, delta: f64, target: f64, k: &StepConstants) -> f
     if gap.abs() <= slew_gap {
         return target - gap * k.steer_decay;
     }
-    // Time at the slew rate before the gap is down to `slew_gap`.
-    let slewing = (gap.abs() - slew_gap) / p.steer_rate;
-    if slewing >= k.dt {
+    // Slewing for the whole step unless the gap comes down to `slew_gap` within it (compared
+    // as distances: the time it takes needs a division, and most slewing steps slew throughout).
+    if gap.abs() - slew_gap >= k.max_steer_move {
         delta + gap.signum() * k.max_steer_move
     } else {
+        // Time at the slew rate before the gap is down to `slew_gap`.
+        let slewing = (gap.abs() - slew_gap) / p.steer_rate;
         target - gap.signum() * slew_gap * (-(k.dt - slewing) / p.steer_tau).exp()
     }
 }

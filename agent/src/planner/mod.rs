@@ -118,8 +118,9 @@
 //! A control tick of the closed loop is four steps of the prediction model at the default
 //! `prediction_dt` (the world's 0.01 s; one at 0.04 s; the split step of [`vehicle::Plant`],
 //! which calls no `sin_cos` or `tan` while its angles move less than 0.02 rad a step), the
-//! controllers (one `sin_cos` and one `atan2` for the guidance) and a validity check. Nothing is
-//! allocated per tick; a node (288 bytes: the loop's state, not its parameters) every five ticks.
+//! controllers (one `sin_cos` and, unless it saturates, one `atan` for the guidance) and a
+//! validity check. Nothing is allocated per tick; a node (288 bytes: the loop's state, not its
+//! parameters) every five ticks.
 //!
 //! # Example
 //!

@@ -12,8 +12,9 @@
 //!
 //! The paper prints a minus sign: its eta (eq. 7) is measured the other way round, from the
 //! lookahead line to the heading. With eta counter-clockwise a path point on the left
-//! (eta > 0) must give a left turn (delta > 0), hence the plus. The formula is evaluated with
-//! `atan2`, which keeps the sign right should the denominator ever turn negative, and the
+//! (eta > 0) must give a left turn (delta > 0), hence the plus. The formula is evaluated as
+//! `atan2`, which keeps the sign right should the denominator ever turn negative (computed as
+//! `atan` of the quotient while it is positive, and not at all where the law saturates), and the
 //! formula's `L_fw` is the nominal lookahead even where the anchor-to-point distance differs
 //! (off the path or on a curve), as in the published law. `sin(eta)` and `cos(eta)` come
 //! straight from the anchor-to-lookahead vector in the car's frame (no angle is formed: this
@@ -48,6 +49,8 @@ pub fn lookahead_distance(v: f64) -> f64 {
 pub struct PurePursuit {
     wheelbase: f64,
     max_steer: f64,
+    /// `tan(max_steer)`: past it the law saturates, and no arctangent is needed.
+    tan_max_steer: f64,
     steer_tau: f64,
     anchor: f64,
 }
@@ -64,6 +67,7 @@ impl PurePursuit {
         Ok(Self {
             wheelbase: params.wheelbase,
             max_steer: params.max_steer,
+            tan_max_steer: saturation_tangent(params.max_steer),
             steer_tau: params.steer_tau,
             anchor,
         })
@@ -74,6 +78,7 @@ impl PurePursuit {
         Self {
             wheelbase: params.wheelbase,
             max_steer: params.max_steer,
+            tan_max_steer: saturation_tangent(params.max_steer),
             steer_tau: params.steer_tau,
             anchor: Self::DEFAULT_ANCHOR,
         }
@@ -108,7 +113,13 @@ impl Guidance for PurePursuit {
         } else {
             (0.0, 1.0)
         };
-        let delta = (self.wheelbase * sin_eta).atan2(0.5 * lookahead + self.anchor * cos_eta);
+        let delta = pursuit_angle(
+            self.wheelbase * sin_eta,
+            0.5 * lookahead + self.anchor * cos_eta,
+            cos_eta,
+            self.max_steer,
+            self.tan_max_steer,
+        );
         let margin =
             (lookahead <= state.v * self.steer_tau - self.anchor).then_some(MarginViolation {
                 lookahead,
@@ -124,6 +135,36 @@ impl Guidance for PurePursuit {
     }
 
     fn reset(&mut self) {}
+}
+
+/// `tan(max_steer)`, or infinity for a limit at or past a right angle (no saturation test).
+fn saturation_tangent(max_steer: f64) -> f64 {
+    if max_steer > 0.0 && max_steer < std::f64::consts::FRAC_PI_2 {
+        max_steer.tan()
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// `atan2(num, den)`, the law's steering angle, where [`finish_steer_toward`] will use it: a
+/// target behind the car (`cos_eta < 0`) steers fully whatever the angle, and so does an angle
+/// beyond `max_steer`, told by comparing `|num / den|` with its tangent. Only the rest needs an
+/// arctangent, and with a positive denominator `atan` of the quotient is cheaper than `atan2`.
+/// This runs at every simulated tick of every planned branch.
+#[inline]
+fn pursuit_angle(num: f64, den: f64, cos_eta: f64, max_steer: f64, tan_max_steer: f64) -> f64 {
+    if cos_eta < 0.0 {
+        // Unused: finish_steer_toward steers fully toward the side of the target.
+        max_steer
+    } else if den > 0.0 {
+        if num.abs() >= tan_max_steer * den {
+            max_steer.copysign(num)
+        } else {
+            (num / den).atan()
+        }
+    } else {
+        num.atan2(den)
+    }
 }
 
 /// Eigenvalues of the linearised lateral dynamics (eq. 9) about straight driving at speed `v`,
@@ -168,6 +209,35 @@ mod tests {
         };
         let progress = path.project(state.x, state.y, 0);
         pp.steer(&state, &path, &progress, 2.0).steer
+    }
+
+    #[test]
+    fn the_shortcut_angle_steers_as_the_clamped_atan2_does() {
+        // Over bearings all round and denominators of either sign, the law's steering after
+        // `finish_steer_toward` is what `atan2` then the clamp gave, to a unit in the last place.
+        let max = VehicleParams::default().max_steer;
+        let tan_max = saturation_tangent(max);
+        for i in 0..720 {
+            let eta = (i as f64 - 360.0).to_radians() * 0.5 + 1e-3;
+            let (sin_eta, cos_eta) = eta.sin_cos();
+            for den_scale in [-2.0, -0.1, 0.05, 0.5, 1.5, 6.0] {
+                let (num, den) = (2.0 * sin_eta, den_scale + cos_eta);
+                let fast = finish_steer_toward(
+                    pursuit_angle(num, den, cos_eta, max, tan_max),
+                    sin_eta,
+                    cos_eta,
+                    max,
+                );
+                let slow = finish_steer_toward(num.atan2(den), sin_eta, cos_eta, max);
+                assert!(
+                    (fast - slow).abs() <= 4.0 * f64::EPSILON,
+                    "eta {eta}, den {den}: {fast} against {slow}"
+                );
+            }
+        }
+        // NaN stays NaN, which finish_steer_toward turns into straight ahead.
+        assert!(pursuit_angle(f64::NAN, 1.0, 1.0, max, tan_max).is_nan());
+        assert_eq!(saturation_tangent(2.0), f64::INFINITY);
     }
 
     #[test]
