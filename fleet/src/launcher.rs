@@ -10,7 +10,10 @@
 use crate::exit;
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
-use ipc_types::names::{registered_clock, registered_scenario, registered_world, RunId};
+use ipc_types::names::{
+    registered_clock, registered_launcher, registered_scenario, registered_world, RunId,
+};
+use ipc_types::registration::{launcher_pid, process_alive};
 use scenarios::Scenario;
 use std::io::{BufRead, BufReader, IsTerminal};
 use std::os::unix::process::CommandExt;
@@ -475,7 +478,7 @@ impl RunClaim {
             bail!("no registration directory for {}", registered.display());
         };
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        let pid_path = dir.join("launcher.pid");
+        let pid_path = registered_launcher(run);
         // Twice at most: a stale claim is removed once, then the id is taken.
         for _ in 0..2 {
             match std::fs::OpenOptions::new()
@@ -492,10 +495,7 @@ impl RunClaim {
                     });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let holder = std::fs::read_to_string(&pid_path)
-                        .ok()
-                        .and_then(|t| t.trim().parse::<i32>().ok());
-                    if let Some(pid) = holder.filter(|&pid| process_alive(pid)) {
+                    if let Some(pid) = launcher_pid(run).filter(|&pid| process_alive(pid)) {
                         bail!(
                             "run id {run} is in use by a live run (launcher pid {pid}); give \
                              this run another --run-id"
@@ -544,10 +544,7 @@ fn reclaim_stale_runs(ours: &RunId) -> Vec<(RunId, i32)> {
         if run.as_str() == ours.as_str() {
             continue;
         }
-        let holder = std::fs::read_to_string(entry.path().join("launcher.pid"))
-            .ok()
-            .and_then(|t| t.trim().parse::<i32>().ok());
-        let Some(pid) = holder.filter(|&pid| !process_alive(pid)) else {
+        let Some(pid) = launcher_pid(&run).filter(|&pid| !process_alive(pid)) else {
             continue;
         };
         if let Ok(claim) = RunClaim::take(&run) {
@@ -556,17 +553,6 @@ fn reclaim_stale_runs(ours: &RunId) -> Vec<(RunId, i32)> {
         }
     }
     cleared
-}
-
-/// Whether process `pid` exists (signal 0 tests without sending; `EPERM` means it exists but
-/// belongs to someone else).
-fn process_alive(pid: i32) -> bool {
-    if pid <= 0 {
-        return false;
-    }
-    // SAFETY: kill with signal 0 sends nothing; it only reports whether the process exists.
-    let r = unsafe { libc::kill(pid, 0) };
-    r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
 }
 
 fn launch_registered(

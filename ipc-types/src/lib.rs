@@ -35,6 +35,7 @@ pub mod logging;
 pub mod msg;
 pub mod names;
 pub mod qos;
+pub mod registration;
 
 pub use bus::{BusError, Inbox, Outbox, WaitOutcome};
 pub use msg::*;

@@ -109,6 +109,13 @@ pub fn registered_world(run: &RunId) -> std::path::PathBuf {
     registered_scenario(run).with_file_name("world")
 }
 
+/// Beside [`registered_scenario`], the pid of the launcher holding the run id, created
+/// exclusively when it takes the id (so two launchers cannot both hold it) and removed, with
+/// the whole registration, when its run ends.
+pub fn registered_launcher(run: &RunId) -> std::path::PathBuf {
+    registered_scenario(run).with_file_name("launcher.pid")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,8 +10,9 @@ use crate::check::CarPose;
 use crate::recording::Recording;
 use crate::report::{clean_time, Recorder, Report};
 use ipc_types::bus::{Bus, BusError, Wakeable};
-use ipc_types::names::RunId;
+use ipc_types::names::{registered_launcher, RunId};
 use ipc_types::qos::buffer;
+use ipc_types::registration::live_launcher;
 use ipc_types::{
     AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox, PlanStats,
     RobotState, RunPhase, StateFlags, Trajectory, Truth, WaitOutcome,
@@ -52,6 +53,10 @@ pub struct MonitorOptions {
 
 /// The tick of the monitor's hello on `monitor/ack`.
 pub const HELLO_TICK: u64 = u64::MAX;
+
+/// How often the monitor looks whether the run's launcher is still there: a file read and a
+/// signal-0 probe, once a second rather than at every message.
+const LAUNCHER_CHECK: Duration = Duration::from_secs(1);
 
 fn emit(line: serde_json::Value) {
     let mut out = std::io::stdout().lock();
@@ -137,6 +142,13 @@ pub fn run(
     // When each robot's state last arrived (wall clock), from its first one on.
     let mut heard: BTreeMap<u32, Instant> = BTreeMap::new();
     let mut complete = false;
+    // The launcher holding the run, if one does: when it is gone the run has ended, whether or
+    // not a world said so (an external world's run says nothing when it is interrupted, and a
+    // run whose launcher was killed says nothing at all).
+    let launcher = live_launcher(run);
+    let mut launcher_checked = Instant::now();
+    // Whether it went having removed the run's registration, and with it the run's bus files.
+    let mut launcher_cleaned_up = false;
     loop {
         drain_agents(&agents, &ids, &mut recorder, &mut recording);
         while let Some(c) = clock.next_valid(&ids) {
@@ -266,12 +278,29 @@ pub fn run(
                 break;
             }
         }
+        if let Some(pid) = launcher.filter(|_| launcher_checked.elapsed() >= LAUNCHER_CHECK) {
+            launcher_checked = Instant::now();
+            if live_launcher(run) != Some(pid) {
+                tracing::warn!(pid, "the run's launcher is gone: the run has ended");
+                emit(json!({"type": "ended", "reason": "launcher_gone", "launcher_pid": pid}));
+                launcher_cleaned_up = !registered_launcher(run).exists();
+                break;
+            }
+        }
         if waiter.wait(Duration::from_secs(1))? == WaitOutcome::Terminate {
             break;
         }
     }
     // Events, trajectories and commands sent just before the end are still queued.
     drain_agents(&agents, &ids, &mut recorder, &mut recording);
+    if launcher_cleaned_up {
+        // The launcher removed the run's bus files on its way out: closing the ports would
+        // remove them again, and iceoryx2 warns of a corrupted system for each one that is
+        // already gone. The process ends next; nothing is left on disk.
+        std::mem::forget(waiter);
+        std::mem::forget(agents);
+        std::mem::forget((truth, clock, states, ack, bus));
+    }
     recording.normalise();
     tracing::info!(ticks = recording.frames.len(), complete, "monitor finished");
     Ok((

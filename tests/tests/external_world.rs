@@ -8,9 +8,10 @@ use ipc_types::{
     is_plan_tick, Command, Header, Inbox, Outbox, Perception, RobotState, StateFlags, WaitOutcome,
 };
 use monitor::recording::Recording;
+use std::io::BufReader;
 use std::process::{Command as Process, Stdio};
 use std::time::Duration;
-use tests::{assert_no_leftovers, fleet_exe, run_id, test_dir};
+use tests::{assert_no_leftovers, fleet_exe, read_until, run_id, test_dir};
 use vehicle::{Actuation, CarState, Plant};
 
 /// The robot's side of the contract: its topics and its model of the car.
@@ -244,5 +245,76 @@ fn a_robot_whose_driver_goes_quiet_is_declared_dead_and_the_run_ends() {
     drop(waiter);
     drop((driver, commands, bus));
     ipc_types::bus::remove_run_files(&run);
+    assert_no_leftovers(&id);
+}
+
+#[test]
+fn an_attached_monitor_ends_when_an_external_world_run_is_interrupted() {
+    // No world publishes a last clock phase here, so nothing on the bus tells an observer the
+    // run ended: it watches the launcher holding the run instead.
+    let test = "external_attach";
+    let (id, dir) = (run_id(test), test_dir(test));
+    let mut fleet = launch(&id, &dir.join("run"), "plain", &[]);
+    let mut err = BufReader::new(fleet.stderr.take().expect("piped"));
+    read_until(&mut err, "waiting for the robots' state", "the launcher");
+    let mut observer = Process::new(fleet_exe())
+        .args(["monitor", "--run-id", &id, "--source", "states", "--out"])
+        .arg(dir.join("observer"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the observer starts");
+    let mut out = BufReader::new(observer.stdout.take().expect("piped"));
+    read_until(&mut out, "\"ready\"", "the observer");
+    // No robot ever publishes; the user stops the run.
+    // SAFETY: signals the launcher this test started.
+    unsafe { libc::kill(fleet.id() as i32, libc::SIGINT) };
+    fleet.wait().expect("the launcher ends");
+    // The observer used to wait for ever: a watchdog ends it after a minute, and the test fails.
+    let (done, ended) = std::sync::mpsc::channel::<()>();
+    let pid = observer.id() as i32;
+    let watchdog = std::thread::spawn(move || {
+        let hung = ended.recv_timeout(Duration::from_secs(60)).is_err();
+        if hung {
+            // SAFETY: signals the observer this test started.
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+        }
+        hung
+    });
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut out, &mut rest).expect("readable");
+    let status = observer.wait().expect("the observer ends");
+    let _ = done.send(());
+    assert!(
+        !watchdog.join().expect("watchdog"),
+        "the observer hung: {rest}"
+    );
+    assert!(status.success(), "{status:?}: {rest}");
+    let lines: Vec<serde_json::Value> = rest
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    assert!(
+        lines
+            .iter()
+            .any(|l| l["type"] == "ended" && l["reason"] == "launcher_gone"),
+        "{rest}"
+    );
+    assert!(
+        lines
+            .iter()
+            .any(|l| l["type"] == "finished" && l["complete"] == false),
+        "{rest}"
+    );
+    let mut observer_err = String::new();
+    std::io::Read::read_to_string(
+        &mut observer.stderr.take().expect("piped"),
+        &mut observer_err,
+    )
+    .expect("readable");
+    // Closing ports whose files the launcher had removed made iceoryx2 warn of a corrupted
+    // system, once per service.
+    assert!(!observer_err.contains("corrupted"), "{observer_err}");
+    assert!(dir.join("observer/report.json").exists());
     assert_no_leftovers(&id);
 }
