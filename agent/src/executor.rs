@@ -21,8 +21,8 @@
 //! With the plant equal to the prediction model (the same step: `timing.prediction_dt =
 //! physics_dt`, the default), the executed motion equals the predicted trajectory exactly: same
 //! commands from the same states through the same controllers. At a coarser prediction step
-//! they drift apart by millimetres to centimetres, and the agent roots its next plan on a
-//! prediction from the measured state (`crate::node`).
+//! they drift apart by millimetres to centimetres, and the agent re-roots at the measured state
+//! (`crate::node`).
 
 use crate::planner::{ControllerMemory, Leg, Plan, PlanState};
 use control::{

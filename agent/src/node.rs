@@ -14,8 +14,8 @@ use crate::coordination::{Coordinator, Flags, Motion, Note, StopCall};
 use crate::executor::PlanExecutor;
 use crate::formation::Follower;
 use crate::planner::{
-    ClRrt, ClosedLoopPropagator, ControllerMemory, CycleResult, ExtensionBudget, Knowledge,
-    PlanState, PlannerError, PlannerStatus, TerminationCondition, WallClockBudget,
+    ClRrt, CycleResult, ExtensionBudget, Knowledge, PlanState, PlannerError, PlannerStatus,
+    TerminationCondition, WallClockBudget,
 };
 use crate::tracking::{controllers, RouteTracker, TrackerError};
 use ipc_types::{
@@ -23,7 +23,7 @@ use ipc_types::{
 };
 use scenarios::{AgentSpec, Obstacle, OnGoal, Scenario};
 use std::time::Duration;
-use vehicle::{Actuation, CarState, Plant};
+use vehicle::{Actuation, CarState};
 
 /// Below this speed a car in its goal region counts as stopped there.
 pub const AT_REST: f64 = 0.05;
@@ -111,13 +111,12 @@ const MOVING: f64 = 0.3;
 const STUCK_RADIUS: f64 = 0.5;
 
 /// How far (m) the car may be from where its committed plan predicted before the next plan is
-/// rooted on a prediction from the measured state instead (see `plan_cycle`). The car drives on
-/// along the published trajectory until that plan starts, a planning period later, drifting
-/// further meanwhile: at 1 cm, what it is off at most (up to 2.9 cm seen: a test car 30% slower
-/// to respond than its model, and `intersection` at a 0.04 s prediction step) stays within the
-/// clearance the planner keeps when its model is not exact (`PREDICTION_CLEARANCE`, 3 cm); at
-/// 2 cm it reached 4.2 cm.
-const RESYNC_DISTANCE: f64 = 0.01;
+/// rooted at the measured state (see `plan_cycle`). Below the clearance the planner keeps from
+/// obstacles when its model is not exact (`PREDICTION_CLEARANCE`, 3 cm), so that what the car
+/// drifts within one planning period on top of it still fits. Not smaller: a fresh tree every
+/// cycle (a car far unlike its model drifts a centimetre a period) left a test car circling
+/// past its goal.
+const RESYNC_DISTANCE: f64 = 0.02;
 
 /// Planning cycles going nowhere after which a car counts as stuck (1 s at 10 Hz).
 const STUCK_CYCLES: u32 = 10;
@@ -503,9 +502,8 @@ fn plan_cycle(
     };
     // Each plan roots where the committed one puts the car, so a car that does not do what its
     // model predicts (a coarser prediction step, a real robot) would carry the error into every
-    // later plan: once it is off by more than RESYNC_DISTANCE, this cycle roots where the car
-    // will be at the next planning tick driving on from its measured state (`repredicted`),
-    // with the controllers it will hold then.
+    // later plan: once it is off by more than RESYNC_DISTANCE, this cycle roots at the
+    // measured state instead, with the controllers the car holds.
     let drift = p
         .executor
         .predicted_state_at(input.time)
@@ -527,21 +525,16 @@ fn plan_cycle(
         .filter(|_| p.planned && (drift <= RESYNC_DISTANCE || final_stop));
     let (root, memory) = match prediction {
         Some(predicted) => (predicted, None),
-        None if p.planned && !final_stop => {
-            tracing::debug!(
-                drift,
-                t = input.time,
-                "off the prediction: predicting again from the measured state"
-            );
-            let (root, controllers) = repredicted(
-                &p.executor,
-                p.planner.propagator(),
-                &measured,
-                next_plan_time,
-            );
-            (root, Some(controllers))
+        None => {
+            if p.planned {
+                tracing::debug!(
+                    drift,
+                    t = input.time,
+                    "off the prediction: planning from the measured state"
+                );
+            }
+            (measured, Some(p.executor.controller_snapshot()))
         }
-        None => (measured, Some(p.executor.controller_snapshot())),
     };
     let budget: Box<dyn TerminationCondition> = match p.budget {
         Budget::Extensions(n) => Box::new(ExtensionBudget(n)),
@@ -637,47 +630,6 @@ fn plan_cycle(
         }
     }
     (result, stop, warnings)
-}
-
-/// Where the car will be at the tick of `until` if it drives on from its measured state `from`
-/// under the executor's closed loop (the committed plan, then holding), on the agent's model,
-/// and the controllers' memory it will have there: the root of a cycle once the car has drifted
-/// off its prediction. The new plan then starts at the next planning tick as every plan does,
-/// and the car drives the committed one until then. (Rooting at the measured state itself
-/// started the new plan at once, a planning period early, over the stretch the others had been
-/// told of and the tree had been grown from, and cost multi-agent runs their way through.)
-fn repredicted(
-    executor: &PlanExecutor,
-    model: &ClosedLoopPropagator,
-    from: &PlanState,
-    until: f64,
-) -> (PlanState, ControllerMemory) {
-    let mut executor = executor.clone();
-    let dt = model.control_dt();
-    let mut plant = Plant::new(*model.params(), from.car(), model.prediction_dt());
-    let substeps = control::closed_loop::substeps(dt, plant.dt());
-    let ticks = ((until - from.t) / dt).round();
-    let ticks = if ticks.is_finite() && ticks > 0.0 {
-        ticks as u64
-    } else {
-        0
-    };
-    for k in 0..ticks {
-        let command = executor.command(from.t + k as f64 * dt, &plant.state());
-        for _ in 0..substeps {
-            plant.step(command.actuation);
-        }
-    }
-    let s = plant.state();
-    let root = PlanState {
-        x: s.x,
-        y: s.y,
-        theta: s.theta,
-        v: s.v,
-        delta: s.delta,
-        t: from.t + ticks as f64 * dt,
-    };
-    (root, executor.controller_snapshot())
 }
 
 /// A follower's cycle set-up (SPEC 7): its goal is where its slot will be, its speed is capped

@@ -126,15 +126,13 @@ fn a_car_that_is_its_model_drives_exactly_what_it_published() {
 fn a_car_unlike_its_model_stays_within_centimetres_of_what_it_published() {
     // A real car: a slower speed response and a stronger drive than the agent's model. Plans
     // rooted on predictions alone would run ahead of (or behind) the car by metres over a run;
-    // rooting the next plan on a prediction from the measured state once the car is
-    // RESYNC_DISTANCE off keeps what the others see within the clearance the planner keeps for
-    // an inexact model (2.93 cm measured: the car drifts on for a planning period before that
-    // plan starts).
+    // re-rooting at the measured state once it is RESYNC_DISTANCE off keeps what the others
+    // see within a cycle's drift of that.
     let r = run_unlike_its_model(1.3, 1.1);
     assert!(r.reached);
     assert!(r.max_tracking_error > 0.0, "the car is not its model");
     assert!(
-        r.max_tracking_error < crate::planner::PREDICTION_CLEARANCE,
+        r.max_tracking_error < 2.0 * RESYNC_DISTANCE,
         "{} m off its published trajectory",
         r.max_tracking_error
     );

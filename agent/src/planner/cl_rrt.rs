@@ -26,9 +26,8 @@ pub const NEAREST_CANDIDATES: usize = 6;
 /// Extra clearance (m) the planner keeps from obstacles and walls when its prediction model
 /// steps coarser than the world's plant (`timing.prediction_dt`): the car then drifts off its
 /// predictions, by a millimetre over most plans, by centimetres over many (the speed loop's
-/// integrator settles slowly after a clamp), until the agent, 1 cm off, roots its next plan on
-/// a prediction from the measured state (`agent::node`; up to 2.9 cm off seen before that plan
-/// starts); a plan that grazed an obstacle by less would touch it.
+/// integrator settles slowly after a clamp), until the agent re-roots at the measured state
+/// 2 cm off (`agent::node`); a plan that grazed an obstacle by less would touch it.
 pub const PREDICTION_CLEARANCE: f64 = 0.03;
 
 /// Clearance (m) the planner keeps from obstacles and walls in real time
@@ -331,11 +330,6 @@ impl ClRrt {
             self.footprint = self.footprint.grown(more);
             self.clearance = margin;
         }
-    }
-
-    /// The closed loop it simulates legs with.
-    pub fn propagator(&self) -> &ClosedLoopPropagator {
-        &self.propagator
     }
 
     /// The clearance it keeps from obstacles and walls, m.

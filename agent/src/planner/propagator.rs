@@ -136,11 +136,6 @@ impl ClosedLoopPropagator {
         self.control_dt
     }
 
-    /// The prediction model's step, s.
-    pub fn prediction_dt(&self) -> f64 {
-        self.prediction_dt
-    }
-
     /// The acceleration profiles ramp up with, m/s^2.
     pub fn accel(&self) -> f64 {
         self.a_accel
