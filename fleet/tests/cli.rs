@@ -407,12 +407,32 @@ fn timeouts_too_long_for_a_clock_are_refused_not_a_panic() {
         "never-started",
         "--scenario",
         "one_route",
+        "--source",
+        "states",
         "--robot-timeout",
         "1e300",
     ]);
     assert!(err.contains("--robot-timeout must be"), "{err}");
     assert!(err.contains("got 1e300"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn a_robot_timeout_without_the_state_topics_is_refused_not_ignored() {
+    // With the world's truth the world declares silent agents dead; the flag would do nothing.
+    let err = refused(&[
+        "monitor",
+        "--run-id",
+        "never-started",
+        "--scenario",
+        "one_route",
+        "--robot-timeout",
+        "5",
+    ]);
+    assert!(
+        err.contains("--robot-timeout applies to --source states only"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -41,10 +41,14 @@ pub struct MonitorArgs {
     #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub progress_every: f64,
     /// With `--source states`: wall-clock seconds after which a robot whose state stopped
-    /// arriving (its driver gone quiet) is declared dead, so the run can end.
-    #[arg(long, allow_negative_numbers = true, default_value_t = 10.0)]
-    pub robot_timeout: f64,
+    /// arriving (its driver gone quiet) is declared dead, so the run can end [default: 10].
+    /// Refused with `--source truth`, where the world declares a silent agent dead.
+    #[arg(long, allow_negative_numbers = true)]
+    pub robot_timeout: Option<f64>,
 }
+
+/// `--robot-timeout` when not given, s.
+const DEFAULT_ROBOT_TIMEOUT: f64 = 10.0;
 
 /// Runs with parsed arguments; exit 0 when the report was written (or the watch ended), 2 on
 /// bad input or a failed start.
@@ -64,6 +68,17 @@ pub fn main_with(args: MonitorArgs) -> ExitCode {
 
 fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
     let run_id = RunId::new(&args.run_id)?;
+    let robot_timeout = match (args.source, args.robot_timeout) {
+        (Source::Truth, Some(_)) => anyhow::bail!(
+            "--robot-timeout applies to --source states only: with the world's truth the world \
+             declares a silent agent dead (the launcher's --agent-timeout)"
+        ),
+        (_, t) => t.unwrap_or(DEFAULT_ROBOT_TIMEOUT),
+    };
+    anyhow::ensure!(
+        robot_timeout.is_finite() && robot_timeout > 0.0,
+        "--robot-timeout must be a positive number of seconds, got {robot_timeout}"
+    );
     let scenario = match &args.scenario {
         Some(s) => scenarios::load_named(s)?,
         None => {
@@ -80,11 +95,6 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
         args.progress_every.is_finite() && args.progress_every >= 0.0,
         "--progress-every must be a number >= 0, got {}",
         args.progress_every
-    );
-    anyhow::ensure!(
-        args.robot_timeout.is_finite() && args.robot_timeout > 0.0,
-        "--robot-timeout must be a positive number of seconds, got {}",
-        args.robot_timeout
     );
     let options = MonitorOptions {
         source: args.source,
@@ -103,10 +113,9 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
                 Source::States => "external".to_string(),
             }),
         progress_every: args.progress_every,
-        robot_timeout: Duration::try_from_secs_f64(args.robot_timeout).map_err(|_| {
+        robot_timeout: Duration::try_from_secs_f64(robot_timeout).map_err(|_| {
             anyhow::anyhow!(
-                "--robot-timeout must be a positive number of seconds a clock can hold, got {:?}",
-                args.robot_timeout
+                "--robot-timeout must be a positive number of seconds a clock can hold, got {robot_timeout:?}"
             )
         })?,
     };
