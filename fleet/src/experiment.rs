@@ -1006,9 +1006,7 @@ pub fn run_tracking(
         .map(|v| {
             let id = format!("{run_prefix}-{}", v.id_suffix);
             RunId::new(&id).with_context(|| {
-                format!(
-                    "--run-id: {id} is not a usable run id (at most 32 letters, digits, - and _)"
-                )
+                format!("--run-id: {id} is not a usable run id (at most 32 letters, digits and -)")
             })
         })
         .collect::<anyhow::Result<Vec<RunId>>>()?;

@@ -86,7 +86,7 @@ pub enum BusError {
 /// default (`/tmp/iceoryx2/`).
 pub fn config_for_run(run: &RunId) -> Config {
     let mut config = Config::default();
-    // A RunId is 1..=32 characters of [A-Za-z0-9_-], always a valid file name.
+    // A RunId is 1..=32 characters of [A-Za-z0-9-], always a valid file name.
     if let Ok(prefix) = FileName::new(run.file_prefix().as_bytes()) {
         config.global.prefix = prefix;
     }

@@ -2,7 +2,7 @@
 //! its QoS, and the small helpers that open, publish and receive on iceoryx2.
 //!
 //! # The contract in one page
-//! * Every run has a run id (`[A-Za-z0-9_-]`, 1 to 32 characters). All shared-memory files of the
+//! * Every run has a run id (`[A-Za-z0-9-]`, 1 to 32 characters). All shared-memory files of the
 //!   run carry the iceoryx2 prefix `fleet_<run-id>_` ([`bus::config_for_run`]) and every service
 //!   name starts with `fleet/<run-id>/` ([`names`]). Two runs with different ids never see each
 //!   other.

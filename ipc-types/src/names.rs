@@ -8,13 +8,13 @@ use std::fmt;
 /// Longest accepted run id: iceoryx2 file names must stay short.
 pub const MAX_RUN_ID_LEN: usize = 32;
 
-/// A validated run id: 1 to 32 characters of `[A-Za-z0-9_-]`.
+/// A validated run id: 1 to 32 characters of `[A-Za-z0-9-]`.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct RunId(String);
 
 /// Why a string is not a run id.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("invalid run id {id:?}: use 1 to {MAX_RUN_ID_LEN} characters of A-Z a-z 0-9 _ -")]
+#[error("invalid run id {id:?}: use 1 to {MAX_RUN_ID_LEN} characters of A-Z a-z 0-9 -")]
 pub struct RunIdError {
     /// The rejected text.
     pub id: String,
@@ -27,7 +27,10 @@ impl RunId {
             && id.len() <= MAX_RUN_ID_LEN
             && id
                 .bytes()
-                .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+                // No `_`: the run's files carry the prefix `fleet_<id>_`, and with `_` in ids
+                // one run's prefix would begin another's (`a` and `a_b`), so removing one run's
+                // files removed the other's.
+                .all(|b| b.is_ascii_alphanumeric() || b == b'-');
         if ok {
             Ok(Self(id.to_string()))
         } else {
@@ -122,7 +125,9 @@ mod tests {
 
     #[test]
     fn run_ids_accept_the_documented_alphabet_only() {
-        assert!(RunId::new("t-1_A").is_ok());
+        assert!(RunId::new("t-1-A").is_ok());
+        // One run's file prefix must never begin another's: `fleet_a_` and `fleet_a_b_`.
+        assert!(RunId::new("t_1").is_err());
         assert!(RunId::new("").is_err());
         assert!(RunId::new("a/b").is_err());
         assert!(RunId::new("a b").is_err());
