@@ -410,11 +410,6 @@ pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     // (two runs on one id read each other's topics, and the second one's cleanup removed the
     // first one's registration).
     let claim = RunClaim::take(run)?;
-    for (stale, pid) in reclaim_stale_runs(run) {
-        eprintln!(
-            "fleet: removed what run {stale} left on the bus and in its registration (its launcher, pid {pid}, died without cleaning up)"
-        );
-    }
     if options.out.join("report.json").exists() {
         // Nothing is lost silently: the user reused a directory on purpose or by a typo. Said
         // here, once the run id is ours, so a refused run does not claim to have removed it.
@@ -522,37 +517,6 @@ impl Drop for RunClaim {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.dir);
     }
-}
-
-/// Clears what launchers that died without cleaning up (`kill -9`, a power cut) left under
-/// other run ids: its shared-memory files, iceoryx2 entries and registration would otherwise
-/// stay until a run took the same id, and with fresh ids that is never. Each registration whose
-/// `launcher.pid` names a process that no longer exists is claimed ([`RunClaim::take`] removes a
-/// dead holder's files under the same exclusive pid file a launcher taking that id uses, so the
-/// two cannot race) and let go. One without a readable pid is left alone: a launcher may be
-/// between creating the directory and writing its pid. Returns the ids cleared, with the pids.
-fn reclaim_stale_runs(ours: &RunId) -> Vec<(RunId, i32)> {
-    let root = std::env::temp_dir().join("fleet-runs");
-    let Ok(entries) = std::fs::read_dir(&root) else {
-        return Vec::new();
-    };
-    let mut cleared = Vec::new();
-    for entry in entries.flatten() {
-        let Ok(run) = RunId::new(&entry.file_name().to_string_lossy()) else {
-            continue;
-        };
-        if run.as_str() == ours.as_str() {
-            continue;
-        }
-        let Some(pid) = launcher_pid(&run).filter(|&pid| !process_alive(pid)) else {
-            continue;
-        };
-        if let Ok(claim) = RunClaim::take(&run) {
-            drop(claim);
-            cleared.push((run, pid));
-        }
-    }
-    cleared
 }
 
 fn launch_registered(

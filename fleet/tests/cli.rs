@@ -191,57 +191,6 @@ fn a_run_id_held_by_a_live_launcher_is_refused_and_a_dead_ones_is_taken_over() {
 }
 
 #[test]
-fn a_run_clears_what_launchers_killed_under_other_run_ids_left_behind() {
-    // Two registrations as `kill -9` leaves them, under ids no later run would take: one whose
-    // launcher is gone, with a shared-memory file of its run's, and one whose launcher lives
-    // (this test process stands for it).
-    let me = std::process::id();
-    let registrations = std::env::temp_dir().join("fleet-runs");
-    let (stale, live) = (format!("stale{me}"), format!("alive{me}"));
-    let mut gone = Command::new("true").spawn().expect("true runs");
-    let dead = gone.id();
-    gone.wait().expect("true exits");
-    for (id, pid) in [(&stale, dead), (&live, me)] {
-        let dir = registrations.join(id);
-        std::fs::create_dir_all(&dir).expect("registration dir");
-        std::fs::write(dir.join("launcher.pid"), pid.to_string()).expect("pid");
-        std::fs::write(dir.join("scenario.toml"), "a killed run's").expect("scenario");
-    }
-    let shm = |id: &str| std::path::PathBuf::from(format!("/dev/shm/fleet_{id}_leftover"));
-    for id in [&stale, &live] {
-        std::fs::write(shm(id), "segment").expect("/dev/shm is writable");
-    }
-    let out = std::env::temp_dir().join(format!("fleet-reclaim-out-{me}"));
-    let run_id = format!("reclaim{me}");
-    let ran = Command::new(env!("CARGO_BIN_EXE_fleet"))
-        .args(["run", "one_route", "--progress", "off", "--run-id", &run_id])
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .expect("fleet runs");
-    let err = String::from_utf8_lossy(&ran.stderr);
-    assert_eq!(ran.status.code(), Some(0), "{err}");
-    assert!(
-        err.contains(&format!(
-            "removed what run {stale} left on the bus and in its registration (its launcher, pid {dead}, died"
-        )),
-        "{err}"
-    );
-    assert!(
-        !registrations.join(&stale).exists(),
-        "stale registration kept"
-    );
-    assert!(!shm(&stale).exists(), "stale run's shared memory kept");
-    // The live launcher's run is not touched, and not named.
-    assert!(registrations.join(&live).join("scenario.toml").exists());
-    assert!(shm(&live).exists());
-    assert!(!err.contains(&live), "{err}");
-    let _ = std::fs::remove_dir_all(registrations.join(&live));
-    let _ = std::fs::remove_file(shm(&live));
-    let _ = std::fs::remove_dir_all(&out);
-}
-
-#[test]
 fn an_external_world_refuses_the_lockstep_clock_instead_of_ignoring_it() {
     let err = refused(&[
         "run",
