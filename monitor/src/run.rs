@@ -12,7 +12,7 @@ use crate::report::{clean_time, Recorder, Report};
 use ipc_types::bus::{Bus, BusError, Wakeable};
 use ipc_types::names::{registered_launcher, RunId};
 use ipc_types::qos::buffer;
-use ipc_types::registration::live_launcher;
+use ipc_types::registration::{launcher_pid, live_launcher};
 use ipc_types::{
     AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox, PlanStats,
     RobotState, RunPhase, StateFlags, Trajectory, Truth, WaitOutcome,
@@ -142,10 +142,11 @@ pub fn run(
     // When each robot's state last arrived (wall clock), from its first one on.
     let mut heard: BTreeMap<u32, Instant> = BTreeMap::new();
     let mut complete = false;
-    // The launcher holding the run, if one does: when it is gone the run has ended, whether or
-    // not a world said so (an external world's run says nothing when it is interrupted, and a
-    // run whose launcher was killed says nothing at all).
-    let launcher = live_launcher(run);
+    // The launcher registered for the run, if one is: when it is gone the run has ended, whether
+    // or not a world said so (an external world's run says nothing when it is interrupted, and a
+    // run whose launcher was killed says nothing at all). One already dead (its registration
+    // left by `kill -9`) ends the watch at the first look.
+    let launcher = launcher_pid(run);
     let mut launcher_checked = Instant::now();
     // Whether it went having removed the run's registration, and with it the run's bus files.
     let mut launcher_cleaned_up = false;

@@ -318,3 +318,59 @@ fn an_attached_monitor_ends_when_an_external_world_run_is_interrupted() {
     assert!(dir.join("observer/report.json").exists());
     assert_no_leftovers(&id);
 }
+
+#[test]
+fn a_monitor_attached_to_a_run_whose_launcher_was_killed_ends_at_once() {
+    // What `kill -9` of a launcher leaves: its registration, naming a process that is gone.
+    let test = "external_ghost";
+    let (id, dir) = (run_id(test), test_dir(test));
+    let run = RunId::new(&id).expect("valid id");
+    let registered = ipc_types::names::registered_scenario(&run);
+    let registration = registered.parent().expect("a directory").to_path_buf();
+    std::fs::create_dir_all(&registration).expect("registration dir");
+    let scenario = scenarios::load_named("one_route").expect("built-in");
+    std::fs::write(&registered, &scenario.text).expect("scenario");
+    let mut gone = Process::new("true").spawn().expect("true runs");
+    let dead = gone.id();
+    gone.wait().expect("true exits");
+    std::fs::write(
+        ipc_types::names::registered_launcher(&run),
+        dead.to_string(),
+    )
+    .expect("pid");
+    let mut observer = Process::new(fleet_exe())
+        .args(["monitor", "--run-id", &id, "--source", "states", "--out"])
+        .arg(dir.join("observer"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("the observer starts");
+    // It used to wait for ever: a watchdog ends it after a minute, and the test fails.
+    let (done, ended) = std::sync::mpsc::channel::<()>();
+    let pid = observer.id() as i32;
+    let watchdog = std::thread::spawn(move || {
+        let hung = ended.recv_timeout(Duration::from_secs(60)).is_err();
+        if hung {
+            // SAFETY: signals the observer this test started.
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+        }
+        hung
+    });
+    let mut out = String::new();
+    std::io::Read::read_to_string(&mut observer.stdout.take().expect("piped"), &mut out)
+        .expect("readable");
+    let status = observer.wait().expect("the observer ends");
+    let _ = done.send(());
+    assert!(
+        !watchdog.join().expect("watchdog"),
+        "the observer hung: {out}"
+    );
+    assert!(status.success(), "{status:?}: {out}");
+    assert!(
+        out.contains(&format!("\"launcher_pid\":{dead}")) && out.contains("launcher_gone"),
+        "{out}"
+    );
+    let _ = std::fs::remove_dir_all(&registration);
+    ipc_types::bus::remove_run_files(&run);
+    assert_no_leftovers(&id);
+}
