@@ -248,6 +248,30 @@ fn a_robot_whose_driver_goes_quiet_is_declared_dead_and_the_run_ends() {
     assert_no_leftovers(&id);
 }
 
+/// Reads the rest of `child`'s stdout from `out` and waits for it to exit; a watchdog kills it
+/// after a minute, and then the test fails (what would otherwise hang for ever).
+fn finish_within_a_minute(
+    child: &mut std::process::Child,
+    out: &mut impl std::io::Read,
+) -> (std::process::ExitStatus, String) {
+    let (done, ended) = std::sync::mpsc::channel::<()>();
+    let pid = child.id() as i32;
+    let watchdog = std::thread::spawn(move || {
+        let hung = ended.recv_timeout(Duration::from_secs(60)).is_err();
+        if hung {
+            // SAFETY: signals the process this test started.
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+        }
+        hung
+    });
+    let mut rest = String::new();
+    out.read_to_string(&mut rest).expect("readable");
+    let status = child.wait().expect("the process ends");
+    let _ = done.send(());
+    assert!(!watchdog.join().expect("watchdog"), "it hung: {rest}");
+    (status, rest)
+}
+
 #[test]
 fn an_attached_monitor_ends_when_an_external_world_run_is_interrupted() {
     // No world publishes a last clock phase here, so nothing on the bus tells an observer the
@@ -270,25 +294,8 @@ fn an_attached_monitor_ends_when_an_external_world_run_is_interrupted() {
     // SAFETY: signals the launcher this test started.
     unsafe { libc::kill(fleet.id() as i32, libc::SIGINT) };
     fleet.wait().expect("the launcher ends");
-    // The observer used to wait for ever: a watchdog ends it after a minute, and the test fails.
-    let (done, ended) = std::sync::mpsc::channel::<()>();
-    let pid = observer.id() as i32;
-    let watchdog = std::thread::spawn(move || {
-        let hung = ended.recv_timeout(Duration::from_secs(60)).is_err();
-        if hung {
-            // SAFETY: signals the observer this test started.
-            unsafe { libc::kill(pid, libc::SIGKILL) };
-        }
-        hung
-    });
-    let mut rest = String::new();
-    std::io::Read::read_to_string(&mut out, &mut rest).expect("readable");
-    let status = observer.wait().expect("the observer ends");
-    let _ = done.send(());
-    assert!(
-        !watchdog.join().expect("watchdog"),
-        "the observer hung: {rest}"
-    );
+    // The observer used to wait for ever.
+    let (status, rest) = finish_within_a_minute(&mut observer, &mut out);
     assert!(status.success(), "{status:?}: {rest}");
     let lines: Vec<serde_json::Value> = rest
         .lines()
@@ -345,26 +352,9 @@ fn a_monitor_attached_to_a_run_whose_launcher_was_killed_ends_at_once() {
         .stderr(Stdio::null())
         .spawn()
         .expect("the observer starts");
-    // It used to wait for ever: a watchdog ends it after a minute, and the test fails.
-    let (done, ended) = std::sync::mpsc::channel::<()>();
-    let pid = observer.id() as i32;
-    let watchdog = std::thread::spawn(move || {
-        let hung = ended.recv_timeout(Duration::from_secs(60)).is_err();
-        if hung {
-            // SAFETY: signals the observer this test started.
-            unsafe { libc::kill(pid, libc::SIGKILL) };
-        }
-        hung
-    });
-    let mut out = String::new();
-    std::io::Read::read_to_string(&mut observer.stdout.take().expect("piped"), &mut out)
-        .expect("readable");
-    let status = observer.wait().expect("the observer ends");
-    let _ = done.send(());
-    assert!(
-        !watchdog.join().expect("watchdog"),
-        "the observer hung: {out}"
-    );
+    // It used to wait for ever.
+    let mut stdout = observer.stdout.take().expect("piped");
+    let (status, out) = finish_within_a_minute(&mut observer, &mut stdout);
     assert!(status.success(), "{status:?}: {out}");
     assert!(
         out.contains(&format!("\"launcher_pid\":{dead}")) && out.contains("launcher_gone"),
