@@ -1,7 +1,7 @@
 //! Who holds a run: the launcher whose pid is in the run's registration
 //! ([`crate::names::registered_launcher`]), and whether that process still exists. The launcher
-//! reads it to take over an id a dead launcher left, and to clear what dead launchers left under
-//! other ids; an attached monitor reads it to notice that the run it watches has ended.
+//! reads it to take over an id a dead launcher left; an attached monitor reads it to notice that
+//! the run it watches has ended.
 
 use crate::names::{registered_launcher, RunId};
 
