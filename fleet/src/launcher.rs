@@ -13,7 +13,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ipc_types::names::{
     registered_clock, registered_launcher, registered_scenario, registered_world, RunId,
 };
-use ipc_types::registration::{launcher_pid, process_alive};
+use ipc_types::registration::live_launcher;
 use scenarios::Scenario;
 use std::io::{BufRead, BufReader, IsTerminal};
 use std::os::unix::process::CommandExt;
@@ -490,7 +490,7 @@ impl RunClaim {
                     });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    if let Some(pid) = launcher_pid(run).filter(|&pid| process_alive(pid)) {
+                    if let Some(pid) = live_launcher(run) {
                         bail!(
                             "run id {run} is in use by a live run (launcher pid {pid}); give \
                              this run another --run-id"

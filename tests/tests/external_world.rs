@@ -248,6 +248,18 @@ fn a_robot_whose_driver_goes_quiet_is_declared_dead_and_the_run_ends() {
     assert_no_leftovers(&id);
 }
 
+/// `fleet monitor` attached to run `id`, reading the robots' state topics and writing into
+/// `out`, its stdout and stderr piped.
+fn states_observer(id: &str, out: &std::path::Path) -> std::process::Child {
+    Process::new(fleet_exe())
+        .args(["monitor", "--run-id", id, "--source", "states", "--out"])
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the observer starts")
+}
+
 /// Reads the rest of `child`'s stdout from `out` and waits for it to exit; a watchdog kills it
 /// after a minute, and then the test fails (what would otherwise hang for ever).
 fn finish_within_a_minute(
@@ -281,13 +293,7 @@ fn an_attached_monitor_ends_when_an_external_world_run_is_interrupted() {
     let mut fleet = launch(&id, &dir.join("run"), "plain", &[]);
     let mut err = BufReader::new(fleet.stderr.take().expect("piped"));
     read_until(&mut err, "waiting for the robots' state", "the launcher");
-    let mut observer = Process::new(fleet_exe())
-        .args(["monitor", "--run-id", &id, "--source", "states", "--out"])
-        .arg(dir.join("observer"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the observer starts");
+    let mut observer = states_observer(&id, &dir.join("observer"));
     let mut out = BufReader::new(observer.stdout.take().expect("piped"));
     read_until(&mut out, "\"ready\"", "the observer");
     // No robot ever publishes; the user stops the run.
@@ -345,13 +351,7 @@ fn a_monitor_attached_to_a_run_whose_launcher_was_killed_ends_at_once() {
         dead.to_string(),
     )
     .expect("pid");
-    let mut observer = Process::new(fleet_exe())
-        .args(["monitor", "--run-id", &id, "--source", "states", "--out"])
-        .arg(dir.join("observer"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("the observer starts");
+    let mut observer = states_observer(&id, &dir.join("observer"));
     // It used to wait for ever.
     let mut stdout = observer.stdout.take().expect("piped");
     let (status, out) = finish_within_a_minute(&mut observer, &mut stdout);
