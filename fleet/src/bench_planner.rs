@@ -3,7 +3,8 @@
 //!
 //! For each scenario (any file or built-in) it plans from the start of its first planning agent
 //! (the first without a `route`) to its goal with every obstacle known, once per seed
-//! ([`agent::planner::bench_first_solution`]), and prints the success rate, the time to the
+//! ([`agent::planner::bench_first_solution_reusing`]: each seed on the tree memory of the one
+//! before, as an agent plans every cycle in the same memory), and prints the success rate, the time to the
 //! first feasible path to the goal region (median, p90), that path's length and duration,
 //! closed-loop steps simulated and checked per second, footprint probes off the closed loop per
 //! second (the straight-line tests that choose which node to extend; not counted as checked
@@ -16,7 +17,7 @@
 //! whole runs, where most samples give no leg.
 
 use crate::table::{count_of, emit, fixed_or_dash};
-use agent::planner::{bench_first_solution, bench_grown_tree, BenchSample, GrowSample};
+use agent::planner::{bench_first_solution_reusing, bench_grown_tree, BenchSample, GrowSample};
 use anyhow::Context;
 use std::fmt::Write as _;
 
@@ -203,8 +204,10 @@ pub fn planner(
     }
     let mut rows = Vec::new();
     for (label, scenario, agent) in &loaded {
+        // One planner's memory from seed to seed, as an agent's from cycle to cycle.
+        let mut arenas = None;
         let samples: Vec<BenchSample> = (1..=seeds)
-            .map(|seed| bench_first_solution(scenario, *agent, seed, 200))
+            .map(|seed| bench_first_solution_reusing(scenario, *agent, seed, 200, &mut arenas))
             .collect();
         rows.push(row(label, &samples));
     }

@@ -74,10 +74,27 @@ pub fn bench_first_solution(
     seed: u64,
     max_cycles: u32,
 ) -> BenchSample {
+    bench_first_solution_reusing(scenario, agent_id, seed, max_cycles, &mut None)
+}
+
+/// [`bench_first_solution`] with the tree memory of the planner in `arenas` (the one the run
+/// before left there, if any), leaving its own there for the next: an agent plans cycle after
+/// cycle in the same memory, and a benchmark that handed each seed fresh memory measured the
+/// kernel's page faults too (a twentieth of the time on `clutter`). What is planned is the same.
+pub fn bench_first_solution_reusing(
+    scenario: &Scenario,
+    agent_id: u32,
+    seed: u64,
+    max_cycles: u32,
+    arenas: &mut Option<ClRrt>,
+) -> BenchSample {
     let mut sample = BenchSample::default();
     let Some((mut planner, knowledge, root)) = standing_start(scenario, agent_id, seed) else {
         return sample;
     };
+    if let Some(old) = arenas.take() {
+        planner.reuse_arenas(old);
+    }
     let budget = AnyOf(ExtensionBudget(scenario.planner.extensions), FirstSolution);
     let started = Instant::now();
     for _ in 0..max_cycles {
@@ -102,6 +119,7 @@ pub fn bench_first_solution(
     }
     sample.elapsed = started.elapsed();
     sample.time_to_first_solution = sample.elapsed;
+    *arenas = Some(planner);
     sample
 }
 

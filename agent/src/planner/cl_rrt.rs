@@ -225,6 +225,9 @@ pub struct ClRrt {
     min_turn_radius: f64,
     v_max: f64,
     tree: Tree,
+    /// The arenas the next re-root copies the tree into, or the next fresh tree starts in (see
+    /// [`Tree::reset`]): the tree before, cleared when reused.
+    spare: Tree,
     /// The tree holds a plan to the goal.
     solved: bool,
     /// The committed endpoint in the current tree.
@@ -310,6 +313,7 @@ impl ClRrt {
             min_turn_radius: p.wheelbase / p.max_steer.tan(),
             v_max: p.max_speed,
             tree,
+            spare: Tree::empty(),
             solved: false,
             prev_endpoint: None,
             prev_goal_end: None,
@@ -330,6 +334,14 @@ impl ClRrt {
             self.footprint = self.footprint.grown(more);
             self.clearance = margin;
         }
+    }
+
+    /// Takes over the tree memory of `old`, a planner done with: a run started again, or the
+    /// benchmark's next seed, then writes to memory already in use instead of memory the kernel
+    /// must first hand out page by page (see [`Tree::reset`]). What this planner plans is
+    /// unchanged.
+    pub fn reuse_arenas(&mut self, old: ClRrt) {
+        self.spare = old.tree;
     }
 
     /// The clearance it keeps from obstacles and walls, m.
@@ -711,6 +723,7 @@ impl ClRrt {
             self.recompute_solved();
             return;
         }
+        let spare = std::mem::replace(&mut self.spare, Tree::empty());
         let old = &self.tree;
         let parked = matches!(located, Located::Parked { .. });
         let (root_node_, seeds, shift) = match located {
@@ -768,7 +781,7 @@ impl ClRrt {
             protect: &protect,
             priority: priority.as_deref(),
         };
-        let (tree, remap, pruned) = old.rebuilt(how, in_goal, |node, poses| {
+        let (tree, remap, pruned) = old.rebuilt(spare, how, in_goal, |node, poses| {
             if !dynamic {
                 return Verdict {
                     valid: true,
@@ -798,7 +811,7 @@ impl ClRrt {
             endpoint.map(map).filter(|&n| n != NONE)
         };
         self.prev_goal_end = goal_end.map(map).filter(|&n| n != NONE);
-        self.tree = tree;
+        self.spare = std::mem::replace(&mut self.tree, tree);
         // The chain's ids were the old tree's; the cycle commits a new one (or none).
         if let Some(c) = self.committed.as_mut() {
             c.chain = None;
@@ -834,7 +847,8 @@ impl ClRrt {
     }
 
     fn reset_tree(&mut self, root: Node) {
-        self.tree = Tree::with_root(root);
+        std::mem::swap(&mut self.tree, &mut self.spare);
+        self.tree.reset(root);
         self.prev_endpoint = None;
         self.prev_goal_end = None;
         self.solved = false;

@@ -167,8 +167,8 @@ mod validity;
 pub(crate) mod tests;
 
 pub use bench::{
-    bench_first_solution, bench_grown_tree, cluttered_scenario, slalom_scenario, BenchSample,
-    GrowSample,
+    bench_first_solution, bench_first_solution_reusing, bench_grown_tree, cluttered_scenario,
+    slalom_scenario, BenchSample, GrowSample,
 };
 pub use cl_rrt::{
     ClRrt, PlannerError, NEAREST_CANDIDATES, NODE_SPACING_TICKS, PLAN_CAPACITY,

@@ -1277,6 +1277,35 @@ fn a_grown_tree_benchmark_repeats_and_grows_past_the_first_path() {
 }
 
 #[test]
+fn a_planner_on_another_planners_memory_plans_as_a_fresh_one() {
+    // A slalom: trees of thousands of nodes, so the memory handed on held a k-d tree.
+    let scenario = match slalom_scenario(20.0, 4.0) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    };
+    let agent = scenario.agents[0].id;
+    // What a run plans, without its timing.
+    let plan = |s: &BenchSample| {
+        (
+            s.success,
+            s.length,
+            s.steps_checked,
+            s.probes,
+            s.extensions,
+            s.cycles,
+        )
+    };
+    let mut arenas = None;
+    for seed in [5, 7, 9] {
+        let fresh = bench_first_solution(&scenario, agent, seed, 200);
+        let reusing = bench_first_solution_reusing(&scenario, agent, seed, 200, &mut arenas);
+        assert!(fresh.success);
+        assert_eq!(plan(&fresh), plan(&reusing), "seed {seed}");
+        assert!(arenas.is_some(), "the planner is left for the next");
+    }
+}
+
+#[test]
 fn the_drawn_tree_holds_each_line_once_and_every_node_it_reaches() {
     let wall = "[[obstacle]]\nshape = \"rect\"\ncenter = [25.0, -5.5]\nsize = [1.0, 19.0]\n";
     let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 0.0], wall);

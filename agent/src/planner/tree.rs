@@ -341,6 +341,15 @@ impl Index {
         }
     }
 
+    /// No entries, keeping the memory of the lists.
+    fn clear(&mut self) {
+        self.points.clear();
+        self.briefs.clear();
+        self.tree = None;
+        self.indexed = 0;
+        self.focus = None;
+    }
+
     /// Rebuilds the k-d tree over every entry once the linear tail is long.
     fn reindex_if_long(&mut self) {
         if self.points.len() - self.indexed > MIN_LINEAR_TAIL.max(self.indexed / 8) {
@@ -495,20 +504,39 @@ impl std::fmt::Debug for Tree {
 impl Tree {
     /// A tree of one root.
     pub fn with_root(root: Node) -> Self {
-        // Room for a first cycle's growth, so the arenas are not copied as they double.
-        let mut t = Self {
-            nodes: Vec::with_capacity(INITIAL_NODES),
-            poses: Vec::with_capacity(INITIAL_NODES * NODE_SPACING_TICKS),
-            legs: Vec::with_capacity(INITIAL_NODES / 8),
-            rest_ids: Vec::new(),
-            index: Index {
-                points: Vec::with_capacity(INITIAL_NODES),
-                briefs: Vec::with_capacity(INITIAL_NODES),
-                ..Index::default()
-            },
-        };
-        t.push(root);
+        let mut t = Self::empty();
+        t.reset(root);
         t
+    }
+
+    /// No nodes at all, and no memory taken: arenas for [`Tree::reset`] to fill.
+    pub fn empty() -> Self {
+        Self {
+            nodes: Vec::new(),
+            poses: Vec::new(),
+            legs: Vec::new(),
+            rest_ids: Vec::new(),
+            index: Index::default(),
+        }
+    }
+
+    /// Makes this a tree of one root, keeping the memory its arenas hold. A planner reuses two
+    /// trees' arenas in turn (the copy of a re-root goes into the other), because memory taken
+    /// afresh each cycle costs a page fault per 4 KiB as it is first written, and that was a
+    /// twentieth of the planner's time.
+    pub fn reset(&mut self, root: Node) {
+        self.nodes.clear();
+        self.poses.clear();
+        self.legs.clear();
+        self.rest_ids.clear();
+        self.index.clear();
+        // Room for a first cycle's growth, so the arenas are not copied as they double.
+        self.nodes.reserve(INITIAL_NODES);
+        self.poses.reserve(INITIAL_NODES * NODE_SPACING_TICKS);
+        self.legs.reserve(INITIAL_NODES / 8);
+        self.index.points.reserve(INITIAL_NODES);
+        self.index.briefs.reserve(INITIAL_NODES);
+        self.push(root);
     }
 
     /// Adds a node (its parent must be in the tree) and indexes it; returns its id.
@@ -635,13 +663,15 @@ impl Tree {
     }
 
     /// A new tree rooted at `how.root` with copies of the subtrees of `how.seeds` (old ids)
-    /// hanging under it (see [`Reroot`]). `check` re-checks each copied node (its new poses); a
-    /// node that fails is dropped with its subtree.
+    /// hanging under it (see [`Reroot`]), built in the arenas of `out` (whatever it held is
+    /// cleared). `check` re-checks each copied node (its new poses); a node that fails is
+    /// dropped with its subtree.
     ///
     /// Returns the tree, the old -> new id map ([`NONE`] for dropped nodes) and the number of
     /// nodes dropped by `check`, descendants included.
     pub fn rebuilt(
         &self,
+        mut out: Tree,
         how: Reroot<'_>,
         in_goal: impl Fn(&PlanState) -> bool,
         mut check: impl FnMut(&Node, &[PlanState]) -> Verdict,
@@ -655,7 +685,7 @@ impl Tree {
             priority,
         } = how;
         let (offsets, list) = self.children();
-        let mut out = Tree::with_root(root);
+        out.reset(root);
         // Room for the copy and a cycle's growth after it: a node is several hundred bytes, and
         // doubling a full arena mid-cycle copied every one of them.
         let room = |n: usize| n + n / 2;
