@@ -997,7 +997,7 @@ impl ClRrt {
     /// arrival time at the target: the node's time plus a turn toward it and the straight
     /// after it, speeding up from the node's speed), best first. Indexed nodes are never
     /// braking ones.
-    fn candidates(&self, target: [f64; 2], kind: SampleKind, near: &[Brief]) -> Vec<Candidate> {
+    fn candidates(&self, target: [f64; 2], kind: SampleKind, near: &[&Brief]) -> Vec<Candidate> {
         let root_t = self.tree.nodes[0].state.t;
         let r_min = self.min_turn_radius;
         let mut scored: Vec<Candidate> = Vec::with_capacity(near.len());

@@ -593,8 +593,9 @@ impl Tree {
         }
     }
 
-    /// [`Tree::nearest`], with each node's [`Brief`].
-    pub fn nearest_briefs(&self, p: [f64; 2], k: usize) -> Vec<Brief> {
+    /// [`Tree::nearest`], with each node's [`Brief`] (by reference: a ring of 48 copied was a
+    /// 3 KiB copy a sample).
+    pub fn nearest_briefs(&self, p: [f64; 2], k: usize) -> Vec<&Brief> {
         match NonZeroUsize::new(k) {
             Some(k) => {
                 let at = self.index.nearest(p, k);
@@ -603,7 +604,7 @@ impl Tree {
                 let mut briefs = Vec::with_capacity(at.len());
                 briefs.extend(
                     at.into_iter()
-                        .filter_map(|i| self.index.briefs.get(i as usize).copied()),
+                        .filter_map(|i| self.index.briefs.get(i as usize)),
                 );
                 briefs
             }
