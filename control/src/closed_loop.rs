@@ -181,9 +181,7 @@ where
     let n = substeps(cl.dt_control, model.dt());
     for k in 0..steps {
         let command = cl.command(&model.state());
-        for _ in 0..n {
-            model.step(command.actuation);
-        }
+        model.step_held(command.actuation, n);
         if !visit(&model.state(), &command) {
             return k + 1;
         }

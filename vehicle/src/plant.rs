@@ -237,6 +237,26 @@ impl Plant {
         self.delay.len() as f64 * self.constants.dt
     }
 
+    /// Advances `n` physics steps under the same `cmd`: exactly `n` calls of [`Plant::step`]
+    /// (bit for bit), cheaper. A controller holds its command for the physics steps of a control
+    /// tick; without a dead time the steps of one run on copies of the state the compiler keeps
+    /// in registers, not through the plant in memory, and the parameters' loads are hoisted out
+    /// (2% of a planner's instructions).
+    pub fn step_held(&mut self, cmd: Actuation, n: usize) {
+        if !self.delay.is_empty() {
+            // Each step takes its throttle from the delay line.
+            for _ in 0..n {
+                self.step(cmd);
+            }
+            return;
+        }
+        let (mut state, mut trig) = (self.state, self.trig);
+        for _ in 0..n {
+            (state, trig) = split_step(&self.params, &state, &trig, cmd, &self.constants);
+        }
+        (self.state, self.trig) = (state, trig);
+    }
+
     /// Advances one physics step `dt` under `cmd`; the throttle reaches the car after the dead
     /// time, the steering at once.
     pub fn step(&mut self, cmd: Actuation) {
@@ -998,6 +1018,31 @@ mod tests {
             for u in throttles {
                 s = step(&p, &s, Actuation { steer: 0.2, throttle: u }, DT);
                 prop_assert!(s.v >= 0.0);
+            }
+        }
+
+        #[test]
+        fn a_held_command_for_n_steps_is_n_steps_bit_for_bit(
+            v0 in 0.0f64..6.0,
+            delta0 in -0.7f64..0.7,
+            dead_time in prop_oneof![Just(0.0), 0.0f64..0.3],
+            commands in proptest::collection::vec(
+                (prop_oneof![-1.0f64..1.0, Just(f64::NAN)],
+                 prop_oneof![-1.0f64..1.0, Just(f64::NAN), Just(FULL_BRAKE_THROTTLE)],
+                 1usize..6),
+                1..40),
+        ) {
+            let p = VehicleParams { dead_time, ..VehicleParams::default() };
+            let start = CarState { x: 1.0, y: -2.0, theta: 3.0, v: v0, delta: delta0 };
+            let (mut held, mut stepped) = (Plant::new(p, start, DT), Plant::new(p, start, DT));
+            for (steer, throttle, n) in commands {
+                let cmd = Actuation { steer, throttle };
+                held.step_held(cmd, n);
+                for _ in 0..n {
+                    stepped.step(cmd);
+                }
+                let bits = |s: CarState| [s.x, s.y, s.theta, s.v, s.delta].map(f64::to_bits);
+                prop_assert_eq!(bits(held.state()), bits(stepped.state()));
             }
         }
 

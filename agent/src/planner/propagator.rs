@@ -372,9 +372,7 @@ impl Rollout {
         for k in 0..ticks {
             let mut step = cl.command(&self.plant.state());
             brake_override(&mut step);
-            for _ in 0..n {
-                self.plant.step(step.actuation);
-            }
+            self.plant.step_held(step.actuation, n);
             if !visit(&self.plant.state(), &step) {
                 return k + 1;
             }
