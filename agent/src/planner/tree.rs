@@ -314,12 +314,6 @@ fn dist2(q: [f64; 2], p: [f64; 2]) -> f64 {
     (q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1])
 }
 
-/// The order of `(squared distance, position)` pairs every query answers in: nearest first,
-/// ties by position (that is, by id).
-fn nearest_first(a: &(f64, u32), b: &(f64, u32)) -> std::cmp::Ordering {
-    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
-}
-
 /// Nodes a new tree has room for before its arenas grow.
 const INITIAL_NODES: usize = 2048;
 
@@ -408,10 +402,10 @@ impl Index {
     fn nearest(&self, p: [f64; 2], k: NonZeroUsize) -> Vec<u32> {
         let kk = k.get();
         let d2 = |q: [f64; 2]| dist2(q, p);
-        // The k best so far, by squared distance, then position (that is, id): the id breaks
-        // ties (a parked node sits where its parent stopped), so the answer does not depend on
-        // which nodes the k-d tree holds and which the tail.
-        let mut best: Vec<(f64, u32)> = Vec::with_capacity(kk + 1);
+        // The k best so far as [`rank`] keys: by squared distance, then position (that is,
+        // id): the id breaks ties (a parked node sits where its parent stopped), so the answer
+        // does not depend on which nodes the k-d tree holds and which the tail.
+        let mut best: Vec<u128> = Vec::with_capacity(4 * kk + 1);
         if let Some(t) = &self.tree {
             // One more than asked: the k-d tree picks among nodes tied at the k-th place as
             // it likes, and an equal (k + 1)-th distance shows such a tie; then every node
@@ -444,33 +438,48 @@ impl Index {
             }
             best.extend(found.iter().filter_map(|r| {
                 let q = self.points.get(r.item as usize)?;
-                Some((d2(*q), r.item))
+                Some(rank(d2(*q), r.item))
             }));
             // One small sort, not an insertion per node.
-            best.sort_unstable_by(nearest_first);
+            best.sort_unstable();
             best.truncate(kk);
         }
         // The tail's positions all come after the k-d tree's, so a tail node tied with the
-        // k-th is not among the k: only a strictly nearer one gets in.
+        // k-th is not among the k: only a strictly nearer one gets in (a smaller key). The
+        // tail, up to [`MIN_LINEAR_TAIL`] long (the whole index of a young tree), is gathered
+        // unsorted and cut back to the k best each time 4k are held: keeping the k sorted as
+        // nodes came in cost a shifting insertion for every one nearer than the k-th.
         let mut worst = if best.len() == kk {
-            best[kk - 1].0
+            best[kk - 1]
         } else {
-            f64::INFINITY
+            u128::MAX
         };
         for (i, q) in self.points[self.indexed..].iter().enumerate() {
-            let d = d2(*q);
-            if d >= worst {
+            let key = rank(d2(*q), (self.indexed + i) as u32);
+            if key >= worst {
                 continue;
             }
-            let at = best.partition_point(|w| w.0 <= d);
-            best.insert(at, (d, (self.indexed + i) as u32));
-            best.truncate(kk);
-            if best.len() == kk {
-                worst = best[kk - 1].0;
+            best.push(key);
+            if best.len() == 4 * kk {
+                best.select_nth_unstable(kk - 1);
+                best.truncate(kk);
+                worst = best[kk - 1];
             }
         }
-        best.into_iter().map(|(_, i)| i).collect()
+        if best.len() > kk {
+            best.select_nth_unstable(kk - 1);
+            best.truncate(kk);
+        }
+        best.sort_unstable();
+        best.into_iter().map(|key| key as u32).collect()
     }
+}
+
+/// The order every query answers in (nearest first, ties by position, that is, by id) as one
+/// integer: the squared distance's bits above the position. A squared distance is `+0`, positive or NaN (never `-0`), and for those the bits
+/// order as `total_cmp` does.
+fn rank(d2: f64, position: u32) -> u128 {
+    (u128::from(d2.to_bits()) << 32) | u128::from(position)
 }
 
 impl Clone for Tree {
@@ -927,7 +936,7 @@ mod tests {
         let mut all: Vec<(f64, u32)> = (0..index.points.len() as u32)
             .map(|i| (dist2(index.points[i as usize], p), i))
             .collect();
-        all.sort_by(nearest_first);
+        all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         all.iter().take(k).map(|x| x.1).collect()
     }
 
@@ -954,6 +963,40 @@ mod tests {
         // A query at a cluster: a tie at distance zero.
         let at = index.points[0];
         assert_eq!(index.nearest(at, k), brute(&index, at, 48));
+    }
+
+    #[test]
+    fn a_young_index_without_a_k_d_tree_finds_the_k_nearest_too() {
+        // Up to MIN_LINEAR_TAIL entries are searched linearly, cut back to the k best as they
+        // come: clusters there as well, so the cuts fall inside ties.
+        let mut rng = PlannerRng::new(5, 1);
+        let mut index = Index::default();
+        while index.points.len() + 12 <= MIN_LINEAR_TAIL {
+            let p = [20.0 * rng.uniform(), 20.0 * rng.uniform()];
+            let copies = if rng.uniform() < 0.1 { 12 } else { 1 };
+            for _ in 0..copies {
+                push_at(&mut index, p);
+            }
+        }
+        index.reindex_if_long();
+        assert!(index.tree.is_none(), "all in the tail");
+        for k in [1, 5, 48, 200] {
+            let nk = NonZeroUsize::new(k).expect("nonzero");
+            for _ in 0..500 {
+                let p = [22.0 * rng.uniform() - 1.0, 22.0 * rng.uniform() - 1.0];
+                assert_eq!(
+                    index.nearest(p, nk),
+                    brute(&index, p, k),
+                    "k {k}, query {p:?}"
+                );
+            }
+            let at = index.points[7];
+            assert_eq!(
+                index.nearest(at, nk),
+                brute(&index, at, k),
+                "k {k} at a node"
+            );
+        }
     }
 
     #[test]
