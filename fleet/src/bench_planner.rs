@@ -4,7 +4,9 @@
 //! For each scenario (any file or built-in) it plans from the start of its first planning agent
 //! (the first without a `route`) to its goal with every obstacle known, once per seed
 //! ([`agent::planner::bench_first_solution_reusing`]: each seed on the tree memory of the one
-//! before, as an agent plans every cycle in the same memory), and prints the success rate, the time to the
+//! before, as an agent plans every cycle in the same memory; `--repeat N`, 3 by default, plans
+//! each seed N times and keeps its fastest time, since the planning is deterministic and on a
+//! shared machine interference only adds time), and prints the success rate, the time to the
 //! first feasible path to the goal region (median, p90), that path's length and duration,
 //! closed-loop steps simulated and checked per second, footprint probes off the closed loop per
 //! second (the straight-line tests that choose which node to extend; not counted as checked
@@ -42,6 +44,8 @@ pub struct PlannerRow {
     pub scenario: String,
     /// Seeds run.
     pub seeds: u64,
+    /// Runs of each seed, of which the fastest counts (`--repeat`).
+    pub repeat: u32,
     /// Share of seeds that found a path to the goal.
     pub success_rate: f64,
     /// Median time to the first path, ms (successful seeds).
@@ -80,7 +84,7 @@ fn planning_secs(elapsed: impl Iterator<Item = std::time::Duration>) -> f64 {
     elapsed.map(|e| e.as_secs_f64()).sum::<f64>().max(1e-12)
 }
 
-fn row(name: &str, samples: &[BenchSample]) -> PlannerRow {
+fn row(name: &str, samples: &[BenchSample], repeat: u32) -> PlannerRow {
     let ok: Vec<&BenchSample> = samples.iter().filter(|s| s.success).collect();
     let secs = planning_secs(samples.iter().map(|s| s.elapsed));
     let times: Vec<f64> = ok
@@ -90,6 +94,7 @@ fn row(name: &str, samples: &[BenchSample]) -> PlannerRow {
     PlannerRow {
         scenario: name.to_string(),
         seeds: samples.len() as u64,
+        repeat,
         success_rate: ok.len() as f64 / samples.len().max(1) as f64,
         median_ms: quantile(times.clone(), 0.5),
         p90_ms: quantile(times, 0.9),
@@ -106,6 +111,25 @@ fn row(name: &str, samples: &[BenchSample]) -> PlannerRow {
         steps_checked: samples.iter().map(|s| s.steps_checked).sum(),
         planning_s: secs,
     }
+}
+
+/// Whether two runs of one seed planned the same (all but their timing).
+fn same_planning(a: &BenchSample, b: &BenchSample) -> bool {
+    (
+        a.success,
+        a.steps_checked,
+        a.steps_simulated,
+        a.probes,
+        a.extensions,
+        a.cycles,
+    ) == (
+        b.success,
+        b.steps_checked,
+        b.steps_simulated,
+        b.probes,
+        b.extensions,
+        b.cycles,
+    ) && a.length.to_bits() == b.length.to_bits()
 }
 
 /// One scenario's row of `--grow`.
@@ -191,11 +215,13 @@ fn load(scenarios: &[String]) -> anyhow::Result<Vec<(String, scenarios::Scenario
 }
 
 /// Runs the planner benchmark on `scenarios` (default: clutter, slalom, moving_obstacles):
-/// time to a first path, or with `grow` the cost of growing whole runs' trees.
+/// time to a first path, each seed `repeat` times keeping its fastest, or with `grow` the cost
+/// of growing whole runs' trees.
 pub fn planner(
     scenarios: &[String],
     seeds: u64,
     grow: Option<u32>,
+    repeat: u32,
     json: bool,
 ) -> anyhow::Result<()> {
     let loaded = load(scenarios)?;
@@ -206,10 +232,24 @@ pub fn planner(
     for (label, scenario, agent) in &loaded {
         // One planner's memory from seed to seed, as an agent's from cycle to cycle.
         let mut arenas = None;
-        let samples: Vec<BenchSample> = (1..=seeds)
-            .map(|seed| bench_first_solution_reusing(scenario, *agent, seed, 200, &mut arenas))
-            .collect();
-        rows.push(row(label, &samples));
+        let mut samples = Vec::new();
+        for seed in 1..=seeds {
+            let mut fastest =
+                bench_first_solution_reusing(scenario, *agent, seed, 200, &mut arenas);
+            for _ in 1..repeat {
+                let again = bench_first_solution_reusing(scenario, *agent, seed, 200, &mut arenas);
+                anyhow::ensure!(
+                    same_planning(&again, &fastest),
+                    "{label}: seed {seed} planned differently when repeated (a bug: planning is \
+                     deterministic)"
+                );
+                if again.elapsed < fastest.elapsed {
+                    fastest = again;
+                }
+            }
+            samples.push(fastest);
+        }
+        rows.push(row(label, &samples, repeat));
     }
     if json {
         return emit(&format!("{}\n", serde_json::to_string_pretty(&rows)?));
@@ -218,8 +258,13 @@ pub fn planner(
     let w = label_width(rows.iter().map(|r| r.scenario.as_str()));
     writeln!(
         out,
-        "fleet bench planner ({}; one core, no bus, whole map known)",
-        count_of(seeds, "seed")
+        "fleet bench planner ({}{}; one core, no bus, whole map known)",
+        count_of(seeds, "seed"),
+        if repeat > 1 {
+            format!(", the fastest of {repeat} runs of each")
+        } else {
+            String::new()
+        }
     )?;
     writeln!(
         out,

@@ -137,6 +137,10 @@ pub enum BenchCommand {
         /// no leg, tree size, steps per second.
         #[arg(long, allow_negative_numbers = true, value_name = "CYCLES", value_parser = clap::value_parser!(u32).range(1..))]
         grow: Option<u32>,
+        /// Plan each seed this many times and keep its fastest time: the planning is the same
+        /// every time, and on a shared machine interference only adds time. 1 times one pass.
+        #[arg(long, allow_negative_numbers = true, default_value_t = 3, conflicts_with = "grow", value_parser = clap::value_parser!(u32).range(1..=100))]
+        repeat: u32,
         /// Print JSON instead of the table.
         #[arg(long)]
         json: bool,
@@ -433,8 +437,9 @@ pub fn main() -> ExitCode {
             scenarios,
             seeds,
             grow,
+            repeat,
             json,
-        }) => match crate::bench_planner::planner(&scenarios, seeds, grow, json) {
+        }) => match crate::bench_planner::planner(&scenarios, seeds, grow, repeat, json) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("fleet: error: {e:#}");
@@ -534,6 +539,9 @@ mod tests {
         assert!(parses(&["bench", "planner", "clutter", "--seeds", "0"]).is_err());
         assert!(parses(&["sweep", "one_route", "--seeds", "1"]).is_ok());
         assert!(parses(&["bench", "planner", "clutter", "--seeds", "1"]).is_ok());
+        assert!(parses(&["bench", "planner", "clutter", "--repeat", "0"]).is_err());
+        assert!(parses(&["bench", "planner", "clutter", "--repeat", "1"]).is_ok());
+        assert!(parses(&["bench", "planner", "clutter", "--repeat", "2", "--grow", "3"]).is_err());
     }
 
     #[test]

@@ -223,6 +223,29 @@ fn a_bad_run_id_exits_2_naming_the_flag() {
 }
 
 #[test]
+fn bench_planner_repeats_each_seed_and_counts_the_same_planning() {
+    let run = |repeat: &str| {
+        let out = fleet(&[
+            "bench", "planner", "clutter", "--seeds", "2", "--repeat", repeat, "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let rows: serde_json::Value =
+            serde_json::from_slice(&out.stdout).expect("--json prints JSON");
+        rows[0].clone()
+    };
+    let (once, thrice) = (run("1"), run("3"));
+    assert_eq!((&once["repeat"], &thrice["repeat"]), (&1.into(), &3.into()));
+    // The fastest of three runs of a seed is a run of the same planning, not their sum.
+    for field in ["steps_checked", "success_rate", "length_m"] {
+        assert_eq!(once[field], thrice[field], "{field}: {once} / {thrice}");
+    }
+}
+
+#[test]
 fn bench_planner_grow_prints_the_cost_of_a_grown_tree() {
     let out = fleet(&[
         "bench", "planner", "clutter", "--seeds", "1", "--grow", "3", "--json",
@@ -396,7 +419,7 @@ fn bench_planner_labels_rows_as_asked_and_prints_a_dash_where_no_seed_found_a_pa
     )
     .expect("writable");
     let file = path.to_string_lossy().into_owned();
-    let out = fleet(&["bench", "planner", &file, "--seeds", "1"]);
+    let out = fleet(&["bench", "planner", &file, "--seeds", "1", "--repeat", "1"]);
     let _ = std::fs::remove_file(&path);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
