@@ -14,6 +14,10 @@ pub const MAX_AGENTS: u32 = 64;
 /// the planners nor the monitor.
 pub const MAX_OBSTACLES: usize = 256;
 
+/// The most `planner.extensions` a scenario may ask per cycle: a tree holds at most 160 000
+/// simulated states (the planner stops growing it there), reached long before.
+pub const MAX_EXTENSIONS: u32 = 100_000;
+
 /// Most corners a polygon obstacle may have: what one perception message carries per obstacle
 /// (`ipc_types::MAX_POLYGON_VERTICES`); a larger outline is several polygons.
 pub const MAX_POLYGON_POINTS: usize = 16;

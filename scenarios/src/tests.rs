@@ -911,6 +911,10 @@ fn planner_and_coordination_rules_are_checked() {
     assert_at(&e, 11, 14, "planner.extensions");
     let e = bad(&base_with(&["[planner]", "extensions = -3"]));
     assert_at(&e, 11, 14, "planner.extensions");
+    let e = bad(&base_with(&["[planner]", "extensions = 100000000"]));
+    assert_at(&e, 11, 14, "planner.extensions");
+    assert!(e.to_string().contains("at most 100000"), "{e}");
+    ok(&base_with(&["[planner]", "extensions = 100000"]));
     let e = bad(&base_with(&["[coordination]", "inner_steps = 50"]));
     assert_at(&e, 11, 15, "coordination.inner_steps");
 }
@@ -1414,4 +1418,21 @@ fn a_route_that_ends_outside_its_goal_region_is_refused() {
     assert_at(&e, 10, 24, "agent[id=1].route[1]");
     assert!(e.message.contains("10.00 m from the goal centre"), "{e}");
     ok(&base_with(&["route = [[50.0, 10.0], [89.0, 10.5]]"]));
+}
+
+#[test]
+fn a_goal_region_wider_than_the_world_is_refused() {
+    // The base world is 100 m by 50 m: its diagonal is 111.8 m.
+    let text = base_with(&[]).replace(
+        "goal = { x = 90.0, y = 10.0 }",
+        "goal = { x = 90.0, y = 10.0, radius = 1e9 }",
+    );
+    let e = bad(&text);
+    assert_at(&e, 9, 39, "agent[id=1].goal.radius");
+    assert!(e.message.contains("diagonal, 111.8 m"), "{e}");
+    let text = base_with(&[]).replace(
+        "goal = { x = 90.0, y = 10.0 }",
+        "goal = { x = 90.0, y = 10.0, radius = 111.0 }",
+    );
+    assert_eq!(ok(&text).agents[0].goal.radius, 111.0);
 }

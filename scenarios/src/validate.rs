@@ -949,6 +949,17 @@ impl Validator<'_> {
             Some(e) if *e.get_ref() == 0 => {
                 return Err(self.err(e.span(), "planner.extensions", "must be at least 1, got 0"));
             }
+            Some(e) if *e.get_ref() > MAX_EXTENSIONS => {
+                return Err(self.err(
+                    e.span(),
+                    "planner.extensions",
+                    format!(
+                        "must be at most {MAX_EXTENSIONS} (a tree holds at most 160 000 simulated \
+                         states, full long before that many extensions), got {}",
+                        e.get_ref()
+                    ),
+                ));
+            }
             Some(e) => *e.get_ref(),
             None => d.extensions,
         };
@@ -1341,6 +1352,20 @@ impl Validator<'_> {
             y: self.finite(&g.y, &join(&gp, "y"))?,
             radius: self.opt(&g.radius, 1.5, &join(&gp, "radius"), Self::positive)?,
         };
+        // A goal region wider than the whole world holds every place in it: the car would
+        // have arrived where it starts.
+        let diagonal = world.bounds.width().hypot(world.bounds.height());
+        if goal.radius > diagonal {
+            return Err(self.err(
+                first_of(&[span_of(&g.radius), Some(a.goal.span())]),
+                join(&gp, "radius"),
+                format!(
+                    "must be at most the world's diagonal, {diagonal:.1} m (a larger goal region \
+                     holds every place in the world), got {}",
+                    goal.radius
+                ),
+            ));
+        }
         if !world.bounds.contains(goal.x, goal.y) {
             return Err(self.err(
                 a.goal.span(),
