@@ -103,6 +103,21 @@ pub enum FleetCommand {
     /// The monitor: `fleet monitor --run-id ID` attaches to a running run and streams collisions
     /// as JSON lines.
     Monitor(monitor::cli::MonitorArgs),
+    /// Remove what runs whose launcher was killed (`kill -9`) or crashed left behind: their
+    /// registrations and their iceoryx2 files (shared memory and its records). A run whose launcher is alive is never
+    /// touched, nor one registered in the last `--min-age` seconds (a launcher may be starting).
+    /// It prints one line per run it looked at. Exit status: 0 done; 2 bad input or an
+    /// unreadable registry.
+    Clean {
+        /// Only these run ids (default: every registered run).
+        run_ids: Vec<String>,
+        /// Say what would be removed, and remove nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Leave runs registered less than this long ago, s.
+        #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+        min_age: f64,
+    },
 }
 
 /// `fleet bench ...`.
@@ -306,6 +321,50 @@ fn check(name: &str, explain: bool) -> ExitCode {
 }
 
 /// `fleet plot DIR`.
+/// `fleet clean`: see [`crate::launcher::clean`].
+fn clean(run_ids: &[String], min_age: f64, dry_run: bool) -> ExitCode {
+    use crate::launcher::CleanOutcome;
+    let Ok(min_age) = std::time::Duration::try_from_secs_f64(min_age) else {
+        eprintln!("fleet: error: --min-age must be a number of seconds, 0 or more, got {min_age}");
+        return ExitCode::from(exit::BAD_INPUT);
+    };
+    let mut only = Vec::new();
+    for id in run_ids {
+        match ipc_types::names::RunId::new(id) {
+            Ok(run) => only.push(run),
+            Err(e) => {
+                eprintln!("fleet: error: {e}");
+                return ExitCode::from(exit::BAD_INPUT);
+            }
+        }
+    }
+    let done = match crate::launcher::clean(&only, min_age, dry_run) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("fleet: error: {e:#}");
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+    };
+    if done.is_empty() {
+        println!("no registered runs to clean");
+    }
+    for (run, outcome) in done {
+        let what = match outcome {
+            CleanOutcome::Removed(files) => format!(
+                "launcher gone: removed its registration and {}",
+                crate::table::count_of(files as u64, "iceoryx2 file")
+            ),
+            CleanOutcome::WouldRemove => "launcher gone: would be removed".to_string(),
+            CleanOutcome::InUse(pid) => format!("in use (launcher pid {pid}): left alone"),
+            CleanOutcome::TooYoung => {
+                "registered moments ago (a launcher may be starting): left alone".to_string()
+            }
+        };
+        println!("{run}: {what}");
+    }
+    ExitCode::SUCCESS
+}
+
 fn plot_dir(dir: &std::path::Path) -> ExitCode {
     if !dir.is_dir() {
         eprintln!(
@@ -456,6 +515,11 @@ pub fn main() -> ExitCode {
             }
         }
         FleetCommand::Plot { dir } => plot_dir(&dir),
+        FleetCommand::Clean {
+            run_ids,
+            dry_run,
+            min_age,
+        } => clean(&run_ids, min_age, dry_run),
         FleetCommand::Generate {
             agents,
             obstacles,

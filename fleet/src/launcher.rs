@@ -464,6 +464,8 @@ fn clock_name(options: &LaunchOptions) -> &'static str {
 /// Dropping it removes the registration directory.
 struct RunClaim {
     dir: PathBuf,
+    /// Files of a dead holder's run removed when the id was taken.
+    cleared: usize,
 }
 
 impl RunClaim {
@@ -475,6 +477,7 @@ impl RunClaim {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let pid_path = registered_launcher(run);
         // Twice at most: a stale claim is removed once, then the id is taken.
+        let mut cleared = 0;
         for _ in 0..2 {
             match std::fs::OpenOptions::new()
                 .write(true)
@@ -487,6 +490,7 @@ impl RunClaim {
                         .with_context(|| format!("cannot write {}", pid_path.display()))?;
                     return Ok(Self {
                         dir: dir.to_path_buf(),
+                        cleared,
                     });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
@@ -499,7 +503,7 @@ impl RunClaim {
                     // The launcher that held it died without cleaning up (kill -9, say): its
                     // leftovers go, and the id is free.
                     let _ = std::fs::remove_file(&pid_path);
-                    ipc_types::bus::remove_run_files(run);
+                    cleared += ipc_types::bus::remove_run_files(run);
                 }
                 Err(e) => {
                     return Err(e).with_context(|| format!("cannot create {}", pid_path.display()))
@@ -517,6 +521,99 @@ impl Drop for RunClaim {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.dir);
     }
+}
+
+/// What [`clean`] did (or, dry, would do) with one registered run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CleanOutcome {
+    /// Its launcher is gone: the registration and this many iceoryx2 files were removed.
+    Removed(usize),
+    /// Dry run: its launcher is gone, and it would be removed.
+    WouldRemove,
+    /// Its launcher (this pid) is alive: left alone.
+    InUse(i32),
+    /// Registered less than the minimum age ago, or its launcher has not written its pid yet:
+    /// a launcher may be starting, so it is left alone.
+    TooYoung,
+}
+
+/// Removes what runs whose launcher died without cleaning up (`kill -9`, a crash) left
+/// behind: their registrations (`<temp dir>/fleet-runs/<id>`) and their iceoryx2 files in
+/// `/dev/shm` and iceoryx2's root. Only the runs named in `only` (all registered ones when it
+/// is empty), and never one whose launcher is alive, nor one registered less than `min_age`
+/// ago or whose launcher has not yet written its pid (a launcher may be taking the id then). A
+/// dead run is taken like a launcher takes it ([`RunClaim`]), so a launcher starting with the
+/// same id at that moment is refused rather than robbed. Returns each run looked at, in id
+/// order; `Err` when the registry cannot be read.
+pub fn clean(
+    only: &[RunId],
+    min_age: Duration,
+    dry_run: bool,
+) -> anyhow::Result<Vec<(RunId, CleanOutcome)>> {
+    let registry = std::env::temp_dir().join("fleet-runs");
+    let mut runs: Vec<RunId> = if only.is_empty() {
+        match std::fs::read_dir(&registry) {
+            Ok(entries) => entries
+                .flatten()
+                .filter(|e| e.path().is_dir())
+                .filter_map(|e| RunId::new(&e.file_name().to_string_lossy()).ok())
+                .collect(),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+            Err(e) => return Err(e).with_context(|| format!("cannot read {}", registry.display())),
+        }
+    } else {
+        only.to_vec()
+    };
+    runs.sort_by(|a, b| a.as_str().cmp(b.as_str()));
+    runs.dedup();
+    let mut done = Vec::new();
+    for run in runs {
+        let dir = registered_scenario(&run)
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
+        if !dir.is_dir() {
+            continue;
+        }
+        if let Some(pid) = live_launcher(&run) {
+            done.push((run, CleanOutcome::InUse(pid)));
+            continue;
+        }
+        let pid_path = registered_launcher(&run);
+        let age = |p: &Path| {
+            std::fs::metadata(p)
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.elapsed().ok())
+        };
+        let pid_written = std::fs::read_to_string(&pid_path).map(|t| !t.trim().is_empty());
+        let young = match (age(&pid_path), age(&dir)) {
+            (Some(a), _) | (None, Some(a)) => a < min_age,
+            (None, None) => false,
+        };
+        if young || matches!(pid_written, Ok(false)) {
+            done.push((run, CleanOutcome::TooYoung));
+            continue;
+        }
+        if dry_run {
+            done.push((run, CleanOutcome::WouldRemove));
+            continue;
+        }
+        match RunClaim::take(&run) {
+            Ok(claim) => {
+                // Held now: no launcher can take the id while its files go.
+                let removed = claim.cleared + ipc_types::bus::remove_run_files(&run);
+                drop(claim);
+                done.push((run, CleanOutcome::Removed(removed)));
+            }
+            Err(_) => {
+                if let Some(pid) = live_launcher(&run) {
+                    done.push((run, CleanOutcome::InUse(pid)));
+                }
+            }
+        }
+    }
+    Ok(done)
 }
 
 fn launch_registered(

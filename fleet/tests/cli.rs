@@ -468,3 +468,93 @@ fn bench_planner_refuses_a_scenario_where_no_agent_plans() {
     let err = refused(&["bench", "planner", "one_route", "--seeds", "1"]);
     assert!(err.contains("every agent follows a route"), "{err}");
 }
+
+#[test]
+fn clean_removes_what_a_dead_launcher_left_and_leaves_live_and_starting_runs_alone() {
+    let me = std::process::id();
+    let registry = std::env::temp_dir().join("fleet-runs");
+    let (dead, live, starting) = (
+        format!("cleandead{me}"),
+        format!("cleanlive{me}"),
+        format!("cleanstart{me}"),
+    );
+    // A launcher killed with kill -9: its pid names no process, its files stay.
+    let mut gone = Command::new("true").spawn().expect("true runs");
+    let gone_pid = gone.id();
+    gone.wait().expect("true exits");
+    for (id, pid) in [
+        (&dead, gone_pid.to_string()),
+        (&live, me.to_string()),
+        (&starting, String::new()),
+    ] {
+        let dir = registry.join(id);
+        std::fs::create_dir_all(&dir).expect("registry writable");
+        std::fs::write(dir.join("launcher.pid"), pid).expect("pid file writable");
+    }
+    let shm = std::path::Path::new("/dev/shm").join(format!("fleet_{dead}_leftover"));
+    std::fs::write(&shm, b"x").expect("/dev/shm writable");
+    let ids = [dead.as_str(), live.as_str(), starting.as_str()];
+    let clean = |extra: &[&str]| {
+        let mut args = vec!["clean"];
+        args.extend_from_slice(&ids);
+        args.extend_from_slice(extra);
+        let out = fleet(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+
+    let dry = clean(&["--dry-run", "--min-age", "0"]);
+    assert!(
+        dry.contains(&format!("{dead}: launcher gone: would be removed")),
+        "{dry}"
+    );
+    assert!(
+        dry.contains(&format!("{live}: in use (launcher pid {me})")),
+        "{dry}"
+    );
+    assert!(
+        dry.contains(&format!("{starting}: registered moments ago")),
+        "{dry}"
+    );
+    assert!(
+        shm.exists() && registry.join(&dead).exists(),
+        "a dry run removed something"
+    );
+
+    // Registered within the minimum age: a launcher may be starting.
+    let recent = clean(&["--min-age", "3600"]);
+    assert!(
+        recent.contains(&format!("{dead}: registered moments ago")),
+        "{recent}"
+    );
+    assert!(shm.exists());
+
+    let done = clean(&["--min-age", "0"]);
+    assert!(
+        done.contains(&format!(
+            "{dead}: launcher gone: removed its registration and 1 iceoryx2 file"
+        )),
+        "{done}"
+    );
+    assert!(!shm.exists(), "the leftover is still in /dev/shm");
+    assert!(
+        !registry.join(&dead).exists(),
+        "the dead run is still registered"
+    );
+    assert!(
+        registry.join(&live).join("launcher.pid").exists(),
+        "a live run was touched"
+    );
+    assert!(
+        registry.join(&starting).exists(),
+        "a starting run was touched"
+    );
+    for id in [&live, &starting] {
+        let _ = std::fs::remove_dir_all(registry.join(id));
+    }
+    let _ = std::fs::remove_file(&shm);
+}
