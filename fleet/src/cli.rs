@@ -104,10 +104,10 @@ pub enum FleetCommand {
     /// as JSON lines.
     Monitor(monitor::cli::MonitorArgs),
     /// Remove what runs whose launcher was killed (`kill -9`) or crashed left behind: their
-    /// registrations and their iceoryx2 files (shared memory and its records). A run whose launcher is alive is never
-    /// touched, nor one registered in the last `--min-age` seconds (a launcher may be starting).
-    /// It prints one line per run it looked at. Exit status: 0 done; 2 bad input or an
-    /// unreadable registry.
+    /// registrations and their iceoryx2 files (shared memory and its records). A run whose
+    /// launcher is alive is never touched, nor one registered in the last `--min-age` seconds
+    /// (a launcher may be starting). It prints one line per run it looked at. Exit status: 0
+    /// done; 2 bad input or an unreadable registry.
     Clean {
         /// Only these run ids (default: every registered run).
         run_ids: Vec<String>,
