@@ -107,7 +107,7 @@ pub enum FleetCommand {
     /// registrations and their iceoryx2 files (shared memory and its records). A run whose
     /// launcher is alive is never touched, nor one registered in the last `--min-age` seconds
     /// (a launcher may be starting). It prints one line per run it looked at. Exit status: 0
-    /// done; 2 bad input or an unreadable registry.
+    /// done; 2 bad input, an unreadable registry or a dead run that could not be removed.
     Clean {
         /// Only these run ids (default: every registered run).
         run_ids: Vec<String>,
@@ -320,12 +320,14 @@ fn check(name: &str, explain: bool) -> ExitCode {
     }
 }
 
-/// `fleet plot DIR`.
 /// `fleet clean`: see [`crate::launcher::clean`].
 fn clean(run_ids: &[String], min_age: f64, dry_run: bool) -> ExitCode {
     use crate::launcher::CleanOutcome;
     let Ok(min_age) = std::time::Duration::try_from_secs_f64(min_age) else {
-        eprintln!("fleet: error: --min-age must be a number of seconds, 0 or more, got {min_age}");
+        eprintln!(
+            "fleet: error: --min-age must be a number of seconds, 0 or more (and finite), got \
+             {min_age:?}"
+        );
         return ExitCode::from(exit::BAD_INPUT);
     };
     let mut only = Vec::new();
@@ -348,6 +350,7 @@ fn clean(run_ids: &[String], min_age: f64, dry_run: bool) -> ExitCode {
     if done.is_empty() {
         println!("no registered runs to clean");
     }
+    let mut failed = false;
     for (run, outcome) in done {
         let what = match outcome {
             CleanOutcome::Removed(files) => format!(
@@ -359,12 +362,24 @@ fn clean(run_ids: &[String], min_age: f64, dry_run: bool) -> ExitCode {
             CleanOutcome::TooYoung => {
                 "registered moments ago (a launcher may be starting): left alone".to_string()
             }
+            CleanOutcome::NotARegistration => {
+                "not a directory of its own (a symbolic link?): left alone".to_string()
+            }
+            CleanOutcome::Failed(why) => {
+                failed = true;
+                format!("launcher gone, but could not be removed: {why}")
+            }
         };
         println!("{run}: {what}");
     }
-    ExitCode::SUCCESS
+    if failed {
+        ExitCode::from(exit::BAD_INPUT)
+    } else {
+        ExitCode::SUCCESS
+    }
 }
 
+/// `fleet plot DIR`.
 fn plot_dir(dir: &std::path::Path) -> ExitCode {
     if !dir.is_dir() {
         eprintln!(

@@ -11,7 +11,8 @@ use crate::exit;
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
 use ipc_types::names::{
-    registered_clock, registered_launcher, registered_scenario, registered_world, RunId,
+    registered_clock, registered_launcher, registered_scenario, registered_world, registry_dir,
+    RunId,
 };
 use ipc_types::registration::live_launcher;
 use scenarios::Scenario;
@@ -459,9 +460,38 @@ fn clock_name(options: &LaunchOptions) -> &'static str {
     }
 }
 
+/// The lock every taking and giving back of a run id holds (an exclusive `flock` on
+/// `<temp dir>/fleet-runs/.claims.lock`, released when the file is dropped): looking at a pid
+/// file, finding its launcher dead, removing it and creating one's own are then one step, so a
+/// launcher taking an id a dead one left cannot have its fresh claim removed by another taker
+/// (or by `fleet clean`) that looked a moment before.
+fn claims_lock() -> anyhow::Result<std::fs::File> {
+    let registry = registry_dir();
+    std::fs::create_dir_all(&registry)
+        .with_context(|| format!("cannot create {}", registry.display()))?;
+    let path = registry.join(".claims.lock");
+    let file = match std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+    {
+        Ok(f) => f,
+        // Another user's lock file: a lock needs no write access.
+        Err(e) if e.kind() == std::io::ErrorKind::PermissionDenied => {
+            std::fs::File::open(&path).with_context(|| format!("cannot open {}", path.display()))?
+        }
+        Err(e) => return Err(e).with_context(|| format!("cannot open {}", path.display())),
+    };
+    file.lock()
+        .with_context(|| format!("cannot lock {}", path.display()))?;
+    Ok(file)
+}
+
 /// A run id held by this launcher: `launcher.pid` in the run's registration directory
-/// ([`registered_scenario`]), created exclusively, so two launchers cannot both hold the id.
-/// Dropping it removes the registration directory.
+/// ([`registered_scenario`]), created exclusively under [`claims_lock`], so two launchers cannot
+/// both hold the id. Dropping it removes the registration directory.
 struct RunClaim {
     dir: PathBuf,
     /// Files of a dead holder's run removed when the id was taken.
@@ -474,6 +504,7 @@ impl RunClaim {
         let Some(dir) = registered.parent() else {
             bail!("no registration directory for {}", registered.display());
         };
+        let _lock = claims_lock()?;
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let pid_path = registered_launcher(run);
         // Twice at most: a stale claim is removed once, then the id is taken.
@@ -519,6 +550,8 @@ impl RunClaim {
 
 impl Drop for RunClaim {
     fn drop(&mut self) {
+        // Under the lock, so a launcher taking the id next finds it wholly there or wholly gone.
+        let _lock = claims_lock();
         let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
@@ -532,9 +565,13 @@ pub enum CleanOutcome {
     WouldRemove,
     /// Its launcher (this pid) is alive: left alone.
     InUse(i32),
-    /// Registered less than the minimum age ago, or its launcher has not written its pid yet:
-    /// a launcher may be starting, so it is left alone.
+    /// Registered less than the minimum age ago: a launcher may be starting, so it is left
+    /// alone.
     TooYoung,
+    /// Not a directory of its own (a symbolic link, say): left alone.
+    NotARegistration,
+    /// Its launcher is gone, but it could not be removed (the reason).
+    Failed(String),
 }
 
 /// Removes what runs whose launcher died without cleaning up (`kill -9`, a crash) left
@@ -550,12 +587,13 @@ pub fn clean(
     min_age: Duration,
     dry_run: bool,
 ) -> anyhow::Result<Vec<(RunId, CleanOutcome)>> {
-    let registry = std::env::temp_dir().join("fleet-runs");
+    let registry = registry_dir();
     let mut runs: Vec<RunId> = if only.is_empty() {
         match std::fs::read_dir(&registry) {
+            // The entry's own type, not what a symbolic link points at.
             Ok(entries) => entries
                 .flatten()
-                .filter(|e| e.path().is_dir())
+                .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
                 .filter_map(|e| RunId::new(&e.file_name().to_string_lossy()).ok())
                 .collect(),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
@@ -572,8 +610,13 @@ pub fn clean(
             .parent()
             .map(Path::to_path_buf)
             .unwrap_or_default();
-        if !dir.is_dir() {
-            continue;
+        match std::fs::symlink_metadata(&dir) {
+            Err(_) => continue,
+            Ok(m) if !m.is_dir() => {
+                done.push((run, CleanOutcome::NotARegistration));
+                continue;
+            }
+            Ok(_) => {}
         }
         if let Some(pid) = live_launcher(&run) {
             done.push((run, CleanOutcome::InUse(pid)));
@@ -586,12 +629,14 @@ pub fn clean(
                 .ok()
                 .and_then(|t| t.elapsed().ok())
         };
-        let pid_written = std::fs::read_to_string(&pid_path).map(|t| !t.trim().is_empty());
+        // A launcher between creating its pid file and writing its pid is inside the claims
+        // lock, and `RunClaim::take` waits for it; an old empty pid file is a launcher that died
+        // there.
         let young = match (age(&pid_path), age(&dir)) {
             (Some(a), _) | (None, Some(a)) => a < min_age,
             (None, None) => false,
         };
-        if young || matches!(pid_written, Ok(false)) {
+        if young {
             done.push((run, CleanOutcome::TooYoung));
             continue;
         }
@@ -606,10 +651,13 @@ pub fn clean(
                 drop(claim);
                 done.push((run, CleanOutcome::Removed(removed)));
             }
-            Err(_) => {
-                if let Some(pid) = live_launcher(&run) {
-                    done.push((run, CleanOutcome::InUse(pid)));
-                }
+            Err(e) => {
+                let outcome = match live_launcher(&run) {
+                    // Taken by a launcher since it was looked at.
+                    Some(pid) => CleanOutcome::InUse(pid),
+                    None => CleanOutcome::Failed(format!("{e:#}")),
+                };
+                done.push((run, outcome));
             }
         }
     }

@@ -470,33 +470,39 @@ fn bench_planner_refuses_a_scenario_where_no_agent_plans() {
 }
 
 #[test]
-fn clean_removes_what_a_dead_launcher_left_and_leaves_live_and_starting_runs_alone() {
+fn clean_removes_what_a_dead_launcher_left_and_leaves_live_young_and_linked_runs_alone() {
     let me = std::process::id();
     let registry = std::env::temp_dir().join("fleet-runs");
-    let (dead, live, starting) = (
+    let (dead, live, empty, linked) = (
         format!("cleandead{me}"),
         format!("cleanlive{me}"),
-        format!("cleanstart{me}"),
+        format!("cleanempty{me}"),
+        format!("cleanlink{me}"),
     );
     // A launcher killed with kill -9: its pid names no process, its files stay.
     let mut gone = Command::new("true").spawn().expect("true runs");
     let gone_pid = gone.id();
     gone.wait().expect("true exits");
+    // A launcher that died between creating its pid file and writing its pid leaves it empty.
     for (id, pid) in [
         (&dead, gone_pid.to_string()),
         (&live, me.to_string()),
-        (&starting, String::new()),
+        (&empty, String::new()),
     ] {
         let dir = registry.join(id);
         std::fs::create_dir_all(&dir).expect("registry writable");
         std::fs::write(dir.join("launcher.pid"), pid).expect("pid file writable");
     }
+    // Not a registration: a link to some other directory, which must stay as it is.
+    let elsewhere = std::env::temp_dir().join(format!("fleet-clean-target-{me}"));
+    std::fs::create_dir_all(&elsewhere).expect("temp writable");
+    let _ = std::fs::remove_file(registry.join(&linked));
+    std::os::unix::fs::symlink(&elsewhere, registry.join(&linked)).expect("symlink");
     let shm = std::path::Path::new("/dev/shm").join(format!("fleet_{dead}_leftover"));
     std::fs::write(&shm, b"x").expect("/dev/shm writable");
-    let ids = [dead.as_str(), live.as_str(), starting.as_str()];
-    let clean = |extra: &[&str]| {
+    let clean = |ids: &[&str], extra: &[&str]| {
         let mut args = vec!["clean"];
-        args.extend_from_slice(&ids);
+        args.extend_from_slice(ids);
         args.extend_from_slice(extra);
         let out = fleet(&args);
         assert!(
@@ -506,8 +512,14 @@ fn clean_removes_what_a_dead_launcher_left_and_leaves_live_and_starting_runs_alo
         );
         String::from_utf8_lossy(&out.stdout).into_owned()
     };
+    let all = [
+        dead.as_str(),
+        live.as_str(),
+        empty.as_str(),
+        linked.as_str(),
+    ];
 
-    let dry = clean(&["--dry-run", "--min-age", "0"]);
+    let dry = clean(&all, &["--dry-run", "--min-age", "0"]);
     assert!(
         dry.contains(&format!("{dead}: launcher gone: would be removed")),
         "{dry}"
@@ -517,7 +529,11 @@ fn clean_removes_what_a_dead_launcher_left_and_leaves_live_and_starting_runs_alo
         "{dry}"
     );
     assert!(
-        dry.contains(&format!("{starting}: registered moments ago")),
+        dry.contains(&format!("{empty}: launcher gone: would be removed")),
+        "{dry}"
+    );
+    assert!(
+        dry.contains(&format!("{linked}: not a directory of its own")),
         "{dry}"
     );
     assert!(
@@ -526,18 +542,26 @@ fn clean_removes_what_a_dead_launcher_left_and_leaves_live_and_starting_runs_alo
     );
 
     // Registered within the minimum age: a launcher may be starting.
-    let recent = clean(&["--min-age", "3600"]);
+    let recent = clean(&all, &["--min-age", "3600"]);
     assert!(
         recent.contains(&format!("{dead}: registered moments ago")),
         "{recent}"
     );
+    assert!(
+        recent.contains(&format!("{empty}: registered moments ago")),
+        "{recent}"
+    );
     assert!(shm.exists());
 
-    let done = clean(&["--min-age", "0"]);
+    let done = clean(&all, &["--min-age", "0"]);
     assert!(
         done.contains(&format!(
             "{dead}: launcher gone: removed its registration and 1 iceoryx2 file"
         )),
+        "{done}"
+    );
+    assert!(
+        done.contains(&format!("{empty}: launcher gone: removed")),
         "{done}"
     );
     assert!(!shm.exists(), "the leftover is still in /dev/shm");
@@ -546,15 +570,20 @@ fn clean_removes_what_a_dead_launcher_left_and_leaves_live_and_starting_runs_alo
         "the dead run is still registered"
     );
     assert!(
+        !registry.join(&empty).exists(),
+        "the empty claim is still registered"
+    );
+    assert!(
         registry.join(&live).join("launcher.pid").exists(),
         "a live run was touched"
     );
+    assert!(registry.join(&linked).exists(), "the link was removed");
     assert!(
-        registry.join(&starting).exists(),
-        "a starting run was touched"
+        std::fs::read_dir(&elsewhere).is_ok_and(|mut d| d.next().is_none()),
+        "something was written through the link"
     );
-    for id in [&live, &starting] {
-        let _ = std::fs::remove_dir_all(registry.join(id));
-    }
+    let _ = std::fs::remove_dir_all(registry.join(&live));
+    let _ = std::fs::remove_file(registry.join(&linked));
+    let _ = std::fs::remove_dir_all(&elsewhere);
     let _ = std::fs::remove_file(&shm);
 }

@@ -91,13 +91,15 @@ impl fmt::Display for RunId {
     }
 }
 
+/// The directory holding every run's registration: `<temp dir>/fleet-runs`.
+pub fn registry_dir() -> std::path::PathBuf {
+    std::env::temp_dir().join("fleet-runs")
+}
+
 /// Where the launcher leaves a copy of a running scenario, so `monitor --run-id ID` can attach
 /// without being told the scenario: `<temp dir>/fleet-runs/<run-id>/scenario.toml`.
 pub fn registered_scenario(run: &RunId) -> std::path::PathBuf {
-    std::env::temp_dir()
-        .join("fleet-runs")
-        .join(run.as_str())
-        .join("scenario.toml")
+    registry_dir().join(run.as_str()).join("scenario.toml")
 }
 
 /// Beside [`registered_scenario`], the run's clock mode (`lockstep` or `realtime`), so an

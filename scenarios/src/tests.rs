@@ -1429,7 +1429,7 @@ fn a_goal_region_wider_than_the_world_is_refused() {
     );
     let e = bad(&text);
     assert_at(&e, 9, 39, "agent[id=1].goal.radius");
-    assert!(e.message.contains("diagonal, 111.8 m"), "{e}");
+    assert!(e.message.contains("diagonal, 111.803 m"), "{e}");
     let text = base_with(&[]).replace(
         "goal = { x = 90.0, y = 10.0 }",
         "goal = { x = 90.0, y = 10.0, radius = 111.0 }",

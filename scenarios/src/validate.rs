@@ -1360,7 +1360,7 @@ impl Validator<'_> {
                 first_of(&[span_of(&g.radius), Some(a.goal.span())]),
                 join(&gp, "radius"),
                 format!(
-                    "must be at most the world's diagonal, {diagonal:.1} m (a larger goal region \
+                    "must be at most the world's diagonal, {diagonal:.3} m (a larger goal region \
                      holds every place in the world), got {}",
                     goal.radius
                 ),
