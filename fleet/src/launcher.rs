@@ -578,10 +578,10 @@ pub enum CleanOutcome {
 /// behind: their registrations (`<temp dir>/fleet-runs/<id>`) and their iceoryx2 files in
 /// `/dev/shm` and iceoryx2's root. Only the runs named in `only` (all registered ones when it
 /// is empty), and never one whose launcher is alive, nor one registered less than `min_age`
-/// ago or whose launcher has not yet written its pid (a launcher may be taking the id then). A
-/// dead run is taken like a launcher takes it ([`RunClaim`]), so a launcher starting with the
-/// same id at that moment is refused rather than robbed. Returns each run looked at, in id
-/// order; `Err` when the registry cannot be read.
+/// ago (a launcher may be taking the id then), nor a symbolic link. A dead run is taken like a
+/// launcher takes it ([`RunClaim`], under [`claims_lock`]), so a launcher starting with the same
+/// id at that moment is refused rather than robbed. Returns each run looked at, in id order;
+/// `Err` when the registry cannot be read.
 pub fn clean(
     only: &[RunId],
     min_age: Duration,

@@ -519,23 +519,19 @@ fn clean_removes_what_a_dead_launcher_left_and_leaves_live_young_and_linked_runs
         linked.as_str(),
     ];
 
+    // The line `fleet clean` printed for run `id`.
+    let says = |out: &str, id: &str, what: &str| {
+        assert!(
+            out.contains(&format!("{id}: {what}")),
+            "{id}: {what}?\n{out}"
+        );
+    };
+
     let dry = clean(&all, &["--dry-run", "--min-age", "0"]);
-    assert!(
-        dry.contains(&format!("{dead}: launcher gone: would be removed")),
-        "{dry}"
-    );
-    assert!(
-        dry.contains(&format!("{live}: in use (launcher pid {me})")),
-        "{dry}"
-    );
-    assert!(
-        dry.contains(&format!("{empty}: launcher gone: would be removed")),
-        "{dry}"
-    );
-    assert!(
-        dry.contains(&format!("{linked}: not a directory of its own")),
-        "{dry}"
-    );
+    says(&dry, &dead, "launcher gone: would be removed");
+    says(&dry, &live, &format!("in use (launcher pid {me})"));
+    says(&dry, &empty, "launcher gone: would be removed");
+    says(&dry, &linked, "not a directory of its own");
     assert!(
         shm.exists() && registry.join(&dead).exists(),
         "a dry run removed something"
@@ -543,27 +539,17 @@ fn clean_removes_what_a_dead_launcher_left_and_leaves_live_young_and_linked_runs
 
     // Registered within the minimum age: a launcher may be starting.
     let recent = clean(&all, &["--min-age", "3600"]);
-    assert!(
-        recent.contains(&format!("{dead}: registered moments ago")),
-        "{recent}"
-    );
-    assert!(
-        recent.contains(&format!("{empty}: registered moments ago")),
-        "{recent}"
-    );
+    says(&recent, &dead, "registered moments ago");
+    says(&recent, &empty, "registered moments ago");
     assert!(shm.exists());
 
     let done = clean(&all, &["--min-age", "0"]);
-    assert!(
-        done.contains(&format!(
-            "{dead}: launcher gone: removed its registration and 1 iceoryx2 file"
-        )),
-        "{done}"
+    says(
+        &done,
+        &dead,
+        "launcher gone: removed its registration and 1 iceoryx2 file",
     );
-    assert!(
-        done.contains(&format!("{empty}: launcher gone: removed")),
-        "{done}"
-    );
+    says(&done, &empty, "launcher gone: removed");
     assert!(!shm.exists(), "the leftover is still in /dev/shm");
     assert!(
         !registry.join(&dead).exists(),
