@@ -153,7 +153,7 @@ pub enum BenchCommand {
         #[arg(long, allow_negative_numbers = true, value_name = "CYCLES", value_parser = clap::value_parser!(u32).range(1..))]
         grow: Option<u32>,
         /// Plan each seed this many times and keep its fastest time: the planning is the same
-        /// every time, and on a shared machine interference only adds time. 1 times one pass.
+        /// every time, and on a shared machine interference only adds time. 1: one pass.
         #[arg(long, allow_negative_numbers = true, default_value_t = 3, conflicts_with = "grow", value_parser = clap::value_parser!(u32).range(1..=100))]
         repeat: u32,
         /// Print JSON instead of the table.

@@ -446,9 +446,10 @@ impl Index {
         }
         // The tail's positions all come after the k-d tree's, so a tail node tied with the
         // k-th is not among the k: only a strictly nearer one gets in (a smaller key). The
-        // tail, up to [`MIN_LINEAR_TAIL`] long (the whole index of a young tree), is gathered
-        // unsorted and cut back to the k best each time 4k are held: keeping the k sorted as
-        // nodes came in cost a shifting insertion for every one nearer than the k-th.
+        // tail, up to [`MIN_LINEAR_TAIL`] or an eighth of the index long (all of a young
+        // tree's), is gathered unsorted and cut back to the k best each time 4k are held:
+        // keeping the k sorted as nodes came in cost a shifting insertion for every one nearer
+        // than the k-th.
         let mut worst = if best.len() == kk {
             best[kk - 1]
         } else {
@@ -476,8 +477,8 @@ impl Index {
 }
 
 /// The order every query answers in (nearest first, ties by position, that is, by id) as one
-/// integer: the squared distance's bits above the position. A squared distance is `+0`, positive or NaN (never `-0`), and for those the bits
-/// order as `total_cmp` does.
+/// integer: the squared distance's bits above the position. A squared distance is `+0`,
+/// positive or NaN (never `-0`), and for those the bits order as `total_cmp` does.
 fn rank(d2: f64, position: u32) -> u128 {
     (u128::from(d2.to_bits()) << 32) | u128::from(position)
 }
