@@ -500,6 +500,15 @@ fn clean_removes_what_a_dead_launcher_left_and_leaves_live_young_and_linked_runs
     std::os::unix::fs::symlink(&elsewhere, registry.join(&linked)).expect("symlink");
     let shm = std::path::Path::new("/dev/shm").join(format!("fleet_{dead}_leftover"));
     std::fs::write(&shm, b"x").expect("/dev/shm writable");
+    // Whatever the test made goes when it ends, failed or not.
+    let _tidy = Tidy(vec![
+        registry.join(&dead),
+        registry.join(&live),
+        registry.join(&empty),
+        registry.join(&linked),
+        elsewhere.clone(),
+        shm.clone(),
+    ]);
     let clean = |ids: &[&str], extra: &[&str]| {
         let mut args = vec!["clean"];
         args.extend_from_slice(ids);
@@ -568,8 +577,18 @@ fn clean_removes_what_a_dead_launcher_left_and_leaves_live_young_and_linked_runs
         std::fs::read_dir(&elsewhere).is_ok_and(|mut d| d.next().is_none()),
         "something was written through the link"
     );
-    let _ = std::fs::remove_dir_all(registry.join(&live));
-    let _ = std::fs::remove_file(registry.join(&linked));
-    let _ = std::fs::remove_dir_all(&elsewhere);
-    let _ = std::fs::remove_file(&shm);
+}
+
+/// Removes its paths (files, links or directories) when dropped.
+struct Tidy(Vec<std::path::PathBuf>);
+
+impl Drop for Tidy {
+    fn drop(&mut self) {
+        for p in &self.0 {
+            // A link or a file goes itself; a directory with what it holds (not through a link).
+            if std::fs::remove_file(p).is_err() {
+                let _ = std::fs::remove_dir_all(p);
+            }
+        }
+    }
 }
