@@ -517,7 +517,7 @@ impl RunClaim {
             {
                 Ok(mut f) => {
                     use std::io::Write as _;
-                    write!(f, "{}", std::process::id())
+                    write!(f, "{}", ipc_types::registration::launcher_record())
                         .with_context(|| format!("cannot write {}", pid_path.display()))?;
                     return Ok(Self {
                         dir: dir.to_path_buf(),
