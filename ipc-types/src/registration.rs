@@ -96,7 +96,10 @@ mod tests {
         // Written as a launcher writes it, for this process: live.
         assert_eq!(launcher_record(), format!("{me} {start}"));
         std::fs::write(&file, launcher_record()).expect("writable");
-        assert_eq!((launcher_pid(&run), live_launcher(&run)), (Some(me), Some(me)));
+        assert_eq!(
+            (launcher_pid(&run), live_launcher(&run)),
+            (Some(me), Some(me))
+        );
         // The same pid, another start: the launcher is gone and its pid now someone else's.
         std::fs::write(&file, format!("{me} {}", start + 1)).expect("writable");
         assert_eq!((launcher_pid(&run), live_launcher(&run)), (Some(me), None));
