@@ -103,11 +103,13 @@ pub enum FleetCommand {
     /// The monitor: `fleet monitor --run-id ID` attaches to a running run and streams collisions
     /// as JSON lines.
     Monitor(monitor::cli::MonitorArgs),
-    /// Remove what runs whose launcher was killed (`kill -9`) or crashed left behind: their
-    /// registrations and their iceoryx2 files (shared memory and its records). A run whose
-    /// launcher is alive is never touched, nor one registered in the last `--min-age` seconds
-    /// (a launcher may be starting). It prints one line per run it looked at. Exit status: 0
-    /// done; 2 bad input, an unreadable registry or a dead run that could not be removed.
+    /// Remove what runs whose launcher was killed (`kill -9`) or crashed left behind.
+    ///
+    /// Their registrations and their iceoryx2 files (shared memory and its records). A run
+    /// whose launcher is alive is never touched, nor one registered in the last `--min-age`
+    /// seconds (a launcher may be starting). It prints one line per run it looked at. Exit
+    /// status: 0 done; 2 bad input, an unreadable registry or a dead run that could not be
+    /// removed.
     Clean {
         /// Only these run ids (default: every registered run).
         run_ids: Vec<String>,
