@@ -11,8 +11,8 @@ use crate::exit;
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
 use ipc_types::names::{
-    registered_clock, registered_launcher, registered_scenario, registered_world, registry_dir,
-    RunId,
+    registered_clock, registered_launcher, registered_scenario, registered_world, registration_dir,
+    registry_dir, RunId,
 };
 use ipc_types::registration::live_launcher;
 use scenarios::Scenario;
@@ -500,12 +500,10 @@ struct RunClaim {
 
 impl RunClaim {
     fn take(run: &RunId) -> anyhow::Result<Self> {
-        let registered = registered_scenario(run);
-        let Some(dir) = registered.parent() else {
-            bail!("no registration directory for {}", registered.display());
-        };
+        let dir = registration_dir(run);
         let _lock = claims_lock()?;
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
         let pid_path = registered_launcher(run);
         // Twice at most: a stale claim is removed once, then the id is taken.
         let mut cleared = 0;
@@ -519,10 +517,7 @@ impl RunClaim {
                     use std::io::Write as _;
                     write!(f, "{}", ipc_types::registration::launcher_record())
                         .with_context(|| format!("cannot write {}", pid_path.display()))?;
-                    return Ok(Self {
-                        dir: dir.to_path_buf(),
-                        cleared,
-                    });
+                    return Ok(Self { dir, cleared });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
                     if let Some(pid) = live_launcher(run) {
@@ -606,10 +601,7 @@ pub fn clean(
     runs.dedup();
     let mut done = Vec::new();
     for run in runs {
-        let dir = registered_scenario(&run)
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default();
+        let dir = registration_dir(&run);
         match std::fs::symlink_metadata(&dir) {
             Err(_) => continue,
             Ok(m) if !m.is_dir() => {

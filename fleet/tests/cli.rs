@@ -17,6 +17,19 @@ fn refused(args: &[&str]) -> String {
     err
 }
 
+/// [`refused`] for a monitor attached to a run that never started, with `extra` flags.
+fn refused_monitor(extra: &[&str]) -> String {
+    let mut args = vec![
+        "monitor",
+        "--run-id",
+        "never-started",
+        "--scenario",
+        "one_route",
+    ];
+    args.extend_from_slice(extra);
+    refused(&args)
+}
+
 #[test]
 fn list_names_every_built_in_scenario() {
     let out = fleet(&["list"]);
@@ -373,17 +386,7 @@ fn timeouts_too_long_for_a_clock_are_refused_not_a_panic() {
     ]);
     // The number as written, not 300 digits.
     assert!(err.contains("can hold, got 1e300"), "{err}");
-    let err = refused(&[
-        "monitor",
-        "--run-id",
-        "never-started",
-        "--scenario",
-        "one_route",
-        "--source",
-        "states",
-        "--robot-timeout",
-        "1e300",
-    ]);
+    let err = refused_monitor(&["--source", "states", "--robot-timeout", "1e300"]);
     assert!(err.contains("--robot-timeout must be"), "{err}");
     assert!(err.contains("got 1e300"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
@@ -392,15 +395,7 @@ fn timeouts_too_long_for_a_clock_are_refused_not_a_panic() {
 #[test]
 fn a_robot_timeout_without_the_state_topics_is_refused_not_ignored() {
     // With the world's truth the world declares silent agents dead; the flag would do nothing.
-    let err = refused(&[
-        "monitor",
-        "--run-id",
-        "never-started",
-        "--scenario",
-        "one_route",
-        "--robot-timeout",
-        "5",
-    ]);
+    let err = refused_monitor(&["--robot-timeout", "5"]);
     assert!(
         err.contains("--robot-timeout applies to --source states only"),
         "{err}"

@@ -96,10 +96,15 @@ pub fn registry_dir() -> std::path::PathBuf {
     std::env::temp_dir().join("fleet-runs")
 }
 
+/// A run's registration: `<temp dir>/fleet-runs/<run-id>`, holding the files below.
+pub fn registration_dir(run: &RunId) -> std::path::PathBuf {
+    registry_dir().join(run.as_str())
+}
+
 /// Where the launcher leaves a copy of a running scenario, so `monitor --run-id ID` can attach
 /// without being told the scenario: `<temp dir>/fleet-runs/<run-id>/scenario.toml`.
 pub fn registered_scenario(run: &RunId) -> std::path::PathBuf {
-    registry_dir().join(run.as_str()).join("scenario.toml")
+    registration_dir(run).join("scenario.toml")
 }
 
 /// Beside [`registered_scenario`], the run's clock mode (`lockstep` or `realtime`), so an

@@ -339,7 +339,7 @@ fn a_monitor_attached_to_a_run_whose_launcher_was_killed_ends_at_once() {
     let (id, dir) = (run_id(test), test_dir(test));
     let run = RunId::new(&id).expect("valid id");
     let registered = ipc_types::names::registered_scenario(&run);
-    let registration = registered.parent().expect("a directory").to_path_buf();
+    let registration = ipc_types::names::registration_dir(&run);
     std::fs::create_dir_all(&registration).expect("registration dir");
     let scenario = scenarios::load_named("one_route").expect("built-in");
     std::fs::write(&registered, &scenario.text).expect("scenario");
