@@ -263,8 +263,8 @@ mod tests {
     fn a_car_turning_round_behind_a_ramping_leg_is_not_pushed_past_the_reference() {
         // The car at 3.975 m/s heading north-north-west; the leg turns it through 115 degrees
         // and its reference ramps up to 4 m/s. The rear axle stays behind the leg's start
-        // while it turns, so the reference holds at 3.975; the ramp's feed-forward used to push
-        // on regardless (4.87 m/s after 0.9 s), and its first tick alone gave 4.035.
+        // while it turns, so the reference holds at 3.975; the ramp's feed-forward must not push
+        // on regardless (that reaches 4.87 m/s after 0.9 s, and its first tick alone 4.035).
         let p = VehicleParams::default();
         let path = RefPath::new(vec![[0.0, 0.0], [26.5, -7.1]]).expect("valid path");
         let profile = SpeedProfile::plan(path.length(), 3.975, 4.0, 1.5, 3.0, 0.5);

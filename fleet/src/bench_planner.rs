@@ -10,7 +10,7 @@
 //! first feasible path to the goal region (median, p90), that path's length and duration,
 //! closed-loop steps simulated and checked per second, footprint probes off the closed loop per
 //! second (the straight-line tests that choose which node to extend; not counted as checked
-//! steps), and extensions per second. Targets (issue 4, this 2-core machine): >= 3 million
+//! steps), and extensions per second. Targets (issue 4, on a 2-core machine): >= 3 million
 //! checked steps per second on `clutter`; median time to a first path under 10 ms on
 //! `clutter`, under 40 ms on `slalom`. Build with `--release` for meaningful numbers.
 //!

@@ -4,14 +4,12 @@
 //! An agent killed with SIGKILL mid-run must be braked by the world, avoided by the others and
 //! named in the report.
 //!
-//! The issue asks for 20 seeds of each; one seed of the four built-ins takes about 100 s of this
-//! 2-core machine and an 8-agent generated run about 50 s, so 20 seeds of everything would be
-//! about 50 minutes, past the CI budget of 20 (on the 2.0 GHz host of 2026-12-17, three times
-//! that). The suite runs seed 1 of the four-car scenarios (the corridor twice, for
-//! reproducibility), seed 17 of `intersection` (dead-end brakes) and seed 1 of the generated
-//! eight-car ones; `FLEET_E2E_SEEDS=20 cargo test -p tests --test lockstep coordination::`
-//! runs 20 of each, and `fleet sweep SCENARIO --seeds 20` (or `fleet sweep --agents 8 --seeds
-//! 20`) the same runs with a table.
+//! Twenty seeds of everything would take close to an hour of a 2-core machine, far past the CI
+//! budget of 20 minutes, so the suite runs seed 1 of the four-car scenarios (the corridor
+//! twice, for reproducibility), one chosen seed of `intersection` (a dead-end brake) and seed 1
+//! of the generated eight-car ones; `FLEET_E2E_SEEDS=20 cargo test -p tests --test lockstep
+//! coordination::` runs 20 of each, and `fleet sweep SCENARIO --seeds 20` (or `fleet sweep
+//! --agents 8 --seeds 20`) the same runs with a table.
 
 use std::io::BufReader;
 use std::process::{Command, Stdio};
@@ -134,12 +132,11 @@ fn four_agents_trade_places_without_collision() {
     ));
 }
 
-/// In `cargo test --workspace`, seed 6 only: there agent 7, at 26.8 s, finds only dead ends to
-/// stop in and brakes instead of driving into one (before that rule a car in seed 10, with the
-/// RK4 car model of then, stood nose to a building for the rest of its run); it must still get
-/// home. (Seed 17 did this at e239c58 and no longer did at 446b476; seed 1 did at 446b476 and
-/// no longer did with the speed governor of 94edfc2; seed 7 did, agent 6 at 11.92 s, until the
-/// cheaper pure pursuit and projection of this commit moved the motion by rounding.)
+/// In `cargo test --workspace`, [`INTERSECTION_SEED`] only: there a car finds only dead ends to
+/// stop in and brakes instead of driving into one, and it must still get home. Without that
+/// rule such a car can drive into a pocket it cannot leave (no reverse gear) and stand nose to
+/// a building for the rest of the run. Which seed shows the brake moves with any change to the
+/// motion; the assertion below says when to pick another.
 #[test]
 fn eight_cars_cross_the_intersection_without_collision() {
     let reports = run_these_seeds(

@@ -1,5 +1,5 @@
 //! `fleet run --world external`: no simulated world; this test plays the robot's driver,
-//! publishing the state and perception topics by the README's contract and applying the agent's
+//! publishing the state and perception topics by the contract of docs/contract.md and applying the agent's
 //! commands to its own model of the car, as a real robot's driver would.
 
 use ipc_types::bus::{Bus, Waiter};
@@ -300,7 +300,7 @@ fn an_attached_monitor_ends_when_an_external_world_run_is_interrupted() {
     // SAFETY: signals the launcher this test started.
     unsafe { libc::kill(fleet.id() as i32, libc::SIGINT) };
     fleet.wait().expect("the launcher ends");
-    // The observer used to wait for ever.
+    // The observer must notice that the launcher is gone, not wait for ever.
     let (status, rest) = finish_within_a_minute(&mut observer, &mut out);
     assert!(status.success(), "{status:?}: {rest}");
     let lines: Vec<serde_json::Value> = rest
@@ -352,7 +352,7 @@ fn a_monitor_attached_to_a_run_whose_launcher_was_killed_ends_at_once() {
     )
     .expect("pid");
     let mut observer = states_observer(&id, &dir.join("observer"));
-    // It used to wait for ever.
+    // It must see that the registered launcher is dead, not wait for ever.
     let mut stdout = observer.stdout.take().expect("piped");
     let (status, out) = finish_within_a_minute(&mut observer, &mut stdout);
     assert!(status.success(), "{status:?}: {out}");

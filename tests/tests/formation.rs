@@ -1,11 +1,10 @@
 //! Formations end to end (SPEC 7): the three built-in formation scenarios through the real
 //! processes in lockstep, the leader and every follower planning in its own process.
 //!
-//! The issue asks for 20 seeds of `formation_open` and `formation_obstacles`; one run takes
-//! 25 to 40 s of this 2-core machine, so 40 runs would take most of the CI budget on their own.
-//! The suite runs seed 1 of each (`FLEET_E2E_SEEDS=20` runs 20 of `formation_open`); `fleet
-//! sweep formation_open --seeds 20` runs the full set with a table (the README gives its
-//! figures).
+//! One formation run takes tens of seconds of a 2-core machine, so twenty seeds of each would
+//! take most of the CI budget on their own. The suite runs seed 1 of each
+//! (`FLEET_E2E_SEEDS=20` runs 20 of `formation_open`); `fleet sweep formation_open --seeds 20`
+//! runs the full set with a table (docs/benchmarks.md has today's figures).
 
 use tests::{run, seeds};
 

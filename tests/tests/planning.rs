@@ -2,10 +2,9 @@
 //! lockstep; the monitor must report no collision and the car must reach its goal. In
 //! `unknown_map` the car must replan when obstacles come into view.
 //!
-//! Each scenario runs with seeds 1 to [`CI_SEEDS`], or to `FLEET_E2E_SEEDS` when set: the issue
-//! asks for 20, and `FLEET_E2E_SEEDS=20 cargo test -p tests --test lockstep planning::` runs
-//! them (80 runs, several minutes of this 2-core machine: more than the CI budget leaves for
-//! this suite).
+//! Each scenario runs with seeds 1 to [`CI_SEEDS`], or to `FLEET_E2E_SEEDS` when set:
+//! `FLEET_E2E_SEEDS=20 cargo test -p tests --test lockstep planning::` runs 20 of each (80 runs,
+//! more than the CI budget leaves for this suite).
 
 use std::process::Command;
 use tests::{assert_no_leftovers, fleet_exe, run_id, seeds, test_dir};
