@@ -21,6 +21,20 @@ pub struct CarPose {
     pub active: bool,
 }
 
+impl From<&ipc_types::RobotState> for CarPose {
+    /// A robot's state as the checks see it (active unless it left on arrival).
+    fn from(s: &ipc_types::RobotState) -> Self {
+        Self {
+            id: s.id,
+            x: s.x,
+            y: s.y,
+            theta: s.theta,
+            v: s.v,
+            active: s.flags & ipc_types::StateFlags::ACTIVE != 0,
+        }
+    }
+}
+
 /// What a car touched.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 #[serde(tag = "kind", content = "id", rename_all = "snake_case")]

@@ -30,7 +30,11 @@ pub struct MonitorArgs {
     /// starts its own monitor with, so hidden from the help (an observer must not pace a run).
     #[arg(long, hide = true)]
     pub sync: bool,
-    /// Where the cars come from: the world's truth, or the robots' state topics.
+    /// Where the cars come from: the world's truth, or the robots' state topics. With `states`,
+    /// each robot's states are interpolated (by their own `sim_time` stamps) to common instants
+    /// every control period, and an instant is checked once every robot still publishing has
+    /// reached it: cars are compared at the same time whatever order or phase their drivers
+    /// publish in (a robot quiet for `--robot-timeout`, or that left, holds nothing back).
     #[arg(long, value_enum, default_value = "truth")]
     pub source: Source,
     /// Clock mode of the run, for the report (`lockstep` or `realtime`); by default the one the

@@ -1,7 +1,8 @@
 //! `recording.bin`: what crossed the bus during a run, enough to redraw and analyse it.
 //!
 //! It holds the scenario text, every truth frame (every control tick; with `--source states`,
-//! a frame of the robots' newest states at every new tick instead), every committed
+//! a frame of the robots' states brought to each common tick instead, see [`crate::align`]),
+//! every committed
 //! trajectory, every command and every agent event, each with its tick and simulated time.
 //! Perception is not stored: it is a function of the scenario and the truth. The file is one
 //! [`Recording`] encoded with bincode 2 (standard configuration, serde); [`Recording::read`] and
@@ -178,7 +179,8 @@ impl Recording {
     }
 
     /// Adds a frame made of robot states (`--source states`: there is no truth): each robot's
-    /// newest state, no obstacles (the monitor does not see what a real robot senses).
+    /// state at the frame's time, no obstacles (the monitor does not see what a real robot
+    /// senses).
     pub fn push_states<'a>(
         &mut self,
         tick: u64,

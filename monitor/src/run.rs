@@ -1,11 +1,14 @@
 //! The monitor's loop on the bus.
 //!
-//! Sources: with a simulated world, `world/truth` (every tick, in order); with an external world,
-//! the robots' own `robot/<id>/state` topics (checked whenever a newer tick arrives). In sync
-//! mode (the launcher's own monitor, lockstep) it acknowledges every truth tick on `monitor/ack`,
-//! so the world never outruns it and no tick goes unchecked. Collisions, events and progress go
-//! to stdout as JSON lines as they happen.
+//! Sources: with a simulated world, `world/truth` (every tick, in order, all cars at the same
+//! time); with an external world, the robots' own `robot/<id>/state` topics, which arrive one
+//! robot at a time and each on its driver's own stamps: they are brought to common instants of
+//! the control grid first ([`crate::align`]), and each instant is checked once every robot still
+//! publishing has reached it. In sync mode (the launcher's own monitor, lockstep) it
+//! acknowledges every truth tick on `monitor/ack`, so the world never outruns it and no tick goes
+//! unchecked. Collisions, events and progress go to stdout as JSON lines as they happen.
 
+use crate::align::Aligner;
 use crate::check::CarPose;
 use crate::recording::Recording;
 use crate::report::{clean_time, Recorder, Report};
@@ -19,7 +22,7 @@ use ipc_types::{
 };
 use scenarios::Scenario;
 use serde_json::json;
-use std::collections::BTreeMap;
+use std::collections::BTreeSet;
 use std::io::Write;
 use std::time::{Duration, Instant};
 
@@ -28,7 +31,8 @@ use std::time::{Duration, Instant};
 pub enum Source {
     /// `world/truth`, published by the simulated world.
     Truth,
-    /// The robots' `robot/<id>/state` topics (a real robot or another simulator in the world's place).
+    /// The robots' `robot/<id>/state` topics (a real robot or another simulator in the world's
+    /// place), brought to common instants by their `sim_time` stamps.
     States,
 }
 
@@ -50,6 +54,12 @@ pub struct MonitorOptions {
     /// (wall clock) is declared dead; nothing else would end a run whose driver went quiet.
     pub robot_timeout: Duration,
 }
+
+/// The monitor's buffer per state topic, deeper than an agent's (`buffer::STATE`, where only the
+/// newest matters): every state is an instant of a car's motion to check, and a lockstep world
+/// not paced by this monitor may publish many before it is scheduled again. The service allows it
+/// at no extra memory (its largest buffer is fixed for every subscriber).
+const STATE_BUFFER: usize = buffer::TRUTH;
 
 /// The tick of the monitor's hello on `monitor/ack`.
 pub const HELLO_TICK: u64 = u64::MAX;
@@ -84,7 +94,7 @@ pub fn run(
     let states: Vec<Inbox<RobotState>> = match options.source {
         Source::States => ids
             .iter()
-            .map(|id| bus.inbox(&run.robot_state(*id), buffer::STATE))
+            .map(|id| bus.inbox(&run.robot_state(*id), STATE_BUFFER))
             .collect::<Result<_, _>>()?,
         Source::Truth => Vec::new(),
     };
@@ -138,9 +148,10 @@ pub fn run(
     let mut finished_at: Option<(u64, bool)> = None;
     let mut last_tick: Option<u64> = None;
     let mut next_progress = 0.0;
-    let mut latest_states: BTreeMap<u32, RobotState> = BTreeMap::new();
-    // When each robot's state last arrived (wall clock), from its first one on.
-    let mut heard: BTreeMap<u32, Instant> = BTreeMap::new();
+    // With `--source states`: every robot's recent states, brought to common instants.
+    let mut aligner = Aligner::new(scenario.control_period(), options.robot_timeout, &ids);
+    // Robots whose unusable states were logged.
+    let mut refused: BTreeSet<u32> = BTreeSet::new();
     let mut complete = false;
     // The launcher registered for the run, if one is: when it is gone the run has ended, whether
     // or not a world said so (an external world's run says nothing when it is interrupted, and a
@@ -206,20 +217,20 @@ pub fn run(
                 }
             }
             Source::States => {
-                let mut newest: Option<(u64, f64)> = None;
                 let now = Instant::now();
                 for inbox in &states {
                     while let Some(s) = inbox.next_valid(&ids) {
-                        if newest.is_none_or(|(k, _)| s.header.tick > k) {
-                            newest = Some((s.header.tick, s.header.sim_time));
+                        if !aligner.push(s, now) && refused.insert(s.id) {
+                            tracing::warn!(
+                                robot = s.id,
+                                sim_time = s.header.sim_time,
+                                "a state stamped before the run's start or past any run's end is skipped (said once per robot)"
+                            );
                         }
-                        heard.insert(s.id, now);
-                        latest_states.insert(s.id, s);
                     }
                 }
-                for (&id, &at) in &heard {
-                    let quiet = now.duration_since(at);
-                    if quiet >= options.robot_timeout && recorder.declare_silent(id) {
+                for (id, quiet) in aligner.quiet(now) {
+                    if recorder.declare_silent(id) {
                         tracing::warn!(
                             robot = id,
                             seconds = quiet.as_secs_f64(),
@@ -233,36 +244,25 @@ pub fn run(
                         }));
                     }
                 }
-                if let Some((tick, t)) = newest {
-                    if last_tick.is_none_or(|l| tick > l) {
-                        last_tick = Some(tick);
-                        recording.push_states(tick, t, latest_states.values());
-                        let cars: Vec<CarPose> = latest_states
-                            .values()
-                            .map(|s| CarPose {
-                                id: s.id,
-                                x: s.x,
-                                y: s.y,
-                                theta: s.theta,
-                                v: s.v,
-                                active: s.flags & StateFlags::ACTIVE != 0,
-                            })
-                            .collect();
-                        let dead: Vec<u32> = latest_states
-                            .values()
-                            .filter(|s| s.flags & StateFlags::DEAD != 0)
-                            .map(|s| s.id)
-                            .collect();
-                        observe_tick(
-                            &mut recorder,
-                            tick,
-                            t,
-                            &cars,
-                            &dead,
-                            options,
-                            &mut next_progress,
-                        );
-                    }
+                while let Some(frame) = aligner.next_tick(now) {
+                    last_tick = Some(frame.tick);
+                    recording.push_states(frame.tick, frame.time, &frame.states);
+                    let cars: Vec<CarPose> = frame.states.iter().map(CarPose::from).collect();
+                    let dead: Vec<u32> = frame
+                        .states
+                        .iter()
+                        .filter(|s| s.flags & StateFlags::DEAD != 0)
+                        .map(|s| s.id)
+                        .collect();
+                    observe_tick(
+                        &mut recorder,
+                        frame.tick,
+                        frame.time,
+                        &cars,
+                        &dead,
+                        options,
+                        &mut next_progress,
+                    );
                 }
                 // Without a world's clock the monitor ends the run itself.
                 if recorder.agents_settled() == ids.len()
