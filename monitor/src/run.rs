@@ -55,12 +55,6 @@ pub struct MonitorOptions {
     pub robot_timeout: Duration,
 }
 
-/// The monitor's buffer per state topic, deeper than an agent's (`buffer::STATE`, where only the
-/// newest matters): every state is an instant of a car's motion to check, and a lockstep world
-/// not paced by this monitor may publish many before it is scheduled again. The service allows it
-/// at no extra memory (its largest buffer is fixed for every subscriber).
-const STATE_BUFFER: usize = buffer::TRUTH;
-
 /// The tick of the monitor's hello on `monitor/ack`.
 pub const HELLO_TICK: u64 = u64::MAX;
 
@@ -94,7 +88,11 @@ pub fn run(
     let states: Vec<Inbox<RobotState>> = match options.source {
         Source::States => ids
             .iter()
-            .map(|id| bus.inbox(&run.robot_state(*id), STATE_BUFFER))
+            // The deepest buffer the service has, not an agent's (`buffer::STATE`, where only
+            // the newest matters): every state is an instant of a car's motion to check, and a
+            // lockstep world not paced by this monitor may publish many before it is scheduled
+            // again. It costs no memory: the publisher's pool is sized for that depth anyway.
+            .map(|id| bus.inbox(&run.robot_state(*id), bus.qos().max_buffer))
             .collect::<Result<_, _>>()?,
         Source::Truth => Vec::new(),
     };
@@ -146,6 +144,9 @@ pub fn run(
     let mut recorder = Recorder::new(scenario);
     // The tick of the world's last clock message, and whether the run ended normally there.
     let mut finished_at: Option<(u64, bool)> = None;
+    // Whether the clock was heard (a simulated world publishes it every tick): then its last
+    // phase ends the run.
+    let mut clock_heard = false;
     let mut last_tick: Option<u64> = None;
     let mut next_progress = 0.0;
     // With `--source states`: every robot's recent states, brought to common instants.
@@ -169,6 +170,7 @@ pub fn run(
                 Some(RunPhase::Interrupted) => finished_at = Some((c.header.tick, false)),
                 _ => {}
             }
+            clock_heard = true;
         }
         match options.source {
             Source::Truth => {
@@ -264,9 +266,12 @@ pub fn run(
                         &mut next_progress,
                     );
                 }
-                // Without a world's clock the monitor ends the run itself.
-                if recorder.agents_settled() == ids.len()
-                    || recorder.sim_time() >= scenario.duration
+                // Without a world's clock the monitor ends the run itself. With one (a simulated
+                // world's states) the clock's last tick ends it, as with the truth: the world
+                // still publishes ticks after the last car settled, up to that one.
+                if !clock_heard
+                    && (recorder.agents_settled() == ids.len()
+                        || recorder.sim_time() >= scenario.duration)
                 {
                     complete = true;
                     break;

@@ -270,3 +270,29 @@ pub fn kill_agent_and_finish(
         report,
     }
 }
+
+/// Reads the rest of `child`'s stdout from `out` and waits for it to exit; a watchdog kills it
+/// after a minute, and then the test fails (what would otherwise hang for ever).
+pub fn finish_within_a_minute(
+    child: &mut std::process::Child,
+    out: &mut impl std::io::Read,
+) -> (std::process::ExitStatus, String) {
+    let (done, ended) = std::sync::mpsc::channel::<()>();
+    let pid = child.id() as i32;
+    let watchdog = std::thread::spawn(move || {
+        let hung = ended
+            .recv_timeout(std::time::Duration::from_secs(60))
+            .is_err();
+        if hung {
+            // SAFETY: signals the process this test started.
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+        }
+        hung
+    });
+    let mut rest = String::new();
+    out.read_to_string(&mut rest).expect("readable");
+    let status = child.wait().expect("the process ends");
+    let _ = done.send(());
+    assert!(!watchdog.join().expect("watchdog"), "it hung: {rest}");
+    (status, rest)
+}

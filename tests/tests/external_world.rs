@@ -11,7 +11,7 @@ use monitor::recording::Recording;
 use std::io::BufReader;
 use std::process::{Command as Process, Stdio};
 use std::time::Duration;
-use tests::{assert_no_leftovers, fleet_exe, read_until, run_id, test_dir};
+use tests::{assert_no_leftovers, finish_within_a_minute, fleet_exe, read_until, run_id, test_dir};
 use vehicle::{Actuation, CarState, Plant};
 
 /// The robot's side of the contract: its topics and its model of the car.
@@ -258,30 +258,6 @@ fn states_observer(id: &str, out: &std::path::Path) -> std::process::Child {
         .stderr(Stdio::piped())
         .spawn()
         .expect("the observer starts")
-}
-
-/// Reads the rest of `child`'s stdout from `out` and waits for it to exit; a watchdog kills it
-/// after a minute, and then the test fails (what would otherwise hang for ever).
-fn finish_within_a_minute(
-    child: &mut std::process::Child,
-    out: &mut impl std::io::Read,
-) -> (std::process::ExitStatus, String) {
-    let (done, ended) = std::sync::mpsc::channel::<()>();
-    let pid = child.id() as i32;
-    let watchdog = std::thread::spawn(move || {
-        let hung = ended.recv_timeout(Duration::from_secs(60)).is_err();
-        if hung {
-            // SAFETY: signals the process this test started.
-            unsafe { libc::kill(pid, libc::SIGKILL) };
-        }
-        hung
-    });
-    let mut rest = String::new();
-    out.read_to_string(&mut rest).expect("readable");
-    let status = child.wait().expect("the process ends");
-    let _ = done.send(());
-    assert!(!watchdog.join().expect("watchdog"), "it hung: {rest}");
-    (status, rest)
 }
 
 #[test]

@@ -5,4 +5,5 @@
 mod bad_input;
 mod coordination;
 mod formation;
+mod monitor_alignment;
 mod planning;
