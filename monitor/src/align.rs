@@ -19,7 +19,9 @@
 //! from the first state of any robot (drivers start their robots one after another), then no
 //! longer (it may never come). An instant every robot was silent through (no two of its states
 //! around it within [`MAX_FILL`] periods) is skipped rather than invented, and the grid resumes
-//! at the next state.
+//! at the next state. When the run ends with every car settled, [`Aligner::flush`] gives the
+//! instants a car parked at its goal still held back (it went quiet without a last inactive
+//! state), with it where it stopped.
 
 use ipc_types::{Header, RobotState, StateFlags};
 use std::collections::{BTreeMap, VecDeque};
@@ -226,6 +228,18 @@ impl Aligner {
     /// The next instant, if every robot waited for has reached it (at `now`, wall clock); call it
     /// until `None` after each batch of states.
     pub fn next_tick(&mut self, now: Instant) -> Option<AlignedTick> {
+        self.next_instant(now, &|_| false)
+    }
+
+    /// At the run's end: the instants still held back by robots for which `settled` is true (a
+    /// car parked at its goal that went quiet without a last inactive state, say), as far as
+    /// the others reached, with those kept at their newest pose.
+    pub fn flush(&mut self, now: Instant, settled: &dyn Fn(u32) -> bool) -> Vec<AlignedTick> {
+        std::iter::from_fn(|| self.next_instant(now, settled)).collect()
+    }
+
+    /// The next instant, waiting as of `now` for every robot waited for but those `held`.
+    fn next_instant(&mut self, now: Instant, held: &dyn Fn(u32) -> bool) -> Option<AlignedTick> {
         let mut k = match self.next {
             Some(k) => k,
             None => {
@@ -247,8 +261,8 @@ impl Aligner {
             if !self.robots.values().any(reached)
                 || self
                     .robots
-                    .values()
-                    .any(|h| self.waited_for(h, now) && !reached(h))
+                    .iter()
+                    .any(|(&id, h)| self.waited_for(h, now) && !held(id) && !reached(h))
             {
                 return None;
             }
@@ -609,6 +623,38 @@ goal = { x = 30.0, y = -30.0 }
             a.push(state(1, k, 0.0), t0);
         }
         assert_eq!(given(&mut a, t0), (0..=8).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn at_the_end_the_instants_a_quiet_robot_held_back_are_given_with_it_where_it_stopped() {
+        let t0 = Instant::now();
+        let mut a = Aligner::new(DT, Duration::from_secs(10), &[1, 2]);
+        // Robot 1 parks at tick 10 and says nothing more (no last inactive state); robot 2 drives
+        // on and arrives at tick 20: the run is over before robot 1 counts as quiet.
+        for k in 0..=20 {
+            if k <= 10 {
+                a.push(state(1, k, 0.0), t0);
+            }
+            a.push(state(2, k, 0.0), t0);
+        }
+        let held: Vec<u64> = std::iter::from_fn(|| a.next_tick(t0))
+            .map(|f| f.tick)
+            .collect();
+        assert_eq!(held, (0..=10).collect::<Vec<_>>());
+        // Nothing while robot 1 is not settled.
+        assert!(a.flush(t0, &|_| false).is_empty());
+        let rest = a.flush(t0, &|id| id == 1);
+        // Robot 2's last state is at tick 20 + its phase: instant 20 is its last one.
+        assert_eq!(
+            rest.iter().map(|f| f.tick).collect::<Vec<_>>(),
+            (11..=20).collect::<Vec<_>>()
+        );
+        let parked = state(1, 10, 0.0);
+        for f in &rest {
+            let one = f.states.iter().find(|s| s.id == 1).expect("kept");
+            assert_eq!((one.x, one.y), (parked.x, parked.y));
+        }
+        assert!(a.flush(t0, &|_| true).is_empty());
     }
 
     #[test]

@@ -492,12 +492,16 @@ impl Recorder {
         }
     }
 
+    /// Whether agent `id` reached its goal or is dead.
+    pub fn settled(&self, id: u32) -> bool {
+        self.tracks
+            .get(&id)
+            .is_some_and(|t| t.reached.is_some() || t.dead)
+    }
+
     /// Agents that reached their goal or are dead: nothing more will happen to them.
     pub fn agents_settled(&self) -> usize {
-        self.tracks
-            .values()
-            .filter(|t| t.reached.is_some() || t.dead)
-            .count()
+        self.tracks.keys().filter(|&&id| self.settled(id)).count()
     }
 
     /// Simulated time of the last tick.

@@ -8,7 +8,7 @@
 //! acknowledges every truth tick on `monitor/ack`, so the world never outruns it and no tick goes
 //! unchecked. Collisions, events and progress go to stdout as JSON lines as they happen.
 
-use crate::align::Aligner;
+use crate::align::{AlignedTick, Aligner};
 use crate::check::CarPose;
 use crate::recording::Recording;
 use crate::report::{clean_time, Recorder, Report};
@@ -246,25 +246,15 @@ pub fn run(
                         }));
                     }
                 }
-                while let Some(frame) = aligner.next_tick(now) {
-                    last_tick = Some(frame.tick);
-                    recording.push_states(frame.tick, frame.time, &frame.states);
-                    let cars: Vec<CarPose> = frame.states.iter().map(CarPose::from).collect();
-                    let dead: Vec<u32> = frame
-                        .states
-                        .iter()
-                        .filter(|s| s.flags & StateFlags::DEAD != 0)
-                        .map(|s| s.id)
-                        .collect();
-                    observe_tick(
-                        &mut recorder,
-                        frame.tick,
-                        frame.time,
-                        &cars,
-                        &dead,
-                        options,
-                        &mut next_progress,
-                    );
+                let frames = std::iter::from_fn(|| aligner.next_tick(now)).collect();
+                if let Some(t) = observe_states(
+                    frames,
+                    &mut recorder,
+                    &mut recording,
+                    options,
+                    &mut next_progress,
+                ) {
+                    last_tick = Some(t);
                 }
                 // Without a world's clock the monitor ends the run itself. With one (a simulated
                 // world's states) the clock's last tick ends it, as with the truth: the world
@@ -273,6 +263,15 @@ pub fn run(
                     && (recorder.agents_settled() == ids.len()
                         || recorder.sim_time() >= scenario.duration)
                 {
+                    // What a robot that went quiet at its goal held back is still to check.
+                    let frames = aligner.flush(now, &|id| recorder.settled(id));
+                    observe_states(
+                        frames,
+                        &mut recorder,
+                        &mut recording,
+                        options,
+                        &mut next_progress,
+                    );
                     complete = true;
                     break;
                 }
@@ -341,6 +340,36 @@ fn observe_tick(
             json!({"type": "progress", "time": clean_time(t), "tick": tick, "at_goal": recorder.agents_at_goal(), "agents": cars.len()}),
         );
     }
+}
+
+/// Records and checks instants of the robots' aligned states; the last one's tick.
+fn observe_states(
+    frames: Vec<AlignedTick>,
+    recorder: &mut Recorder,
+    recording: &mut Recording,
+    options: &MonitorOptions,
+    next_progress: &mut f64,
+) -> Option<u64> {
+    for frame in &frames {
+        recording.push_states(frame.tick, frame.time, &frame.states);
+        let cars: Vec<CarPose> = frame.states.iter().map(CarPose::from).collect();
+        let dead: Vec<u32> = frame
+            .states
+            .iter()
+            .filter(|s| s.flags & StateFlags::DEAD != 0)
+            .map(|s| s.id)
+            .collect();
+        observe_tick(
+            recorder,
+            frame.tick,
+            frame.time,
+            &cars,
+            &dead,
+            options,
+            next_progress,
+        );
+    }
+    frames.last().map(|f| f.tick)
 }
 
 /// Every agent's streams the monitor records.
