@@ -6,8 +6,17 @@
 //! ticks, the same collision and the same figures, and record the truth's poses frame by frame.
 //! Pairing each robot's newest state instead measured a car where it was a tick earlier whenever
 //! the observer woke between two cars' states (up to 160 mm at 4 m/s).
+//!
+//! A real robots' driver also stamps each robot on its own phase: here the test is that driver,
+//! publishing two cars' states 13 ms apart in stamp, in either order, to a monitor process, and
+//! computes the truth's figures itself from the cars' true motion.
 
+use ipc_types::bus::Bus;
+use ipc_types::names::RunId;
+use ipc_types::{ClockTick, Header, RobotState, RunPhase, StateFlags, Trajectory, TrajectoryPoint};
+use monitor::check::CarPose;
 use monitor::recording::Recording;
+use monitor::report::Recorder;
 use serde_json::Value;
 use std::io::BufReader;
 use std::process::{Command, Stdio};
@@ -170,4 +179,229 @@ fn a_monitor_on_the_state_topics_reports_the_truths_separation_of_four_cars() {
     let separation = o.truth["min_separation"]["distance"].as_f64();
     assert!(separation.is_some_and(|d| d > 0.0), "{}", o.truth);
     assert_states_agree_with_the_truth(&o);
+}
+
+/// The cars' true motion on `crossing`'s roads, at 4 m/s: car 1 east from (0, 0), weaving 3 cm off
+/// the line it publishes; car 2 north from (20, -20), weaving 2 cm. They meet at the crossing.
+/// `[x, y, theta]`.
+fn true_pose(id: u32, t: f64) -> [f64; 3] {
+    if id == 1 {
+        let y = 0.03 * (2.0 * t).sin();
+        [4.0 * t, y, (0.06 * (2.0 * t).cos()).atan2(4.0)]
+    } else {
+        let x = 20.0 + 0.02 * (3.0 * t).sin();
+        [x, -20.0 + 4.0 * t, 4.0f64.atan2(0.06 * (3.0 * t).cos())]
+    }
+}
+
+const DT: f64 = 0.04;
+const TICKS: u64 = 200;
+
+/// Car 2's driver ticks 13 ms after car 1's.
+fn stamp(id: u32, k: u64) -> f64 {
+    k as f64 * DT + if id == 2 { 0.013 } else { 0.0 }
+}
+
+/// What each car publishes as its trajectory (once, for the whole run): its road, at its stamps.
+fn road(id: u32) -> Vec<TrajectoryPoint> {
+    (0..=TICKS + 1)
+        .map(|k| {
+            let t = stamp(id, k);
+            let [x, y, _] = true_pose(id, t);
+            let (x, y, theta) = if id == 1 {
+                (x, 0.0, 0.0)
+            } else {
+                (20.0, y, std::f64::consts::FRAC_PI_2)
+            };
+            TrajectoryPoint {
+                t,
+                x,
+                y,
+                theta,
+                v: 4.0,
+            }
+        })
+        .collect()
+}
+
+/// The truth's report: the cars' true poses at every tick, measured as the monitor measures.
+fn true_report(scenario: &scenarios::Scenario) -> Value {
+    let mut r = Recorder::new(scenario);
+    for id in [1, 2] {
+        r.on_trajectory(id, 0, &road(id));
+    }
+    for k in 0..=TICKS {
+        let t = k as f64 * DT;
+        let cars: Vec<CarPose> = [1, 2]
+            .map(|id| {
+                let [x, y, theta] = true_pose(id, t);
+                CarPose {
+                    id,
+                    x,
+                    y,
+                    theta,
+                    v: 4.0,
+                    active: true,
+                }
+            })
+            .to_vec();
+        r.on_tick(k, t, &cars, &[]);
+    }
+    serde_json::to_value(r.finish("realtime", "external", true, 0.0)).expect("JSON")
+}
+
+/// A monitor process on the state topics of run `test`, fed by this test as the two robots'
+/// driver, car `first` publishing before the other at every tick; its report.
+fn drive(test: &str, first: u32) -> Value {
+    let (id, dir) = (run_id(test), test_dir(test));
+    let run = RunId::new(&id).expect("valid id");
+    let mut monitor = Command::new(fleet_exe())
+        .args(["monitor", "--run-id", &id, "--scenario", "crossing"])
+        .args([
+            "--clock",
+            "realtime",
+            "--source",
+            "states",
+            "--robot-timeout",
+            "60",
+        ])
+        .args(["--progress-every", "1", "--out"])
+        .arg(dir.join("monitor"))
+        .stdout(Stdio::piped())
+        .stderr(std::fs::File::create(dir.join("monitor.log")).expect("log"))
+        .spawn()
+        .expect("the monitor starts");
+    let mut out = BufReader::new(monitor.stdout.take().expect("piped"));
+    read_until(&mut out, "\"ready\"", "the monitor");
+    let bus = Bus::open(&run, 2, "robot-driver").expect("bus");
+    let mut states = [1, 2].map(|i| bus.outbox(&run.robot_state(i), i).expect("state"));
+    // Each port stays open until the monitor has ended: a sample whose publisher is gone may
+    // never be delivered.
+    let trajectories = [1, 2].map(|i| {
+        let mut t = Trajectory {
+            agent: i,
+            ..Trajectory::default()
+        };
+        t.set_points(&road(i));
+        let mut out = bus.outbox(&run.agent_trajectory(i), i).expect("trajectory");
+        out.send(&t).expect("sent");
+        out
+    });
+    let mut clock = bus.outbox(&run.clock(), 0).expect("clock");
+    let order = if first == 1 { [1u32, 2] } else { [2, 1] };
+    for k in 0..=TICKS {
+        for i in order {
+            let t = stamp(i, k);
+            let [x, y, theta] = true_pose(i, t);
+            states[i as usize - 1]
+                .send(&RobotState {
+                    header: Header {
+                        sim_time: t,
+                        tick: k,
+                        ..Header::default()
+                    },
+                    id: i,
+                    flags: StateFlags::ACTIVE,
+                    x,
+                    y,
+                    theta,
+                    v: 4.0,
+                    delta: 0.0,
+                })
+                .expect("sent");
+        }
+        // A second of states at a time, once the monitor has checked the one before: it never
+        // has more queued than its buffer holds, however slowly it is scheduled.
+        if k % 25 == 24 && k < TICKS {
+            let s = k / 25;
+            let progress = format!("\"tick\":{},\"time\":{s}.0,\"type\":\"progress\"", s * 25);
+            read_until(&mut out, &progress, "the monitor's progress");
+        }
+    }
+    // The run's end, as the launcher announces it with an external world.
+    clock
+        .send(&ClockTick {
+            header: Header {
+                tick: TICKS,
+                sim_time: TICKS as f64 * DT,
+                ..Header::default()
+            },
+            phase: RunPhase::Finished as u32,
+            live_agents: 0,
+            control_dt: DT,
+        })
+        .expect("sent");
+    let (status, rest) = finish_within_a_minute(&mut monitor, &mut out);
+    let log = std::fs::read_to_string(dir.join("monitor.log")).unwrap_or_default();
+    assert!(
+        status.success() && rest.contains("\"complete\":true"),
+        "{rest}\n{log}"
+    );
+    drop((states, trajectories, clock, bus));
+    ipc_types::bus::remove_run_files(&run);
+    assert_no_leftovers(&id);
+    let text = std::fs::read_to_string(dir.join("monitor/report.json")).expect("report");
+    serde_json::from_str(&text).expect("JSON")
+}
+
+#[test]
+fn robots_published_in_either_order_on_their_own_phases_give_the_truths_figures() {
+    let scenario = scenarios::load_named("crossing").expect("built-in");
+    let truth = true_report(&scenario);
+    assert_eq!(truth["collisions"].as_array().map(Vec::len), Some(1));
+    let reports = [drive("align_phase_12", 1), drive("align_phase_21", 2)];
+    // Within the interpolation error (chords of a 3 cm weave): under a millimetre.
+    let near = |a: &Value, b: &Value, what: &str| {
+        let (x, y) = (a.as_f64().expect(what), b.as_f64().expect(what));
+        assert!(
+            (x - y).abs() < 1e-3,
+            "{what}: {x} from the states, {y} true"
+        );
+    };
+    for r in &reports {
+        assert_eq!(
+            (r["first_tick"].as_u64(), r["ticks"].as_u64()),
+            (Some(0), Some(TICKS + 1))
+        );
+        let (c, tc) = (&r["collisions"][0], &truth["collisions"][0]);
+        assert_eq!(r["collisions"].as_array().map(Vec::len), Some(1), "{r}");
+        assert_eq!(
+            (&c["tick"], &c["agent"], &c["other"]),
+            (&tc["tick"], &tc["agent"], &tc["other"])
+        );
+        near(&c["x"], &tc["x"], "collision x");
+        near(&c["y"], &tc["y"], "collision y");
+        for (a, b) in r["agents"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(truth["agents"].as_array().unwrap())
+        {
+            near(
+                &a["max_tracking_error"],
+                &b["max_tracking_error"],
+                "tracking error",
+            );
+        }
+        near(
+            &r["max_tracking_error"]["distance"],
+            &truth["max_tracking_error"]["distance"],
+            "max tracking error",
+        );
+    }
+    // And the two orders the same figures to the bit.
+    let figures = |r: &Value| {
+        let tracking: Vec<Value> = r["agents"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a["max_tracking_error"].clone())
+            .collect();
+        (
+            r["collisions"].clone(),
+            r["min_separation"].clone(),
+            tracking,
+        )
+    };
+    assert_eq!(figures(&reports[0]), figures(&reports[1]));
 }
