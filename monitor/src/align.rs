@@ -15,13 +15,14 @@
 //!
 //! It waits for every robot heard from within the robot timeout whose newest state is active; a
 //! robot that has left (its last state has no `ACTIVE` flag) or went quiet holds nothing back,
-//! and is kept at its newest pose. A robot not heard from yet is waited for during one timeout
-//! from the first state of any robot (drivers start their robots one after another), then no
-//! longer (it may never come). An instant every robot was silent through (no two of its states
-//! around it within [`MAX_FILL`] periods) is skipped rather than invented, and the grid resumes
-//! at the next state. When the run ends with every car settled, [`Aligner::flush`] gives the
-//! instants a car parked at its goal still held back (it went quiet without a last inactive
-//! state), with it where it stopped.
+//! and is kept at its newest pose, and one settled at its goal (or dead) that stopped publishing
+//! holds the others back for [`PARKED_QUIET`] only. A robot not heard from yet is waited for
+//! during one timeout from the first state of any robot (drivers start their robots one after
+//! another), then no longer (it may never come). An instant every robot was silent through (no
+//! two of its states around it within [`MAX_FILL`] periods) is skipped rather than invented, and
+//! the grid resumes at the next state. When the run ends with every car settled,
+//! [`Aligner::flush`] gives the instants still held back, with the settled cars where they
+//! stopped.
 
 use ipc_types::{Header, RobotState, StateFlags};
 use std::collections::{BTreeMap, VecDeque};
@@ -38,6 +39,12 @@ pub const MAX_FILL: u64 = 4;
 /// The latest `sim_time` a state may carry, s (about 32 years): past it no run is that long, and
 /// grid indices would lose their exactness.
 pub const LATEST_STAMP: f64 = 1e9;
+
+/// Wall-clock quiet after which a settled robot (at its goal, or dead) is no longer waited for:
+/// a parked car's driver may stop publishing without a last inactive state (and a settled robot
+/// is never declared dead for it), which would hold every other car's checks back for the whole
+/// robot timeout. A dozen control periods at 25 Hz.
+pub const PARKED_QUIET: Duration = Duration::from_millis(500);
 
 /// States kept per robot at most (a robot far ahead of one being waited for): 40 s at 25 Hz. The
 /// oldest go first.
@@ -226,9 +233,25 @@ impl Aligner {
     }
 
     /// The next instant, if every robot waited for has reached it (at `now`, wall clock); call it
-    /// until `None` after each batch of states.
-    pub fn next_tick(&mut self, now: Instant) -> Option<AlignedTick> {
-        self.next_instant(now, &|_| false)
+    /// until `None` after each batch of states. A robot for which `settled` is true (at its goal,
+    /// or dead) that has been quiet for [`PARKED_QUIET`] is not waited for: it is parked, and
+    /// where it stopped is where it is.
+    pub fn next_tick(
+        &mut self,
+        now: Instant,
+        settled: &dyn Fn(u32) -> bool,
+    ) -> Option<AlignedTick> {
+        let parked: Vec<u32> = self
+            .robots
+            .iter()
+            .filter(|(&id, h)| {
+                settled(id)
+                    && h.heard
+                        .is_some_and(|at| now.saturating_duration_since(at) >= PARKED_QUIET)
+            })
+            .map(|(&id, _)| id)
+            .collect();
+        self.next_instant(now, &|id| parked.contains(&id))
     }
 
     /// At the run's end: the instants still held back by robots for which `settled` is true (a
@@ -438,7 +461,7 @@ goal = { x = 30.0, y = -30.0 }
         let mut r = recorder(delay);
         for s in order {
             assert!(a.push(*s, now));
-            while let Some(f) = a.next_tick(now) {
+            while let Some(f) = a.next_tick(now, &|_| false) {
                 let cars: Vec<CarPose> = f.states.iter().map(CarPose::from).collect();
                 r.on_tick(f.tick, f.time, &cars, &[]);
             }
@@ -589,7 +612,7 @@ goal = { x = 30.0, y = -30.0 }
             a.push(state(1, k, 0.0), t0);
         }
         let given = |a: &mut Aligner, now| {
-            std::iter::from_fn(|| a.next_tick(now))
+            std::iter::from_fn(|| a.next_tick(now, &|_| false))
                 .map(|f| f.tick)
                 .collect::<Vec<_>>()
         };
@@ -600,7 +623,8 @@ goal = { x = 30.0, y = -30.0 }
         let late = t0 + timeout;
         assert_eq!(a.quiet(late).len(), 2, "both quiet by then");
         // Past it nobody is waited for: the instants robot 1 reached, robot 2 held where it was.
-        let frames: Vec<AlignedTick> = std::iter::from_fn(|| a.next_tick(late)).collect();
+        let frames: Vec<AlignedTick> =
+            std::iter::from_fn(|| a.next_tick(late, &|_| false)).collect();
         assert_eq!(
             frames.iter().map(|f| f.tick).collect::<Vec<_>>(),
             (11..=20).collect::<Vec<_>>()
@@ -626,7 +650,7 @@ goal = { x = 30.0, y = -30.0 }
     }
 
     #[test]
-    fn at_the_end_the_instants_a_quiet_robot_held_back_are_given_with_it_where_it_stopped() {
+    fn a_quiet_robot_at_its_goal_holds_the_others_back_briefly_and_not_at_the_end() {
         let t0 = Instant::now();
         let mut a = Aligner::new(DT, Duration::from_secs(10), &[1, 2]);
         // Robot 1 parks at tick 10 and says nothing more (no last inactive state); robot 2 drives
@@ -637,10 +661,31 @@ goal = { x = 30.0, y = -30.0 }
             }
             a.push(state(2, k, 0.0), t0);
         }
-        let held: Vec<u64> = std::iter::from_fn(|| a.next_tick(t0))
+        let held: Vec<u64> = std::iter::from_fn(|| a.next_tick(t0, &|_| false))
             .map(|f| f.tick)
             .collect();
         assert_eq!(held, (0..=10).collect::<Vec<_>>());
+        // Robot 1 at its goal: waited for while it has been quiet for less than PARKED_QUIET,
+        // not after.
+        let soon = t0 + PARKED_QUIET / 2;
+        assert!(a.next_tick(soon, &|id| id == 1).is_none());
+        let later = t0 + PARKED_QUIET;
+        assert_eq!(
+            a.next_tick(later, &|id| id == 2),
+            None,
+            "robot 2 is not the parked one"
+        );
+        let mut b = Aligner::new(DT, Duration::from_secs(10), &[1, 2]);
+        for k in 0..=20 {
+            if k <= 10 {
+                b.push(state(1, k, 0.0), t0);
+            }
+            b.push(state(2, k, 0.0), later);
+        }
+        let parked: Vec<u64> = std::iter::from_fn(|| b.next_tick(later, &|id| id == 1))
+            .map(|f| f.tick)
+            .collect();
+        assert_eq!(parked, (0..=20).collect::<Vec<_>>());
         // Nothing while robot 1 is not settled.
         assert!(a.flush(t0, &|_| false).is_empty());
         let rest = a.flush(t0, &|id| id == 1);
@@ -675,7 +720,7 @@ goal = { x = 30.0, y = -30.0 }
             // Sent twice, as a driver repeating an unanswered tick does.
             a.push(s, t0);
             a.push(state(2, k, 0.0), t0);
-            ticks.extend(std::iter::from_fn(|| a.next_tick(t0)).map(|f| f.tick));
+            ticks.extend(std::iter::from_fn(|| a.next_tick(t0, &|_| false)).map(|f| f.tick));
         }
         // The last instant waits for the state after it.
         let want: Vec<u64> = (0..100).collect();
@@ -701,7 +746,7 @@ goal = { x = 30.0, y = -30.0 }
         for k in 41..=45 {
             push(&mut a, k);
         }
-        let ticks: Vec<u64> = std::iter::from_fn(|| a.next_tick(t0))
+        let ticks: Vec<u64> = std::iter::from_fn(|| a.next_tick(t0, &|_| false))
             .map(|f| f.tick)
             .collect();
         let want: Vec<u64> = (0..=20).chain(41..=45).collect();
@@ -730,7 +775,7 @@ goal = { x = 30.0, y = -30.0 }
             s.header.sim_time = t;
             assert!(!a.push(s, Instant::now()));
         }
-        assert!(a.next_tick(Instant::now()).is_none());
+        assert!(a.next_tick(Instant::now(), &|_| false).is_none());
         s.header.sim_time = 0.0;
         assert!(a.push(s, Instant::now()));
     }

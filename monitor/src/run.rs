@@ -246,7 +246,9 @@ pub fn run(
                         }));
                     }
                 }
-                let frames = std::iter::from_fn(|| aligner.next_tick(now)).collect();
+                let frames =
+                    std::iter::from_fn(|| aligner.next_tick(now, &|id| recorder.settled(id)))
+                        .collect();
                 if let Some(t) = observe_states(
                     frames,
                     &mut recorder,
