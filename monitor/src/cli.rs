@@ -34,8 +34,8 @@ pub struct MonitorArgs {
     /// each robot's states are interpolated (by their own `sim_time` stamps) to common instants
     /// every control period, and an instant is checked once every robot still publishing has
     /// reached it: cars are compared at the same time whatever order or phase their drivers
-    /// publish in (a robot quiet for `--robot-timeout`, one that left, or one quiet for half a
-    /// second at its goal holds nothing back).
+    /// publish in (a robot that left holds nothing back; one gone quiet holds the others back
+    /// for `--robot-timeout`, or for half a second if it is at its goal).
     #[arg(long, value_enum, default_value = "truth")]
     pub source: Source,
     /// Clock mode of the run, for the report (`lockstep` or `realtime`); by default the one the
