@@ -271,28 +271,46 @@ pub fn kill_agent_and_finish(
     }
 }
 
+/// Kills a process of the test's that is still running after a time limit, so a hang fails the
+/// test (whatever reads its output sees it end) instead of stopping the suite for ever.
+pub struct Watchdog {
+    done: std::sync::mpsc::Sender<()>,
+    thread: std::thread::JoinHandle<bool>,
+}
+
+impl Watchdog {
+    /// Watches `child` for `limit`.
+    pub fn new(child: &std::process::Child, limit: std::time::Duration) -> Self {
+        let (done, ended) = std::sync::mpsc::channel::<()>();
+        let pid = child.id() as i32;
+        let thread = std::thread::spawn(move || {
+            let hung = ended.recv_timeout(limit).is_err();
+            if hung {
+                // SAFETY: signals the process this test started.
+                unsafe { libc::kill(pid, libc::SIGKILL) };
+            }
+            hung
+        });
+        Self { done, thread }
+    }
+
+    /// Stops watching; whether it had to kill the process.
+    pub fn fired(self) -> bool {
+        let _ = self.done.send(());
+        self.thread.join().expect("watchdog")
+    }
+}
+
 /// Reads the rest of `child`'s stdout from `out` and waits for it to exit; a watchdog kills it
 /// after a minute, and then the test fails (what would otherwise hang for ever).
 pub fn finish_within_a_minute(
     child: &mut std::process::Child,
     out: &mut impl std::io::Read,
 ) -> (std::process::ExitStatus, String) {
-    let (done, ended) = std::sync::mpsc::channel::<()>();
-    let pid = child.id() as i32;
-    let watchdog = std::thread::spawn(move || {
-        let hung = ended
-            .recv_timeout(std::time::Duration::from_secs(60))
-            .is_err();
-        if hung {
-            // SAFETY: signals the process this test started.
-            unsafe { libc::kill(pid, libc::SIGKILL) };
-        }
-        hung
-    });
+    let watchdog = Watchdog::new(child, std::time::Duration::from_secs(60));
     let mut rest = String::new();
     out.read_to_string(&mut rest).expect("readable");
     let status = child.wait().expect("the process ends");
-    let _ = done.send(());
-    assert!(!watchdog.join().expect("watchdog"), "it hung: {rest}");
+    assert!(!watchdog.fired(), "it hung: {rest}");
     (status, rest)
 }

@@ -20,7 +20,10 @@ use monitor::report::Recorder;
 use serde_json::Value;
 use std::io::BufReader;
 use std::process::{Command, Stdio};
-use tests::{assert_no_leftovers, finish_within_a_minute, fleet_exe, read_until, run_id, test_dir};
+use std::time::Duration;
+use tests::{
+    assert_no_leftovers, finish_within_a_minute, fleet_exe, read_until, run_id, test_dir, Watchdog,
+};
 
 /// Within this (m) a figure from the states is the truth's: float noise, no alignment error.
 const SAME: f64 = 1e-6;
@@ -271,6 +274,9 @@ fn drive(test: &str, first: u32) -> Value {
         .stderr(std::fs::File::create(dir.join("monitor.log")).expect("log"))
         .spawn()
         .expect("the monitor starts");
+    // The whole drive takes a second or two; a monitor that stopped checking would otherwise
+    // leave the test waiting for its progress for ever.
+    let watchdog = Watchdog::new(&monitor, Duration::from_secs(180));
     let mut out = BufReader::new(monitor.stdout.take().expect("piped"));
     read_until(&mut out, "\"ready\"", "the monitor");
     let bus = Bus::open(&run, 2, "robot-driver").expect("bus");
@@ -332,6 +338,7 @@ fn drive(test: &str, first: u32) -> Value {
         })
         .expect("sent");
     let (status, rest) = finish_within_a_minute(&mut monitor, &mut out);
+    assert!(!watchdog.fired(), "the monitor hung");
     let log = std::fs::read_to_string(dir.join("monitor.log")).unwrap_or_default();
     assert!(
         status.success() && rest.contains("\"complete\":true"),
