@@ -144,9 +144,10 @@ pub fn run(
     let mut recorder = Recorder::new(scenario);
     // The tick of the world's last clock message, and whether the run ended normally there.
     let mut finished_at: Option<(u64, bool)> = None;
-    // Whether the clock was heard (a simulated world publishes it every tick): then its last
-    // phase ends the run.
-    let mut clock_heard = false;
+    // Whether a world ticks the clock (a simulated world, every tick, phase `Running`): then its
+    // last phase ends the run. (With an external world the launcher publishes only that last
+    // phase, once the run is over.)
+    let mut world_ticks = false;
     let mut last_tick: Option<u64> = None;
     let mut next_progress = 0.0;
     // With `--source states`: every robot's recent states, brought to common instants.
@@ -168,9 +169,9 @@ pub fn run(
             match c.phase() {
                 Some(RunPhase::Finished) => finished_at = Some((c.header.tick, true)),
                 Some(RunPhase::Interrupted) => finished_at = Some((c.header.tick, false)),
-                _ => {}
+                Some(RunPhase::Running) => world_ticks = true,
+                None => {}
             }
-            clock_heard = true;
         }
         match options.source {
             Source::Truth => {
@@ -258,10 +259,10 @@ pub fn run(
                 ) {
                     last_tick = Some(t);
                 }
-                // Without a world's clock the monitor ends the run itself. With one (a simulated
-                // world's states) the clock's last tick ends it, as with the truth: the world
-                // still publishes ticks after the last car settled, up to that one.
-                if !clock_heard
+                // Without a world ticking the clock the monitor ends the run itself. With one (a
+                // simulated world's states) the clock's last tick ends it, as with the truth: the
+                // world still publishes ticks after the last car settled, up to that one.
+                if !world_ticks
                     && (recorder.agents_settled() == ids.len()
                         || recorder.sim_time() >= scenario.duration)
                 {
