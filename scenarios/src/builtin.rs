@@ -116,8 +116,8 @@ mod tests {
         assert_eq!(
             builtin_summary("contract_example").as_deref(),
             Some(
-                "The README's scenario file example (every kind of key, with comments); loaded \
-                 as written"
+                "Every kind of key once (docs/scenarios.md explains each, in the same scenario); \
+                 loaded as written"
             )
         );
         assert_eq!(builtin_summary("no_such"), None);
