@@ -6,15 +6,25 @@
 //! that drives the progress display. No child outlives the launcher: every child gets
 //! `PR_SET_PDEATHSIG = SIGKILL`, SIGINT/SIGTERM are forwarded, and whatever is still running
 //! after the run is terminated, then killed.
+//!
+//! The run's end reaches every process that holds its ports before its files go. With an
+//! external world no world publishes the clock's last phase, so the launcher does: a final
+//! `ClockTick` on `fleet/<run-id>/clock` with phase `Finished` (the monitor wrote a complete
+//! report) or `Interrupted` (a signal, or a monitor that ended without one), published when the
+//! monitor has ended and before anything is stopped. Then, with every child gone, it waits up to
+//! [`PORT_HOLDERS_GRACE`] for the run's other live iceoryx2 nodes (a robot's driver, attached
+//! monitors) to leave, and only then removes the run's files.
 
 use crate::exit;
 use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressStyle};
+use ipc_types::bus::{Bus, Outbox};
 use ipc_types::names::{
     registered_clock, registered_launcher, registered_scenario, registered_world, registration_dir,
     registry_dir, RunId,
 };
 use ipc_types::registration::live_launcher;
+use ipc_types::{ClockTick, Header, RunPhase};
 use scenarios::Scenario;
 use std::io::{BufRead, BufReader, IsTerminal};
 use std::os::unix::process::CommandExt;
@@ -403,6 +413,124 @@ fn narrate(progress: &mut Progress, line: &str) {
     }
 }
 
+/// How long the launcher waits, once every child has ended, for the run's other processes (a
+/// robot's driver, attached monitors) to close their ports before it removes the run's files.
+/// A driver that reads the clock sees the final phase within a control period; one that does
+/// not is waited for this long, then its ports lose their files (and its iceoryx2 warns).
+pub const PORT_HOLDERS_GRACE: Duration = Duration::from_secs(5);
+
+/// How often the launcher looks whether the run's other processes have left (iceoryx2 has no
+/// event for a node that goes).
+const PORT_HOLDERS_POLL: Duration = Duration::from_millis(20);
+
+/// An external world's run end: the launcher's node on the run's bus and the clock's publisher,
+/// which no world holds in such a run.
+struct RunEnd {
+    clock: Outbox<ClockTick>,
+    control_dt: f64,
+    sent: bool,
+    // Dropped last: the outbox's ports belong to this node.
+    bus: Bus,
+}
+
+impl RunEnd {
+    fn open(run: &RunId, scenario: &Scenario) -> anyhow::Result<Self> {
+        let bus = Bus::open(run, scenario.agents.len(), "launcher")
+            .context("cannot join the run's bus")?;
+        let clock = bus
+            .outbox(&run.clock(), 0)
+            .context("cannot publish the run's clock")?;
+        Ok(Self {
+            clock,
+            control_dt: scenario.control_period(),
+            sent: false,
+            bus,
+        })
+    }
+
+    /// Publishes the run's final clock phase (once; later calls do nothing): `sim_time` is the
+    /// robots' time the run ended at, its tick `round(sim_time / control_dt)`.
+    fn announce(&mut self, phase: RunPhase, sim_time: f64) {
+        if self.sent {
+            return;
+        }
+        self.sent = true;
+        let sim_time = if sim_time.is_finite() && sim_time > 0.0 {
+            sim_time
+        } else {
+            0.0
+        };
+        let tick = ClockTick {
+            header: Header {
+                sim_time,
+                tick: (sim_time / self.control_dt).round() as u64,
+                ..Header::default()
+            },
+            phase: phase as u32,
+            live_agents: 0,
+            control_dt: self.control_dt,
+        };
+        if let Err(e) = self.clock.send(&tick) {
+            eprintln!("fleet: cannot publish the run's end on the clock: {e}");
+        }
+    }
+}
+
+/// The final phase and time of a run whose monitor has ended, from the report in `out`:
+/// `Finished` at its `sim_time` when the report says the run is complete, `Interrupted`
+/// otherwise (at `last_time`, the latest progress the monitor printed, without a report).
+fn run_end_of(out: &Path, last_time: f64) -> (RunPhase, f64) {
+    let report: Option<serde_json::Value> = std::fs::read_to_string(out.join("report.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    match report {
+        Some(r) => (
+            if r["complete"].as_bool() == Some(true) {
+                RunPhase::Finished
+            } else {
+                RunPhase::Interrupted
+            },
+            r["sim_time"].as_f64().unwrap_or(last_time),
+        ),
+        None => (RunPhase::Interrupted, last_time),
+    }
+}
+
+/// Waits up to [`PORT_HOLDERS_GRACE`] until no live iceoryx2 node of run `run` is left but
+/// `own`'s, or a second signal arrives on `rx`; says which are left if some are.
+fn await_port_holders(run: &RunId, own: Option<&Bus>, rx: &Receiver<Msg>) {
+    let deadline = Instant::now() + PORT_HOLDERS_GRACE;
+    loop {
+        let left = ipc_types::bus::live_nodes(run, own);
+        if left.is_empty() {
+            return;
+        }
+        let now = Instant::now();
+        if now >= deadline {
+            eprintln!(
+                "fleet: {} still {} ports of run {run} {:.0} s after the run ended; removing the \
+                 run's files anyway (a robot driver should leave when the clock says the run is \
+                 over)",
+                left.join(", "),
+                if left.len() == 1 { "holds" } else { "hold" },
+                PORT_HOLDERS_GRACE.as_secs_f64()
+            );
+            return;
+        }
+        match rx.recv_timeout(PORT_HOLDERS_POLL.min(deadline - now)) {
+            Ok(Msg::Signal(_)) => return,
+            Ok(_) | Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => return,
+        }
+    }
+}
+
+/// The time of a monitor's progress line, if `line` is one.
+fn progress_time(line: &str) -> Option<f64> {
+    let v: serde_json::Value = serde_json::from_str(line).ok()?;
+    (v["type"] == "progress").then(|| v["time"].as_f64())?
+}
+
 /// Runs one scenario end to end: start, watch, stop, collect the report.
 pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     let scenario = &options.scenario;
@@ -702,6 +830,12 @@ fn launch_registered(
     } else {
         None
     };
+    // No world publishes the clock of an external world's run: the launcher says when it ends.
+    let mut run_end = if options.world == WorldSource::External {
+        Some(RunEnd::open(&options.run_id, scenario)?)
+    } else {
+        None
+    };
     let out_arg = options.out.display().to_string();
     let source = if options.world == WorldSource::Sim {
         "truth"
@@ -761,7 +895,7 @@ fn launch_registered(
         // Nothing moves until the robots publish: say what the run is waiting for.
         eprintln!(
             "fleet: no simulated world: waiting for the robots' state and perception on run id \
-             {run} (fleet/{run}/...; see the README's topic contract)"
+             {run} (fleet/{run}/...; see docs/contract.md)"
         );
     }
 
@@ -769,13 +903,20 @@ fn launch_registered(
     let mut crashed = Vec::new();
     let mut interrupted = false;
     let mut wind_down: Option<Instant> = None;
+    // The robots' time of the monitor's latest progress line.
+    let mut last_time = 0.0;
     while procs.running() > 0 {
         let timeout = match wind_down {
             Some(deadline) => deadline.saturating_duration_since(Instant::now()),
             None => Duration::from_secs(3600),
         };
         match rx.recv_timeout(timeout) {
-            Ok(Msg::Line(i, line)) if i == monitor_idx => narrate(&mut progress, &line),
+            Ok(Msg::Line(i, line)) if i == monitor_idx => {
+                if let Some(t) = progress_time(&line) {
+                    last_time = t;
+                }
+                narrate(&mut progress, &line)
+            }
             Ok(Msg::Line(..)) => {}
             Ok(Msg::Exited(i, status)) => {
                 procs.children[i].status = Some(status);
@@ -796,7 +937,19 @@ fn launch_registered(
                     }
                 }
                 if i == monitor_idx {
-                    // The report is written: the run is over for everyone.
+                    // The report is written: the run is over for everyone, and a robot's driver
+                    // hears it first.
+                    if let Some(end) = run_end.as_mut() {
+                        let (phase, time) = run_end_of(&options.out, last_time);
+                        end.announce(
+                            if interrupted {
+                                RunPhase::Interrupted
+                            } else {
+                                phase
+                            },
+                            time,
+                        );
+                    }
                     procs.signal_all(libc::SIGTERM);
                     wind_down.get_or_insert(Instant::now() + Duration::from_secs(10));
                 }
@@ -805,6 +958,9 @@ fn launch_registered(
                 if !interrupted {
                     interrupted = true;
                     progress.say(&format!("fleet: signal {sig}: stopping the run"));
+                    if let Some(end) = run_end.as_mut() {
+                        end.announce(RunPhase::Interrupted, last_time);
+                    }
                     procs.signal_all(libc::SIGTERM);
                     wind_down = Some(Instant::now() + Duration::from_secs(10));
                 }
@@ -818,6 +974,12 @@ fn launch_registered(
         }
     }
     progress.finish();
+    if let Some(end) = run_end.as_mut() {
+        // However the loop ended, the run is over.
+        end.announce(RunPhase::Interrupted, last_time);
+    }
+    await_port_holders(&options.run_id, run_end.as_ref().map(|end| &end.bus), &rx);
+    drop(run_end);
     if options.draw_tree {
         if let Err(e) = draw_trees(&options.out) {
             eprintln!("fleet: cannot draw the trees: {e:#}");

@@ -9,6 +9,7 @@ use crate::msg::{Message, MessageError};
 use crate::names::RunId;
 use crate::qos::Qos;
 use core::time::Duration;
+use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -137,6 +138,33 @@ pub fn remove_run_files(run: &RunId) -> usize {
         }
     }
     removed
+}
+
+/// The names of run `run`'s nodes whose processes are alive, `own`'s node left out: the
+/// processes that still hold ports of the run (a node of a killed process is dead and does not
+/// count; one whose details cannot be read is listed as `?`). Removing the run's files under a
+/// live node makes its iceoryx2 warn "The static storage was already removed" for every port it
+/// closes afterwards.
+pub fn live_nodes(run: &RunId, own: Option<&Bus>) -> Vec<String> {
+    let own_id = own.map(|bus| *bus.node.id());
+    let mut names = Vec::new();
+    let listed = Node::<Ipc>::list(&config_for_run(run), |state| {
+        if let NodeState::Alive(view) = state {
+            if Some(*view.id()) != own_id {
+                names.push(
+                    view.details()
+                        .as_ref()
+                        .map(|d| d.name().to_string())
+                        .unwrap_or_else(|| "?".to_string()),
+                );
+            }
+        }
+        CallbackProgression::Continue
+    });
+    if let Err(e) = listed {
+        tracing::warn!(run = %run, "cannot list the run's nodes: {e:?}");
+    }
+    names
 }
 
 /// Bytes of shared memory the run's files hold in `/dev/shm` right now (allocated blocks), and
@@ -643,6 +671,27 @@ mod tests {
         assert!(!everywhere().is_empty(), "the run left nothing to clean");
         assert!(remove_run_files(&run) > 0);
         assert_eq!(everywhere(), Vec::<String>::new());
+    }
+
+    #[test]
+    fn live_nodes_lists_the_runs_other_live_nodes_only() {
+        let other = run("live-nodes-other");
+        let run = run("live-nodes");
+        let own = Bus::open(&run, 1, "own").unwrap();
+        assert_eq!(live_nodes(&run, Some(&own)), Vec::<String>::new());
+        let driver = Bus::open(&run, 1, "robot-driver").unwrap();
+        assert_eq!(
+            live_nodes(&run, Some(&own)),
+            vec!["robot-driver".to_string()]
+        );
+        let mut both = live_nodes(&run, None);
+        both.sort();
+        assert_eq!(both, vec!["own".to_string(), "robot-driver".to_string()]);
+        drop(driver);
+        assert_eq!(live_nodes(&run, Some(&own)), Vec::<String>::new());
+        // Another run's nodes are not this run's.
+        let _theirs = Bus::open(&other, 1, "theirs").unwrap();
+        assert_eq!(live_nodes(&run, Some(&own)), Vec::<String>::new());
     }
 
     #[test]
