@@ -5,6 +5,12 @@
 //! live agent has commanded tick k (and the monitor acknowledged it). The last message of a run has
 //! `phase = Finished` (the run ended: every car done or the duration reached) or `Interrupted`
 //! (the world was stopped before that); every process then shuts down.
+//!
+//! With an external world (`fleet run --world external`) no world publishes here: the launcher
+//! publishes one message, the run's end (`Finished` when the monitor wrote a complete report,
+//! `Interrupted` otherwise; `sender` 0, `tick` = round(`sim_time` / `control_dt`)), before it
+//! stops the agents, and removes the run's files only once the run's other nodes (a robot's
+//! driver) have left or 5 s have passed. A driver reads this topic to know when to close its ports.
 
 use super::{finite, Header, MessageError, Validate};
 use iceoryx2::prelude::ZeroCopySend;

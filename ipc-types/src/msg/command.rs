@@ -4,7 +4,11 @@
 //! control tick, answering that tick's state (`header.tick` = the state's tick). A command older
 //! than [`WATCHDOG_TIMEOUT`] (0.2 s) makes the world brake the car to rest. Before its first
 //! command an agent sends one with [`Command::HELLO`] set, so the lockstep world knows it is
-//! listening.
+//! listening. A robot's driver must not wait for it: sent once, it reaches only the subscribers
+//! that exist then (a later subscriber gets the publisher's history at its next send, the first
+//! real command, which answers a state). The world applies a command from the tick it answers
+//! (lockstep exactly; real time: the newest one that arrived by the end of that control period,
+//! for the whole period), and only one whose `tick` is at most the current tick.
 
 use super::{finite, known, Header, MessageError, Validate};
 use iceoryx2::prelude::ZeroCopySend;

@@ -4,6 +4,10 @@
 //! agent. Rate: planner rate (10 Hz by default). Content: every obstacle whose shape comes within
 //! `sensing_range` of the robot (all of them when the range is unlimited), with its position at
 //! `header.sim_time` and its velocity (moving obstacles move in straight lines at constant speed).
+//! The world's sensing: an obstacle is within range when its bounding disc (about `center`) comes
+//! within `sensing_range` of the robot's rear-axle centre; obstacle ids are the scenario's
+//! `[[obstacle]]` indices, from 0. The agent keeps every obstacle by `id` until that `id` comes
+//! again, and does not filter by `sensing_range`.
 
 use super::{finite, known, within, Header, MessageError, Validate};
 use iceoryx2::prelude::ZeroCopySend;
@@ -33,7 +37,7 @@ pub enum ObstacleKind {
 /// | 4 | `kind` | u32 | 1 circle, 2 rect, 3 polygon |
 /// | 8 | `n_vertices` | u32 | polygon vertices used |
 /// | 12 | `_pad` | u32 | zero |
-/// | 16 | `center` | [f64; 2] | m, at `header.sim_time` (polygons: their vertex mean) |
+/// | 16 | `center` | [f64; 2] | m, at `header.sim_time` (polygons: the area centroid, unused by agents) |
 /// | 32 | `velocity` | [f64; 2] | m/s |
 /// | 48 | `radius` | f64 | m, circles |
 /// | 56 | `size` | [f64; 2] | m, rects: full length along `angle`, full width |

@@ -3,7 +3,10 @@
 //! Publisher: the world, or a real robot's driver in its place (one). Subscribers: the robot's
 //! agent, the monitor, formation followers. Rate: control rate (25 Hz by default). Frame: world,
 //! x east, y north, theta from +x counter-clockwise in (-pi, pi]; the position is the rear-axle
-//! centre. In lockstep the state of tick k is the state the agent commands for tick k.
+//! centre. In lockstep the state of tick k is the state the agent commands for tick k. A driver in
+//! the world's place puts `sender` 0 in the header, as the world does. A car that left on arrival
+//! needs at least one state without [`StateFlags::ACTIVE`]: until one comes, the monitor keeps the
+//! car's last state as a car in its collision checks.
 
 use super::{finite, known, Header, MessageError, Validate};
 use iceoryx2::prelude::ZeroCopySend;
