@@ -11,9 +11,21 @@ use std::process::ExitCode;
 /// The fewest state ticks `fleet bench bus` sends: a 99th percentile of fewer says nothing.
 const MIN_BENCH_TICKS: u64 = 100;
 
-/// fleet: decentralized multi-robot motion planning (CL-RRT) on iceoryx2.
+/// fleet: decentralized multi-robot motion planning for car-like robots.
+///
+/// Each robot is an agent process growing its own closed-loop RRT online; a simulated world (or
+/// your robots) and a monitor join them over iceoryx2 shared memory.
 #[derive(Debug, Parser)]
-#[command(name = "fleet", version, about)]
+#[command(
+    name = "fleet",
+    version,
+    after_help = concat!(
+        "Examples:\n",
+        "  fleet run four_agents           run a built-in scenario; then open\n",
+        "                                  runs/four_agents-<run id>/paths.svg\n",
+        "  fleet check my.toml --explain   validate a scenario file and explain its controllers",
+    )
+)]
 pub struct FleetArgs {
     /// What to do.
     #[command(subcommand)]
@@ -30,6 +42,8 @@ pub enum FleetCommand {
     /// start; 130 interrupted.
     Run(RunArgs),
     /// Validate a scenario and say what is in it.
+    ///
+    /// Exit status: 0 valid; 2 invalid (the message names the file, line, column and key).
     Check {
         /// Scenario file, or the name of a built-in scenario.
         scenario: String,
@@ -40,10 +54,10 @@ pub enum FleetCommand {
     },
     /// List the built-in scenarios, each with what it is.
     List,
-    /// Redraw every plot of a run directory (paths.svg, speed.svg) from its recording.bin, with
-    /// the planners' trees under the paths when the run drew them (`--draw-tree`).
+    /// Redraw a run directory's plots from its recording.bin.
     ///
-    /// Exit status: 0 drawn; 2 the directory, its recording or a plot file is unusable.
+    /// paths.svg and speed.svg (and formation.svg for a formation), with the planners' trees
+    /// under the paths when the run drew them (`--draw-tree`). Exit status: 0 drawn; 2 the directory, its recording or a plot file is unusable.
     Plot {
         /// The run directory (what `fleet run --out` wrote).
         dir: PathBuf,
@@ -54,8 +68,10 @@ pub enum FleetCommand {
     /// Figs 8 to 10). Exit status: 0 every run reached the end without a collision; 3 a
     /// collision; 4 a run did not reach the end; 2 bad input or a failed run; 130 interrupted.
     Experiment(crate::experiment::ExperimentArgs),
-    /// Write a random valid multi-agent scenario: starts on a circle, goals across it (so the
-    /// paths cross), disc obstacles between. Exit status: 0 written; 2 impossible request.
+    /// Write a random valid multi-agent scenario.
+    ///
+    /// Starts on a circle, goals across it (so the paths cross), disc obstacles between. Exit
+    /// status: 0 written; 2 impossible request.
     Generate {
         /// Agents, 1 to 64.
         #[arg(long, allow_negative_numbers = true)]
@@ -73,12 +89,18 @@ pub enum FleetCommand {
         #[arg(long, short)]
         out: Option<PathBuf>,
     },
-    /// Run a scenario (or generated ones) over seeds 1 to N (or from `--first-seed`) in lockstep and print success rate,
-    /// collisions, emergency stops, warnings and makespans. Exit status: 0 every run succeeded;
-    /// 3 a run had a collision; 4 no collision but a goal was missed; 2 bad input.
+    /// Run a scenario, or generated ones, over many seeds and tabulate the outcomes.
+    ///
+    /// Seeds 1 to N (or from `--first-seed`), in lockstep, through the real processes; prints
+    /// the success rate, collisions, emergency stops, warnings and makespans. Exit status: 0
+    /// every run succeeded; 3 a run had a collision; 4 no collision but a goal was missed; 2 bad
+    /// input; 130 interrupted.
     Sweep(crate::sweep::SweepArgs),
-    /// Benchmarks that print a table: `fleet bench planner` (the CL-RRT alone, no bus) and
-    /// `fleet bench bus` (the processes and topics)
+    /// Benchmarks: the planner alone, or the bus.
+    ///
+    /// `fleet bench planner` runs the CL-RRT alone (one core, no bus), `fleet bench bus` the
+    /// processes and topics; each prints a table, or JSON with `--json`. Exit status: 0 done; 2
+    /// bad input or a failed run.
     #[command(subcommand)]
     Bench(BenchCommand),
     /// One peer of `fleet bench bus` (started by it).
@@ -100,12 +122,16 @@ pub enum FleetCommand {
     /// An agent process (started by `fleet run`).
     #[command(hide = true)]
     Agent(agent::cli::AgentArgs),
-    /// The monitor: `fleet monitor --run-id ID` attaches to a running run and streams collisions
-    /// as JSON lines.
-    Monitor(monitor::cli::MonitorArgs),
-    /// Remove what runs whose launcher was killed (`kill -9`) or crashed left behind.
+    /// Attach to a running run and stream its events as JSON lines.
     ///
-    /// Their registrations and their iceoryx2 files (shared memory and its records). A run
+    /// `fleet monitor --run-id ID` watches the run without holding it up and prints one JSON
+    /// object a line (ready, progress, collisions, events, finished). Exit status: 0 the run
+    /// ended (whatever happened in it); 2 bad input or a failed start.
+    Monitor(monitor::cli::MonitorArgs),
+    /// Remove what killed or crashed runs left behind.
+    ///
+    /// Runs whose launcher was killed (`kill -9`) or crashed leave their registrations and their
+    /// iceoryx2 files (shared memory and its records). A run
     /// whose launcher is alive is never touched, nor one registered in the last `--min-age`
     /// seconds (a launcher may be starting). It prints one line per run it looked at. Exit
     /// status: 0 done; 2 bad input, an unreadable registry or a dead run that could not be
@@ -125,8 +151,10 @@ pub enum FleetCommand {
 /// `fleet bench ...`.
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
-    /// Bus latency (state world->agent, trajectory agent->all), lockstep speed, resident and
-    /// shared memory, with 4 and with 16 agents.
+    /// The bus: latency, lockstep speed and memory for a few agent counts.
+    ///
+    /// Latency of states (world to agent) and trajectories (agent to all), lockstep ticks per
+    /// second, resident and shared memory, for each count in `--agents` (4 and 16 by default).
     Bus {
         /// Agent counts to measure.
         #[arg(long, value_delimiter = ',', default_value = "4,16")]
@@ -141,7 +169,7 @@ pub enum BenchCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// CL-RRT alone (one core, no bus): success rate, time to a first path, steps per second.
+    /// The CL-RRT alone (one core, no bus): success, time to a first path, steps per second.
     Planner {
         /// Scenario files or built-in names (default: clutter, slalom, moving_obstacles).
         scenarios: Vec<String>,
@@ -180,7 +208,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub run_id: Option<String>,
     /// sim: start the simulated world; external: something else publishes the robots' state and
-    /// perception topics (see the README's topic contract), in real time.
+    /// perception topics (see docs/contract.md), in real time.
     #[arg(long, value_enum, default_value = "sim")]
     pub world: WorldSource,
     /// Progress display.
