@@ -17,7 +17,7 @@ case $seeds in
 esac
 
 cargo build --release --bin fleet
-fleet=target/release/fleet
+fleet=${CARGO_TARGET_DIR:-target}/release/fleet
 runs=$(mktemp -d)
 body=$(mktemp)
 trap 'rm -rf "$runs" "$body"' EXIT
@@ -39,6 +39,7 @@ section() {
   local load status=0 output shown
   # As a user would type it: `fleet`, without the scratch `--out` directory.
   shown=$(printf '%s ' "$@" | sed -e "s#^$fleet #fleet #" -e 's# --out [^ ]*##' -e 's# $##')
+  [ -x "$1" ] || { echo "no executable $1" >&2; exit 2; }
   load=$(cut -d' ' -f1 /proc/loadavg)
   output=$("$@" 2>/dev/null) || status=$?
   {
