@@ -90,6 +90,12 @@ impl PlanExecutor {
         self.pending.push(plan);
     }
 
+    /// Whether a plan starting at `start`, committed at the tick at `t`, still takes over at its
+    /// root tick (that tick has not been driven yet).
+    pub fn can_start(&self, start: f64, t: f64) -> bool {
+        start >= t - TIME_SLACK * self.control_dt
+    }
+
     /// The command for the tick at time `t` with the car in `state`: runs the current leg,
     /// switching legs after their step counts; after the last leg the reference is rest, and at
     /// rest the car holds. With nothing committed it holds too (full brake).

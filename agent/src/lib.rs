@@ -12,10 +12,12 @@
 
 pub mod cli;
 pub mod coordination;
+pub mod cycle;
 pub mod executor;
 pub mod formation;
 pub mod node;
 pub mod perception;
 pub mod planner;
+pub mod planner_thread;
 pub mod run;
 pub mod tracking;

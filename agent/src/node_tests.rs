@@ -1,7 +1,10 @@
 //! The agent's tick loop against a simulated car whose dynamics are not the agent's model.
 
 use super::*;
+use crate::coordination::StopCall;
+use crate::cycle::{coordination_events, RESYNC_DISTANCE};
 use crate::planner::tests::{lane, load, one_agent_timed};
+use ipc_types::StopReason;
 use ipc_types::TrajectoryPoint;
 use vehicle::{Plant, VehicleParams};
 
@@ -322,11 +325,10 @@ fn a_car_turning_onto_a_new_leg_does_not_speed_up_past_its_top_speed() {
 fn in_real_time_the_planner_keeps_a_clearance_for_the_cars_timing() {
     let scenario = open_road("");
     let clearance = |budget| match Agent::start(&scenario, 1, budget) {
-        Ok(Agent {
-            mode: Mode::Plan(p),
-            ..
-        }) => p.planner.clearance(),
-        Ok(_) => panic!("agent 1 plans"),
+        Ok(mut agent) => match agent.planning() {
+            Some(p) => p.planner().clearance(),
+            None => panic!("agent 1 plans"),
+        },
         Err(e) => panic!("{e}"),
     };
     // Lockstep at the world's step: the prediction is exact, no margin.

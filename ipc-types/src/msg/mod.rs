@@ -224,7 +224,9 @@ mod layout_tests {
             40 + 48 * MAX_AGENTS + 16 * MAX_OBSTACLES
         );
         assert_eq!(size_of::<MonitorAck>(), 32);
-        assert_eq!(size_of::<PlanStats>(), 88);
+        assert_eq!(size_of::<PlanStats>(), 104);
+        assert_eq!(offset_of!(PlanStats, skipped), 88);
+        assert_eq!(offset_of!(PlanStats, budget), 96);
         assert_eq!(offset_of!(PlanStats, steps_simulated), 56);
         assert_eq!(offset_of!(PlanStats, cycle_time), 72);
         for a in [

@@ -23,6 +23,9 @@ use iceoryx2::prelude::ZeroCopySend;
 /// | 72 | `cycle_time` | f64 | wall-clock seconds the cycle took |
 /// | 80 | `replanned` | u32 | 1 if new obstacles changed the plan |
 /// | 84 | `reaches_goal` | u32 | 1 if the committed plan ends in the goal region |
+/// | 88 | `skipped` | u32 | planning ticks passed over before this cycle because the one before was still running (real time) |
+/// | 92 | `late` | u32 | 1 if the cycle's plan came after its start and was not driven (real time) |
+/// | 96 | `budget` | f64 | wall-clock seconds the tree was allowed to grow (real time; 0 in lockstep) |
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("fleet::PlanStats")]
 #[repr(C)]
@@ -51,6 +54,12 @@ pub struct PlanStats {
     pub replanned: u32,
     /// 1 if the committed plan ends in the goal region.
     pub reaches_goal: u32,
+    /// Planning ticks passed over before this cycle because the one before was still running.
+    pub skipped: u32,
+    /// 1 if the plan came after its start and was not driven.
+    pub late: u32,
+    /// Wall-clock seconds the tree was allowed to grow (0 in lockstep).
+    pub budget: f64,
 }
 
 impl Validate for PlanStats {
@@ -59,6 +68,7 @@ impl Validate for PlanStats {
         self.header.validate(M, known_ids)?;
         known(M, "agent", self.agent, known_ids)?;
         finite(M, "cycle_time", self.cycle_time)?;
+        finite(M, "budget", self.budget)?;
         if !(1..=4).contains(&self.status) {
             return Err(MessageError::Unknown {
                 message: M,

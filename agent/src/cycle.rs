@@ -1,0 +1,664 @@
+//! One planning cycle of an agent, apart from its controller.
+//!
+//! At a planning tick the controller ([`crate::node::Agent`]) hands the planning side a
+//! [`PlanRequest`]: the tick's measured state and perception, the trajectories heard since the
+//! last cycle, and a copy of its [`PlanExecutor`] (the committed plans as it drives them).
+//! [`Planning::cycle`] updates the knowledge and the coordination, grows the CL-RRT tree from
+//! where the committed plan puts the car at the next planning tick, checks the new plan against
+//! the other agents (SPEC 6), and returns a [`PlanOutcome`]: the plans to commit, in order, and
+//! what to publish. The controller applies it to its own executor.
+//!
+//! In lockstep the controller runs the cycle inline and applies the outcome at the same tick,
+//! which is the same, step for step, as planning on its own executor. In real time the cycle
+//! runs on the planner's own thread ([`crate::planner_thread`]) while the controller keeps
+//! driving; the outcome arrives a tick or two later and is applied before the new plan's start,
+//! or dropped if it comes after it (the car then keeps its committed plan, which ends at rest).
+
+use crate::coordination::{Coordinator, Flags, Motion, Note, StopCall};
+use crate::executor::PlanExecutor;
+use crate::formation::Follower;
+use crate::node::{TickInput, AT_REST};
+use crate::planner::{
+    ClRrt, CycleResult, ExtensionBudget, Knowledge, Plan, PlanState, PlannerStatus,
+    TerminationCondition, WallClockBudget,
+};
+use ipc_types::{EventKind, Header, PlanStats, StopReason, Trajectory, TrajectoryPoint};
+use scenarios::{AgentSpec, Goal};
+use std::time::{Duration, Instant};
+
+/// What the controller hands the planning side at a planning tick.
+#[derive(Debug, Clone)]
+pub struct PlanRequest {
+    /// The planning tick: measured state, time and what was sensed.
+    pub input: TickInput,
+    /// When the new plan starts: the time of the next planning tick, s.
+    pub next_plan_time: f64,
+    /// The controller's executor at this tick, before its command.
+    pub executor: PlanExecutor,
+    /// The other agents' trajectories heard since the last request, in arrival order.
+    pub heard: Vec<Trajectory>,
+    /// The car has driven on a plan since its last emergency stop.
+    pub moved_since_stop: bool,
+    /// The previous outcome came after its plan's start and was not committed.
+    pub dropped_last: bool,
+    /// Planning ticks passed over since the previous request because a cycle was running.
+    pub skipped: u32,
+    /// Real time: the instant by which the outcome must be back for the new plan to start on
+    /// time. `None` in lockstep.
+    pub deadline: Option<Instant>,
+}
+
+/// What a planning cycle decided.
+#[derive(Debug, Clone)]
+pub struct PlanOutcome {
+    /// The planning tick it was planned from (its events and messages carry it).
+    pub input: TickInput,
+    /// When the new plan starts, s.
+    pub plan_start: f64,
+    /// Plans to commit to the executor, in order.
+    pub commits: Vec<Plan>,
+    /// An emergency stop (or a final stop in the goal region) starts now: commit it however
+    /// late the outcome arrives, since it starts from the planning tick's measured state.
+    pub urgent: bool,
+    /// Coordination and trajectory flags of the published trajectory.
+    pub trajectory_flags: u32,
+    /// Events: kind, other agent, reason, text, values.
+    pub events: Vec<EventParts>,
+    /// The cycle's figures.
+    pub stats: PlanStats,
+    /// The car is braking on an emergency stop.
+    pub stopping: bool,
+    /// This cycle made a new emergency stop.
+    pub new_stop: bool,
+    /// The planner's goal after the cycle (a follower's moves with its slot).
+    pub goal: Goal,
+    /// A follower's leader has finished.
+    pub leader_done: bool,
+}
+
+/// An event's kind, other agent, reason code, text and numbers.
+pub type EventParts = (EventKind, u32, u32, String, [f64; 3]);
+
+/// How much planning a cycle may do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Budget {
+    /// A fixed number of extensions (lockstep: reproducible).
+    Extensions(u32),
+    /// At most this much wall-clock time, and never past the request's deadline (real time).
+    WallClock(Duration),
+}
+
+/// The shortest growth a real-time cycle is given, however little time is left: the root,
+/// re-check and selection still run, and a cycle that then comes late is dropped.
+const MIN_GROWTH: Duration = Duration::from_millis(2);
+
+/// Real time: how long the tree may grow so that the whole cycle is back by its deadline.
+///
+/// The growth stops on the wall clock, but the work around it (re-rooting, re-checking the kept
+/// tree, selecting, checking the plan against the others) does not, and takes longer when the
+/// agent gets less of a core. So the governor keeps an estimate of that overhead, raised at once
+/// to any cycle's and doubled when a cycle came late, lowered slowly, and grows the tree for what
+/// is left before the deadline less the estimate, at most the scenario's `budget_ms`. On a
+/// loaded machine planners so do fewer extensions per cycle instead of missing their ticks.
+#[derive(Debug, Clone)]
+pub struct BudgetGovernor {
+    cap: Duration,
+    overhead: Duration,
+}
+
+impl BudgetGovernor {
+    /// A governor that grows for at most `cap` a cycle.
+    pub fn new(cap: Duration) -> Self {
+        Self {
+            cap,
+            overhead: Duration::from_millis(1),
+        }
+    }
+
+    /// The growth budget with `left` until the deadline.
+    pub fn growth(&self, left: Duration) -> Duration {
+        left.saturating_sub(self.overhead)
+            .min(self.cap)
+            .max(MIN_GROWTH.min(self.cap))
+    }
+
+    /// A cycle given `growth` took `total` from its start to its outcome.
+    pub fn observe(&mut self, growth: Duration, total: Duration) {
+        let overhead = total.saturating_sub(growth);
+        self.overhead = if overhead >= self.overhead {
+            overhead
+        } else {
+            self.overhead - (self.overhead - overhead) / 8
+        };
+    }
+
+    /// The last outcome came after its deadline.
+    pub fn came_late(&mut self) {
+        self.overhead = (self.overhead * 2).min(self.cap);
+    }
+
+    /// The current overhead estimate.
+    pub fn overhead(&self) -> Duration {
+        self.overhead
+    }
+}
+
+/// The planning side of a planning agent.
+#[derive(Debug)]
+pub struct Planning {
+    pub(crate) spec: AgentSpec,
+    pub(crate) planner: ClRrt,
+    knowledge: Knowledge,
+    coordinator: Coordinator,
+    budget: Budget,
+    governor: BudgetGovernor,
+    /// Set after the first cycle: later cycles root on the committed plan.
+    planned: bool,
+    /// The car is braking on an emergency stop.
+    stopping: bool,
+    /// The coordination flags raised by the last cycle.
+    flags: Flags,
+    /// Its role if it follows a formation's leader (SPEC 7).
+    follower: Option<Follower>,
+    /// A follower's leader has finished (a follower does not finish before it).
+    leader_done: bool,
+    /// The last emergency stop reported (reason and the agent it was for).
+    last_stop: Option<(StopReason, u32)>,
+    /// Consecutive cycles standing still with a plan that goes nowhere.
+    stuck_cycles: u32,
+}
+
+/// How far (m) the car may be from where its committed plan predicted before the next plan is
+/// rooted at the measured state (see `plan_cycle`). Below the clearance the planner keeps from
+/// obstacles when its model is not exact (`PREDICTION_CLEARANCE`, 3 cm), so that what the car
+/// drifts within one planning period on top of it still fits. Not smaller: a fresh tree every
+/// cycle (a car far unlike its model drifts a centimetre a period) left a test car circling
+/// past its goal.
+pub(crate) const RESYNC_DISTANCE: f64 = 0.02;
+
+/// A plan ending within this (m) of a car at rest takes it nowhere.
+const STUCK_RADIUS: f64 = 0.5;
+
+/// Planning cycles going nowhere after which a car counts as stuck (1 s at 10 Hz).
+const STUCK_CYCLES: u32 = 10;
+
+/// Sampling widths of a stuck car, as factors of the scenario's (`sigma_theta`, `r`): samples
+/// all around and further out.
+const STUCK_WIDEN: [f64; 2] = [4.0, 1.5];
+
+/// What [`plan_cycle`] decided.
+struct CycleDecision {
+    result: CycleResult,
+    stop: Option<StopCall>,
+    warnings: Vec<crate::coordination::Warning>,
+    commits: Vec<Plan>,
+    urgent: bool,
+}
+
+impl Planning {
+    /// The planning side of agent `spec`.
+    pub(crate) fn new(
+        spec: AgentSpec,
+        planner: ClRrt,
+        knowledge: Knowledge,
+        coordinator: Coordinator,
+        follower: Option<Follower>,
+        budget: Budget,
+    ) -> Self {
+        let cap = match budget {
+            Budget::WallClock(d) => d,
+            Budget::Extensions(_) => Duration::ZERO,
+        };
+        Self {
+            spec,
+            planner,
+            knowledge,
+            coordinator,
+            budget,
+            governor: BudgetGovernor::new(cap),
+            planned: false,
+            stopping: false,
+            flags: Flags::Down,
+            follower,
+            leader_done: false,
+            last_stop: None,
+            stuck_cycles: 0,
+        }
+    }
+
+    /// Its planner (for drawing the tree).
+    pub fn planner(&self) -> &ClRrt {
+        &self.planner
+    }
+
+    /// One planning cycle (module doc).
+    pub fn cycle(&mut self, request: PlanRequest) -> PlanOutcome {
+        let started = Instant::now();
+        let PlanRequest {
+            input,
+            next_plan_time,
+            mut executor,
+            heard,
+            moved_since_stop,
+            dropped_last,
+            skipped,
+            deadline,
+        } = request;
+        if dropped_last {
+            // The executor never drove it: the plan before it is the committed one again.
+            self.planner.discard_last_plan();
+            self.governor.came_late();
+        }
+        for t in &heard {
+            self.coordinator.hear(t);
+        }
+        let s = input.state;
+        let new_obstacles = match &input.perception {
+            Some((obstacles, t)) => self.knowledge.set_obstacles(obstacles.clone(), *t),
+            None => 0,
+        };
+        let me = [s.x, s.y, s.theta];
+        let notes = self
+            .coordinator
+            .refresh(input.time, me, &mut self.knowledge);
+        follow_the_leader(self, &input);
+        let was_stopping = self.stopping;
+        let growth = match (self.budget, deadline) {
+            (Budget::WallClock(_), Some(deadline)) => self
+                .governor
+                .growth(deadline.saturating_duration_since(started)),
+            (Budget::WallClock(d), None) => d,
+            (Budget::Extensions(_), _) => Duration::ZERO,
+        };
+        let decision = match self.budget {
+            Budget::Extensions(n) => plan_cycle(
+                self,
+                &mut executor,
+                &input,
+                next_plan_time,
+                &ExtensionBudget(n),
+            ),
+            Budget::WallClock(_) => plan_cycle(
+                self,
+                &mut executor,
+                &input,
+                next_plan_time,
+                &WallClockBudget(growth),
+            ),
+        };
+        let CycleDecision {
+            result,
+            stop,
+            warnings,
+            commits,
+            urgent,
+        } = decision;
+        let mut events = cycle_events(&result, new_obstacles);
+        // One emergency stop (and its warnings) per stop, not one per cycle: a car standing
+        // still that alternates between holding and stopping again for the same reason makes no
+        // new stop.
+        let same = |c: &StopCall, last: Option<(StopReason, u32)>| {
+            last == Some((c.reason, c.other)) && !moved_since_stop
+        };
+        let (stop, warnings) = match stop {
+            Some(c) if !was_stopping && !same(&c, self.last_stop) => {
+                self.last_stop = Some((c.reason, c.other));
+                (Some(c), warnings)
+            }
+            _ => (None, Vec::new()),
+        };
+        let new_stop = stop.is_some();
+        // What it now drives from here on: what the events refer to.
+        let committed = executor.committed_trajectory_from(input.time);
+        events.extend(coordination_events(
+            &input,
+            &committed,
+            &notes,
+            stop,
+            &warnings,
+            result.stats.dead_end,
+        ));
+        if !self.stopping {
+            let plan = Motion::new(committed, &self.spec.vehicle);
+            let yields = plan
+                .map(|m| self.coordinator.yields(&m))
+                .unwrap_or_default();
+            for (other, after) in yields {
+                events.push((
+                    EventKind::Yield,
+                    other,
+                    0,
+                    format!("gives way to agent {other}: passes {after:.1} s after it"),
+                    [after, 0.0, 0.0],
+                ));
+            }
+        }
+        let replanned = new_obstacles > 0 && result.stats.pruned > 0;
+        let trajectory_flags = self.flags.trajectory_bits()
+            | if self.stopping {
+                Trajectory::EMERGENCY
+            } else {
+                0
+            };
+        let mut stats = stats_message(self.spec.id, &input, &result, new_obstacles, replanned);
+        stats.skipped = skipped;
+        if matches!(self.budget, Budget::WallClock(_)) {
+            stats.budget = growth.as_secs_f64();
+            self.governor.observe(growth, started.elapsed());
+        }
+        PlanOutcome {
+            input: TickInput {
+                perception: None,
+                ..input
+            },
+            plan_start: next_plan_time,
+            commits,
+            urgent,
+            trajectory_flags,
+            events,
+            stats,
+            stopping: self.stopping,
+            new_stop,
+            goal: self.planner.goal(),
+            leader_done: self.leader_done,
+        }
+    }
+}
+
+/// One CL-RRT cycle: rooted at the measured state the first time, then where the committed plan
+/// puts the car at the next planning tick. The new plan is checked against the other agents
+/// over the safety steps (SPEC 6) and committed, or rejected: then the car brakes along its
+/// committed path. Returns the cycle, why the car stops (if it does) and any collision warnings.
+fn plan_cycle(
+    p: &mut Planning,
+    executor: &mut PlanExecutor,
+    input: &TickInput,
+    next_plan_time: f64,
+    budget: &dyn TerminationCondition,
+) -> CycleDecision {
+    let mut commits = Vec::new();
+    let s = input.state;
+    let measured = PlanState {
+        x: s.x,
+        y: s.y,
+        theta: s.theta,
+        v: s.v,
+        delta: s.delta,
+        t: input.time,
+    };
+    // Each plan roots where the committed one puts the car, so a car that does not do what its
+    // model predicts (a coarser prediction step, a real robot) would carry the error into every
+    // later plan: once it is off by more than RESYNC_DISTANCE, this cycle roots at the
+    // measured state instead, with the controllers the car holds.
+    let drift = executor
+        .predicted_state_at(input.time)
+        .map_or(0.0, |q| (q.x - s.x).hypot(q.y - s.y));
+    // Except in the final stop (the plan being driven ends at rest in the goal region, and the
+    // car is in it): a plan from the measured state starts the stop over, a braking distance
+    // further on, so a car slower to stop than its model crept past its goal cycle after
+    // cycle. There the car brakes where it is instead (at the end of this function). A
+    // follower's goal is its slot, which moves until the leader is done.
+    let goal = p.planner.goal();
+    let final_stop = (p.follower.is_none() || p.leader_done)
+        && (s.x - goal.x).hypot(s.y - goal.y) <= goal.radius
+        && executor
+            .current_plan()
+            .is_some_and(|plan| plan.reaches_goal);
+    let prediction = executor
+        .predicted_state_at(next_plan_time)
+        .filter(|_| p.planned && (drift <= RESYNC_DISTANCE || final_stop));
+    let (root, memory) = match prediction {
+        Some(predicted) => (predicted, None),
+        None => {
+            if p.planned {
+                tracing::debug!(
+                    drift,
+                    t = input.time,
+                    "off the prediction: planning from the measured state"
+                );
+            }
+            (measured, Some(executor.controller_snapshot()))
+        }
+    };
+    let result = p
+        .planner
+        .cycle_from(root, memory.as_ref(), &p.knowledge, budget);
+    p.planned = true;
+    // Once, when the car starts braking for it: while it brakes every cycle may say the same.
+    if result.stats.dead_end && !p.stopping {
+        tracing::info!(
+            t = input.time,
+            x = root.x,
+            y = root.y,
+            v = root.v,
+            "the best safe ends are all dead ends: braking instead"
+        );
+    }
+    let mut warnings = Vec::new();
+    let stop = match &result.plan {
+        Some(plan) if !result.needs_emergency_stop() => {
+            // The executor holds the current plan up to the new one's start: check the whole
+            // motion from now on, as the others will see it.
+            let previous = executor.clone();
+            executor.commit(plan.clone());
+            commits.push(plan.clone());
+            let own = Motion::new(
+                executor.committed_trajectory_from(input.time),
+                &p.spec.vehicle,
+            );
+            let verdict = own.map(|m| p.coordinator.assess(&m, input.time));
+            let verdict = verdict.unwrap_or_default();
+            p.flags = verdict.flags;
+            warnings = verdict.warnings;
+            if let Some(call) = &verdict.stop {
+                p.coordinator.stopped_for(call);
+                p.planner.discard_last_plan();
+                *executor = previous;
+                commits.pop();
+            }
+            verdict.stop
+        }
+        _ => Some(StopCall {
+            other: 0,
+            reason: StopReason::NoSafePlan,
+            conflict_in: 0.0,
+        }),
+    };
+    // A car standing still whose plan goes nowhere is stuck (the goal behind it or inside its
+    // turning circles: it cannot reverse): widen the sampling, as the angle flag does, until it
+    // moves, so the tree finds the loop out.
+    let standing = input.state.v < AT_REST
+        && result.plan.as_ref().is_none_or(|plan| {
+            !plan.reaches_goal
+                && plan
+                    .trajectory
+                    .last()
+                    .is_none_or(|e| (e.x - s.x).hypot(e.y - s.y) < STUCK_RADIUS)
+        });
+    p.stuck_cycles = if standing { p.stuck_cycles + 1 } else { 0 };
+    let (mut sigma_theta, mut r) = p.flags.sampling_factors();
+    if p.stuck_cycles >= STUCK_CYCLES {
+        sigma_theta = sigma_theta.max(STUCK_WIDEN[0]);
+        r = r.max(STUCK_WIDEN[1]);
+    }
+    p.planner.sampler_mut().widen(sigma_theta, r);
+    let mut urgent = false;
+    match stop {
+        Some(call) => {
+            let controllers = executor.controller_snapshot();
+            let plan = p.planner.emergency_stop_plan(measured, Some(&controllers));
+            executor.commit(plan.clone());
+            commits.push(plan);
+            p.stopping = true;
+            if call.reason == StopReason::NoSafePlan {
+                // No plan, so no assessment warned: warn for the stop itself.
+                let own = Motion::new(
+                    executor.committed_trajectory_from(input.time),
+                    &p.spec.vehicle,
+                );
+                if let Some(own) = own {
+                    warnings = p.coordinator.stop_warnings(&own, input.time);
+                }
+            }
+        }
+        None => {
+            p.stopping = false;
+            if final_stop && drift > RESYNC_DISTANCE {
+                // Inside the goal region and behind or ahead of its stop: stop now, from the
+                // measured state with the car's controllers. Full braking is the same in any
+                // model (the deceleration limit), so what it publishes is what it drives.
+                let controllers = executor.controller_snapshot();
+                let plan = p.planner.emergency_stop_plan(measured, Some(&controllers));
+                executor.commit(plan.clone());
+                commits.push(plan);
+                urgent = true;
+            }
+        }
+    }
+    CycleDecision {
+        result,
+        stop,
+        warnings,
+        commits,
+        urgent: urgent || stop.is_some(),
+    }
+}
+
+/// A follower's cycle set-up (SPEC 7): its goal is where its slot will be, its speed is capped
+/// by how far behind the slot it is, and it samples the slot itself when the straight way there
+/// is free. Until it hears its leader it plans to its own goal.
+fn follow_the_leader(p: &mut Planning, input: &TickInput) {
+    let Some(follower) = &mut p.follower else {
+        return;
+    };
+    let Some((leader, finished)) = p.coordinator.motion_of(follower.leader()) else {
+        return;
+    };
+    follower.hear_leader(leader, input.time);
+    let s = input.state;
+    let target = follower.target(leader, finished, [s.x, s.y, s.theta], input.time);
+    p.leader_done = finished;
+    p.planner.set_goal(target.goal);
+    p.planner.set_speed_limit(target.speed_limit);
+    p.planner.set_guides(target.guides);
+    let free =
+        p.planner
+            .straight_line_clear([s.x, s.y], [target.goal.x, target.goal.y], &p.knowledge);
+    p.planner.sampler_mut().set_direct(free);
+}
+
+/// A replan event when new obstacles invalidated part of the tree.
+fn cycle_events(result: &CycleResult, new_obstacles: usize) -> Vec<EventParts> {
+    let mut events = Vec::new();
+    if new_obstacles > 0 && result.stats.pruned > 0 {
+        events.push((
+            EventKind::Replan,
+            0,
+            0,
+            format!(
+                "{new_obstacles} new obstacle(s) pruned {} node(s)",
+                result.stats.pruned
+            ),
+            [new_obstacles as f64, result.stats.pruned as f64, 0.0],
+        ));
+    }
+    events
+}
+
+/// Events of the coordination rules: stale trajectories, the emergency stop (once per stop:
+/// `stop` is given only when the car was not stopping already; `dead_end` when the planner's
+/// only safe ends were dead ends) and collision warnings.
+pub(crate) fn coordination_events(
+    input: &TickInput,
+    committed: &[TrajectoryPoint],
+    notes: &[Note],
+    stop: Option<StopCall>,
+    warnings: &[crate::coordination::Warning],
+    dead_end: bool,
+) -> Vec<EventParts> {
+    let mut events = Vec::new();
+    for note in notes {
+        let Note::Stale { other, age } = *note;
+        events.push((
+            EventKind::StaleTrajectory,
+            other,
+            0,
+            format!("agent {other} silent for {age:.2} s: a standing obstacle"),
+            [age, 0.0, 0.0],
+        ));
+    }
+    if let Some(stop) = stop {
+        let end = committed
+            .last()
+            .map(|q| [q.x, q.y])
+            .unwrap_or([input.state.x, input.state.y]);
+        let why = match stop.reason {
+            StopReason::NoSafePlan if dead_end => {
+                "no safe continuation but into a dead end".to_string()
+            }
+            StopReason::NoSafePlan => "no safe continuation found".to_string(),
+            StopReason::InnerConflict => format!(
+                "agent {} (higher priority) inside the inner safety step",
+                stop.other
+            ),
+            StopReason::StopsToo => {
+                format!("agent {} stopping is not enough: stops too", stop.other)
+            }
+            StopReason::BothStop => format!("both stop, agent {} too close", stop.other),
+            StopReason::StaleAgent => format!("silent agent {} in the way", stop.other),
+        };
+        events.push((
+            EventKind::EmergencyStop,
+            stop.other,
+            stop.reason as u32,
+            why,
+            [end[0], end[1], stop.conflict_in],
+        ));
+    }
+    for w in warnings {
+        events.push((
+            EventKind::CollisionWarning,
+            w.other,
+            0,
+            format!(
+                "collision warning: agent {} within {:.2} m",
+                w.other, w.separation
+            ),
+            [w.separation, w.conflict_in, 0.0],
+        ));
+    }
+    events
+}
+
+fn stats_message(
+    agent: u32,
+    input: &TickInput,
+    r: &CycleResult,
+    new_obstacles: usize,
+    replanned: bool,
+) -> PlanStats {
+    PlanStats {
+        header: Header {
+            sim_time: input.time,
+            tick: input.tick,
+            ..Header::default()
+        },
+        agent,
+        status: match r.status {
+            PlannerStatus::InvalidStart => 1,
+            PlannerStatus::Timeout => 2,
+            PlannerStatus::ApproximateSolution => 3,
+            PlannerStatus::ExactSolution => 4,
+        },
+        extensions: r.stats.extensions,
+        tree_size: r.stats.tree_size as u32,
+        pruned: r.stats.pruned as u32,
+        new_obstacles: new_obstacles as u32,
+        steps_simulated: r.stats.steps_simulated,
+        steps_checked: r.stats.steps_checked,
+        cycle_time: r.stats.elapsed.as_secs_f64(),
+        replanned: u32::from(replanned),
+        reaches_goal: u32::from(r.plan.as_ref().is_some_and(|pl| pl.reaches_goal)),
+        ..PlanStats::default()
+    }
+}
