@@ -15,6 +15,7 @@ import math
 import os
 import queue
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -218,7 +219,10 @@ class ExternalWorldTest(unittest.TestCase):
             raise AssertionError(f"no fleet binary at {FLEET}: cargo build --release --bin fleet "
                                  "(or set $FLEET)")
 
-    def drive(self, name):
+    def start(self, name):
+        """Starts the launcher on ``name`` and, once it waits for the robots, the driver; the
+        run id, the run directory, both processes, the launcher's stderr and stdout (queues of
+        lines) with what it said so far, and the driver's stderr (a queue)."""
         run_id = f"py-{name.replace('_', '-')}-{os.getpid()}"
         work = tempfile.mkdtemp(prefix=f"fleet-py-{name}-")
         self.addCleanup(shutil.rmtree, work, True)
@@ -230,45 +234,65 @@ class ExternalWorldTest(unittest.TestCase):
         self.addCleanup(launcher.stderr.close)
         self.addCleanup(launcher.stdout.close)
         self.addCleanup(lambda: launcher.poll() is None and launcher.kill())
-        err = queue.Queue()
+        err, summary = queue.Queue(), queue.Queue()
         threading.Thread(target=lines_of, args=(launcher.stderr, err), daemon=True).start()
-        launcher_out = queue.Queue()
-        threading.Thread(target=lines_of, args=(launcher.stdout, launcher_out),
-                         daemon=True).start()
+        threading.Thread(target=lines_of, args=(launcher.stdout, summary), daemon=True).start()
         # The order of docs/contract.md: the launcher first; the driver once it waits for
         # the robots (its agents and monitor are up, the scenario is registered).
         said = []
-        deadline = time.monotonic() + 120
-        while not any("waiting for the robots" in line for line in said):
-            try:
-                line = err.get(timeout=max(deadline - time.monotonic(), 0.01))
-            except queue.Empty:
-                self.fail(f"the launcher did not start within 120 s: {''.join(said)}")
-            self.assertIsNotNone(line, f"the launcher ended: {''.join(said)}")
-            said.append(line)
-        with open(fleet_driver.registered_scenario(run_id), encoding="utf-8") as f:
-            duration = fleet_driver.Scenario(f.read(), name).duration
+        self.await_line(err, said, "waiting for the robots", "the launcher")
         driver = subprocess.Popen(
             [sys.executable, os.path.join(HERE, "fleet_driver.py"), "--run-id", run_id],
-            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+            text=True)
+        self.addCleanup(driver.stderr.close)
         self.addCleanup(lambda: driver.poll() is None and driver.kill())
+        driver_err = queue.Queue()
+        threading.Thread(target=lines_of, args=(driver.stderr, driver_err), daemon=True).start()
+        return run_id, out, launcher, err, summary, said, driver, driver_err
+
+    def await_line(self, lines, seen, needle, who, timeout=120):
+        """Reads ``lines`` (a queue) into ``seen`` until a line holds ``needle``."""
+        deadline = time.monotonic() + timeout
+        while not any(needle in line for line in seen):
+            try:
+                line = lines.get(timeout=max(deadline - time.monotonic(), 0.01))
+            except queue.Empty:
+                self.fail(f"{who} did not say {needle!r} within {timeout} s: {''.join(seen)}")
+            self.assertIsNotNone(line, f"{who} ended: {''.join(seen)}")
+            seen.append(line)
+
+    def finish(self, launcher, driver, timeout, *streams):
+        """Waits for both processes (at most ``timeout`` s) and returns the rest of each
+        stream (queues of lines, read to their end) as text."""
         try:
-            driver_out, driver_err = driver.communicate(timeout=duration + 120)
+            driver.wait(timeout=timeout)
             launcher.wait(timeout=60)
         except subprocess.TimeoutExpired:
-            self.fail(f"{name}: the run did not end in time")
-        while (line := err.get(timeout=60)) is not None:
-            said.append(line)
-        summary = []
-        while (line := launcher_out.get(timeout=60)) is not None:
-            summary.append(line)
-        said = "".join(said)
-        context = (f"\n--- launcher\n{''.join(summary)}{said}\n--- driver\n"
-                   f"{driver_out}{driver_err}")
+            self.fail("the run did not end in time")
+        texts = []
+        for lines, before in streams:
+            while (line := lines.get(timeout=60)) is not None:
+                before.append(line)
+            texts.append("".join(before))
+        return texts
+
+    def assert_no_files_left(self, run_id):
+        self.assertEqual(
+            [f for f in os.listdir("/dev/shm") if f.startswith(bus.run_prefix(run_id))], [],
+            "the run left files in /dev/shm")
+
+    def drive(self, name):
+        run_id, out, launcher, err, summary, said, driver, driver_err = self.start(name)
+        with open(fleet_driver.registered_scenario(run_id), encoding="utf-8") as f:
+            duration = fleet_driver.Scenario(f.read(), name).duration
+        said, summary, drove = self.finish(launcher, driver, duration + 120, (err, said),
+                                           (summary, []), (driver_err, []))
+        context = f"\n--- launcher\n{summary}{said}\n--- driver\n{drove}"
         self.assertEqual(launcher.returncode, 0, context)
         self.assertEqual(driver.returncode, 0, context)
         # The driver left before the run's files went: no port lost its files under it.
-        self.assertNotIn("static storage was already removed", driver_out + driver_err, context)
+        self.assertNotIn("static storage was already removed", drove, context)
         self.assertNotIn("still holds ports", said, context)
         with open(os.path.join(out, "report.json"), encoding="utf-8") as f:
             report = json.load(f)
@@ -281,10 +305,24 @@ class ExternalWorldTest(unittest.TestCase):
         self.assertIsNotNone(tracking, "no tracking error measured")
         print(f"\n{name}: makespan {report['summary']['makespan']} s, largest tracking error "
               f"{1000 * tracking['distance']:.1f} mm (agent {tracking['agent']}); driver: "
-              f"{driver_err.strip().splitlines()[-1]}", file=sys.stderr)
+              f"{drove.strip().splitlines()[-1]}", file=sys.stderr)
         self.assertLess(tracking["distance"], TRACKING_BOUND[name], context)
-        self.assertEqual([f for f in os.listdir("/dev/shm") if f.startswith(bus.run_prefix(run_id))],
-                         [], "the run left files in /dev/shm")
+        self.assert_no_files_left(run_id)
+
+    def test_an_interrupted_run_stops_the_driver_before_its_files_go(self):
+        run_id, _, launcher, err, summary, said, driver, driver_err = self.start("one_route")
+        # The monitor's first progress line: the driver's states are arriving.
+        self.await_line(err, said, "agents at goal", "the launcher")
+        launcher.send_signal(signal.SIGINT)
+        said, _, drove = self.finish(launcher, driver, 60, (err, said), (summary, []),
+                                     (driver_err, []))
+        context = f"\n--- launcher\n{said}\n--- driver\n{drove}"
+        self.assertEqual(launcher.returncode, 130, context)
+        self.assertEqual(driver.returncode, 1, context)
+        self.assertIn("the run interrupted", drove, context)
+        self.assertNotIn("static storage was already removed", drove, context)
+        self.assertNotIn("still holds ports", said, context)
+        self.assert_no_files_left(run_id)
 
     def test_one_route(self):
         self.drive("one_route")
