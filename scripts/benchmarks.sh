@@ -6,7 +6,7 @@
 #   scripts/benchmarks.sh [OUT]        # OUT defaults to docs/benchmarks.md
 #
 # FLEET_BENCH_SEEDS (default 3) sets the seeds of every end-to-end sweep; the planner
-# benchmarks use their own defaults. With the default it takes about half an hour on 2 cores.
+# benchmarks use their own defaults. With the default it takes about 20 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -60,7 +60,7 @@ section "Planner: grown trees" \
 
 section "Bus" \
   "The processes and topics (\`fleet bench bus\`): latency of states (world to agent) and trajectories (agent to every other agent), lockstep ticks per second, and memory." \
-  "$fleet" bench bus --out "$runs/bus"
+  "$fleet" bench bus
 
 for name in clutter slalom moving_obstacles unknown_map; do
   section "Single-car planning: \`$name\`" \
@@ -80,7 +80,7 @@ section "Many agents: generated, 8 cars" \
 
 for name in formation_open formation_obstacles; do
   section "Formation: \`$name\`" \
-    "Whole runs through the real processes in lockstep, seeds 1 to $seeds; the report's formation figures are in each run's \`report.json\`." \
+    "Whole runs through the real processes in lockstep, seeds 1 to $seeds; the last line sums up each follower's distance from its slot." \
     "$fleet" sweep "$name" --seeds "$seeds" --out "$runs/$name"
 done
 
