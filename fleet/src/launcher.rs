@@ -823,6 +823,9 @@ fn launch_registered(
         ]);
         if clock == "lockstep" {
             args.push("--monitor-sync".into());
+        } else {
+            args.push("--timing-out".into());
+            args.push(options.out.join(TIMING_FILE).display().to_string());
         }
         let idx = procs.spawn("world", &args)?;
         await_ready(&mut procs, &rx, idx, startup)?;
@@ -988,7 +991,8 @@ fn launch_registered(
     let report_path = options.out.join("report.json");
     let report = std::fs::read_to_string(&report_path)
         .ok()
-        .and_then(|t| serde_json::from_str(&t).ok());
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .map(|r| with_timing(r, &options.out, &report_path));
     Ok(LaunchResult {
         report,
         report_path,
@@ -997,8 +1001,35 @@ fn launch_registered(
     })
 }
 
+/// The simulated world's real-time figures (how soon the commands came), merged into the report.
+const TIMING_FILE: &str = "realtime.json";
+
+/// `report` with the world's real-time figures from `out`'s [`TIMING_FILE`] as its `realtime`
+/// section, written back to `report_path` (unchanged when there are none: lockstep, an external
+/// world).
+fn with_timing(mut report: serde_json::Value, out: &Path, report_path: &Path) -> serde_json::Value {
+    let Some(timing) = std::fs::read_to_string(out.join(TIMING_FILE))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    else {
+        return report;
+    };
+    report["realtime"] = timing;
+    let written = serde_json::to_string_pretty(&report)
+        .map_err(anyhow::Error::from)
+        .and_then(|text| std::fs::write(report_path, text + "\n").map_err(anyhow::Error::from));
+    if let Err(e) = written {
+        eprintln!(
+            "fleet: cannot add the real-time figures to {}: {e}",
+            report_path.display()
+        );
+    }
+    report
+}
+
 /// The files a run writes into its directory, besides the trees and the logs.
-const RUN_FILES: [&str; 6] = [
+const RUN_FILES: [&str; 7] = [
+    TIMING_FILE,
     "report.json",
     "recording.bin",
     "scenario.toml",

@@ -144,6 +144,9 @@ pub fn render(report: &Value) -> String {
     if let Some(line) = planning_line(report) {
         let _ = writeln!(s, "{line}");
     }
+    if let Some(line) = realtime_line(report) {
+        let _ = writeln!(s, "{line}");
+    }
     for c in report["collisions"].as_array().into_iter().flatten() {
         let other = &c["other"];
         let _ = writeln!(
@@ -290,9 +293,61 @@ fn planning_line(report: &Value) -> Option<String> {
     ))
 }
 
+/// One line of the real-time figures (none in lockstep): how soon the commands answered the
+/// states (the world's `realtime` section) and what the planners dropped or passed over.
+fn realtime_line(report: &Value) -> Option<String> {
+    let rt = report["realtime"].as_object()?;
+    let lat = &rt["latency_ms"];
+    let sum = |key: &str| {
+        report["agents"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|a| a["planning"][key].as_u64())
+            .sum::<u64>()
+    };
+    Some(format!(
+        "real time: state to command p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms; {} states, {} \
+         answered late, {} unanswered; planning cycles dropped as late {}, planning ticks \
+         passed over {}",
+        lat["p50"].as_f64().unwrap_or(0.0),
+        lat["p99"].as_f64().unwrap_or(0.0),
+        lat["max"].as_f64().unwrap_or(0.0),
+        rt["states"].as_u64().unwrap_or(0),
+        rt["late"].as_u64().unwrap_or(0),
+        rt["unanswered"].as_u64().unwrap_or(0),
+        sum("late_cycles"),
+        sum("skipped_ticks"),
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_real_time_run_says_how_soon_its_commands_came() {
+        let r = serde_json::json!({
+            "realtime": {"states": 100, "late": 2, "unanswered": 1,
+                         "latency_ms": {"p50": 0.2, "p99": 1.5, "max": 3.25}},
+            "agents": [{"planning": {"late_cycles": 1, "skipped_ticks": 3}},
+                       {"planning": {"late_cycles": 2, "skipped_ticks": 0}}]
+        });
+        let line = realtime_line(&r).expect("a real-time run");
+        assert!(
+            line.contains("p50 0.20 ms, p99 1.50 ms, max 3.25 ms"),
+            "{line}"
+        );
+        assert!(
+            line.contains("100 states, 2 answered late, 1 unanswered"),
+            "{line}"
+        );
+        assert!(
+            line.contains("dropped as late 3, planning ticks passed over 3"),
+            "{line}"
+        );
+        assert_eq!(realtime_line(&serde_json::json!({"agents": []})), None);
+    }
 
     #[test]
     fn a_value_that_rounds_to_zero_has_no_sign() {

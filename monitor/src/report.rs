@@ -121,6 +121,12 @@ pub struct PlanningReport {
     /// all (a goal walled off from the start counts every cycle, where `failed_cycles` stays 0
     /// as long as a safe plan short of it exists).
     pub cycles_without_goal_path: u32,
+    /// Real time: cycles whose plan came after its start and was dropped (0 in lockstep).
+    pub late_cycles: u32,
+    /// Real time: planning ticks passed over because the cycle before was still running.
+    pub skipped_ticks: u32,
+    /// Real time: the mean time the tree was allowed to grow, ms (0 in lockstep).
+    pub mean_budget_ms: f64,
 }
 
 /// One agent's line of the report.
@@ -641,6 +647,9 @@ fn planning(stats: &[PlanStats]) -> Option<PlanningReport> {
         replans_new_obstacles: stats.iter().filter(|s| s.replanned != 0).count() as u32,
         failed_cycles: stats.iter().filter(|s| s.status == 1).count() as u32,
         cycles_without_goal_path: stats.iter().filter(|s| s.reaches_goal == 0).count() as u32,
+        late_cycles: stats.iter().filter(|s| s.late != 0).count() as u32,
+        skipped_ticks: stats.iter().map(|s| s.skipped).sum(),
+        mean_budget_ms: stats.iter().map(|s| s.budget * 1e3).sum::<f64>() / stats.len() as f64,
     })
 }
 

@@ -31,6 +31,10 @@ pub struct WorldArgs {
     /// Wait for the monitor's acknowledgement of every lockstep tick.
     #[arg(long)]
     pub monitor_sync: bool,
+    /// Real time: write how soon each robot's commands answered its states (on time, late,
+    /// unanswered, latency percentiles) to this JSON file at the end.
+    #[arg(long)]
+    pub timing_out: Option<std::path::PathBuf>,
 }
 
 fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
@@ -68,6 +72,23 @@ fn run_args(args: &WorldArgs) -> anyhow::Result<()> {
         monitor_sync: args.monitor_sync,
     };
     let summary = run(&scenario, &run_id, &options)?;
+    if let (Some(path), Some(timing)) = (&args.timing_out, &summary.timing) {
+        let text = serde_json::to_string_pretty(timing)?;
+        std::fs::write(path, text + "\n")
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    }
+    if let Some(t) = &summary.timing {
+        tracing::info!(
+            states = t.states,
+            on_time = t.on_time,
+            late = t.late,
+            unanswered = t.unanswered,
+            p50_ms = t.latency_ms.p50,
+            p99_ms = t.latency_ms.p99,
+            max_ms = t.latency_ms.max,
+            "state-to-command latency"
+        );
+    }
     // The last tick stepped to; the monitor's `ticks` counts frames, tick 0 included: one more.
     tracing::info!(last_tick = summary.ticks, sim_time = summary.sim_time, dead = ?summary.dead, "world finished");
     Ok(())

@@ -6,13 +6,14 @@
 //! has commanded the tick; in real time it keeps wall-clock pace, and its watchdog brakes any car
 //! whose commands stopped arriving.
 //!
-//! [`sim`] is the simulation without the bus (unit-tested); [`run`] joins it to the bus; [`cli`]
-//! is the command line.
+//! [`sim`] is the simulation without the bus (unit-tested); [`run`] joins it to the bus; [`timing`]
+//! measures, in real time, how soon each command answered its state; [`cli`] is the command line.
 #![warn(missing_docs)]
 
 pub mod cli;
 pub mod run;
 pub mod sim;
+pub mod timing;
 
 /// The two clock modes (DESIGN.md, Clocks).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

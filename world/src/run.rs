@@ -11,6 +11,7 @@
 //! driven any more or `duration` has passed; a final clock message says so.
 
 use crate::sim::Sim;
+use crate::timing::{CommandTiming, TimingReport};
 use crate::ClockMode;
 use ipc_types::bus::{Bus, BusError, Waiter, Wakeable};
 use ipc_types::names::RunId;
@@ -69,6 +70,8 @@ pub struct WorldSummary {
     pub ticks: u64,
     /// Simulated seconds.
     pub sim_time: f64,
+    /// Real time: how soon the commands answered the states (`None` in lockstep).
+    pub timing: Option<TimingReport>,
     /// Agents declared dead.
     pub dead: Vec<u32>,
     /// True if a termination signal cut the run short.
@@ -138,6 +141,7 @@ pub fn run(
         return Ok(WorldSummary {
             ticks: 0,
             sim_time: 0.0,
+            timing: None,
             dead: vec![],
             interrupted: true,
         });
@@ -154,6 +158,7 @@ pub fn run(
     let started = Instant::now();
     // Real time: when each agent was last heard from (a command of any tick).
     let mut last_heard = vec![started; ids.len()];
+    let mut timing = (options.clock == ClockMode::Realtime).then(|| CommandTiming::new(&ids));
     loop {
         let tick = sim.tick();
         let finished = sim.driven().is_empty() || sim.time() >= scenario.duration - 1e-9;
@@ -181,6 +186,11 @@ pub fn run(
         for (i, state) in sim.states().iter().enumerate() {
             out.states[i].send(state)?;
         }
+        if let Some(timing) = timing.as_mut() {
+            let driven = sim.driven();
+            let at = (0..ids.len()).filter(|&i| driven.contains(&ids[i]));
+            timing.published(tick, Instant::now(), at);
+        }
         sim.truth(&mut truth);
         out.truth.send(&truth)?;
         if finished {
@@ -205,13 +215,31 @@ pub fn run(
             }
             ClockMode::Realtime => {
                 let due = started + Duration::from_secs_f64((tick + 1) as f64 * control_dt);
-                let now = Instant::now();
-                if due > now && bus.sleep(due - now) == WaitOutcome::Terminate {
-                    interrupted = true;
+                // Commands are taken as they come, so each one's arrival is timed; the car is
+                // stepped with the newest at the end of the period either way.
+                let mut heard = BTreeSet::new();
+                loop {
+                    drain_commands(
+                        &ports,
+                        &mut sim,
+                        &ids,
+                        tick,
+                        false,
+                        &mut heard,
+                        timing.as_mut(),
+                    );
+                    let now = Instant::now();
+                    if now >= due {
+                        break;
+                    }
+                    if waiter.wait(due - now)? == WaitOutcome::Terminate {
+                        interrupted = true;
+                        break;
+                    }
+                }
+                if interrupted {
                     break;
                 }
-                let mut heard = BTreeSet::new();
-                drain_commands(&ports, &mut sim, &ids, tick, false, &mut heard);
                 let newly_dead =
                     silent_in_realtime(&mut sim, &ids, &heard, &mut last_heard, options);
                 dead.extend(newly_dead);
@@ -236,6 +264,7 @@ pub fn run(
     Ok(WorldSummary {
         ticks: sim.tick(),
         sim_time: sim.time(),
+        timing: timing.map(|t| t.report()),
         dead,
         interrupted,
     })
@@ -309,7 +338,7 @@ fn collect_lockstep(
         // else it had to say for the tick; it is not waited for again. Its goal-reached event
         // is not taken as that answer: acting on it let the run end before the agent's last
         // event and trajectory reached the monitor.
-        drain_commands(ports, sim, ids, tick, true, &mut answered);
+        drain_commands(ports, sim, ids, tick, true, &mut answered, None);
         let missing: Vec<u32> = sim
             .driven()
             .into_iter()
@@ -388,11 +417,15 @@ fn drain_commands(
     tick: u64,
     exact: bool,
     answered: &mut BTreeSet<u32>,
+    mut timing: Option<&mut CommandTiming>,
 ) {
     for (i, id) in ids.iter().enumerate() {
         while let Some(cmd) = ports.commands[i].next_valid(ids) {
             if cmd.robot != *id || cmd.flags & Command::HELLO != 0 {
                 continue;
+            }
+            if let Some(timing) = timing.as_deref_mut() {
+                timing.command(i, cmd.header.tick, Instant::now());
             }
             if cmd.flags & Command::DONE != 0 {
                 sim.finish(*id);
