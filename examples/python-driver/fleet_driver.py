@@ -266,6 +266,7 @@ class Robot:
         self.perception_out = bus.Outbox(node, f"robot/{rid}/perception", bus.Perception)
         self.commands = bus.Inbox(node, f"robot/{rid}/command", bus.Command,
                                   bus.COMMAND_BUFFER, bus.validate_command)
+        self.driven_states = 0  # states published while its agent drives it
         self.answered = set()  # ticks whose command arrived
         self.late = 0  # commands that arrived after the next state was due
 
@@ -304,6 +305,8 @@ class Driver:
                 self.sense(r, header, t)
                 r.perception_out.send(self.perception)
             c = r.car
+            if r.status == "driven":
+                r.driven_states += 1
             r.state_out.send(bus.RobotState(header=header, id=r.id, flags=r.flags(), x=c.x,
                                             y=c.y, theta=c.theta, v=c.v, delta=c.delta))
 
@@ -327,7 +330,8 @@ class Driver:
 
     def take_commands(self, tick):
         """Applies each robot's newest command answering ``tick`` or an earlier one; a DONE
-        parks or removes the car."""
+        parks or removes the car. Counts the states answered (up to the agent's DONE) and the
+        commands that came after the next state was due (late)."""
         now = tick * self.scenario.control_dt
         for r in self.robots:
             for cmd in r.commands.drain(self.log):
@@ -335,6 +339,7 @@ class Driver:
                     continue
                 if cmd.flags & bus.DONE:
                     if r.status == "driven":
+                        r.answered.add(cmd.header.tick)
                         r.status = "left" if self.scenario.on_goal == "leave" else "parked"
                         self.log(f"robot {r.id} done at t = {now:.2f} s: it "
                                  f"{'leaves' if r.status == 'left' else 'parks'}")
@@ -401,8 +406,8 @@ class Driver:
         ticks = max(self.ticks, 1)
         parts = []
         for r in self.robots:
-            parts.append(f"robot {r.id}: {r.status}, {len(r.answered)} of {self.ticks} states "
-                         f"answered, {r.late} commands late")
+            parts.append(f"robot {r.id}: {r.status}, {len(r.answered)} of {r.driven_states} "
+                         f"states answered, {r.late} commands late")
         return (f"{self.ticks} ticks, {self.overruns} overran ({100.0 * self.overruns / ticks:.1f} "
                 "%); " + "; ".join(parts))
 
