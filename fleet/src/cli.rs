@@ -169,6 +169,30 @@ pub enum BenchCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Real-time runs with the simulated world: how soon commands answer states.
+    ///
+    /// One generated scenario per count in `--agents` (as `fleet generate --agents N`), run in
+    /// real time for `--seconds`: state-to-command latency p50 / p99 / max as the world measures
+    /// it, the share of states with no command and of commands after the next state, planning
+    /// cycles that missed their tick, extensions per cycle, the largest tracking error,
+    /// collisions and cars home.
+    Realtime {
+        /// Agent counts to measure.
+        #[arg(long, value_delimiter = ',', default_value = "1,4,8,16")]
+        agents: Vec<u32>,
+        /// Real-time seconds per run (a run ends sooner when every car is home).
+        #[arg(long, allow_negative_numbers = true, default_value_t = 30.0)]
+        seconds: f64,
+        /// The generated scenarios' seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Where the runs are written (default: a temp dir).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// The CL-RRT alone (one core, no bus): success, time to a first path, steps per second.
     Planner {
         /// Scenario files or built-in names (default: clutter, slalom, moving_obstacles).
@@ -545,6 +569,19 @@ pub fn main() -> ExitCode {
             json,
         }) => match crate::bench_planner::planner(&scenarios, seeds, grow, repeat, json) {
             Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("fleet: error: {e:#}");
+                ExitCode::from(exit::BAD_INPUT)
+            }
+        },
+        FleetCommand::Bench(BenchCommand::Realtime {
+            agents,
+            seconds,
+            seed,
+            json,
+            out,
+        }) => match crate::bench_realtime::realtime(&agents, seconds, seed, json, out) {
+            Ok(_) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("fleet: error: {e:#}");
                 ExitCode::from(exit::BAD_INPUT)

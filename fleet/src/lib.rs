@@ -12,6 +12,7 @@
 
 pub mod bench;
 pub mod bench_planner;
+pub mod bench_realtime;
 pub mod cli;
 pub mod exit;
 pub mod experiment;
