@@ -385,8 +385,8 @@ fn hash_like(text: &str) -> Vec<String> {
 #[test]
 fn no_page_but_the_generated_benchmarks_names_a_commit() {
     assert_eq!(
-        hash_like("at e239c58, then 1fc0e68; not 1234567 or decade"),
-        ["e239c58", "1fc0e68"]
+        hash_like("at abc1234, then 0a1b2c3d; not 1234567 or decade"),
+        ["abc1234", "0a1b2c3d"]
     );
     let mut found = Vec::new();
     for (page, text) in pages() {
