@@ -19,8 +19,8 @@ use crate::executor::PlanExecutor;
 use crate::formation::Follower;
 use crate::node::{TickInput, AT_REST};
 use crate::planner::{
-    ClRrt, CycleResult, ExtensionBudget, Knowledge, Plan, PlanState, PlannerStatus,
-    TerminationCondition, WallClockBudget,
+    ClRrt, ControllerMemory, CycleResult, ExtensionBudget, Knowledge, Plan, PlanState,
+    PlannerStatus, TerminationCondition, WallClockBudget,
 };
 use ipc_types::{EventKind, Header, PlanStats, StopReason, Trajectory, TrajectoryPoint};
 use scenarios::{AgentSpec, Goal};
@@ -151,6 +151,8 @@ pub struct Planning {
     knowledge: Knowledge,
     coordinator: Coordinator,
     budget: Budget,
+    /// Real time: cycles run on their own thread and are applied a tick or two later.
+    realtime: bool,
     governor: BudgetGovernor,
     /// Set after the first cycle: later cycles root on the committed plan.
     planned: bool,
@@ -215,6 +217,7 @@ impl Planning {
             knowledge,
             coordinator,
             budget,
+            realtime: matches!(budget, Budget::WallClock(_)),
             governor: BudgetGovernor::new(cap),
             planned: false,
             stopping: false,
@@ -378,13 +381,23 @@ fn plan_cycle(
 ) -> CycleDecision {
     let mut commits = Vec::new();
     let s = input.state;
-    let measured = PlanState {
+    let measured_now = PlanState {
         x: s.x,
         y: s.y,
         theta: s.theta,
         v: s.v,
         delta: s.delta,
         t: input.time,
+    };
+    // What a plan that cannot continue the committed one starts from, and with which
+    // controllers: in lockstep the measured state now, since the plan is committed at this tick;
+    // in real time where the car will be when the plan is applied, at the next planning tick,
+    // driving on from the measured state (a plan rooted now would start from a state the car
+    // has left by then, and lag its own trajectory by the planning time).
+    let (measured, measured_memory) = if p.realtime {
+        drive_on(&p.planner, executor, measured_now, next_plan_time)
+    } else {
+        (measured_now, executor.controller_snapshot())
     };
     // Each plan roots where the committed one puts the car, so a car that does not do what its
     // model predicts (a coarser prediction step, a real robot) would carry the error into every
@@ -417,7 +430,7 @@ fn plan_cycle(
                     "off the prediction: planning from the measured state"
                 );
             }
-            (measured, Some(executor.controller_snapshot()))
+            (measured, Some(measured_memory.clone()))
         }
     };
     let result = p
@@ -485,8 +498,9 @@ fn plan_cycle(
     let mut urgent = false;
     match stop {
         Some(call) => {
-            let controllers = executor.controller_snapshot();
-            let plan = p.planner.emergency_stop_plan(measured, Some(&controllers));
+            let plan = p
+                .planner
+                .emergency_stop_plan(measured, Some(&measured_memory));
             executor.commit(plan.clone());
             commits.push(plan);
             p.stopping = true;
@@ -507,8 +521,9 @@ fn plan_cycle(
                 // Inside the goal region and behind or ahead of its stop: stop now, from the
                 // measured state with the car's controllers. Full braking is the same in any
                 // model (the deceleration limit), so what it publishes is what it drives.
-                let controllers = executor.controller_snapshot();
-                let plan = p.planner.emergency_stop_plan(measured, Some(&controllers));
+                let plan = p
+                    .planner
+                    .emergency_stop_plan(measured, Some(&measured_memory));
                 executor.commit(plan.clone());
                 commits.push(plan);
                 urgent = true;
@@ -522,6 +537,35 @@ fn plan_cycle(
         commits,
         urgent: urgent || stop.is_some(),
     }
+}
+
+/// Where the car will be at `t` (a later control tick) driving on from its measured state
+/// `from` with the executor's plans and controllers on the agent's prediction model, and the
+/// controllers' memory then.
+fn drive_on(
+    planner: &ClRrt,
+    executor: &PlanExecutor,
+    from: PlanState,
+    t: f64,
+) -> (PlanState, ControllerMemory) {
+    let mut executor = executor.clone();
+    let (mut plant, steps) = planner.prediction_plant(&from.car());
+    let dt = planner.control_dt();
+    let ticks = ((t - from.t) / dt).round().max(0.0) as usize;
+    for k in 0..ticks {
+        let step = executor.command(from.t + k as f64 * dt, &plant.state());
+        plant.step_held(step.actuation, steps);
+    }
+    let s = plant.state();
+    let at = PlanState {
+        x: s.x,
+        y: s.y,
+        theta: s.theta,
+        v: s.v,
+        delta: s.delta,
+        t: from.t + ticks as f64 * dt,
+    };
+    (at, executor.controller_snapshot())
 }
 
 /// A follower's cycle set-up (SPEC 7): its goal is where its slot will be, its speed is capped

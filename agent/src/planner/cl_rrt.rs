@@ -443,6 +443,16 @@ impl ClRrt {
         self.prev_goal_end = None;
     }
 
+    /// The prediction model at `s`, and how many of its steps make a control tick.
+    pub fn prediction_plant(&self, s: &vehicle::CarState) -> (vehicle::Plant, usize) {
+        self.propagator.plant_at(s)
+    }
+
+    /// The control period, s.
+    pub fn control_dt(&self) -> f64 {
+        self.control_dt
+    }
+
     /// The longest leg a sample may ask for, m (from the scenario's `horizon`).
     pub fn max_leg_length(&self) -> f64 {
         self.max_leg

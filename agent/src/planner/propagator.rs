@@ -146,6 +146,13 @@ impl ClosedLoopPropagator {
         &self.params
     }
 
+    /// The prediction model with the car at `s` (its delay line as if cruising), and how many
+    /// of its steps make a control tick.
+    pub fn plant_at(&self, s: &CarState) -> (Plant, usize) {
+        let steps = control::closed_loop::substeps(self.control_dt, self.prediction_dt);
+        (Plant::new(self.params, *s, self.prediction_dt), steps)
+    }
+
     /// The memory of a car at `s` with fresh controllers (they start bumpless from its speed).
     pub fn fresh_memory(&self, s: &PlanState) -> NodeMemory {
         self.memory_with(s, &self.template)
