@@ -62,6 +62,10 @@ section "Bus" \
   "The processes and topics (\`fleet bench bus\`): latency of states (world to agent) and trajectories (agent to every other agent), lockstep ticks per second, and memory." \
   "$fleet" bench bus
 
+section "Real time: state to command" \
+  "Real-time runs of generated scenarios with the simulated world (\`fleet bench realtime\`), the world, the monitor and every agent sharing this machine's cores: how soon the world got each state's command, the states no command answered, commands after the next state, planning cycles that missed their tick, extensions per cycle, tracking error. Targets: state-to-command p99 under 2 ms at 8 agents and under 5 ms at 16, no state without a command." \
+  "$fleet" bench realtime --out "$runs/realtime"
+
 for name in clutter slalom moving_obstacles unknown_map; do
   section "Single-car planning: \`$name\`" \
     "Whole runs through the real processes in lockstep, seeds 1 to $seeds." \

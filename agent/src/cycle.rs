@@ -19,8 +19,8 @@ use crate::executor::PlanExecutor;
 use crate::formation::Follower;
 use crate::node::{TickInput, AT_REST};
 use crate::planner::{
-    ClRrt, ControllerMemory, CycleResult, ExtensionBudget, Knowledge, Plan, PlanState,
-    PlannerStatus, TerminationCondition, WallClockBudget,
+    ClRrt, ControllerMemory, CycleResult, Deadline, ExtensionBudget, Knowledge, Plan, PlanState,
+    PlannerStatus, TerminationCondition,
 };
 use ipc_types::{EventKind, Header, PlanStats, StopReason, Trajectory, TrajectoryPoint};
 use scenarios::{AgentSpec, Goal};
@@ -92,54 +92,65 @@ pub enum Budget {
 /// re-check and selection still run, and a cycle that then comes late is dropped.
 const MIN_GROWTH: Duration = Duration::from_millis(2);
 
-/// Real time: how long the tree may grow so that the whole cycle is back by its deadline.
+/// How many of the latest cycles the governor's estimate of the work after growing spans.
+const TAIL_WINDOW: usize = 16;
+
+/// Real time: when the tree must stop growing so that the whole cycle is back by its deadline.
 ///
-/// The growth stops on the wall clock, but the work around it (re-rooting, re-checking the kept
-/// tree, selecting, checking the plan against the others) does not, and takes longer when the
-/// agent gets less of a core. So the governor keeps an estimate of that overhead, raised at once
-/// to any cycle's and doubled when a cycle came late, lowered slowly, and grows the tree for what
-/// is left before the deadline less the estimate, at most the scenario's `budget_ms`. On a
-/// loaded machine planners so do fewer extensions per cycle instead of missing their ticks.
+/// Growing stops on the wall clock, but the work after it (selecting the plan, checking it
+/// against the other agents, building the outcome) does not, and takes longer when the agent
+/// gets less of a core. The governor stops growth at the deadline less the largest such tail of
+/// the last [`TAIL_WINDOW`] cycles (a quarter more, and a millisecond), doubled for the next
+/// cycle when one came late anyway, and never later than the scenario's `budget_ms` after the
+/// cycle's start. On a loaded machine planners so do fewer extensions per cycle instead of
+/// missing their ticks.
 #[derive(Debug, Clone)]
 pub struct BudgetGovernor {
     cap: Duration,
-    overhead: Duration,
+    tails: std::collections::VecDeque<Duration>,
 }
 
 impl BudgetGovernor {
-    /// A governor that grows for at most `cap` a cycle.
+    /// A governor that lets a cycle grow for at most `cap`.
     pub fn new(cap: Duration) -> Self {
         Self {
             cap,
-            overhead: Duration::from_millis(1),
+            tails: std::collections::VecDeque::with_capacity(TAIL_WINDOW),
         }
     }
 
-    /// The growth budget with `left` until the deadline.
-    pub fn growth(&self, left: Duration) -> Duration {
-        left.saturating_sub(self.overhead)
-            .min(self.cap)
-            .max(MIN_GROWTH.min(self.cap))
+    /// The expected work after growing.
+    pub fn tail(&self) -> Duration {
+        let worst = self.tails.iter().max().copied().unwrap_or_default();
+        worst + worst / 4 + Duration::from_millis(1)
     }
 
-    /// A cycle given `growth` took `total` from its start to its outcome.
-    pub fn observe(&mut self, growth: Duration, total: Duration) {
-        let overhead = total.saturating_sub(growth);
-        self.overhead = if overhead >= self.overhead {
-            overhead
-        } else {
-            self.overhead - (self.overhead - overhead) / 8
-        };
+    /// When a cycle started at `started` and due at `deadline` stops growing.
+    pub fn stop_growing(&self, started: Instant, deadline: Instant) -> Instant {
+        let latest = started + self.cap;
+        let earliest = started + MIN_GROWTH.min(self.cap);
+        deadline
+            .checked_sub(self.tail())
+            .unwrap_or(earliest)
+            .clamp(earliest, latest)
+    }
+
+    /// A cycle told to stop growing at `stopped` had its outcome ready at `done`.
+    pub fn observe(&mut self, stopped: Instant, done: Instant) {
+        self.push(done.saturating_duration_since(stopped));
     }
 
     /// The last outcome came after its deadline.
     pub fn came_late(&mut self) {
-        self.overhead = (self.overhead * 2).min(self.cap);
+        let doubled = (self.tail() * 2).min(self.cap);
+        self.push(doubled);
     }
 
-    /// The current overhead estimate.
-    pub fn overhead(&self) -> Duration {
-        self.overhead
+    fn push(&mut self, tail: Duration) {
+        if self.tails.len() == TAIL_WINDOW {
+            self.tails.pop_front();
+        }
+        self.tails.push_back(tail);
     }
 }
 
@@ -266,13 +277,7 @@ impl Planning {
             .refresh(input.time, me, &mut self.knowledge);
         follow_the_leader(self, &input);
         let was_stopping = self.stopping;
-        let growth = match (self.budget, deadline) {
-            (Budget::WallClock(_), Some(deadline)) => self
-                .governor
-                .growth(deadline.saturating_duration_since(started)),
-            (Budget::WallClock(d), None) => d,
-            (Budget::Extensions(_), _) => Duration::ZERO,
-        };
+        let mut growth_end = None;
         let decision = match self.budget {
             Budget::Extensions(n) => plan_cycle(
                 self,
@@ -281,13 +286,14 @@ impl Planning {
                 next_plan_time,
                 &ExtensionBudget(n),
             ),
-            Budget::WallClock(_) => plan_cycle(
-                self,
-                &mut executor,
-                &input,
-                next_plan_time,
-                &WallClockBudget(growth),
-            ),
+            Budget::WallClock(cap) => {
+                let stop = match deadline {
+                    Some(deadline) => self.governor.stop_growing(started, deadline),
+                    None => started + cap,
+                };
+                growth_end = Some(stop);
+                plan_cycle(self, &mut executor, &input, next_plan_time, &Deadline(stop))
+            }
         };
         let CycleDecision {
             result,
@@ -345,9 +351,9 @@ impl Planning {
             };
         let mut stats = stats_message(self.spec.id, &input, &result, new_obstacles, replanned);
         stats.skipped = skipped;
-        if matches!(self.budget, Budget::WallClock(_)) {
-            stats.budget = growth.as_secs_f64();
-            self.governor.observe(growth, started.elapsed());
+        if let Some(stop) = growth_end {
+            stats.budget = stop.saturating_duration_since(started).as_secs_f64();
+            self.governor.observe(stop, Instant::now());
         }
         PlanOutcome {
             input: TickInput {
@@ -704,5 +710,35 @@ fn stats_message(
         replanned: u32::from(replanned),
         reaches_goal: u32::from(r.plan.as_ref().is_some_and(|pl| pl.reaches_goal)),
         ..PlanStats::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_governor_stops_growth_before_the_deadline_by_the_worst_recent_tail() {
+        let ms = Duration::from_millis;
+        let t0 = Instant::now();
+        let mut g = BudgetGovernor::new(ms(70));
+        // Nothing seen yet: a millisecond before the deadline, and never past the cap.
+        assert_eq!(g.stop_growing(t0, t0 + ms(74)), t0 + ms(70));
+        assert_eq!(g.stop_growing(t0, t0 + ms(50)), t0 + ms(49));
+        // A tail of 8 ms is expected as 8 + 2 + 1 ms.
+        g.observe(t0, t0 + ms(8));
+        assert_eq!(g.stop_growing(t0, t0 + ms(74)), t0 + ms(63));
+        // The worst of the window counts, not the latest.
+        g.observe(t0, t0 + ms(2));
+        assert_eq!(g.tail(), ms(11));
+        // A late cycle doubles it; however little is left, growth gets its minimum.
+        g.came_late();
+        assert_eq!(g.tail(), ms(22) + ms(22) / 4 + ms(1));
+        assert_eq!(g.stop_growing(t0, t0 + ms(5)), t0 + MIN_GROWTH);
+        // The window forgets.
+        for _ in 0..TAIL_WINDOW {
+            g.observe(t0, t0 + ms(4));
+        }
+        assert_eq!(g.tail(), ms(6));
     }
 }

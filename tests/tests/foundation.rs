@@ -21,6 +21,37 @@ fn one_car_on_a_route_reaches_its_goal() {
 }
 
 #[test]
+fn in_real_time_four_planning_agents_get_home_and_their_states_get_commands() {
+    // The planners grow their trees on their own threads while the controllers answer the
+    // states. The world times each command (the report's `realtime`). A controller that waited
+    // for its planner left a fifth to two fifths of the states unanswered; the bounds are wide
+    // for a machine that other tests load too.
+    let r = run("realtime_planners", "four_agents", &["--clock", "realtime"]);
+    assert_eq!(r.code(), Some(0), "{}", r.transcript());
+    let report = r.report();
+    assert_eq!(report["summary"]["agents_at_goal"], 4, "{}", r.transcript());
+    assert_eq!(report["summary"]["collisions"], 0);
+    let rt = &report["realtime"];
+    let states = rt["states"].as_u64().expect("the world timed its states");
+    assert!(states > 1000, "{rt}");
+    let share = |key: &str| rt[key].as_u64().expect("a count") as f64 / states as f64;
+    assert!(share("unanswered") < 0.1, "{rt}");
+    assert!(share("late") < 0.1, "{rt}");
+    for a in report["agents"].as_array().expect("agents") {
+        let planning = &a["planning"];
+        assert!(planning["extensions"].as_u64().unwrap_or(0) > 0, "{a}");
+        assert!(
+            planning["mean_budget_ms"].as_f64().unwrap_or(0.0) > 0.0,
+            "{a}"
+        );
+        // Each cycle is handed over before its plan starts, or dropped: most make it.
+        let cycles = planning["cycles"].as_u64().unwrap_or(0);
+        let late = planning["late_cycles"].as_u64().unwrap_or(u64::MAX);
+        assert!(cycles > 50 && late * 4 < cycles, "{a}");
+    }
+}
+
+#[test]
 fn four_cars_on_separate_routes_all_reach_their_goals_as_separate_processes() {
     let r = run("four_routes", "four_routes", &[]);
     assert_eq!(r.code(), Some(0), "{}", r.transcript());

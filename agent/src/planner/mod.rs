@@ -19,7 +19,7 @@
 //! | `StatePropagator` | [`StatePropagator`] | [`ClosedLoopPropagator`]: `control::simulate_with` on a `Plant` |
 //! | `StateValidityChecker`, `MotionValidator` | [`StateValidityChecker`] | [`KnowledgeChecker`] over a [`Knowledge`] |
 //! | `ValidStateSampler` | [`PointSampler`] | [`GaussianSampler`] (eq. 35 about the car or, while unsolved, the tree's frontier; goal and uniform mix) |
-//! | `PlannerTerminationCondition` | [`TerminationCondition`] | [`ExtensionBudget`], [`WallClockBudget`], [`FirstSolution`], [`AnyOf`] |
+//! | `PlannerTerminationCondition` | [`TerminationCondition`] | [`ExtensionBudget`], [`WallClockBudget`], [`Deadline`], [`FirstSolution`], [`AnyOf`] |
 //! | `Planner::solve` | [`Planner`] | [`ClRrt`] |
 //!
 //! A planning outcome is a [`PlannerStatus`] inside a [`CycleResult`]; `Err` is kept for real
@@ -180,8 +180,8 @@ pub(crate) use propagator::brake_override;
 pub use propagator::{ClosedLoopPropagator, NodeMemory, PropagationEnd, Rollout, StatePropagator};
 pub use sampler::{GaussianSampler, PlannerRng, PointSampler, Sample, SampleKind};
 pub use termination::{
-    AnyOf, ExtensionBudget, FirstSolution, Progress, TerminationCondition, WallClockBudget,
-    SAMPLES_PER_EXTENSION,
+    AnyOf, Deadline, ExtensionBudget, FirstSolution, Progress, TerminationCondition,
+    WallClockBudget, SAMPLES_PER_EXTENSION,
 };
 pub use validity::{KnowledgeChecker, StateValidityChecker};
 

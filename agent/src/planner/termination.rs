@@ -2,7 +2,7 @@
 //!
 //! Lockstep runs use [`ExtensionBudget`] (a fixed number of extensions: with the agent's seeded
 //! generator the cycle is reproducible whatever the machine), real-time runs
-//! [`WallClockBudget`]; [`AnyOf`] combines them, [`FirstSolution`] stops at the first plan to
+//! [`WallClockBudget`] or a [`Deadline`]; [`AnyOf`] combines them, [`FirstSolution`] stops at the first plan to
 //! the goal (for measuring time to a first solution).
 
 use std::time::{Duration, Instant};
@@ -48,6 +48,17 @@ pub struct WallClockBudget(pub Duration);
 impl TerminationCondition for WallClockBudget {
     fn should_terminate(&self, p: &Progress) -> bool {
         p.started.elapsed() >= self.0
+    }
+}
+
+/// Stops at a wall-clock instant (real time: the time a cycle's outcome is due, less what the
+/// cycle still does after growing).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Deadline(pub Instant);
+
+impl TerminationCondition for Deadline {
+    fn should_terminate(&self, _: &Progress) -> bool {
+        Instant::now() >= self.0
     }
 }
 
