@@ -113,21 +113,11 @@ impl Drop for PlannerThread {
     }
 }
 
-/// Lowers the calling thread's scheduling priority by [`PLANNER_NICENESS`]. Linux applies
-/// `setpriority(PRIO_PROCESS, tid)` to the one thread. Failing is harmless (the planner then
-/// competes with the controller as an equal), so it is only logged.
+/// Lowers the calling thread's scheduling priority by [`PLANNER_NICENESS`] (and out of the
+/// controller's real-time class, which it may have been spawned in). Failing is harmless (the
+/// planner then competes with the controller as an equal), so it is only logged.
 fn lower_priority() {
-    // SAFETY: gettid and getpriority/setpriority take plain integers and touch no memory.
-    unsafe {
-        let tid = libc::gettid() as libc::id_t;
-        *libc::__errno_location() = 0;
-        let now = libc::getpriority(libc::PRIO_PROCESS, tid);
-        let target = (now + PLANNER_NICENESS).min(19);
-        if libc::setpriority(libc::PRIO_PROCESS, tid, target) != 0 {
-            tracing::warn!(
-                "cannot lower the planner thread's priority: {}",
-                std::io::Error::last_os_error()
-            );
-        }
+    if let Err(e) = runtime::sched::lower_priority(PLANNER_NICENESS) {
+        tracing::warn!("cannot lower the planner thread's priority: {e}");
     }
 }

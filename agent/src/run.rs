@@ -51,6 +51,11 @@ pub fn run(
     agent: &mut Agent,
 ) -> Result<AgentExit, BusError> {
     let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
+    if clock_mode == AgentClock::Realtime {
+        // The controller answers every state before anything else on the machine runs; the
+        // planner thread, started with the agent, stays ordinary and nice.
+        runtime::sched::control_loop(&format!("agent {id}'s controller"));
+    }
     let bus = Bus::open(run, ids.len(), &format!("agent-{id}"))?;
     let states: Inbox<RobotState> = bus.inbox(&run.robot_state(id), buffer::STATE)?;
     let clock: Inbox<ClockTick> = bus.inbox(&run.clock(), buffer::CLOCK)?;

@@ -101,6 +101,10 @@ pub fn run(
     options: &WorldOptions,
 ) -> Result<WorldSummary, WorldError> {
     let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
+    if options.clock == ClockMode::Realtime {
+        // The world stands in for the robots: their ticks keep time, whatever else runs.
+        runtime::sched::control_loop("the world's tick loop");
+    }
     let bus = Bus::open(run, ids.len(), "world")?;
     let mut out = Outputs {
         clock: bus.outbox(&run.clock(), 0)?,
