@@ -4,9 +4,10 @@
 //! every hello before tick 0). Then, for each state message: process the tick, publish its events
 //! and trajectory, then its command — in that order, so that when the world sees the command
 //! everything the agent decided at that tick is already on the bus. In lockstep every state is
-//! answered; in real time only the newest queued one is (the others are already the past). It
-//! stops when the world says the run is finished, when its car is removed or declared dead, when
-//! it reached its goal, or on SIGINT/SIGTERM.
+//! answered (but the world's last, which the world does not wait for); in real time only the
+//! newest queued one is (the others are already the past). It stops when the world says the run
+//! is finished, when its car is removed or declared dead, when it reached its goal, or on
+//! SIGINT/SIGTERM.
 
 use crate::node::{Agent, TickInput};
 use ipc_types::bus::{Bus, BusError};
@@ -113,6 +114,28 @@ pub fn run(
         if clock_mode == AgentClock::Realtime && queued.len() > 1 {
             queued.drain(..queued.len() - 1);
         }
+        // The clock after the states: the world publishes a tick's clock before its states, so
+        // the clock of every state drained above is here by now.
+        let mut end: Option<(RunPhase, u64)> = None;
+        while let Some(c) = clock.next_valid(&ids) {
+            if let Some(phase) = c.phase().filter(|p| p.is_end()) {
+                end = Some((phase, c.header.tick));
+            }
+        }
+        // In lockstep the world's last tick (phase Finished) is not answered: the world takes no
+        // command for it and the monitor writes its report once it has that tick's truth. Whether
+        // the agent saw the tick's state before the clock said it was the last was a matter of
+        // wake-up order, so its planning cycle there (stats, trajectory, events, command) ran in
+        // some runs and not in others, and reached the monitor or not as the two raced.
+        if clock_mode == AgentClock::Lockstep {
+            if let Some((RunPhase::Finished, last)) = end {
+                let before = queued.len();
+                queued.retain(|s| s.header.tick < last);
+                if queued.len() < before {
+                    tracing::debug!(tick = last, "the world's last tick: not answered");
+                }
+            }
+        }
         for s in queued {
             if let Some(done) = finished_at {
                 if s.header.tick > done {
@@ -194,14 +217,12 @@ pub fn run(
                 })?;
             }
         }
-        while let Some(c) = clock.next_valid(&ids) {
-            if c.phase().is_some_and(RunPhase::is_end) {
-                return Ok(if finished_at.is_some() {
-                    AgentExit::GoalReached
-                } else {
-                    AgentExit::RunFinished
-                });
-            }
+        if end.is_some() {
+            return Ok(if finished_at.is_some() {
+                AgentExit::GoalReached
+            } else {
+                AgentExit::RunFinished
+            });
         }
     }
 }
