@@ -66,9 +66,14 @@ pub fn run_id(test: &str) -> String {
     format!("t{}-{short}", std::process::id())
 }
 
+/// Where [`test_dir`] puts `test`'s directory (as it is: neither created nor emptied).
+pub fn test_path(test: &str) -> PathBuf {
+    std::env::temp_dir().join("fleet-e2e").join(run_id(test))
+}
+
 /// A fresh, empty directory for one test.
 pub fn test_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join("fleet-e2e").join(run_id(test));
+    let dir = test_path(test);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("temp dir is writable");
     dir

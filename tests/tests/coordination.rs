@@ -11,11 +11,12 @@
 //! coordination::` runs 20 of each, and `fleet sweep SCENARIO --seeds 20` (or `fleet sweep
 //! --agents 8 --seeds 20`) the same runs with a table.
 
+use monitor::recording::Recording;
 use std::io::BufReader;
 use std::process::{Command, Stdio};
 use tests::{
     assert_no_leftovers, fleet_exe, kill_agent_and_finish, read_until, run_id, seed_list, seeds,
-    test_dir, without_wall_clock, KilledRun,
+    test_dir, test_path, without_wall_clock, KilledRun,
 };
 
 /// Seeds in `cargo test --workspace` of the scenarios with four cars or fewer.
@@ -99,6 +100,14 @@ fn run_these_seeds(
         .collect()
 }
 
+/// The recording of `label`'s run of `seed` by [`run_these_seeds`], without its run id.
+fn recording_of(label: &str, seed: u64) -> Recording {
+    let dir = test_path(&format!("{label}-{seed}")).join("run");
+    let mut r = Recording::read(&dir.join("recording.bin")).expect("a recording");
+    r.run_id.clear();
+    r
+}
+
 /// Every agent planned and heard the others (it published trajectories each cycle).
 fn assert_coordinated(reports: &[serde_json::Value]) {
     for r in reports {
@@ -166,22 +175,20 @@ fn in_the_corridor_the_lower_priority_car_gives_way() {
     let reports = run_seeds("corridor", "corridor", seeds(SEEDS));
     assert_coordinated(&reports);
     // Lockstep runs of planning agents that hear each other repeat: the same seed again gives
-    // the same motions, events and figures (every agent subscribes before the world's first
-    // tick; the world waits for a finishing agent's last command, not its goal event, so its
-    // last messages reach the monitor). The planners' counters are left out: they have been
-    // seen to differ by a few extensions between identical runs, not yet explained.
+    // the same report, the planners' counters (cycles, extensions, steps, tree sizes) included,
+    // wall-clock figures aside, and the same recording (every frame, trajectory, command and
+    // event). Every agent subscribes before the world's first tick; the world waits for a
+    // finishing agent's last command, not its goal event, so its last messages reach the
+    // monitor; no agent answers the world's last tick, which the monitor does not wait for.
     let again = run_seeds("corridor-again", "corridor", 1);
-    let behaviour = |r: &serde_json::Value| {
-        let mut r = without_wall_clock(r);
-        for a in r["agents"].as_array_mut().into_iter().flatten() {
-            a["planning"] = serde_json::Value::Null;
-        }
-        r
-    };
     assert_eq!(
-        behaviour(&again[0]),
-        behaviour(&reports[0]),
+        without_wall_clock(&again[0]),
+        without_wall_clock(&reports[0]),
         "corridor seed 1 run twice differs"
+    );
+    assert!(
+        recording_of("corridor-again", 1) == recording_of("corridor", 1),
+        "corridor seed 1 run twice: the recordings differ"
     );
 
     for r in &reports {
