@@ -116,12 +116,7 @@ pub fn run(
         }
         // The clock after the states: the world publishes a tick's clock before its states, so
         // the clock of every state drained above is here by now.
-        let mut end: Option<(RunPhase, u64)> = None;
-        while let Some(c) = clock.next_valid(&ids) {
-            if let Some(phase) = c.phase().filter(|p| p.is_end()) {
-                end = Some((phase, c.header.tick));
-            }
-        }
+        let mut end = end_of_run(&clock, &ids);
         // In lockstep the world's last tick (phase Finished) is not answered: the world takes no
         // command for it and the monitor writes its report once it has that tick's truth. Whether
         // the agent saw the tick's state before the clock said it was the last was a matter of
@@ -217,6 +212,8 @@ pub fn run(
                 })?;
             }
         }
+        // An end that came while it answered ends it now too, as before.
+        end = end.or_else(|| end_of_run(&clock, &ids));
         if end.is_some() {
             return Ok(if finished_at.is_some() {
                 AgentExit::GoalReached
@@ -225,4 +222,15 @@ pub fn run(
             });
         }
     }
+}
+
+/// The end of the run, if a clock message queued on `clock` says so: its phase and tick.
+fn end_of_run(clock: &Inbox<ClockTick>, ids: &[u32]) -> Option<(RunPhase, u64)> {
+    let mut end = None;
+    while let Some(c) = clock.next_valid(ids) {
+        if let Some(phase) = c.phase().filter(|p| p.is_end()) {
+            end = Some((phase, c.header.tick));
+        }
+    }
+    end
 }
