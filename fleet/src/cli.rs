@@ -96,11 +96,11 @@ pub enum FleetCommand {
     /// every run succeeded; 3 a run had a collision; 4 no collision but a goal was missed; 2 bad
     /// input; 130 interrupted.
     Sweep(crate::sweep::SweepArgs),
-    /// Benchmarks: the planner alone, or the bus.
+    /// Benchmarks: the planner alone, the bus, real time.
     ///
     /// `fleet bench planner` runs the CL-RRT alone (one core, no bus), `fleet bench bus` the
-    /// processes and topics; each prints a table, or JSON with `--json`. Exit status: 0 done; 2
-    /// bad input or a failed run.
+    /// processes and topics, `fleet bench realtime` real-time runs with the simulated world; each
+    /// prints a table, or JSON with `--json`. Exit status: 0 done; 2 bad input or a failed run.
     #[command(subcommand)]
     Bench(BenchCommand),
     /// One peer of `fleet bench bus` (started by it).
