@@ -14,6 +14,7 @@
 //! driving; the outcome arrives a tick or two later and is applied before the new plan's start,
 //! or dropped if it comes after it (the car then keeps its committed plan, which ends at rest).
 
+use crate::budget::{Budget, BudgetGovernor};
 use crate::coordination::{Coordinator, Flags, Motion, Note, StopCall};
 use crate::executor::PlanExecutor;
 use crate::formation::Follower;
@@ -78,81 +79,6 @@ pub struct PlanOutcome {
 
 /// An event's kind, other agent, reason code, text and numbers.
 pub type EventParts = (EventKind, u32, u32, String, [f64; 3]);
-
-/// How much planning a cycle may do.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Budget {
-    /// A fixed number of extensions (lockstep: reproducible).
-    Extensions(u32),
-    /// At most this much wall-clock time, and never past the request's deadline (real time).
-    WallClock(Duration),
-}
-
-/// The shortest growth a real-time cycle is given, however little time is left: the root,
-/// re-check and selection still run, and a cycle that then comes late is dropped.
-const MIN_GROWTH: Duration = Duration::from_millis(2);
-
-/// How many of the latest cycles the governor's estimate of the work after growing spans.
-const TAIL_WINDOW: usize = 16;
-
-/// Real time: when the tree must stop growing so that the whole cycle is back by its deadline.
-///
-/// Growing stops on the wall clock, but the work after it (selecting the plan, checking it
-/// against the other agents, building the outcome) does not, and takes longer when the agent
-/// gets less of a core. The governor stops growth at the deadline less the largest such tail of
-/// the last [`TAIL_WINDOW`] cycles (a quarter more, and a millisecond), doubled for the next
-/// cycle when one came late anyway, and never later than the scenario's `budget_ms` after the
-/// cycle's start. On a loaded machine planners so do fewer extensions per cycle instead of
-/// missing their ticks.
-#[derive(Debug, Clone)]
-pub struct BudgetGovernor {
-    cap: Duration,
-    tails: std::collections::VecDeque<Duration>,
-}
-
-impl BudgetGovernor {
-    /// A governor that lets a cycle grow for at most `cap`.
-    pub fn new(cap: Duration) -> Self {
-        Self {
-            cap,
-            tails: std::collections::VecDeque::with_capacity(TAIL_WINDOW),
-        }
-    }
-
-    /// The expected work after growing.
-    pub fn tail(&self) -> Duration {
-        let worst = self.tails.iter().max().copied().unwrap_or_default();
-        worst + worst / 4 + Duration::from_millis(1)
-    }
-
-    /// When a cycle started at `started` and due at `deadline` stops growing.
-    pub fn stop_growing(&self, started: Instant, deadline: Instant) -> Instant {
-        let latest = started + self.cap;
-        let earliest = started + MIN_GROWTH.min(self.cap);
-        deadline
-            .checked_sub(self.tail())
-            .unwrap_or(earliest)
-            .clamp(earliest, latest)
-    }
-
-    /// A cycle told to stop growing at `stopped` had its outcome ready at `done`.
-    pub fn observe(&mut self, stopped: Instant, done: Instant) {
-        self.push(done.saturating_duration_since(stopped));
-    }
-
-    /// The last outcome came after its deadline.
-    pub fn came_late(&mut self) {
-        let doubled = (self.tail() * 2).min(self.cap);
-        self.push(doubled);
-    }
-
-    fn push(&mut self, tail: Duration) {
-        if self.tails.len() == TAIL_WINDOW {
-            self.tails.pop_front();
-        }
-        self.tails.push_back(tail);
-    }
-}
 
 /// The planning side of a planning agent.
 #[derive(Debug)]
@@ -710,35 +636,5 @@ fn stats_message(
         replanned: u32::from(replanned),
         reaches_goal: u32::from(r.plan.as_ref().is_some_and(|pl| pl.reaches_goal)),
         ..PlanStats::default()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_governor_stops_growth_before_the_deadline_by_the_worst_recent_tail() {
-        let ms = Duration::from_millis;
-        let t0 = Instant::now();
-        let mut g = BudgetGovernor::new(ms(70));
-        // Nothing seen yet: a millisecond before the deadline, and never past the cap.
-        assert_eq!(g.stop_growing(t0, t0 + ms(74)), t0 + ms(70));
-        assert_eq!(g.stop_growing(t0, t0 + ms(50)), t0 + ms(49));
-        // A tail of 8 ms is expected as 8 + 2 + 1 ms.
-        g.observe(t0, t0 + ms(8));
-        assert_eq!(g.stop_growing(t0, t0 + ms(74)), t0 + ms(63));
-        // The worst of the window counts, not the latest.
-        g.observe(t0, t0 + ms(2));
-        assert_eq!(g.tail(), ms(11));
-        // A late cycle doubles it; however little is left, growth gets its minimum.
-        g.came_late();
-        assert_eq!(g.tail(), ms(22) + ms(22) / 4 + ms(1));
-        assert_eq!(g.stop_growing(t0, t0 + ms(5)), t0 + MIN_GROWTH);
-        // The window forgets.
-        for _ in 0..TAIL_WINDOW {
-            g.observe(t0, t0 + ms(4));
-        }
-        assert_eq!(g.tail(), ms(6));
     }
 }

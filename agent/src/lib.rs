@@ -10,6 +10,7 @@
 //! tick, stop) with no bus in it; [`run`] joins it to the bus; [`cli`] is the command line.
 #![warn(missing_docs)]
 
+pub mod budget;
 pub mod cli;
 pub mod coordination;
 pub mod cycle;

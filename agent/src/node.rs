@@ -10,8 +10,8 @@
 //! planning tick, so the new plan takes over exactly there; when no safe continuation remains
 //! the car brakes along its committed path and an emergency-stop event says why.
 
+pub use crate::budget::Budget;
 use crate::coordination::Coordinator;
-pub use crate::cycle::Budget;
 use crate::cycle::{EventParts, PlanOutcome, PlanRequest, Planning};
 use crate::executor::PlanExecutor;
 use crate::formation::Follower;
