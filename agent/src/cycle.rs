@@ -282,10 +282,7 @@ impl Planning {
             self.governor.observe(stop, Instant::now());
         }
         PlanOutcome {
-            input: TickInput {
-                perception: None,
-                ..input
-            },
+            input: input.stamp(),
             plan_start: next_plan_time,
             commits,
             urgent,

@@ -54,6 +54,16 @@ pub struct TickInput {
     pub perception: Option<(Vec<Obstacle>, f64)>,
 }
 
+impl TickInput {
+    /// The tick without what was sensed at it: what the messages it decided are stamped with.
+    pub fn stamp(&self) -> TickInput {
+        TickInput {
+            perception: None,
+            ..*self
+        }
+    }
+}
+
 /// What one tick decides.
 #[derive(Debug, Clone, Default)]
 pub struct TickOutput {
@@ -462,7 +472,7 @@ impl Agent {
                 if input.plan_due {
                     tracker.replan(&s);
                     tracker.predict(&s, input.time, &mut buffer);
-                    handed.trajectory = Some((0, input.clone()));
+                    handed.trajectory = Some((0, input.stamp()));
                 }
                 tracker.command(&s)
             }
