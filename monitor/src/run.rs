@@ -391,8 +391,17 @@ fn drain_agents(
     recorder: &mut Recorder,
     recording: &mut Recording,
 ) {
-    for inbox in &agents.events {
+    for (inbox, id) in agents.events.iter().zip(ids) {
         while let Some(e) = inbox.next_valid(ids) {
+            // One agent's topic speaking for another would record, say, its goal reached.
+            if e.agent != *id {
+                tracing::warn!(
+                    "invalid message on {}: AgentEvent: agent = {} is not the topic's agent {id}",
+                    inbox.service(),
+                    e.agent
+                );
+                continue;
+            }
             recording.push_event(&e);
             if let Some(record) = recorder.on_event(&e) {
                 if matches!(

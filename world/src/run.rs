@@ -453,10 +453,17 @@ fn drain_commands(
 }
 
 /// Handles agent events the world acts on: a car that reached its goal is parked or removed.
+/// An event on one agent's topic about another is refused: it would park the other's car.
 fn drain_events(ports: &Ports, sim: &mut Sim, ids: &[u32]) {
-    for inbox in &ports.events {
+    for (inbox, id) in ports.events.iter().zip(ids) {
         while let Some(event) = inbox.next_valid(ids) {
-            if event.kind() == Some(EventKind::GoalReached) {
+            if event.agent != *id {
+                tracing::warn!(
+                    "invalid message on {}: AgentEvent: agent = {} is not the topic's agent {id}",
+                    inbox.service(),
+                    event.agent
+                );
+            } else if event.kind() == Some(EventKind::GoalReached) {
                 sim.finish(event.agent);
             }
         }
