@@ -33,6 +33,20 @@
 //! the safety distance apart again; taken afresh from the gap every cycle, it would let a car
 //! that drives on close in by the slack a cycle (a higher-priority car once passed a waiting
 //! one at 1.61 m that way).
+//!
+//! A car cannot reverse, so a pair that stops at (or just outside) the margin it keeps, nose to
+//! nose say, may have no way out that does not first come closer: both would stand there for
+//! ever. A car stuck that way (standing, no plan that takes it anywhere, for a second) lowers
+//! its margin to every standing car near it by [`MARGIN_SLACK`] ([`Coordinator::unstick`]):
+//! first to the gap less the slack, then by the slack again each further second it stays
+//! stuck, down to [`MIN_MARGIN`], until some way out keeps it (a turn out of a nose-to-nose
+//! stop sweeps a corner a metre or more towards the other car). Every plan still keeps the
+//! lowered margin from the other's published trajectory, and the other stands. Toward a
+//! planning car of higher priority it waits [`OUTRANKED_EPISODES`] such seconds first: both
+//! lowering at once, both would find a way out in the same cycle, each then block the other's
+//! and stop again, for ever; this way the higher one moves first. The margin is
+//! then held as above, and released only once the pair is [`MARGIN_SLACK`] beyond the safety
+//! distance apart, so that the rule has no gap at the safety distance itself.
 
 use crate::planner::{speed_at, trajectory_pose_at, Knowledge, OtherTrajectory};
 use ipc_types::{StopReason, Trajectory, TrajectoryPoint, WATCHDOG_TIMEOUT};
@@ -62,6 +76,14 @@ pub const MARGIN_SLACK: f64 = 0.2;
 /// The least margin ever used, m (footprint contact is a collision whatever the margin).
 pub const MIN_MARGIN: f64 = 0.2;
 
+/// Below this speed (m/s) another car counts as standing for [`Coordinator::unstick`].
+const STANDING_SPEED: f64 = 0.05;
+
+/// Stuck periods a car waits before it lowers its margin to a planning car of higher priority
+/// ([`Coordinator::unstick`]): one more than that car needs to lower its own margin from the
+/// safety distance to [`MIN_MARGIN`] at the default safety distance of 2 m.
+pub const OUTRANKED_EPISODES: u32 = 10;
+
 /// The safety distance to use between two cars `gap` metres apart now: the full `safety`
 /// unless they are already closer, then the gap less [`MARGIN_SLACK`] (at least
 /// [`MIN_MARGIN`]).
@@ -69,8 +91,15 @@ pub fn residual_margin(safety: f64, gap: f64) -> f64 {
     if gap >= safety {
         safety
     } else {
-        (gap - MARGIN_SLACK).max(MIN_MARGIN).min(safety)
+        release_margin(safety, gap)
     }
+}
+
+/// The margin a stuck car takes afresh ([`Coordinator::unstick`]): the gap less
+/// [`MARGIN_SLACK`], between [`MIN_MARGIN`] and `safety`. Unlike [`residual_margin`] it is
+/// below `safety` already from `safety + MARGIN_SLACK` on, continuous in the gap.
+pub fn release_margin(safety: f64, gap: f64) -> f64 {
+    (gap - MARGIN_SLACK).max(MIN_MARGIN).min(safety)
 }
 
 /// The safety distance between a pair `gap` metres apart now that was given `held` when it came
@@ -640,7 +669,10 @@ impl Coordinator {
             } else {
                 let gap = footprint_gap(&mine, &peer.seen(control_dt).placed_at(now));
                 let safety = settings.safety_distance;
-                peer.held = (gap < safety).then(|| held_margin(safety, peer.held, gap));
+                // Held from inside the safety distance, or from an unstick; released a slack
+                // beyond it.
+                let hold = gap < safety || (peer.held.is_some() && gap < safety + MARGIN_SLACK);
+                peer.held = hold.then(|| held_margin(safety, peer.held, gap));
             }
             // Steps of a decimetre, so a pair inside the margin does not renew it every cycle.
             let margin = match (&motion, peer.held) {
@@ -670,6 +702,45 @@ impl Coordinator {
             peer.changed = false;
         }
         notes
+    }
+
+    /// Called when this car at `me` has been stuck (standing, with no plan that takes it
+    /// anywhere) for `episodes` periods of a second or so: the margin to every other car
+    /// standing still from `now` on within [`MARGIN_SLACK`] of the safety distance becomes the
+    /// smaller of the gap and the margin held, less [`MARGIN_SLACK`] (at least [`MIN_MARGIN`]),
+    /// toward a planning car of higher priority only after [`OUTRANKED_EPISODES`] (see the
+    /// module doc). Returns the agents whose margin it lowered, and the new margins.
+    pub fn unstick(&mut self, now: f64, me: [f64; 3], episodes: u32) -> Vec<(u32, f64)> {
+        let (safety, control_dt) = (self.settings.safety_distance, self.control_dt);
+        let mine = Footprint::new(&self.vehicle).at(me[0], me[1], me[2]);
+        let mut out = Vec::new();
+        for (&id, peer) in self.peers.iter_mut() {
+            if gone(peer, self.on_goal) {
+                continue;
+            }
+            let planning_above = peer.priority < self.priority
+                && !(peer.scripted() || peer.finished() || peer.stale);
+            if planning_above && episodes <= OUTRANKED_EPISODES {
+                continue;
+            }
+            let seen = peer.seen(control_dt);
+            let standing = seen.speed_at(now).abs() < STANDING_SPEED
+                && seen
+                    .points()
+                    .iter()
+                    .filter(|p| p.t >= now)
+                    .all(|p| p.v.abs() < STANDING_SPEED);
+            let gap = footprint_gap(&mine, &seen.placed_at(now));
+            if !standing || gap >= safety + MARGIN_SLACK {
+                continue;
+            }
+            let margin = release_margin(safety, peer.held.map_or(gap, |h| h.min(gap)));
+            if peer.held.is_none_or(|h| margin < h) {
+                peer.held = Some(margin);
+                out.push((id, margin));
+            }
+        }
+        out
     }
 
     /// Records an emergency stop this agent makes: when it stops for a lower-priority agent

@@ -423,6 +423,23 @@ fn plan_cycle(
         sigma_theta = sigma_theta.max(STUCK_WIDEN[0]);
         r = r.max(STUCK_WIDEN[1]);
     }
+    // Standing just at the margin of another standing car, every way out may come closer
+    // first: lower the margin, every STUCK_CYCLES cycles stuck (coordination's module doc).
+    if p.stuck_cycles >= STUCK_CYCLES && p.stuck_cycles.is_multiple_of(STUCK_CYCLES) {
+        for (other, margin) in p.coordinator.unstick(
+            input.time,
+            [s.x, s.y, s.theta],
+            p.stuck_cycles / STUCK_CYCLES,
+        ) {
+            tracing::info!(
+                agent = p.spec.id,
+                other,
+                margin,
+                t = input.time,
+                "stuck beside a standing car: lowers the margin to it"
+            );
+        }
+    }
     p.planner.sampler_mut().widen(sigma_theta, r);
     let mut urgent = false;
     match stop {

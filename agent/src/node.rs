@@ -244,11 +244,8 @@ impl Agent {
             }
             None => {
                 let realtime = matches!(budget, Budget::WallClock(_));
-                let mut planner = ClRrt::new(&spec, scenario)
+                let planner = ClRrt::new(&spec, scenario)
                     .map_err(|source| AgentStartError::Planner { id, source })?;
-                if realtime {
-                    planner.keep_clearance(crate::planner::REALTIME_CLEARANCE);
-                }
                 let (guidance, speed) = controllers(&spec, &scenario.control).map_err(|e| {
                     AgentStartError::Tracker {
                         id,

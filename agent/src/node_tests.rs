@@ -322,19 +322,28 @@ fn a_car_turning_onto_a_new_leg_does_not_speed_up_past_its_top_speed() {
 }
 
 #[test]
-fn in_real_time_the_planner_keeps_a_clearance_for_the_cars_timing() {
-    let scenario = open_road("");
-    let clearance = |budget| match Agent::start(&scenario, 1, budget) {
+fn the_planner_keeps_the_scenarios_clearance_in_either_clock() {
+    let clearance = |scenario: &Scenario, budget| match Agent::start(scenario, 1, budget) {
         Ok(mut agent) => match agent.planning() {
             Some(p) => p.planner().clearance(),
             None => panic!("agent 1 plans"),
         },
         Err(e) => panic!("{e}"),
     };
-    // Lockstep at the world's step: the prediction is exact, no margin.
-    assert_eq!(clearance(Budget::Extensions(10)), 0.0);
+    let default = open_road("");
+    let realtime = Budget::WallClock(Duration::from_millis(70));
+    for budget in [Budget::Extensions(10), realtime] {
+        assert_eq!(clearance(&default, budget), scenarios::DEFAULT_CLEARANCE);
+    }
+    let mut none = open_road("");
+    none.planner.clearance = 0.0;
+    assert_eq!(clearance(&none, Budget::Extensions(10)), 0.0);
+    assert_eq!(clearance(&none, realtime), 0.0);
+    // A coarser prediction than the world's step keeps its own floor.
+    let mut coarse = open_road("[timing]\nprediction_dt = 0.04\n");
+    coarse.planner.clearance = 0.0;
     assert_eq!(
-        clearance(Budget::WallClock(Duration::from_millis(70))),
-        crate::planner::REALTIME_CLEARANCE
+        clearance(&coarse, Budget::Extensions(10)),
+        crate::planner::PREDICTION_CLEARANCE
     );
 }

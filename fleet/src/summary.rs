@@ -84,7 +84,7 @@ pub fn render(report: &Value) -> String {
     };
     let _ = writeln!(
         s,
-        "{}: at goal {}/{}; makespan {} s; sum of travel times {}; collisions {}; emergency stops {}; warnings {}; yields {}",
+        "{}: at goal {}/{}; makespan {} s; sum of travel times {}; collisions {}; emergency stops {}; warnings {}; yields {}; stuck {}",
         if report["complete"].as_bool() == Some(false) {
             // Stopped before its end (Ctrl-C, a killed sweep): not a verdict on the planners.
             "INCOMPLETE (stopped early; figures so far)"
@@ -109,8 +109,24 @@ pub fn render(report: &Value) -> String {
         summary["emergency_stops"],
         summary["warnings"],
         summary["yields"],
+        // Cars frozen 10 s or more at a time (absent from reports that predate it).
+        summary["stuck_agents"].as_u64().unwrap_or(0),
     );
     let _ = writeln!(s, "minimum separation: {separation}");
+    // Only where the clearance was breached: most runs never come inside it.
+    if let Some(approaches) = report["approaches"].as_array().filter(|a| !a.is_empty()) {
+        let closest = approaches
+            .iter()
+            .filter_map(|a| a["distance"].as_f64())
+            .fold(f64::INFINITY, f64::min);
+        let _ = writeln!(
+            s,
+            "inside the planner's clearance of {} m: {} approaches to obstacles or walls, closest {:.1} mm",
+            num(&report["clearance"], 2),
+            approaches.len(),
+            1000.0 * closest
+        );
+    }
     // Printed in millimetres: at the default (exact) prediction it is 0, and the interesting
     // values (a coarser prediction step, a real robot) are small.
     match report["max_tracking_error"]["distance"].as_f64() {
@@ -385,6 +401,31 @@ mod tests {
         let text = render(&r);
         assert!(text.contains("in formation at the end: yes"), "{text}");
         assert!(text.contains("in formation at the end: NO"), "{text}");
+    }
+
+    #[test]
+    fn approaches_inside_the_clearance_and_stuck_cars_are_counted() {
+        let text = render(&report(true, 1, 0.0));
+        assert!(!text.contains("inside the planner's clearance"), "{text}");
+        assert!(text.contains("; stuck 0"), "{text}");
+        let mut r = report(true, 1, 0.0);
+        r["clearance"] = serde_json::json!(0.1);
+        r["summary"]["stuck_agents"] = serde_json::json!(2);
+        r["approaches"] = serde_json::json!([
+            {"tick": 3, "time": 0.12, "agent": 1, "other": {"kind": "wall"}, "distance": 0.061,
+             "closest_at": 0.2},
+            {"tick": 9, "time": 0.36, "agent": 1, "other": {"kind": "obstacle", "id": 0},
+             "distance": 0.0423, "closest_at": 0.4},
+        ]);
+        let text = render(&r);
+        assert!(
+            text.contains(
+                "inside the planner's clearance of 0.10 m: 2 approaches to obstacles or walls, \
+                 closest 42.3 mm"
+            ),
+            "{text}"
+        );
+        assert!(text.contains("; stuck 2"), "{text}");
     }
 
     #[test]

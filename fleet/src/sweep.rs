@@ -1,7 +1,8 @@
 //! `fleet sweep`: one scenario (or freshly generated ones) over many seeds, through the real
-//! processes in lockstep, and the figures of the paper's Tables 5 and 6 over all of them: success
-//! rate, collisions, emergency stops, warnings, goals missed, makespan; and for a formation the
-//! followers' error from their slots.
+//! processes (in lockstep unless `--clock realtime`), and the figures of the paper's Tables 5
+//! and 6 over all of them: success rate, collisions, emergency stops, warnings, goals missed,
+//! makespan; the runs in which a car was stuck (frozen short of its goal with nothing coming
+//! toward it); and for a formation the followers' error from their slots.
 
 use crate::launcher::{fresh_run_id, launch, LaunchOptions};
 use anyhow::Context;
@@ -40,6 +41,10 @@ pub struct SweepArgs {
     /// Where the runs are written (default: runs/sweep-<run id>); each seed in its own folder.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Clock of every run: lockstep (reproducible) or realtime (wall-clock rates, as a real
+    /// robot runs; the planners get what CPU the machine has).
+    #[arg(long, value_enum, default_value_t = world::ClockMode::Lockstep)]
+    pub clock: world::ClockMode,
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -70,6 +75,9 @@ pub struct SeedResult {
     pub emergency_stops: u64,
     /// Collision warnings.
     pub warnings: u64,
+    /// Cars stuck 10 s or more at a time (standing short of the goal with no plan that takes
+    /// them anywhere while nothing came toward them).
+    pub stuck: u64,
     /// Makespan, s (all arrived).
     pub makespan: Option<f64>,
     /// Smallest car-to-car distance, m.
@@ -108,6 +116,8 @@ pub struct SweepResult {
     pub warnings: u64,
     /// Agents that did not reach their goal, all runs.
     pub goals_missed: u64,
+    /// Runs in which a car was stuck 10 s or more at a time.
+    pub runs_with_stuck_car: u64,
     /// Median makespan of the runs that succeeded (every car home, no collision; of an even
     /// number, the upper one: a makespan some run had), s.
     pub median_makespan: Option<f64>,
@@ -204,7 +214,11 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
         };
         let dir = out.join(format!("seed-{seed}"));
         let started = std::time::Instant::now();
-        let result = launch(&LaunchOptions::quiet_lockstep(scenario, dir.clone()))?;
+        let options = LaunchOptions {
+            clock: args.clock,
+            ..LaunchOptions::quiet_lockstep(scenario, dir.clone())
+        };
+        let result = launch(&options)?;
         if result.interrupted {
             bar.finish_and_clear();
             // The seeds that finished are not lost: their table, then the interruption.
@@ -239,6 +253,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
             collisions: n(&s["collisions"]),
             emergency_stops: n(&s["emergency_stops"]),
             warnings: n(&s["warnings"]),
+            stuck: n(&s["stuck_agents"]),
             makespan: s["makespan"].as_f64(),
             min_separation: report["min_separation"]["distance"].as_f64(),
             min_obstacle_clearance: report["min_obstacle_clearance"]["distance"].as_f64(),
@@ -283,6 +298,7 @@ fn summarize(scenario: String, runs: Vec<SeedResult>) -> SweepResult {
         emergency_stops: runs.iter().map(|r| r.emergency_stops).sum(),
         warnings: runs.iter().map(|r| r.warnings).sum(),
         goals_missed: runs.iter().map(|r| r.agents - r.at_goal).sum(),
+        runs_with_stuck_car: runs.iter().filter(|r| r.stuck > 0).count() as u64,
         median_makespan: makespans.get(makespans.len() / 2).copied(),
         min_separation: runs
             .iter()
@@ -318,13 +334,14 @@ fn render(r: &SweepResult) -> String {
     );
     let _ = writeln!(
         s,
-        "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>11} {:>14} {:>14} {:>8}",
+        "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>5} {:>12} {:>11} {:>14} {:>14} {:>8}",
         "seed",
         "success",
         "at goal",
         "collisions",
         "e-stops",
         "warnings",
+        "stuck",
         "makespan [s]",
         "min sep [m]",
         "clearance [mm]",
@@ -339,13 +356,14 @@ fn render(r: &SweepResult) -> String {
     for run in &r.runs {
         let _ = writeln!(
             s,
-            "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>12} {:>11} {:>14} {:>14} {:>8.1}",
+            "{:>5} {:>7} {:>8} {:>10} {:>7} {:>8} {:>5} {:>12} {:>11} {:>14} {:>14} {:>8.1}",
             run.seed,
             if run.success { "yes" } else { "NO" },
             format!("{}/{}", run.at_goal, run.agents),
             run.collisions,
             run.emergency_stops,
             run.warnings,
+            run.stuck,
             opt(run.makespan),
             opt(run.min_separation),
             mm(run.min_obstacle_clearance, 1),
@@ -356,13 +374,14 @@ fn render(r: &SweepResult) -> String {
     let _ = writeln!(
         s,
         "success rate {:.0}%; runs with a collision {}; collisions {}; emergency stops {}; \
-         warnings {}; goals missed {}; median makespan {} s",
+         warnings {}; goals missed {}; runs with a stuck car {}; median makespan {} s",
         100.0 * r.success_rate,
         r.runs_with_collision,
         r.collisions,
         r.emergency_stops,
         r.warnings,
         r.goals_missed,
+        r.runs_with_stuck_car,
         opt(r.median_makespan)
     );
     // Over all seeds: "none" when no seed measured it (no other car, no obstacle).
@@ -404,6 +423,7 @@ mod tests {
             collisions: 0,
             emergency_stops: 1,
             warnings: 0,
+            stuck: 0,
             makespan: Some(40.0 + seed as f64),
             min_separation: Some(3.0 + seed as f64),
             min_obstacle_clearance: Some(0.5 / seed as f64),

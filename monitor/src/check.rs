@@ -68,6 +68,9 @@ pub struct TickCheck {
     pub min_separation: Option<(f64, u32, u32)>,
     /// Smallest footprint-to-obstacle distance; `None` without obstacles.
     pub min_clearance: Option<(f64, u32, u32)>,
+    /// Every car closer to an obstacle or a wall than the planner's clearance without touching
+    /// it: the car, what it came close to, the distance.
+    pub approaches: Vec<(u32, Other, f64)>,
 }
 
 /// The fixed geometry of a scenario: footprints per agent, obstacle shapes, bounds.
@@ -75,6 +78,7 @@ pub struct Checker {
     footprints: Vec<(u32, Footprint)>,
     obstacles: Vec<ObstacleGeometry>,
     bounds: Bounds,
+    clearance: f64,
 }
 
 impl Checker {
@@ -92,6 +96,7 @@ impl Checker {
                 .map(ObstacleGeometry::new)
                 .collect(),
             bounds: scenario.world.bounds,
+            clearance: scenario.planner.clearance,
         }
     }
 
@@ -145,6 +150,9 @@ impl Checker {
                 if out.min_clearance.is_none_or(|(m, _, _)| d < m) {
                     out.min_clearance = Some((d, *a, o.id()));
                 }
+                if d > 0.0 && d < self.clearance {
+                    out.approaches.push((*a, Other::Obstacle(o.id()), d));
+                }
             }
             if !fa.inside(&self.bounds) {
                 out.contacts.push(Contact {
@@ -152,6 +160,23 @@ impl Checker {
                     other: Other::Wall,
                     at: fa.center(),
                 });
+            } else {
+                // The footprint and the bounds are convex: its nearest point to their edge is
+                // a corner.
+                let b = &self.bounds;
+                let d = fa
+                    .corners()
+                    .iter()
+                    .map(|c| {
+                        (c[0] - b.xmin)
+                            .min(b.xmax - c[0])
+                            .min(c[1] - b.ymin)
+                            .min(b.ymax - c[1])
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                if d > 0.0 && d < self.clearance {
+                    out.approaches.push((*a, Other::Wall, d));
+                }
             }
         }
         out
@@ -249,6 +274,26 @@ goal = { x = 15.0, y = 5.0 }
             .contacts
             .iter()
             .any(|k| k.agent == 1 && k.other == Other::Wall));
+    }
+
+    #[test]
+    fn a_car_inside_the_clearance_of_an_obstacle_or_a_wall_is_an_approach_not_a_contact() {
+        let c = Checker::new(&scenario());
+        // The default clearance is 10 cm. Car 1's nose (2.5 m ahead of its rear axle) 5 cm
+        // from the disc at (10, 0) of radius 1 (obstacle 0); car 2's side 4 cm from the top wall (y = 20).
+        let cars = [car(1, 6.45, 0.0, 0.0), car(2, 0.0, 19.16, 0.0)];
+        let r = c.check(&cars, 0.0);
+        assert!(r.contacts.is_empty(), "{:?}", r.contacts);
+        assert_eq!(r.approaches.len(), 2, "{:?}", r.approaches);
+        let (a, other, d) = r.approaches[0];
+        assert_eq!((a, other), (1, Other::Obstacle(0)));
+        assert!((d - 0.05).abs() < 1e-9, "{d}");
+        let (a, other, d) = r.approaches[1];
+        assert_eq!((a, other), (2, Other::Wall));
+        assert!((d - 0.04).abs() < 1e-9, "{d}");
+        // Further off, nothing.
+        let far = [car(1, 6.0, 0.0, 0.0), car(2, 0.0, 5.0, 0.0)];
+        assert!(c.check(&far, 0.0).approaches.is_empty());
     }
 
     #[test]

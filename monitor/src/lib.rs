@@ -14,7 +14,8 @@
 //!
 //! [`check`] is the geometry of one tick, [`align`] the states brought to common ticks,
 //! [`report`] the accumulated record, [`recording`] the file of everything seen, [`plot`] the
-//! SVG plots drawn from it, [`run`] the bus loop, [`cli`] the command line.
+//! SVG plots drawn from it, [`stuck`] the spells a car stood frozen, [`run`] the bus loop,
+//! [`cli`] the command line.
 #![warn(missing_docs)]
 
 pub mod align;
@@ -25,3 +26,4 @@ pub mod plot;
 pub mod recording;
 pub mod report;
 pub mod run;
+pub mod stuck;

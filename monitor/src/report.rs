@@ -40,6 +40,24 @@ pub struct CollisionRecord {
     pub y: f64,
 }
 
+/// An approach: a car closer to an obstacle or a wall than the planner's clearance
+/// (`planner.clearance`) without touching it, from the tick it came inside to the tick it left.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ApproachRecord {
+    /// Tick it came inside the clearance.
+    pub tick: u64,
+    /// Simulated time of that tick, s.
+    pub time: f64,
+    /// The car.
+    pub agent: u32,
+    /// What it came close to (an obstacle or the wall).
+    pub other: Other,
+    /// The closest it came while inside, m.
+    pub distance: f64,
+    /// When it came closest, s.
+    pub closest_at: f64,
+}
+
 /// An agent event as the report lists it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EventRecord {
@@ -166,6 +184,9 @@ pub struct AgentReport {
     pub max_tracking_error: Option<f64>,
     /// Its planner's figures, if it plans.
     pub planning: Option<PlanningReport>,
+    /// Its longest stuck spell, s: standing short of its goal with no plan that takes it
+    /// anywhere while no other car came toward it (0 when never, and for a route follower).
+    pub longest_stuck: f64,
 }
 
 /// The run as a whole, the figures of the paper's Tables 5 and 6.
@@ -190,6 +211,10 @@ pub struct RunSummary {
     pub warnings: u32,
     /// Yields (an agent gave way to another).
     pub yields: u32,
+    /// Agents stuck for at least 10 s at a time ([`AgentReport::longest_stuck`]).
+    pub stuck_agents: u32,
+    /// Approaches inside the planner's clearance ([`ApproachRecord`]).
+    pub approaches: u32,
 }
 
 /// `report.json`.
@@ -224,6 +249,10 @@ pub struct Report {
     pub agents: Vec<AgentReport>,
     /// Every collision.
     pub collisions: Vec<CollisionRecord>,
+    /// The planner's clearance from obstacles and walls, m (`planner.clearance`).
+    pub clearance: f64,
+    /// Every approach inside it.
+    pub approaches: Vec<ApproachRecord>,
     /// Every emergency stop.
     pub emergency_stops: Vec<EventRecord>,
     /// Every collision warning and stability-margin violation.
@@ -314,6 +343,9 @@ pub struct Recorder {
     checker: Checker,
     scenario: Scenario,
     touching: BTreeSet<(u32, Other)>,
+    /// Approaches under way: the index of each in `approaches`.
+    near: BTreeMap<(u32, Other), usize>,
+    approaches: Vec<ApproachRecord>,
     tracks: BTreeMap<u32, AgentTrack>,
     collisions: Vec<CollisionRecord>,
     events: Vec<EventRecord>,
@@ -332,6 +364,8 @@ impl Recorder {
             checker: Checker::new(scenario),
             scenario: scenario.clone(),
             touching: BTreeSet::new(),
+            near: BTreeMap::new(),
+            approaches: Vec::new(),
             tracks: scenario
                 .agents
                 .iter()
@@ -425,6 +459,32 @@ impl Recorder {
             }
         }
         self.touching = now;
+        let mut near = BTreeMap::new();
+        for &(agent, other, d) in &check.approaches {
+            let i = match self.near.get(&(agent, other)) {
+                Some(&i) => {
+                    let a = &mut self.approaches[i];
+                    if d < a.distance {
+                        a.distance = d;
+                        a.closest_at = t;
+                    }
+                    i
+                }
+                None => {
+                    self.approaches.push(ApproachRecord {
+                        tick,
+                        time: t,
+                        agent,
+                        other,
+                        distance: d,
+                        closest_at: t,
+                    });
+                    self.approaches.len() - 1
+                }
+            };
+            near.insert((agent, other), i);
+        }
+        self.near = near;
         started
     }
 
@@ -556,6 +616,11 @@ impl Recorder {
                     trajectories: t.trajectories,
                     max_tracking_error: tracking.get(&a.id).map(|&(d, _)| d),
                     planning: planning(&t.stats),
+                    longest_stuck: if a.route.is_some() {
+                        0.0
+                    } else {
+                        self.longest_stuck(a.id)
+                    },
                 }
             })
             .collect();
@@ -595,6 +660,11 @@ impl Recorder {
             emergency_stops: emergency_stops.len() as u32,
             warnings: by_kind(&["collision_warning"]).len() as u32,
             yields: by_kind(&["yield"]).len() as u32,
+            approaches: self.approaches.len() as u32,
+            stuck_agents: agents
+                .iter()
+                .filter(|a| a.longest_stuck >= crate::stuck::STUCK_SPELL)
+                .count() as u32,
         };
         Report {
             scenario: self.scenario.name.clone(),
@@ -611,6 +681,8 @@ impl Recorder {
             dead_agents: agents.iter().filter(|a| a.dead).map(|a| a.id).collect(),
             agents,
             collisions: self.collisions.clone(),
+            clearance: self.scenario.planner.clearance,
+            approaches: self.approaches.clone(),
             emergency_stops,
             warnings,
             events,
@@ -626,6 +698,48 @@ impl Recorder {
                 .reduce(|a, b| if b.distance > a.distance { b } else { a }),
             formation: self.formation.as_ref().map(|m| m.report()),
         }
+    }
+}
+
+impl Recorder {
+    /// Agent `id`'s longest stuck spell, s ([`crate::stuck`]), from the ticks its car drove and
+    /// the trajectories it had published by each.
+    fn longest_stuck(&self, id: u32) -> f64 {
+        let Some(track) = self.tracks.get(&id) else {
+            return 0.0;
+        };
+        let mut published: Vec<&(u64, Vec<[f64; 3]>)> = track.published.iter().collect();
+        published.sort_by_key(|(tick, _)| *tick);
+        let mut next = 0;
+        let mut plan_end = None;
+        let mut own = BTreeMap::new();
+        for &(tick, t, x, y) in &track.driven {
+            while let Some((k, points)) = published.get(next) {
+                if *k > tick {
+                    break;
+                }
+                plan_end = points.last().map(|p| [p[1], p[2]]);
+                next += 1;
+            }
+            let home = track.reached.is_some_and(|r| r <= t);
+            own.insert(
+                tick,
+                crate::stuck::Sample {
+                    t,
+                    at: [x, y],
+                    plan_end,
+                    home,
+                },
+            );
+        }
+        let others: Vec<BTreeMap<u64, [f64; 2]>> = self
+            .tracks
+            .iter()
+            .filter(|(&other, _)| other != id)
+            .map(|(_, o)| o.driven.iter().map(|&(k, _, x, y)| (k, [x, y])).collect())
+            .collect();
+        let others: Vec<&BTreeMap<u64, [f64; 2]>> = others.iter().collect();
+        crate::stuck::longest_spell(&own, &others)
     }
 }
 
@@ -706,6 +820,26 @@ goal = { x = 15.0, y = 5.0 }
             v: 1.0,
             active: true,
         }
+    }
+
+    #[test]
+    fn a_car_inside_the_wall_clearance_for_several_ticks_is_one_approach_at_its_closest() {
+        let mut r = recorder();
+        // Car 2's side (0.8 m from its rear axle) 6, 3, 5 cm from the top wall, then out of
+        // the 10 cm clearance, then in again.
+        for (k, y) in [19.14, 19.17, 19.15, 19.0, 19.12].into_iter().enumerate() {
+            let t = 0.04 * k as f64;
+            r.on_tick(k as u64, t, &[car(1, 0.0, 0.0), car(2, 0.0, y)], &[]);
+        }
+        let report = r.finish("lockstep", "simulated", true, 1.0);
+        assert_eq!(report.summary.approaches, 2, "{:?}", report.approaches);
+        let first = &report.approaches[0];
+        assert_eq!((first.tick, first.agent, first.other), (0, 2, Other::Wall));
+        assert!((first.distance - 0.03).abs() < 1e-9, "{first:?}");
+        assert!((first.closest_at - 0.04).abs() < 1e-9, "{first:?}");
+        assert_eq!(report.approaches[1].tick, 4);
+        assert!(report.summary.collisions == 0);
+        assert_eq!(report.clearance, scenarios::DEFAULT_CLEARANCE);
     }
 
     #[test]

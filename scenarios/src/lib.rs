@@ -77,6 +77,7 @@
 //! r0 = 2.0                    # sigma_theta > 0
 //! sigma_theta = 0.6
 //! horizon = 12.0              # most seconds one branch may simulate, > 0
+//! clearance = 0.1             # m kept from obstacles and walls, >= 0
 //!
 //! [coordination]              # optional; the defaults (see CoordinationSettings)
 //! outer_steps = 50            # outer safety horizon in 0.04 s steps, >= 1
@@ -135,7 +136,7 @@ pub use error::ScenarioError;
 pub use model::{
     AgentSpec, Bounds, ControlSettings, ControllerKind, CoordinationSettings, Goal, GuidanceKind,
     Obstacle, ObstacleShape, OnGoal, PlannerSettings, Scenario, StartState, Timing, World,
-    DEFAULT_FUZZY_RULES, MAX_AGENTS, MAX_OBSTACLES, MAX_POLYGON_POINTS,
+    DEFAULT_CLEARANCE, DEFAULT_FUZZY_RULES, MAX_AGENTS, MAX_OBSTACLES, MAX_POLYGON_POINTS,
 };
 pub use vehicle::VehicleParams;
 

@@ -457,7 +457,17 @@ pub struct PlannerSettings {
     pub sigma_theta: f64,
     /// `horizon` (12.0, > 0): most seconds of look-ahead one branch may simulate.
     pub horizon: f64,
+    /// `clearance` (0.1, >= 0): metres every plan keeps from obstacles and walls, in either
+    /// clock. The prediction is exact in lockstep and needs none there; a real robot's
+    /// perception and tracking are off by centimetres, and the monitor reports every approach
+    /// inside it.
+    pub clearance: f64,
 }
+
+/// The default `planner.clearance`, m: above the largest tracking error measured in real time
+/// through a robot driver that integrates its own cars (3 cm), with room for a few centimetres
+/// of perception error.
+pub const DEFAULT_CLEARANCE: f64 = 0.1;
 
 impl Default for PlannerSettings {
     fn default() -> Self {
@@ -471,6 +481,7 @@ impl Default for PlannerSettings {
             r0: 2.0,
             sigma_theta: 0.6,
             horizon: 12.0,
+            clearance: DEFAULT_CLEARANCE,
         }
     }
 }

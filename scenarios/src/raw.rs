@@ -104,6 +104,7 @@ pub(crate) struct RawPlanner {
     pub r0: Option<Num>,
     pub sigma_theta: Option<Num>,
     pub horizon: Option<Num>,
+    pub clearance: Option<Num>,
 }
 
 /// `[coordination]`.

@@ -367,6 +367,7 @@ fn optional_sections_accept_every_documented_key() {
             "r0 = 0.0",
             "sigma_theta = 0.1",
             "horizon = 5.0",
+            "clearance = 0.25",
             "[coordination]",
             "outer_steps = 2",
             "inner_steps = 1",
@@ -404,6 +405,7 @@ fn optional_sections_accept_every_documented_key() {
             r0: 0.0,
             sigma_theta: 0.1,
             horizon: 5.0,
+            clearance: 0.25,
         }
     );
     assert_eq!(
@@ -907,6 +909,10 @@ fn planner_and_coordination_rules_are_checked() {
     assert_at(&e, 12, 17, "planner.uniform_share");
     let e = bad(&base_with(&["[planner]", "frontier_share = 1.5"]));
     assert_at(&e, 11, 18, "planner.frontier_share");
+    let e = bad(&base_with(&["[planner]", "clearance = -0.05"]));
+    assert_at(&e, 11, 13, "planner.clearance");
+    let e = bad(&base_with(&["[planner]", "clearance = nan"]));
+    assert_at(&e, 11, 13, "planner.clearance");
     let e = bad(&base_with(&["[planner]", "extensions = 0"]));
     assert_at(&e, 11, 14, "planner.extensions");
     let e = bad(&base_with(&["[planner]", "extensions = -3"]));

@@ -943,6 +943,7 @@ impl Validator<'_> {
             r0: None,
             sigma_theta: None,
             horizon: None,
+            clearance: None,
         };
         let p = p.unwrap_or(&none);
         let extensions = match &p.extensions {
@@ -1021,6 +1022,9 @@ impl Validator<'_> {
                 Self::positive,
             )?,
             horizon: self.opt(&p.horizon, d.horizon, "planner.horizon", Self::positive)?,
+            clearance: self.opt(&p.clearance, d.clearance, "planner.clearance", |v, x, f| {
+                v.at_least(x, 0.0, f)
+            })?,
         })
     }
 

@@ -228,6 +228,49 @@ fn in_the_corridor_the_lower_priority_car_gives_way() {
     }
 }
 
+/// Two cars stopped nose to nose 2.04 m apart (just outside the safety distance of 2 m), each
+/// with its goal behind the other: a car cannot reverse, and every turn out of there first
+/// brings a corner closer, so no plan keeps the safety distance. Each agent lowers its margin
+/// to the other while they both stand (the higher priority first), and both get home, closer
+/// than the safety distance on the way but never touching. Without it both stood there for the
+/// whole run.
+#[test]
+fn two_cars_stopped_nose_to_nose_at_the_safety_distance_part_and_get_home() {
+    let file = test_dir("nose-to-nose-scenario").join("nose_to_nose.toml");
+    std::fs::write(
+        &file,
+        r#"name = "nose_to_nose"
+seed = 1
+duration = 60.0
+on_goal = "leave"
+
+[world]
+bounds = [-40.0, -30.0, 40.0, 30.0]
+
+[[agent]]
+id = 1
+start = { x = 0.0, y = 0.0, theta = 0.0 }
+goal = { x = 30.0, y = 0.0 }
+
+[[agent]]
+id = 2
+start = { x = 7.04, y = 0.0, theta = 3.141592653589793 }
+goal = { x = -25.0, y = 0.0 }
+"#,
+    )
+    .expect("writes the scenario");
+    let reports = run_seeds("nose-to-nose", &file.to_string_lossy(), 1);
+    assert_coordinated(&reports);
+    let r = &reports[0];
+    assert_eq!(r["summary"]["stuck_agents"], 0, "{}", r["summary"]);
+    let sep = r["min_separation"]["distance"].as_f64().unwrap_or(0.0);
+    assert!(
+        sep < 2.0,
+        "the cars parted without coming inside the safety distance ({sep} m): the test no \
+         longer poses the case it is about"
+    );
+}
+
 #[test]
 fn generated_scenarios_with_eight_agents_run_without_collision() {
     for seed in 1..=seeds(SEEDS_EIGHT) {

@@ -23,19 +23,13 @@ pub const NODE_SPACING_TICKS: usize = 5;
 /// How many nearest nodes the k-d tree returns for the cost-to-go heuristic to choose from.
 pub const NEAREST_CANDIDATES: usize = 6;
 
-/// Extra clearance (m) the planner keeps from obstacles and walls when its prediction model
-/// steps coarser than the world's plant (`timing.prediction_dt`): the car then drifts off its
-/// predictions, by a millimetre over most plans, by centimetres over many (the speed loop's
-/// integrator settles slowly after a clamp), until the agent re-roots at the measured state
-/// 2 cm off (`agent::node`); a plan that grazed an obstacle by less would touch it.
+/// The least clearance (m) the planner keeps from obstacles and walls, whatever
+/// `planner.clearance` says, when its prediction model steps coarser than the world's plant
+/// (`timing.prediction_dt`): the car then drifts off its predictions, by a millimetre over most
+/// plans, by centimetres over many (the speed loop's integrator settles slowly after a clamp),
+/// until the agent re-roots at the measured state 2 cm off (`agent::cycle`); a plan that
+/// grazed an obstacle by less would touch it.
 pub const PREDICTION_CLEARANCE: f64 = 0.03;
-
-/// Clearance (m) the planner keeps from obstacles and walls in real time
-/// ([`ClRrt::keep_clearance`]): the world steps on its own clock there, so a command meets the
-/// car a little earlier or later than the prediction assumed, and the car runs up to about 3 cm
-/// off what it published (29 mm measured in `slalom` and `moving_obstacles`); plans that passed
-/// a wall by under a millimetre then touched it (1 run in 5 of `slalom`). Twice that.
-pub const REALTIME_CLEARANCE: f64 = 0.06;
 
 /// Nodes asked when none of the nearest [`NEAREST_CANDIDATES`] has a clear line to a sample.
 const WIDE_CANDIDATES: usize = 48;
@@ -294,10 +288,12 @@ impl ClRrt {
             ..PlanState::default()
         };
         let tree = Tree::with_root(root_node(root, propagator.fresh_memory(&root), NONE));
+        // The scenario's clearance: what the robot's tracking and perception need. The exact
+        // prediction adds nothing to it; a coarser one needs its own floor.
         let clearance = if prediction_dt == scenario.timing.physics_dt {
-            0.0
+            scenario.planner.clearance
         } else {
-            PREDICTION_CLEARANCE
+            scenario.planner.clearance.max(PREDICTION_CLEARANCE)
         };
         Ok(Self {
             max_leg: propagator.max_leg_length(horizon),
@@ -324,16 +320,6 @@ impl ClRrt {
             guides: Vec::new(),
             guide_end: None,
         })
-    }
-
-    /// Keeps at least `margin` metres from obstacles and walls from now on (the checked
-    /// footprint grows to it; a smaller margin than the one kept changes nothing).
-    pub fn keep_clearance(&mut self, margin: f64) {
-        let more = margin - self.clearance;
-        if more > 0.0 {
-            self.footprint = self.footprint.grown(more);
-            self.clearance = margin;
-        }
     }
 
     /// Takes over the tree memory of `old`, a planner done with: a run started again, or the

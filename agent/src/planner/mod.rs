@@ -172,7 +172,7 @@ pub use bench::{
 };
 pub use cl_rrt::{
     ClRrt, PlannerError, NEAREST_CANDIDATES, NODE_SPACING_TICKS, PLAN_CAPACITY,
-    PREDICTION_CLEARANCE, REALTIME_CLEARANCE,
+    PREDICTION_CLEARANCE,
 };
 pub(crate) use knowledge::{pose_at as trajectory_pose_at, speed_at};
 pub use knowledge::{Knowledge, OtherTrajectory};
