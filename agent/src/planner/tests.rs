@@ -550,19 +550,28 @@ fn coarse_road() -> Scenario {
 }
 
 #[test]
-fn a_coarser_prediction_keeps_a_clearance_and_an_exact_one_none() {
-    let exact = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
-    let coarse = coarse_road();
+fn the_checked_footprint_keeps_the_scenarios_clearance_and_a_coarser_prediction_its_floor() {
+    let mut exact = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 4.0], "");
+    let mut coarse = coarse_road();
     let car = scenarios::geometry::Footprint::new(&exact.agents[0].vehicle);
-    let half = |s: &Scenario| match ClRrt::new(&s.agents[0], s) {
-        Ok(p) => p.checked_footprint().half_extents(),
+    let grown_by = |s: &Scenario| match ClRrt::new(&s.agents[0], s) {
+        Ok(p) => {
+            let [hx, hy] = p.checked_footprint().half_extents();
+            let [cx, cy] = car.half_extents();
+            assert!((hx - cx - (hy - cy)).abs() < 1e-12, "grown alike on every side");
+            hx - cx
+        }
         Err(e) => panic!("{e}"),
     };
-    assert_eq!(half(&exact), car.half_extents());
-    let [hx, hy] = half(&coarse);
-    let [cx, cy] = car.half_extents();
-    assert!((hx - cx - PREDICTION_CLEARANCE).abs() < 1e-12);
-    assert!((hy - cy - PREDICTION_CLEARANCE).abs() < 1e-12);
+    // The scenario's clearance, whatever the prediction step...
+    for s in [&exact, &coarse] {
+        assert!((grown_by(s) - scenarios::DEFAULT_CLEARANCE).abs() < 1e-12);
+    }
+    // ...and with none asked for, the exact prediction keeps none, a coarser one its floor.
+    exact.planner.clearance = 0.0;
+    coarse.planner.clearance = 0.0;
+    assert_eq!(grown_by(&exact), 0.0);
+    assert!((grown_by(&coarse) - PREDICTION_CLEARANCE).abs() < 1e-12);
 }
 
 #[test]
