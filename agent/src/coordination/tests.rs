@@ -469,3 +469,69 @@ fn a_car_inside_the_safety_distance_cannot_close_in_a_little_every_cycle() {
     assert_eq!(c.assess(&sidestep(3.6, -0.15, 0.4), 0.4).stop, None);
     assert!(c.assess(&sidestep(3.6, -0.5, 0.4), 0.4).stop.is_some());
 }
+
+/// Two cars standing 2.1 m apart, just outside the safety distance: a stuck car lowers its
+/// margin to the other, by the slack each time it is still stuck, toward a higher-priority
+/// planner only after waiting; never toward a car that moves; and the margin goes once the
+/// pair has parted.
+#[test]
+fn a_stuck_car_lowers_its_margin_to_a_standing_one_just_outside_the_safety_distance() {
+    let s = scenario(&[(1, 1, false), (2, 2, false)]);
+    // Agent 1 (4 m by 2 m as published, 1 m of it behind the rear axle) stands at the origin;
+    // agent 2 (the default 1.6 m wide car) stands with its side 2.1 m from agent 1's.
+    let me = [0.0, 3.9, 0.0];
+    let standing = straight(0.0, 0.0, 0.0, 0.0, 0.0, 4.0);
+    let mut lower = Coordinator::new(&s, 2).expect("agent 2");
+    lower.hear(&published(1, 1, 0, 0, &standing));
+    for episodes in 1..=OUTRANKED_EPISODES {
+        assert!(
+            lower.unstick(0.1, me, episodes).is_empty(),
+            "waits for agent 1"
+        );
+    }
+    let lowered = lower.unstick(0.1, me, OUTRANKED_EPISODES + 1);
+    assert_eq!(lowered.len(), 1);
+    assert_eq!(lowered[0].0, 1);
+    assert!((lowered[0].1 - 1.9).abs() < 1e-9, "{lowered:?}");
+    let again = lower.unstick(0.1, me, OUTRANKED_EPISODES + 2);
+    assert!((again[0].1 - 1.7).abs() < 1e-9, "{again:?}");
+    // The planner now keeps 1.7 m from agent 1, not 2 m.
+    let mut k = Knowledge::new(s.world.bounds);
+    lower.refresh(0.1, me, &mut k);
+    let checker = KnowledgeChecker::new(&k, Footprint::new(&VehicleParams::default()));
+    assert!(checker.pose_valid(0.0, 3.6, 0.0, 0.2), "1.8 m from agent 1");
+    assert!(
+        !checker.pose_valid(0.0, 3.4, 0.0, 0.2),
+        "1.6 m from agent 1"
+    );
+    // Parted by more than the slack beyond the safety distance: the full distance again.
+    lower.refresh(0.1, FAR_AWAY, &mut k);
+    lower.refresh(0.1, me, &mut k);
+    let checker = KnowledgeChecker::new(&k, Footprint::new(&VehicleParams::default()));
+    assert!(!checker.pose_valid(0.0, 3.6, 0.0, 0.2));
+
+    // The higher-priority car does not wait; toward a moving car nobody lowers anything.
+    let mut higher = Coordinator::new(&s, 1).expect("agent 1");
+    higher.hear(&published(
+        2,
+        2,
+        0,
+        0,
+        &straight(0.0, 3.9, 0.0, 0.0, 0.0, 4.0),
+    ));
+    assert_eq!(higher.unstick(0.1, [0.0, 0.0, 0.0], 1).len(), 1);
+    let mut beside_a_mover = Coordinator::new(&s, 1).expect("agent 1");
+    let driving = straight(0.0, 3.9, 0.0, 2.0, 0.0, 4.0);
+    beside_a_mover.hear(&published(2, 2, 0, 0, &driving));
+    assert!(beside_a_mover.unstick(0.1, [0.0, 0.0, 0.0], 20).is_empty());
+    // Nor toward one further off than the slack beyond the safety distance.
+    let mut far = Coordinator::new(&s, 1).expect("agent 1");
+    far.hear(&published(
+        2,
+        2,
+        0,
+        0,
+        &straight(0.0, 4.3, 0.0, 0.0, 0.0, 4.0),
+    ));
+    assert!(far.unstick(0.1, [0.0, 0.0, 0.0], 20).is_empty());
+}
