@@ -558,7 +558,10 @@ fn the_checked_footprint_keeps_the_scenarios_clearance_and_a_coarser_prediction_
         Ok(p) => {
             let [hx, hy] = p.checked_footprint().half_extents();
             let [cx, cy] = car.half_extents();
-            assert!((hx - cx - (hy - cy)).abs() < 1e-12, "grown alike on every side");
+            assert!(
+                (hx - cx - (hy - cy)).abs() < 1e-12,
+                "grown alike on every side"
+            );
             hx - cx
         }
         Err(e) => panic!("{e}"),
