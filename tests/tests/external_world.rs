@@ -175,13 +175,17 @@ fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
         done = driver.step(&commands, &waiter, &mut fleet);
     }
     assert!(done, "the agent never said it reached its goal");
+    let (end, goal) = (driver.car.state(), driver.spec.goal);
+    // The driver is done: it closes its ports, so the launcher need not wait for it to go
+    // before it removes the run's files.
+    drop(waiter);
+    drop((driver, commands, bus));
     let status = fleet.wait().unwrap();
     assert_eq!(status.code(), Some(0));
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["world"], "external");
     assert_eq!(report["agents"][0]["reached_goal"], true);
-    let (end, goal) = (driver.car.state(), driver.spec.goal);
     assert!((end.x - goal.x).hypot(end.y - goal.y) <= goal.radius);
     // The recording holds the driven motion, from the states (there is no truth): a frame per
     // tick, the last one where the driver left the car.
@@ -197,8 +201,6 @@ fn a_robot_driver_in_the_worlds_place_drives_the_car_to_its_goal() {
         (last[0] - end.x).hypot(last[1] - end.y) < 1e-9,
         "{last:?} vs {end:?}"
     );
-    drop(waiter);
-    drop((driver, commands, bus));
     ipc_types::bus::remove_run_files(&run);
     assert_no_leftovers(&id);
 }
@@ -216,23 +218,24 @@ fn a_robot_whose_driver_goes_quiet_is_declared_dead_and_the_run_ends() {
             "arrived in a second"
         );
     }
+    // The driver is gone (crashed, say): its ports with it.
+    drop(waiter);
+    drop((driver, commands, bus));
     // Without the watchdog the run waited for ever: bound the wait (the timeout is 1 s).
-    let mut status = None;
-    for _ in 0..600 {
-        status = fleet.try_wait().unwrap();
-        if status.is_some() {
-            break;
-        }
-        if waiter.wait(Duration::from_millis(100)).unwrap() == WaitOutcome::Terminate {
-            panic!("interrupted");
-        }
-    }
-    let Some(status) = status else {
-        let _ = fleet.kill();
+    let pid = fleet.id() as i32;
+    let mut pipe = fleet.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(fleet.wait());
+    });
+    let Ok(status) = rx.recv_timeout(Duration::from_secs(60)) else {
+        // SAFETY: kills the launcher this test started.
+        unsafe { libc::kill(pid, libc::SIGKILL) };
         panic!("the run did not end within 60 s of the robot going quiet");
     };
+    let status = status.unwrap();
     let mut stderr = String::new();
-    std::io::Read::read_to_string(&mut fleet.stderr.take().unwrap(), &mut stderr).unwrap();
+    std::io::Read::read_to_string(&mut pipe, &mut stderr).unwrap();
     assert_eq!(status.code(), Some(4), "{stderr}");
     assert!(
         stderr.contains("robot 1 published no state for"),
@@ -242,8 +245,6 @@ fn a_robot_whose_driver_goes_quiet_is_declared_dead_and_the_run_ends() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["dead_agents"], serde_json::json!([1]));
     assert_eq!(report["agents"][0]["reached_goal"], false);
-    drop(waiter);
-    drop((driver, commands, bus));
     ipc_types::bus::remove_run_files(&run);
     assert_no_leftovers(&id);
 }
