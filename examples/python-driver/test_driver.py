@@ -34,10 +34,9 @@ FLEET = os.environ.get("FLEET", os.path.join(ROOT, "target", "release", "fleet")
 
 # The largest tracking error each run may show (m, the monitor's figure: a car's distance from
 # its own published trajectory). Measured on this 2-core machine with the other processes of the
-# run and a loaded host (load average 6 to 9): one_route under 0.1 mm; clutter 27 to 29 mm with
-# the agent that planned on its control thread, 41 mm with the planner on its own thread;
-# four_agents 166 to 193 mm before, 27 to 102 mm (10 runs) after (the monitor still compares
-# robots published one after another). The bounds leave room for a loaded machine. A car model
+# run: one_route under 0.1 mm, clutter about 40 mm, four_agents 24 to 47 mm over ten runs; the
+# driver integrates its cars itself, a little unlike the agents' model. The bounds leave room for
+# a loaded machine (load average 6 to 9 took four_agents to about 100 mm). A car model
 # that is off fails these runs another way: with Kn's coefficients reversed, one_route's car never
 # reached its goal (exit 4).
 TRACKING_BOUND = {"one_route": 0.05, "clutter": 0.15, "four_agents": 0.35}

@@ -127,7 +127,7 @@ pub struct Timing {
     /// 1: the same equations at the agent's own step). At the default, prediction and world
     /// agree bit for bit. A coarser step plans faster (at 0.04 s the car model stays within 5 mm
     /// of the world's 0.01 s over 5 s of weaving, at a quarter of its cost per planned tick); the
-    /// planner then keeps 3 cm extra from obstacles, and an agent whose car drifts 2 cm off
+    /// planner then keeps at least 3 cm from obstacles, and an agent whose car drifts 2 cm off
     /// its prediction roots its next plan at the measured state. A dead time is rounded to
     /// whole prediction steps.
     pub prediction_dt: f64,
@@ -465,8 +465,8 @@ pub struct PlannerSettings {
 }
 
 /// The default `planner.clearance`, m: above the largest tracking error measured in real time
-/// through a robot driver that integrates its own cars (3 cm), with room for a few centimetres
-/// of perception error.
+/// through a robot driver that integrates its own cars (47 mm over ten runs of `four_agents`
+/// through the Python driver), with room for a few centimetres of perception error.
 pub const DEFAULT_CLEARANCE: f64 = 0.1;
 
 impl Default for PlannerSettings {
