@@ -18,14 +18,15 @@ pub enum Budget {
 const MIN_GROWTH: Duration = Duration::from_millis(2);
 
 /// How many of the latest cycles the governor's estimate of the work after growing spans.
-const TAIL_WINDOW: usize = 16;
+const TAIL_WINDOW: usize = 32;
 
 /// Real time: when the tree must stop growing so that the whole cycle is back by its deadline.
 ///
 /// Growing stops on the wall clock, but the work after it (selecting the plan, checking it
 /// against the other agents, building the outcome) does not, and takes longer when the agent
-/// gets less of a core. The governor stops growth at the deadline less the largest such tail of
-/// the last 16 cycles (a quarter more, and a millisecond), doubled for the next
+/// gets less of a core, and most when every agent's tail falls in the same few milliseconds
+/// before the common planning tick. The governor stops growth at the deadline less the largest
+/// such tail of the last 32 cycles (half as much again, and 2 ms), doubled for the next
 /// cycle when one came late anyway, and never later than the scenario's `budget_ms` after the
 /// cycle's start. On a loaded machine planners so do fewer extensions per cycle instead of
 /// missing their ticks.
@@ -47,7 +48,7 @@ impl BudgetGovernor {
     /// The expected work after growing.
     pub fn tail(&self) -> Duration {
         let worst = self.tails.iter().max().copied().unwrap_or_default();
-        worst + worst / 4 + Duration::from_millis(1)
+        worst + worst / 2 + Duration::from_millis(2)
     }
 
     /// When a cycle started at `started` and due at `deadline` stops growing.
@@ -88,23 +89,23 @@ mod tests {
         let ms = Duration::from_millis;
         let t0 = Instant::now();
         let mut g = BudgetGovernor::new(ms(70));
-        // Nothing seen yet: a millisecond before the deadline, and never past the cap.
+        // Nothing seen yet: 2 ms before the deadline, and never past the cap.
         assert_eq!(g.stop_growing(t0, t0 + ms(74)), t0 + ms(70));
-        assert_eq!(g.stop_growing(t0, t0 + ms(50)), t0 + ms(49));
-        // A tail of 8 ms is expected as 8 + 2 + 1 ms.
+        assert_eq!(g.stop_growing(t0, t0 + ms(50)), t0 + ms(48));
+        // A tail of 8 ms is expected as 8 + 4 + 2 ms.
         g.observe(t0, t0 + ms(8));
-        assert_eq!(g.stop_growing(t0, t0 + ms(74)), t0 + ms(63));
+        assert_eq!(g.stop_growing(t0, t0 + ms(74)), t0 + ms(60));
         // The worst of the window counts, not the latest.
         g.observe(t0, t0 + ms(2));
-        assert_eq!(g.tail(), ms(11));
+        assert_eq!(g.tail(), ms(14));
         // A late cycle doubles it; however little is left, growth gets its minimum.
         g.came_late();
-        assert_eq!(g.tail(), ms(22) + ms(22) / 4 + ms(1));
+        assert_eq!(g.tail(), ms(28) + ms(14) + ms(2));
         assert_eq!(g.stop_growing(t0, t0 + ms(5)), t0 + MIN_GROWTH);
         // The window forgets.
         for _ in 0..TAIL_WINDOW {
             g.observe(t0, t0 + ms(4));
         }
-        assert_eq!(g.tail(), ms(6));
+        assert_eq!(g.tail(), ms(8));
     }
 }
