@@ -68,10 +68,14 @@ pub fn run(
     // A planning agent reads every other agent's trajectory (SPEC 6); a route tracker reads none.
     // Subscribed before the hello: the lockstep world starts tick 0 only after every hello, so
     // every subscriber exists before anyone publishes and no run misses a first trajectory.
-    let peers: Vec<Inbox<Trajectory>> = if agent.plans() {
+    // Each other agent's trajectory topic, with the agent it belongs to.
+    let peers: Vec<(u32, Inbox<Trajectory>)> = if agent.plans() {
         ids.iter()
             .filter(|&&other| other != id)
-            .map(|&other| bus.inbox(&run.agent_trajectory(other), buffer::TRAJECTORY))
+            .map(|&other| {
+                bus.inbox(&run.agent_trajectory(other), buffer::TRAJECTORY)
+                    .map(|inbox| (other, inbox))
+            })
             .collect::<Result<_, _>>()?
     } else {
         Vec::new()
@@ -111,8 +115,17 @@ pub fn run(
                 sensed = Some((crate::perception::obstacles(&p), p.header.sim_time));
             }
         }
-        for inbox in &peers {
+        for (other, inbox) in &peers {
             while let Some(t) = inbox.next_valid(&ids) {
+                // One agent's topic speaking for another would replace that one's trajectory.
+                if t.agent != *other {
+                    tracing::warn!(
+                        "invalid message on {}: Trajectory: agent = {} is not the topic's agent {other}",
+                        inbox.service(),
+                        t.agent
+                    );
+                    continue;
+                }
                 heard.push(t);
             }
         }

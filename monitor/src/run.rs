@@ -422,12 +422,28 @@ fn drain_agents(
     }
     for (inbox, id) in agents.trajectories.iter().zip(ids) {
         while let Some(t) = inbox.next_valid(ids) {
+            if t.agent != *id {
+                tracing::warn!(
+                    "invalid message on {}: Trajectory: agent = {} is not the topic's agent {id}",
+                    inbox.service(),
+                    t.agent
+                );
+                continue;
+            }
             recorder.on_trajectory(*id, t.header.tick, t.valid_points());
             recording.push_trajectory(&t);
         }
     }
-    for inbox in &agents.stats {
+    for (inbox, id) in agents.stats.iter().zip(ids) {
         while let Some(st) = inbox.next_valid(ids) {
+            if st.agent != *id {
+                tracing::warn!(
+                    "invalid message on {}: PlanStats: agent = {} is not the topic's agent {id}",
+                    inbox.service(),
+                    st.agent
+                );
+                continue;
+            }
             recorder.on_stats(&st);
         }
     }

@@ -586,6 +586,16 @@ fn bad_commands_events_truth_and_trajectories_are_logged_and_skipped_in_a_lockst
         &TRAJECTORIES,
         AGENT_MONITOR,
     );
+    // Valid, but on agent 2's topic and in agent 1's name: the monitor would record it as
+    // agent 1's.
+    trajectories.send(&trajectory(1));
+    let line = format!(
+        "invalid message on {}: Trajectory: agent = 1 is not the topic's agent 2",
+        trajectories.out.service()
+    );
+    inject
+        .expected
+        .extend(MONITOR.iter().map(|log| (*log, line.clone())));
     // Tick m + 1 came after the sends. Truth m + 3 proves the world took commands and events
     // after them (at ticks m + 1 and m + 2), agent 1 read its peers' trajectories after them
     // (answering the state of m + 2) and the monitor read the truth after them (acknowledging
