@@ -116,16 +116,7 @@ pub fn run(
             }
         }
         for (other, inbox) in &peers {
-            while let Some(t) = inbox.next_valid(&ids) {
-                // One agent's topic speaking for another would replace that one's trajectory.
-                if t.agent != *other {
-                    tracing::warn!(
-                        "invalid message on {}: Trajectory: agent = {} is not the topic's agent {other}",
-                        inbox.service(),
-                        t.agent
-                    );
-                    continue;
-                }
+            while let Some(t) = inbox.next_valid_of(&ids, *other) {
                 heard.push(t);
             }
         }

@@ -5,7 +5,7 @@
 //! [`Qos`], and [`Bus::wait`] sleeps until any of a set of inboxes was notified, a timeout passed,
 //! or SIGINT/SIGTERM arrived.
 
-use crate::msg::{Message, MessageError};
+use crate::msg::{AgentTopic, Message, MessageError};
 use crate::names::RunId;
 use crate::qos::Qos;
 use core::time::Duration;
@@ -531,6 +531,29 @@ impl<T: Message> Inbox<T> {
     }
 }
 
+impl<T: AgentTopic> Inbox<T> {
+    /// [`Inbox::next_valid`] on agent `owner`'s topic: a message in another agent's name is
+    /// logged and skipped as well (taken, one agent's topic could speak for another: its goal
+    /// reached, its trajectory, its statistics).
+    pub fn next_valid_of(&self, known_ids: &[u32], owner: u32) -> Option<T> {
+        loop {
+            let msg = self.next_valid(known_ids)?;
+            if msg.agent() == owner {
+                return Some(msg);
+            }
+            let e = BusError::Invalid {
+                service: self.service.clone(),
+                error: MessageError::ForeignAgent {
+                    message: T::NAME,
+                    value: msg.agent(),
+                    topic: owner,
+                },
+            };
+            tracing::warn!("{e}");
+        }
+    }
+}
+
 impl<T: Message> Wakeable for Inbox<T> {
     fn listener(&self) -> &Listener<Ipc> {
         &self.listener
@@ -615,6 +638,28 @@ mod tests {
         };
         outbox.send(&traj).unwrap();
         assert!(inbox.receive(&[2]).is_err());
+    }
+
+    #[test]
+    fn on_an_agents_topic_a_message_in_another_agents_name_is_skipped() {
+        let run = run("foreign");
+        let bus = Bus::open(&run, 1, "test").unwrap();
+        let inbox: Inbox<Trajectory> = bus.inbox(&run.agent_trajectory(1), 4).unwrap();
+        let mut outbox: Outbox<Trajectory> = bus.outbox(&run.agent_trajectory(1), 1).unwrap();
+        for agent in [2, 1] {
+            outbox
+                .send(&Trajectory {
+                    agent,
+                    ..Default::default()
+                })
+                .unwrap();
+        }
+        // Agent 2's is skipped; agent 1's, sent after it, is the one taken.
+        let taken = inbox
+            .next_valid_of(&[1, 2], 1)
+            .expect("agent 1's trajectory");
+        assert_eq!(taken.agent, 1);
+        assert!(inbox.next_valid_of(&[1, 2], 1).is_none());
     }
 
     #[test]

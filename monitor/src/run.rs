@@ -392,16 +392,7 @@ fn drain_agents(
     recording: &mut Recording,
 ) {
     for (inbox, id) in agents.events.iter().zip(ids) {
-        while let Some(e) = inbox.next_valid(ids) {
-            // One agent's topic speaking for another would record, say, its goal reached.
-            if e.agent != *id {
-                tracing::warn!(
-                    "invalid message on {}: AgentEvent: agent = {} is not the topic's agent {id}",
-                    inbox.service(),
-                    e.agent
-                );
-                continue;
-            }
+        while let Some(e) = inbox.next_valid_of(ids, *id) {
             recording.push_event(&e);
             if let Some(record) = recorder.on_event(&e) {
                 if matches!(
@@ -421,29 +412,13 @@ fn drain_agents(
         }
     }
     for (inbox, id) in agents.trajectories.iter().zip(ids) {
-        while let Some(t) = inbox.next_valid(ids) {
-            if t.agent != *id {
-                tracing::warn!(
-                    "invalid message on {}: Trajectory: agent = {} is not the topic's agent {id}",
-                    inbox.service(),
-                    t.agent
-                );
-                continue;
-            }
+        while let Some(t) = inbox.next_valid_of(ids, *id) {
             recorder.on_trajectory(*id, t.header.tick, t.valid_points());
             recording.push_trajectory(&t);
         }
     }
     for (inbox, id) in agents.stats.iter().zip(ids) {
-        while let Some(st) = inbox.next_valid(ids) {
-            if st.agent != *id {
-                tracing::warn!(
-                    "invalid message on {}: PlanStats: agent = {} is not the topic's agent {id}",
-                    inbox.service(),
-                    st.agent
-                );
-                continue;
-            }
+        while let Some(st) = inbox.next_valid_of(ids, *id) {
             recorder.on_stats(&st);
         }
     }

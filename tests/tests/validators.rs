@@ -118,6 +118,7 @@ fn field_of(error: &MessageError) -> &'static str {
         | MessageError::OverCapacity { field, .. }
         | MessageError::Unknown { field, .. }
         | MessageError::OutOfRange { field, .. } => field,
+        MessageError::ForeignAgent { .. } => "agent",
     }
 }
 

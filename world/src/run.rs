@@ -456,14 +456,8 @@ fn drain_commands(
 /// An event on one agent's topic about another is refused: it would park the other's car.
 fn drain_events(ports: &Ports, sim: &mut Sim, ids: &[u32]) {
     for (inbox, id) in ports.events.iter().zip(ids) {
-        while let Some(event) = inbox.next_valid(ids) {
-            if event.agent != *id {
-                tracing::warn!(
-                    "invalid message on {}: AgentEvent: agent = {} is not the topic's agent {id}",
-                    inbox.service(),
-                    event.agent
-                );
-            } else if event.kind() == Some(EventKind::GoalReached) {
+        while let Some(event) = inbox.next_valid_of(ids, *id) {
+            if event.kind() == Some(EventKind::GoalReached) {
                 sim.finish(event.agent);
             }
         }

@@ -88,6 +88,16 @@ pub enum MessageError {
         /// Its value.
         value: u64,
     },
+    /// A message on one agent's topic in another agent's name.
+    #[error("{message}: agent = {value} is not the topic's agent {topic}")]
+    ForeignAgent {
+        /// The message type.
+        message: &'static str,
+        /// The agent it names.
+        value: u32,
+        /// The agent whose topic it came on.
+        topic: u32,
+    },
     /// A value outside its allowed range.
     #[error("{message}: {field} = {value} is out of range")]
     OutOfRange {
@@ -113,6 +123,25 @@ pub trait Message: ZeroCopySend + Copy + core::fmt::Debug + Validate + 'static {
     /// The header, to fill in before sending.
     fn header_mut(&mut self) -> &mut Header;
 }
+
+/// A message published on its agent's own topic (`agent/<id>/...`) that names that agent: a
+/// reader takes it only from the topic of the agent it names ([`crate::bus::Inbox::next_valid_of`]).
+pub trait AgentTopic: Message {
+    /// The message type, as errors name it.
+    const NAME: &'static str;
+    /// The agent it names.
+    fn agent(&self) -> u32;
+}
+
+macro_rules! impl_agent_topic {
+    ($($t:ty),*) => {$(
+        impl AgentTopic for $t {
+            const NAME: &'static str = stringify!($t);
+            fn agent(&self) -> u32 { self.agent }
+        }
+    )*};
+}
+impl_agent_topic!(AgentEvent, Trajectory, PlanStats);
 
 macro_rules! impl_message {
     ($($t:ty),*) => {$(
