@@ -425,7 +425,7 @@ fn plan_cycle(
     }
     // Standing just at the margin of another standing car, every way out may come closer
     // first: lower the margin, every STUCK_CYCLES cycles stuck (coordination's module doc).
-    if p.stuck_cycles >= STUCK_CYCLES && p.stuck_cycles.is_multiple_of(STUCK_CYCLES) {
+    if p.stuck_cycles > 0 && p.stuck_cycles.is_multiple_of(STUCK_CYCLES) {
         for (other, margin) in p.coordinator.unstick(
             input.time,
             [s.x, s.y, s.theta],

@@ -582,6 +582,7 @@ impl Recorder {
             .iter()
             .filter_map(|(&id, t)| t.tracking().map(|e| (id, e)))
             .collect();
+        let positions = self.positions();
         let agents: Vec<AgentReport> = self
             .scenario
             .agents
@@ -619,7 +620,7 @@ impl Recorder {
                     longest_stuck: if a.route.is_some() {
                         0.0
                     } else {
-                        self.longest_stuck(a.id)
+                        self.longest_stuck(a.id, &positions)
                     },
                 }
             })
@@ -702,9 +703,22 @@ impl Recorder {
 }
 
 impl Recorder {
+    /// Where every car was at each tick it drove, by agent.
+    fn positions(&self) -> BTreeMap<u32, BTreeMap<u64, [f64; 2]>> {
+        self.tracks
+            .iter()
+            .map(|(&id, t)| {
+                (
+                    id,
+                    t.driven.iter().map(|&(k, _, x, y)| (k, [x, y])).collect(),
+                )
+            })
+            .collect()
+    }
+
     /// Agent `id`'s longest stuck spell, s ([`crate::stuck`]), from the ticks its car drove and
-    /// the trajectories it had published by each.
-    fn longest_stuck(&self, id: u32) -> f64 {
+    /// the trajectories it had published by each, among the others' `positions`.
+    fn longest_stuck(&self, id: u32, positions: &BTreeMap<u32, BTreeMap<u64, [f64; 2]>>) -> f64 {
         let Some(track) = self.tracks.get(&id) else {
             return 0.0;
         };
@@ -732,13 +746,11 @@ impl Recorder {
                 },
             );
         }
-        let others: Vec<BTreeMap<u64, [f64; 2]>> = self
-            .tracks
+        let others: Vec<&BTreeMap<u64, [f64; 2]>> = positions
             .iter()
             .filter(|(&other, _)| other != id)
-            .map(|(_, o)| o.driven.iter().map(|&(k, _, x, y)| (k, [x, y])).collect())
+            .map(|(_, p)| p)
             .collect();
-        let others: Vec<&BTreeMap<u64, [f64; 2]>> = others.iter().collect();
         crate::stuck::longest_spell(&own, &others)
     }
 }
