@@ -1,13 +1,15 @@
 //! The agent's loop on the bus.
 //!
 //! Start-up: open its services, then say hello on its command topic (the lockstep world waits for
-//! every hello before tick 0). Then, for each state message: process the tick, publish its events
-//! and trajectory, then its command — in that order, so that when the world sees the command
-//! everything the agent decided at that tick is already on the bus. In lockstep every state is
-//! answered (but the world's last, which the world does not wait for); in real time only the
-//! newest queued one is (the others are already the past). It stops when the world says the run
-//! is finished, when its car is removed or declared dead, when it reached its goal, or on
-//! SIGINT/SIGTERM.
+//! every hello before tick 0). Then, for each state message: process the tick and publish what it
+//! decided. In lockstep every state is answered (but the world's last, which the world does not
+//! wait for), and the tick's events and trajectory go out before its command, so that when the
+//! world sees the command everything the agent decided at that tick is already on the bus. In
+//! real time only the newest queued state is answered (the others are already the past), and
+//! its command goes out first: the car is waiting for it, while the rest can wait the few
+//! microseconds, and so can reading the other agents' new trajectories (they reach the planner
+//! at its next request either way). It stops when the world says the run is finished, when its
+//! car is removed or declared dead, when it reached its goal, or on SIGINT/SIGTERM.
 
 use crate::node::{Agent, TickInput};
 use ipc_types::bus::{Bus, BusError};
@@ -110,14 +112,16 @@ pub fn run(
             }
         }
         // Perception of a tick is published before its state, so it is here by now.
-        while let Some(p) = perception.next_valid(&ids) {
-            if p.robot == id {
-                sensed = Some((crate::perception::obstacles(&p), p.header.sim_time));
-            }
+        while let Some(p) = perception.next_valid_with(&ids, |p| {
+            (p.robot == id).then(|| (crate::perception::obstacles(p), p.header.sim_time))
+        }) {
+            sensed = p.or(sensed);
         }
-        for (other, inbox) in &peers {
-            while let Some(t) = inbox.next_valid_of(&ids, *other) {
-                heard.push(t);
+        if clock_mode == AgentClock::Lockstep {
+            for (other, inbox) in &peers {
+                while let Some(t) = inbox.next_valid_of(&ids, *other) {
+                    heard.push(t);
+                }
             }
         }
         if clock_mode == AgentClock::Realtime && queued.len() > 1 {
@@ -179,13 +183,42 @@ pub fn run(
                 input.perception = sensed.take();
             }
             heard.retain(|t| {
-                let due = clock_mode == AgentClock::Realtime || t.header.tick < input.tick;
+                let due = t.header.tick < input.tick;
                 if due {
                     agent.hear(t);
                 }
                 !due
             });
             let out = agent.process(&input);
+            let header = Header {
+                sim_time: input.time,
+                tick: input.tick,
+                ..Header::default()
+            };
+            let command = match out.command {
+                _ if out.finished => Some(Command {
+                    header,
+                    robot: id,
+                    flags: Command::DONE,
+                    ..Command::default()
+                }),
+                Some((actuation, v_ref)) => Some(Command {
+                    header,
+                    robot: id,
+                    flags: 0,
+                    steer: actuation.steer,
+                    throttle: actuation.throttle,
+                    v_ref,
+                }),
+                None => None,
+            };
+            // A DONE command goes after the events in both clocks: the world parks the car on it.
+            let command_first = clock_mode == AgentClock::Realtime && !out.finished;
+            if command_first {
+                if let Some(c) = &command {
+                    commands.send(c)?;
+                }
+            }
             for e in &out.events {
                 events.send(e)?;
             }
@@ -195,30 +228,20 @@ pub fn run(
             if let Some(st) = &out.stats {
                 stats.send(st)?;
             }
-            let header = Header {
-                sim_time: input.time,
-                tick: input.tick,
-                ..Header::default()
-            };
-            if out.finished {
-                commands.send(&Command {
-                    header,
-                    robot: id,
-                    flags: Command::DONE,
-                    ..Command::default()
-                })?;
-                finished_at = Some(input.tick);
-                continue;
+            if !command_first {
+                if let Some(c) = &command {
+                    commands.send(c)?;
+                }
             }
-            if let Some((actuation, v_ref)) = out.command {
-                commands.send(&Command {
-                    header,
-                    robot: id,
-                    flags: 0,
-                    steer: actuation.steer,
-                    throttle: actuation.throttle,
-                    v_ref,
-                })?;
+            if out.finished {
+                finished_at = Some(input.tick);
+            }
+        }
+        if clock_mode == AgentClock::Realtime {
+            for (other, inbox) in &peers {
+                while let Some(t) = inbox.next_valid_of(&ids, *other) {
+                    agent.hear(&t);
+                }
             }
         }
         // An end that came while it answered ends it now too, as before.

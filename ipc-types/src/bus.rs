@@ -513,13 +513,34 @@ impl<T: Message> Inbox<T> {
     /// and skipped, a receive failure is logged and ends the drain. The way every fleet process
     /// drains its inboxes.
     pub fn next_valid(&self, known_ids: &[u32]) -> Option<T> {
+        self.next_valid_with(known_ids, |msg| *msg)
+    }
+
+    /// [`Inbox::next_valid`] handing `read` the message where it lies in shared memory, not a
+    /// copy: a perception is tens of kilobytes, and a controller that copies one before it
+    /// answers its state answers later.
+    pub fn next_valid_with<R>(&self, known_ids: &[u32], read: impl FnOnce(&T) -> R) -> Option<R> {
         loop {
-            match self.receive(known_ids) {
-                Ok(msg) => return msg,
-                Err(e @ BusError::Invalid { .. }) => tracing::warn!("{e}"),
+            let sample = match self.subscriber.receive() {
+                Ok(Some(sample)) => sample,
+                Ok(None) => return None,
                 Err(e) => {
+                    let e = BusError::Receive {
+                        service: self.service.clone(),
+                        detail: format!("{e:?}"),
+                    };
                     tracing::warn!("{e}");
                     return None;
+                }
+            };
+            match sample.payload().validate(known_ids) {
+                Ok(()) => return Some(read(sample.payload())),
+                Err(error) => {
+                    let e = BusError::Invalid {
+                        service: self.service.clone(),
+                        error,
+                    };
+                    tracing::warn!("{e}");
                 }
             }
         }
