@@ -2,6 +2,8 @@
 //! in real time until a wall-clock instant that leaves the rest of the cycle time to finish
 //! before its plan is due ([`BudgetGovernor`]).
 
+use crate::planner::{Deadline, Progress, TerminationCondition};
+use runtime::sched::PlannerPriority;
 use std::time::{Duration, Instant};
 
 /// How much planning a cycle may do.
@@ -80,6 +82,71 @@ impl BudgetGovernor {
     }
 }
 
+/// A [`Deadline`] that moves the planner thread between its two priorities: growing from the
+/// first extension on, finishing once growth stops.
+pub(crate) struct PrioritisedDeadline<'a> {
+    pub deadline: Deadline,
+    pub priority: &'a PlannerPriority,
+}
+
+impl TerminationCondition for PrioritisedDeadline<'_> {
+    fn should_terminate(&self, progress: &Progress) -> bool {
+        let stop = self.deadline.should_terminate(progress);
+        if stop {
+            self.priority.finishing();
+        } else {
+            self.priority.growing();
+        }
+        stop
+    }
+}
+
+/// The share of a cycle's time its rooting (re-root and re-check of the kept tree) may take
+/// before the tree is kept smaller.
+const ROOTING_SHARE: f64 = 0.25;
+
+/// Real time: how much of its tree a planner keeps from cycle to cycle.
+///
+/// Growth stops at its deadline, but rooting does not: each cycle re-checks every pose it kept
+/// against what changed (the other agents' new trajectories change every cycle), before it
+/// grows at all, and with many planners on few cores that can take a whole planning period.
+/// So when rooting took more than a quarter of the cycle's
+/// time, the next cycles keep as many poses as would have fitted in it (a fifth fewer, for the
+/// noise); when it took less than an eighth, a quarter more, up to the planner's own limit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TreeGovernor {
+    keep: usize,
+}
+
+impl Default for TreeGovernor {
+    fn default() -> Self {
+        Self {
+            keep: crate::planner::KEEP_POSES,
+        }
+    }
+}
+
+impl TreeGovernor {
+    /// How many poses the planner should keep.
+    pub fn keep(&self) -> usize {
+        self.keep
+    }
+
+    /// A cycle that had `available` from its start to its deadline started with a tree of
+    /// `poses` poses and took `rooting` to re-root and re-check it.
+    pub fn observe(&mut self, poses: usize, rooting: Duration, available: Duration) {
+        use crate::planner::{KEEP_POSES, MIN_KEEP_POSES};
+        let target = available.mul_f64(ROOTING_SHARE);
+        if rooting > target && !rooting.is_zero() {
+            let fits = poses as f64 * target.as_secs_f64() / rooting.as_secs_f64() * 0.8;
+            self.keep = self.keep.min(fits as usize);
+        } else if rooting < target / 2 {
+            self.keep += self.keep / 4;
+        }
+        self.keep = self.keep.clamp(MIN_KEEP_POSES, KEEP_POSES);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -107,5 +174,30 @@ mod tests {
             g.observe(t0, t0 + ms(4));
         }
         assert_eq!(g.tail(), ms(8));
+    }
+
+    #[test]
+    fn the_tree_is_kept_as_large_as_its_re_check_fits_a_quarter_of_the_cycle() {
+        use crate::planner::{KEEP_POSES, MIN_KEEP_POSES};
+        let ms = Duration::from_millis;
+        let mut g = TreeGovernor::default();
+        assert_eq!(g.keep(), KEEP_POSES);
+        // 40 000 poses re-checked in 50 ms of a 100 ms cycle: twice the quarter, so half as
+        // many, less a fifth.
+        g.observe(40_000, ms(50), ms(100));
+        assert_eq!(g.keep(), 16_000);
+        // Between an eighth and a quarter: left as it is.
+        g.observe(16_000, ms(20), ms(100));
+        assert_eq!(g.keep(), 16_000);
+        // Cheap again: a quarter more per cycle, never past the planner's own limit.
+        g.observe(16_000, ms(5), ms(100));
+        assert_eq!(g.keep(), 20_000);
+        for _ in 0..20 {
+            g.observe(20_000, ms(1), ms(100));
+        }
+        assert_eq!(g.keep(), KEEP_POSES);
+        // However slow, a tree of some use stays.
+        g.observe(50_000, ms(1000), ms(100));
+        assert_eq!(g.keep(), MIN_KEEP_POSES);
     }
 }

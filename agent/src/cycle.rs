@@ -14,7 +14,7 @@
 //! driving; the outcome arrives a tick or two later and is applied before the new plan's start,
 //! or dropped if it comes after it (the car then keeps its committed plan, which ends at rest).
 
-use crate::budget::{Budget, BudgetGovernor};
+use crate::budget::{Budget, BudgetGovernor, PrioritisedDeadline, TreeGovernor};
 use crate::coordination::{Coordinator, Flags, Motion, Note, StopCall};
 use crate::executor::PlanExecutor;
 use crate::formation::Follower;
@@ -24,6 +24,7 @@ use crate::planner::{
     PlannerStatus, TerminationCondition,
 };
 use ipc_types::{EventKind, Header, PlanStats, StopReason, Trajectory, TrajectoryPoint};
+use runtime::sched::PlannerPriority;
 use scenarios::{AgentSpec, Goal};
 use std::time::{Duration, Instant};
 
@@ -91,6 +92,9 @@ pub struct Planning {
     /// Real time: cycles run on their own thread and are applied a tick or two later.
     realtime: bool,
     governor: BudgetGovernor,
+    trees: TreeGovernor,
+    /// On the planner thread: its growing and finishing priorities.
+    priority: Option<PlannerPriority>,
     /// Set after the first cycle: later cycles root on the committed plan.
     planned: bool,
     /// The car is braking on an emergency stop.
@@ -156,6 +160,8 @@ impl Planning {
             budget,
             realtime: matches!(budget, Budget::WallClock(_)),
             governor: BudgetGovernor::new(cap),
+            trees: TreeGovernor::default(),
+            priority: None,
             planned: false,
             stopping: false,
             flags: Flags::Down,
@@ -169,6 +175,11 @@ impl Planning {
     /// Its planner (for drawing the tree).
     pub fn planner(&self) -> &ClRrt {
         &self.planner
+    }
+
+    /// The planner thread's priorities, for the cycles it runs; `None` for inline cycles.
+    pub(crate) fn set_priority(&mut self, priority: Option<PlannerPriority>) {
+        self.priority = priority;
     }
 
     /// One planning cycle (module doc).
@@ -218,7 +229,30 @@ impl Planning {
                     None => started + cap,
                 };
                 growth_end = Some(stop);
-                plan_cycle(self, &mut executor, &input, next_plan_time, &Deadline(stop))
+                self.planner.limit_kept_poses(self.trees.keep());
+                let poses = self.planner.tree_poses();
+                let decision = match self.priority.take() {
+                    Some(priority) => {
+                        let until = PrioritisedDeadline {
+                            deadline: Deadline(stop),
+                            priority: &priority,
+                        };
+                        let decision =
+                            plan_cycle(self, &mut executor, &input, next_plan_time, &until);
+                        priority.finishing();
+                        self.priority = Some(priority);
+                        decision
+                    }
+                    None => {
+                        plan_cycle(self, &mut executor, &input, next_plan_time, &Deadline(stop))
+                    }
+                };
+                if let Some(deadline) = deadline {
+                    let available = deadline.saturating_duration_since(started);
+                    self.trees
+                        .observe(poses, decision.result.stats.rooting, available);
+                }
+                decision
             }
         };
         let CycleDecision {
@@ -279,7 +313,20 @@ impl Planning {
         stats.skipped = skipped;
         if let Some(stop) = growth_end {
             stats.budget = stop.saturating_duration_since(started).as_secs_f64();
-            self.governor.observe(stop, Instant::now());
+            let done = Instant::now();
+            let tail = self.governor.tail();
+            self.governor.observe(stop, done);
+            if let Some(late) = deadline.and_then(|d| done.checked_duration_since(d)) {
+                tracing::debug!(
+                    "a cycle came {late:?} after its deadline: rooting {:?}, {} extensions, \
+                     {:?} after it stopped growing (expected {:?}; {} poses kept)",
+                    result.stats.rooting,
+                    result.stats.extensions,
+                    done.saturating_duration_since(stop),
+                    tail,
+                    self.trees.keep()
+                );
+            }
         }
         PlanOutcome {
             input: input.stamp(),

@@ -9,6 +9,7 @@
 //! on a machine with fewer cores than busy planners the controllers still get the CPU at once.
 
 use crate::cycle::{PlanOutcome, PlanRequest, Planning};
+use runtime::sched::PlannerPriority;
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::thread::JoinHandle;
 
@@ -43,12 +44,14 @@ impl PlannerThread {
         let handle = std::thread::Builder::new()
             .name(format!("planner-{agent}"))
             .spawn(move || {
-                lower_priority();
+                planning.set_priority(lower_priority());
                 while let Ok(request) = request_rx.recv() {
                     if outcome_tx.send(planning.cycle(request)).is_err() {
                         break;
                     }
                 }
+                // Cycles after this one run inline, on the controller's thread.
+                planning.set_priority(None);
                 planning
             })
             .map_err(PlannerThreadError::Spawn)?;
@@ -114,10 +117,27 @@ impl Drop for PlannerThread {
 }
 
 /// Lowers the calling thread's scheduling priority by [`PLANNER_NICENESS`] (and out of the
-/// controller's real-time class, which it may have been spawned in). Failing is harmless (the
-/// planner then competes with the controller as an equal), so it is only logged.
-fn lower_priority() {
-    if let Err(e) = runtime::sched::lower_priority(PLANNER_NICENESS) {
-        tracing::warn!("cannot lower the planner thread's priority: {e}");
+/// controller's real-time class, which it may have been spawned in), and gives it its growing
+/// and finishing priorities. Failing is harmless (the planner then competes with the
+/// controller as an equal), so it is only logged.
+fn lower_priority() -> Option<PlannerPriority> {
+    match PlannerPriority::for_this_thread(PLANNER_NICENESS) {
+        Ok(p) => {
+            if p.shifts() {
+                tracing::info!("planner thread: grows in SCHED_IDLE, finishes each cycle at nice +{PLANNER_NICENESS}");
+            } else {
+                tracing::info!(
+                    "planner thread: nice +{PLANNER_NICENESS} throughout (growing in SCHED_IDLE \
+                     and finishing ordinary needs CAP_SYS_NICE or an RLIMIT_NICE of at least \
+                     {}); its plans may come late on a loaded machine",
+                    21 - PLANNER_NICENESS
+                );
+            }
+            Some(p)
+        }
+        Err(e) => {
+            tracing::warn!("cannot lower the planner thread's priority: {e}");
+            None
+        }
     }
 }

@@ -63,10 +63,12 @@ const MIN_LEG_TICKS: u32 = 25;
 /// A tree with more poses than `CROWDED_POSES` is pruned at the next re-root to its most
 /// promising `KEEP_POSES` (beyond them only the committed chain is kept); the gap between the
 /// two lets it grow for a few cycles before the next pruning. No tree holds more than
-/// `MAX_POSES` while growing.
+/// `MAX_POSES` while growing. In real time the agent may keep fewer
+/// ([`ClRrt::limit_kept_poses`]), never fewer than `MIN_KEEP_POSES`.
 const CROWDED_POSES: usize = 80_000;
-const KEEP_POSES: usize = 50_000;
+pub(crate) const KEEP_POSES: usize = 50_000;
 const MAX_POSES: usize = 160_000;
+pub(crate) const MIN_KEEP_POSES: usize = 2_000;
 
 /// How far (in ticks from the root) the tree grows: ten plan capacities (200 s), so a path to a
 /// goal further than one plan can reach is still found, then driven a plan at a time.
@@ -233,6 +235,9 @@ pub struct ClRrt {
     history: VecDeque<Committed>,
     checked_static: u64,
     checked_dynamic: u64,
+    /// How many poses a re-root keeps of a crowded tree, and above how many it is crowded.
+    keep_poses: usize,
+    crowded_poses: usize,
     /// The references tried first every cycle, in order ([`ClRrt::set_guides`]).
     guides: Vec<Guide>,
     /// This cycle's first guide leg that came to rest clear: its rest node.
@@ -317,6 +322,8 @@ impl ClRrt {
             history: VecDeque::new(),
             checked_static: 0,
             checked_dynamic: 0,
+            keep_poses: KEEP_POSES,
+            crowded_poses: CROWDED_POSES,
             guides: Vec::new(),
             guide_end: None,
         })
@@ -444,6 +451,20 @@ impl ClRrt {
         self.max_leg
     }
 
+    /// Keeps at most `poses` (within [`MIN_KEEP_POSES`] and [`KEEP_POSES`]) of the tree at each
+    /// re-root from now on, pruning to them once it holds 60 % more. Re-checking what was kept
+    /// is the part of a cycle no deadline stops, and its cost grows with the tree: a real-time
+    /// agent that gets little CPU keeps a smaller tree rather than miss its planning tick.
+    pub fn limit_kept_poses(&mut self, poses: usize) {
+        self.keep_poses = poses.clamp(MIN_KEEP_POSES, KEEP_POSES);
+        self.crowded_poses = self.keep_poses * CROWDED_POSES / KEEP_POSES;
+    }
+
+    /// Poses in the tree (the closed-loop steps of all its legs).
+    pub fn tree_poses(&self) -> usize {
+        self.tree.poses.len()
+    }
+
     /// One cycle from `root` (see [`crate::planner`]).
     pub fn cycle(
         &mut self,
@@ -471,6 +492,7 @@ impl ClRrt {
             return self.finish(PlannerStatus::InvalidStart, None, stats, started);
         }
         self.prepare_root(root, memory, &checker, &mut stats);
+        stats.rooting = started.elapsed();
         stats.steps_checked += 1;
         if !checker.is_valid(&root) {
             return self.finish(PlannerStatus::InvalidStart, None, stats, started);
@@ -712,7 +734,7 @@ impl ClRrt {
             Located::Parked { node: 0 } => !time_shift,
             _ => false,
         };
-        let crowded = self.tree.poses.len() > CROWDED_POSES;
+        let crowded = self.tree.poses.len() > self.crowded_poses;
         if same_root && !dynamic && !crowded {
             // The same root and nothing new to check against: the tree stands as it is.
             self.prev_endpoint = self.chain_end();
@@ -773,7 +795,7 @@ impl ClRrt {
             root: root_node_,
             seeds: &seeds,
             shift,
-            max_poses: KEEP_POSES,
+            max_poses: self.keep_poses,
             protect: &protect,
             priority: priority.as_deref(),
         };

@@ -174,6 +174,7 @@ pub use cl_rrt::{
     ClRrt, PlannerError, NEAREST_CANDIDATES, NODE_SPACING_TICKS, PLAN_CAPACITY,
     PREDICTION_CLEARANCE,
 };
+pub(crate) use cl_rrt::{KEEP_POSES, MIN_KEEP_POSES};
 pub(crate) use knowledge::{pose_at as trajectory_pose_at, speed_at};
 pub use knowledge::{Knowledge, OtherTrajectory};
 pub(crate) use propagator::brake_override;
@@ -370,6 +371,9 @@ pub struct CycleStats {
     pub dead_end: bool,
     /// Wall-clock time of the cycle.
     pub elapsed: std::time::Duration,
+    /// Wall-clock time of its rooting (steps 1 and 2: re-root, re-check what was kept), which
+    /// no termination condition shortens.
+    pub rooting: std::time::Duration,
 }
 
 /// How a cycle ended, as OMPL's planner status.
