@@ -128,6 +128,14 @@ pub enum FleetCommand {
     /// object a line (ready, progress, collisions, events, finished). Exit status: 0 the run
     /// ended (whatever happened in it); 2 bad input or a failed start.
     Monitor(monitor::cli::MonitorArgs),
+    /// Join one run's topics on this host to Zenoh and back, so a run spans several hosts.
+    ///
+    /// `fleet bridge --run-id ID --listen tcp/0.0.0.0:7447` on one host and `--connect
+    /// tcp/HOST:7447` on another: what this host's processes publish goes out, what others
+    /// publish comes in, as the contract's exact bytes under the service names. It stops a
+    /// second after the run ends. Exit status: 0 the run ended or a signal stopped it; 2 bad
+    /// input or a failure.
+    Bridge(bridge::cli::BridgeArgs),
     /// Remove what killed or crashed runs left behind.
     ///
     /// Runs whose launcher was killed (`kill -9`) or crashed leave their registrations and their
@@ -251,6 +259,39 @@ pub struct RunArgs {
     /// paths over time are always drawn, thin).
     #[arg(long)]
     pub draw_tree: bool,
+    /// Start only these agents (ids, comma-separated): a run split across hosts starts the
+    /// others elsewhere, with the same scenario and run id, joined by `--bridge`.
+    #[arg(long, value_delimiter = ',')]
+    pub agents: Option<Vec<u32>>,
+    /// Do not start the simulated world here: it runs on another host of a split run.
+    #[arg(long)]
+    pub no_world: bool,
+    /// Do not start the monitor here: it runs on another host of a split run, and writes the
+    /// report there (this host exits 0 when its processes ended well).
+    #[arg(long)]
+    pub no_monitor: bool,
+    /// Join this host's part of the run to the others through `fleet bridge`: `listen=ENDPOINT`
+    /// or `connect=ENDPOINT`, as Zenoh spells endpoints (`tcp/0.0.0.0:7447`); repeatable.
+    #[arg(long)]
+    pub bridge: Vec<String>,
+}
+
+/// The `fleet bridge` arguments of `fleet run --bridge listen=EP,connect=EP`.
+fn bridge_args(specs: &[String]) -> Result<Vec<String>, String> {
+    let mut args = Vec::new();
+    for spec in specs {
+        match spec.split_once('=') {
+            Some(("listen", ep)) if !ep.is_empty() => args.extend(["--listen".into(), ep.into()]),
+            Some(("connect", ep)) if !ep.is_empty() => args.extend(["--connect".into(), ep.into()]),
+            _ => {
+                return Err(format!(
+                    "--bridge {spec:?}: give listen=ENDPOINT or connect=ENDPOINT, e.g. \
+                     listen=tcp/0.0.0.0:7447"
+                ))
+            }
+        }
+    }
+    Ok(args)
 }
 
 fn run_scenario(args: &RunArgs) -> ExitCode {
@@ -300,6 +341,35 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(run_dir_name(&scenario.name, &run_id)));
+    if let Some(ids) = &args.agents {
+        if let Some(bad) = ids
+            .iter()
+            .find(|id| !scenario.agents.iter().any(|a| a.id == **id))
+        {
+            let known: Vec<String> = scenario.agents.iter().map(|a| a.id.to_string()).collect();
+            eprintln!(
+                "fleet: error: --agents {bad}: scenario {} has agents {}",
+                scenario.name,
+                known.join(", ")
+            );
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+    }
+    let bridge = match bridge_args(&args.bridge) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("fleet: error: {e}");
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+    };
+    let split = args.agents.is_some() || args.no_world || args.no_monitor;
+    if split && bridge.is_empty() {
+        eprintln!(
+            "fleet: error: --agents, --no-world and --no-monitor start part of a run: give \
+             --bridge listen=ENDPOINT or connect=ENDPOINT to join it to the other hosts"
+        );
+        return ExitCode::from(exit::BAD_INPUT);
+    }
     let options = LaunchOptions {
         scenario,
         out,
@@ -309,6 +379,12 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         progress: args.progress,
         agent_timeout: args.agent_timeout,
         draw_tree: args.draw_tree,
+        part: crate::launcher::RunPart {
+            agents: args.agents.clone(),
+            no_world: args.no_world,
+            no_monitor: args.no_monitor,
+            bridge,
+        },
     };
     match launch(&options) {
         Ok(result) => {
@@ -316,6 +392,9 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
                 Some(report) => {
                     say(&crate::summary::render(report));
                 }
+                None if result.reported_elsewhere => eprintln!(
+                    "fleet: this host's part of the run is over; the monitor's host writes the report"
+                ),
                 None => eprintln!(
                     "fleet: no report was written ({} missing)",
                     result.report_path.display()
@@ -330,7 +409,9 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
                     "fleet: interrupted: every process stopped; the report covers the run so far"
                 );
             }
-            say(&format!("report: {}\n", result.report_path.display()));
+            if !result.reported_elsewhere {
+                say(&format!("report: {}\n", result.report_path.display()));
+            }
             exit_code(&result)
         }
         Err(e) => {
@@ -523,6 +604,12 @@ fn written(ok: bool) -> ExitCode {
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
     let args = FleetArgs::parse();
+    if let Ok(d) = std::env::var(ipc_types::names::DOMAIN_VAR) {
+        if let Err(e) = ipc_types::names::check_domain(&d) {
+            eprintln!("fleet: error: {e}");
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+    }
     match args.command {
         FleetCommand::Run(run) => run_scenario(&run),
         FleetCommand::Check { scenario, explain } => check(&scenario, explain),
@@ -627,6 +714,7 @@ pub fn main() -> ExitCode {
         FleetCommand::World(a) => world::cli::main_with(a),
         FleetCommand::Agent(a) => agent::cli::main_with(a),
         FleetCommand::Monitor(a) => monitor::cli::main_with(a),
+        FleetCommand::Bridge(a) => bridge::cli::main_with(a),
     }
 }
 

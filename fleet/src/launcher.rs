@@ -73,6 +73,30 @@ pub struct LaunchOptions {
     pub agent_timeout: f64,
     /// Planning agents write their final tree and `paths.svg` is redrawn with it.
     pub draw_tree: bool,
+    /// Which of the run's processes this host starts (all of them, unless the run is split
+    /// across hosts).
+    pub part: RunPart,
+}
+
+/// The part of a run one host starts: a run split across hosts starts each process on one of
+/// them, and a bridge on each joins their buses.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RunPart {
+    /// The agents started here (`None`: every agent of the scenario).
+    pub agents: Option<Vec<u32>>,
+    /// The simulated world runs on another host.
+    pub no_world: bool,
+    /// The monitor runs on another host (no report is written here).
+    pub no_monitor: bool,
+    /// `fleet bridge` arguments (`--listen EP`, `--connect EP`); empty: no bridge.
+    pub bridge: Vec<String>,
+}
+
+impl RunPart {
+    /// Whether agent `id` is started here.
+    pub fn has_agent(&self, id: u32) -> bool {
+        self.agents.as_ref().is_none_or(|a| a.contains(&id))
+    }
 }
 
 impl LaunchOptions {
@@ -88,6 +112,7 @@ impl LaunchOptions {
             progress: ProgressMode::Off,
             agent_timeout: 10.0,
             draw_tree: false,
+            part: RunPart::default(),
         }
     }
 }
@@ -103,6 +128,8 @@ pub struct LaunchResult {
     pub crashed: Vec<(String, String)>,
     /// SIGINT or SIGTERM cut the run short.
     pub interrupted: bool,
+    /// The monitor runs on another host (`--no-monitor`): the report is written there.
+    pub reported_elsewhere: bool,
 }
 
 enum Msg {
@@ -804,7 +831,22 @@ fn launch_registered(
     let clock = clock_name(options);
     let startup = Duration::from_secs(60);
 
-    let world_idx = if options.world == WorldSource::Sim {
+    if !options.part.bridge.is_empty() {
+        // First, so that what the other hosts publish from the start reaches this host's
+        // processes (a lockstep world waits for every agent's hello).
+        let mut args: Vec<String> = ["bridge", "--run-id", &run, "--scenario", &scenario_arg]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        args.extend(options.part.bridge.iter().cloned());
+        args.extend([
+            "--report".to_string(),
+            options.out.join(BRIDGE_FILE).display().to_string(),
+        ]);
+        let idx = procs.spawn("bridge", &args)?;
+        await_ready(&mut procs, &rx, idx, startup)?;
+    }
+    let world_idx = if options.world == WorldSource::Sim && !options.part.no_world {
         let mut args: Vec<String> = [
             "world",
             "--scenario",
@@ -834,7 +876,7 @@ fn launch_registered(
         None
     };
     // No world publishes the clock of an external world's run: the launcher says when it ends.
-    let mut run_end = if options.world == WorldSource::External {
+    let mut run_end = if options.world == WorldSource::External && !options.part.no_monitor {
         Some(RunEnd::open(&options.run_id, scenario)?)
     } else {
         None
@@ -864,16 +906,25 @@ fn launch_registered(
     if clock == "lockstep" && world_idx.is_some() {
         args.push("--sync".into());
     }
-    if world_idx.is_none() {
+    if source == "states" {
         // No world to declare a silent agent dead: the monitor declares a silent robot so.
         args.extend([
             "--robot-timeout".to_string(),
             options.agent_timeout.to_string(),
         ]);
     }
-    let monitor_idx = procs.spawn("monitor", &args)?;
-    await_ready(&mut procs, &rx, monitor_idx, startup)?;
-    for a in &scenario.agents {
+    let monitor_idx = if options.part.no_monitor {
+        None
+    } else {
+        let idx = procs.spawn("monitor", &args)?;
+        await_ready(&mut procs, &rx, idx, startup)?;
+        Some(idx)
+    };
+    for a in scenario
+        .agents
+        .iter()
+        .filter(|a| options.part.has_agent(a.id))
+    {
         let id = a.id.to_string();
         let mut args: Vec<String> = [
             "agent",
@@ -914,7 +965,7 @@ fn launch_registered(
             None => Duration::from_secs(3600),
         };
         match rx.recv_timeout(timeout) {
-            Ok(Msg::Line(i, line)) if i == monitor_idx => {
+            Ok(Msg::Line(i, line)) if Some(i) == monitor_idx => {
                 if let Some(t) = progress_time(&line) {
                     last_time = t;
                 }
@@ -934,12 +985,12 @@ fn launch_registered(
                     crashed.push((name.clone(), describe(&status)));
                     // Without the world or the monitor the run cannot go on; a dead agent is a
                     // robot gone quiet: the world brakes its car and the run continues.
-                    if Some(i) == world_idx || i == monitor_idx {
+                    if Some(i) == world_idx || Some(i) == monitor_idx {
                         procs.signal_all(libc::SIGTERM);
                         wind_down.get_or_insert(Instant::now() + Duration::from_secs(10));
                     }
                 }
-                if i == monitor_idx {
+                if Some(i) == monitor_idx {
                     // The report is written: the run is over for everyone, and a robot's driver
                     // hears it first.
                     if let Some(end) = run_end.as_mut() {
@@ -998,11 +1049,15 @@ fn launch_registered(
         report_path,
         crashed,
         interrupted,
+        reported_elsewhere: options.part.no_monitor,
     })
 }
 
 /// The simulated world's real-time figures (how soon the commands came), merged into the report.
 const TIMING_FILE: &str = "realtime.json";
+
+/// What this host's bridge forwarded, in the run's directory.
+const BRIDGE_FILE: &str = "bridge.json";
 
 /// `report` with the world's real-time figures from `out`'s [`TIMING_FILE`] as its `realtime`
 /// section, written back to `report_path` (unchanged when there are none: lockstep, an external
@@ -1142,6 +1197,10 @@ pub fn exit_code(result: &LaunchResult) -> std::process::ExitCode {
         return std::process::ExitCode::from(exit::INTERRUPTED);
     }
     let Some(report) = &result.report else {
+        // The monitor ran on another host: this host's part went well if nothing crashed.
+        if result.reported_elsewhere && result.crashed.is_empty() {
+            return std::process::ExitCode::SUCCESS;
+        }
         return std::process::ExitCode::from(exit::BAD_INPUT);
     };
     let infra_crash = result

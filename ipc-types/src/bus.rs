@@ -198,10 +198,16 @@ pub enum WaitOutcome {
 }
 
 /// A publish-subscribe service with its paired event service.
-type ServicePair<T> = (
+pub(crate) type ServicePair<T> = (
     pubsub_factory::PortFactory<Ipc, T, ()>,
     event_factory::PortFactory<Ipc>,
 );
+
+/// A publisher and its notifier, and the services they belong to.
+pub(crate) type SendingPorts<T> = (Publisher<Ipc, T, ()>, Notifier<Ipc>, ServicePair<T>);
+
+/// A subscriber and its listener, and the services they belong to.
+pub(crate) type ReceivingPorts<T> = (Subscriber<Ipc, T, ()>, Listener<Ipc>, ServicePair<T>);
 
 /// A process's connection to one run's bus.
 pub struct Bus {
@@ -245,7 +251,7 @@ impl Bus {
         self.qos
     }
 
-    fn services<T: Message>(&self, service: &str) -> Result<ServicePair<T>, BusError> {
+    pub(crate) fn services<T: Message>(&self, service: &str) -> Result<ServicePair<T>, BusError> {
         let err = |detail: String| BusError::Service {
             service: service.to_string(),
             detail,
@@ -276,8 +282,11 @@ impl Bus {
         Ok((data, event))
     }
 
-    /// Opens (or creates) `service` for sending `T`; `sender` goes into every header.
-    pub fn outbox<T: Message>(&self, service: &str, sender: u32) -> Result<Outbox<T>, BusError> {
+    /// A publisher and its notifier on `service`, with the services they keep open.
+    pub(crate) fn sending_ports<T: Message>(
+        &self,
+        service: &str,
+    ) -> Result<SendingPorts<T>, BusError> {
         let (data, event) = self.services::<T>(service)?;
         let err = |detail: String| BusError::Port {
             service: service.to_string(),
@@ -291,19 +300,16 @@ impl Bus {
             .notifier_builder()
             .create()
             .map_err(|e| err(format!("{e:?}")))?;
-        Ok(Outbox {
-            publisher,
-            notifier,
-            _data: data,
-            _event: event,
-            service: service.to_string(),
-            sender,
-            seq: 0,
-        })
+        Ok((publisher, notifier, (data, event)))
     }
 
-    /// Opens (or creates) `service` for receiving `T`, keeping up to `buffer` samples.
-    pub fn inbox<T: Message>(&self, service: &str, buffer: usize) -> Result<Inbox<T>, BusError> {
+    /// A subscriber keeping up to `buffer` samples and its listener on `service`, with the
+    /// services they keep open.
+    pub(crate) fn receiving_ports<T: Message>(
+        &self,
+        service: &str,
+        buffer: usize,
+    ) -> Result<ReceivingPorts<T>, BusError> {
         let (data, event) = self.services::<T>(service)?;
         let err = |detail: String| BusError::Port {
             service: service.to_string(),
@@ -318,6 +324,26 @@ impl Bus {
             .listener_builder()
             .create()
             .map_err(|e| err(format!("{e:?}")))?;
+        Ok((subscriber, listener, (data, event)))
+    }
+
+    /// Opens (or creates) `service` for sending `T`; `sender` goes into every header.
+    pub fn outbox<T: Message>(&self, service: &str, sender: u32) -> Result<Outbox<T>, BusError> {
+        let (publisher, notifier, (data, event)) = self.sending_ports::<T>(service)?;
+        Ok(Outbox {
+            publisher,
+            notifier,
+            _data: data,
+            _event: event,
+            service: service.to_string(),
+            sender,
+            seq: 0,
+        })
+    }
+
+    /// Opens (or creates) `service` for receiving `T`, keeping up to `buffer` samples.
+    pub fn inbox<T: Message>(&self, service: &str, buffer: usize) -> Result<Inbox<T>, BusError> {
+        let (subscriber, listener, (data, event)) = self.receiving_ports::<T>(service, buffer)?;
         Ok(Inbox {
             subscriber,
             listener,

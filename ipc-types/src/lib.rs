@@ -36,6 +36,8 @@ pub mod msg;
 pub mod names;
 pub mod qos;
 pub mod registration;
+pub mod relay;
+pub mod wire;
 
 pub use bus::{BusError, Inbox, Outbox, WaitOutcome};
 pub use msg::*;

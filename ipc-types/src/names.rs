@@ -81,7 +81,7 @@ impl RunId {
     }
     /// The iceoryx2 file prefix of this run: `fleet_<run-id>_`.
     pub fn file_prefix(&self) -> String {
-        format!("fleet_{}_", self.0)
+        format!("fleet{}_{}_", domain().unwrap_or_default(), self.0)
     }
 }
 
@@ -91,9 +91,47 @@ impl fmt::Display for RunId {
     }
 }
 
-/// The directory holding every run's registration: `<temp dir>/fleet-runs`.
+/// The environment variable that gives this host's fleet processes a domain of their own: a
+/// run's files and registrations carry it, so processes of another domain on the same machine
+/// cannot see them (with [`DOMAIN_VAR`]`=a`, the file prefix `fleeta_<run-id>_` and the registry
+/// `<temp dir>/fleet-runs-a`). It stands in for a separate computer: two domains on one machine
+/// share nothing but what a bridge carries between them.
+pub const DOMAIN_VAR: &str = "FLEET_DOMAIN";
+
+/// Longest accepted domain.
+pub const MAX_DOMAIN_LEN: usize = 16;
+
+/// Why `FLEET_DOMAIN` is refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "invalid {DOMAIN_VAR} {0:?}: use 1 to {MAX_DOMAIN_LEN} letters and digits, or leave it unset"
+)]
+pub struct DomainError(pub String);
+
+/// The domain `FLEET_DOMAIN` names, if it is set (and valid: see [`check_domain`]).
+pub fn domain() -> Option<String> {
+    let d = std::env::var(DOMAIN_VAR).ok()?;
+    check_domain(&d).ok().map(|()| d)
+}
+
+/// Whether `d` is a valid domain: 1 to 16 of `[A-Za-z0-9]` (no `_`, which ends the prefix).
+pub fn check_domain(d: &str) -> Result<(), DomainError> {
+    let ok =
+        !d.is_empty() && d.len() <= MAX_DOMAIN_LEN && d.bytes().all(|b| b.is_ascii_alphanumeric());
+    if ok {
+        Ok(())
+    } else {
+        Err(DomainError(d.to_string()))
+    }
+}
+
+/// The directory holding every run's registration: `<temp dir>/fleet-runs` (with a domain,
+/// `fleet-runs-<domain>`).
 pub fn registry_dir() -> std::path::PathBuf {
-    std::env::temp_dir().join("fleet-runs")
+    match domain() {
+        Some(d) => std::env::temp_dir().join(format!("fleet-runs-{d}")),
+        None => std::env::temp_dir().join("fleet-runs"),
+    }
 }
 
 /// A run's registration: `<temp dir>/fleet-runs/<run-id>`, holding the files below.

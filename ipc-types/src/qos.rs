@@ -7,8 +7,8 @@
 /// The limits of every service of a run with `agents` robots.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Qos {
-    /// Publishers per service: the owner plus one spare, so a restarted process can re-open
-    /// before the dead one is cleaned up.
+    /// Publishers per service: the owner, a bridge bringing in what another host published,
+    /// and one spare, so a restarted process can re-open before the dead one is cleaned up.
     pub max_publishers: usize,
     /// Subscribers per service: every agent (trajectories are read by all), the monitor, the
     /// world, the launcher and a few attached observers (`monitor --run-id`).
@@ -31,9 +31,10 @@ pub const OBSERVERS: usize = 4;
 impl Qos {
     /// The limits for a run with `agents` robots.
     pub fn for_agents(agents: usize) -> Self {
-        let processes = agents + 3; // agents, world, monitor, launcher
+        // Agents, world, monitor, launcher, and a bridge to other hosts (two nodes).
+        let processes = agents + 5;
         Self {
-            max_publishers: 2,
+            max_publishers: 3,
             max_subscribers: processes + OBSERVERS,
             max_nodes: processes + OBSERVERS + 2,
             max_notifiers: processes + OBSERVERS,
