@@ -87,12 +87,16 @@ pub fn run(
     // same tick may or may not have arrived yet, and taking them only sometimes would make runs
     // differ.
     let mut heard: Vec<Trajectory> = Vec::new();
-    commands.send(&Command {
+    let hello = Command {
         robot: id,
         flags: Command::HELLO,
         ..Command::default()
-    })?;
+    };
+    commands.send(&hello)?;
     tracing::info!(agent = id, run = %run, "agent ready");
+    // Until the first state: a hello can be lost on the way to a world on another host (sent
+    // before the link was up), and the world would wait for it for ever.
+    let mut heard_state = false;
 
     let waiter = bus.waiter(&[&states, &clock])?;
     let (control_hz, plan_hz) = (scenario.timing.control_hz, scenario.timing.plan_hz);
@@ -102,8 +106,10 @@ pub fn run(
     // The newest perception not yet handed to a planning tick.
     let mut sensed: Option<(Vec<scenarios::Obstacle>, f64)> = None;
     loop {
-        if waiter.wait(Duration::from_secs(1))? == WaitOutcome::Terminate {
-            return Ok(AgentExit::Terminated);
+        match waiter.wait(Duration::from_secs(1))? {
+            WaitOutcome::Terminate => return Ok(AgentExit::Terminated),
+            WaitOutcome::Timeout if !heard_state => commands.send(&hello)?,
+            _ => {}
         }
         let mut queued = Vec::new();
         while let Some(s) = states.next_valid(&ids) {
@@ -124,6 +130,7 @@ pub fn run(
                 }
             }
         }
+        heard_state |= !queued.is_empty();
         if clock_mode == AgentClock::Realtime && queued.len() > 1 {
             queued.drain(..queued.len() - 1);
         }

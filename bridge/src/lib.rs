@@ -340,6 +340,7 @@ fn inbound(
         let mut c = counts.lock().map_err(|_| BridgeError::Panicked("in"))?;
         match feeds[i].forward(&bytes, &options.ids) {
             Ok(f) => {
+                tracing::trace!(key, sender = f.sender, seq = f.seq, "forwarded in");
                 c.sent(Direction::In, kind, bytes.len());
                 if let Some(prev) = last_seq.insert((i, f.sender), f.seq) {
                     if f.seq > prev + 1 {

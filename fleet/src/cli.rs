@@ -261,8 +261,11 @@ pub struct RunArgs {
     pub draw_tree: bool,
     /// Start only these agents (ids, comma-separated): a run split across hosts starts the
     /// others elsewhere, with the same scenario and run id, joined by `--bridge`.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', conflicts_with = "no_agents")]
     pub agents: Option<Vec<u32>>,
+    /// Start no agent here: a host of a split run with only the world or the monitor.
+    #[arg(long)]
+    pub no_agents: bool,
     /// Do not start the simulated world here: it runs on another host of a split run.
     #[arg(long)]
     pub no_world: bool,
@@ -362,10 +365,11 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
             return ExitCode::from(exit::BAD_INPUT);
         }
     };
-    let split = args.agents.is_some() || args.no_world || args.no_monitor;
+    let split = args.agents.is_some() || args.no_agents || args.no_world || args.no_monitor;
     if split && bridge.is_empty() {
         eprintln!(
-            "fleet: error: --agents, --no-world and --no-monitor start part of a run: give \
+            "fleet: error: --agents, --no-agents, --no-world and --no-monitor start part of a \
+             run: give \
              --bridge listen=ENDPOINT or connect=ENDPOINT to join it to the other hosts"
         );
         return ExitCode::from(exit::BAD_INPUT);
@@ -380,7 +384,11 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         agent_timeout: args.agent_timeout,
         draw_tree: args.draw_tree,
         part: crate::launcher::RunPart {
-            agents: args.agents.clone(),
+            agents: if args.no_agents {
+                Some(Vec::new())
+            } else {
+                args.agents.clone()
+            },
             no_world: args.no_world,
             no_monitor: args.no_monitor,
             bridge,

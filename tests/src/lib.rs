@@ -141,15 +141,7 @@ pub fn run(test: &str, scenario: &str, extra: &[&str]) -> RunOutcome {
 
 /// No process of run `id` is alive and no shared-memory file of it is left.
 pub fn assert_no_leftovers(id: &str) {
-    let prefix = format!("fleet_{id}_");
-    let files: Vec<String> = std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.starts_with(&prefix))
-                .collect()
-        })
-        .unwrap_or_default();
+    let files = shared_memory_files(&format!("fleet_{id}_"));
     assert!(
         files.is_empty(),
         "shared-memory files of run {id} left behind: {files:?}"
@@ -159,6 +151,18 @@ pub fn assert_no_leftovers(id: &str) {
         alive.is_empty(),
         "processes of run {id} still alive: {alive:?}"
     );
+}
+
+/// The names of the files in `/dev/shm` that start with `prefix`.
+pub fn shared_memory_files(prefix: &str) -> Vec<String> {
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(prefix))
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// Pids (and command lines) of live processes whose command line names run `id`.

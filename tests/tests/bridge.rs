@@ -1,0 +1,133 @@
+//! A run across hosts, for real: two fleet domains on this machine (`FLEET_DOMAIN`: each its
+//! own shared-memory files and registry, so neither sees the other's bus) joined only by
+//! `fleet bridge` over Zenoh on the loopback interface.
+
+use std::io::Read;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+use tests::{fleet_exe, run_id, shared_memory_files, test_dir, Watchdog};
+
+/// A free TCP port on the loopback interface (bound, then released for the bridge).
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("the loopback interface takes a listener")
+}
+
+/// `fleet run four_agents` in domain `domain` with `extra`.
+fn start(domain: &str, id: &str, out: &std::path::Path, extra: &[&str]) -> Child {
+    Command::new(fleet_exe())
+        .env("FLEET_DOMAIN", domain)
+        .args([
+            "run",
+            "four_agents",
+            "--clock",
+            "realtime",
+            "--progress",
+            "off",
+        ])
+        .args(["--run-id", id, "--out"])
+        .arg(out)
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("fleet starts")
+}
+
+/// Waits (at most two minutes) for `child`: its exit code and its output.
+fn finish(mut child: Child) -> (Option<i32>, String) {
+    let watchdog = Watchdog::new(&child, Duration::from_secs(120));
+    let (mut out, mut err) = (String::new(), String::new());
+    if let Some(s) = child.stdout.as_mut() {
+        let _ = s.read_to_string(&mut out);
+    }
+    if let Some(s) = child.stderr.as_mut() {
+        let _ = s.read_to_string(&mut err);
+    }
+    let status = child.wait().expect("the run ends");
+    assert!(!watchdog.fired(), "it hung:\n{out}\n{err}");
+    (
+        status.code(),
+        format!("--- stdout\n{out}\n--- stderr\n{err}"),
+    )
+}
+
+/// No shared-memory file of run `id` in domain `domain` is left.
+fn assert_no_files(domain: &str, id: &str) {
+    let left = shared_memory_files(&format!("fleet{domain}_{id}_"));
+    assert!(left.is_empty(), "domain {domain} left {left:?}");
+}
+
+#[test]
+fn four_agents_split_two_and_two_across_two_domains_brings_every_car_home() {
+    let test = "bridgesplit";
+    let dir = test_dir(test);
+    let id = run_id(test);
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    // The robots' host first: its agents wait for the world's states.
+    let remote = start(
+        "b",
+        &id,
+        &dir.join("b"),
+        &[
+            "--agents",
+            "3,4",
+            "--no-world",
+            "--no-monitor",
+            "--bridge",
+            &format!("connect={endpoint}"),
+        ],
+    );
+    let base = start(
+        "a",
+        &id,
+        &dir.join("a"),
+        &["--agents", "1,2", "--bridge", &format!("listen={endpoint}")],
+    );
+    let (code, transcript) = finish(base);
+    let (remote_code, remote_transcript) = finish(remote);
+    assert_eq!(code, Some(0), "the world's host:\n{transcript}");
+    assert_eq!(
+        remote_code,
+        Some(0),
+        "the robots' host:\n{remote_transcript}"
+    );
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("a").join("report.json")).expect("a report"),
+    )
+    .expect("json");
+    // The monitor on one host saw every car, the remote ones through the bridge.
+    assert_eq!(report["summary"]["agents_at_goal"], 4, "{transcript}");
+    assert_eq!(report["summary"]["collisions"], 0, "{transcript}");
+    let tracking = report["max_tracking_error"]["distance"]
+        .as_f64()
+        .expect("tracking");
+    assert!(
+        tracking < 0.01,
+        "tracking error {tracking} m:\n{transcript}"
+    );
+    // What crossed: the remote host took the world's states and gave back its agents' commands.
+    let bridged: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("b").join("bridge.json")).expect("the bridge's figures"),
+    )
+    .expect("json");
+    let counts = &bridged["counts"]["by_kind"];
+    assert!(
+        counts["in"]["state"]["messages"].as_u64().unwrap_or(0) > 100,
+        "{bridged}"
+    );
+    assert!(
+        counts["out"]["command"]["messages"].as_u64().unwrap_or(0) > 100,
+        "{bridged}"
+    );
+    // Nothing brought in went back out.
+    assert_eq!(
+        counts["out"]["state"]["messages"].as_u64().unwrap_or(0),
+        0,
+        "{bridged}"
+    );
+    assert_no_files("a", &id);
+    assert_no_files("b", &id);
+}
