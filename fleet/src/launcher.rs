@@ -831,6 +831,7 @@ fn launch_registered(
     let clock = clock_name(options);
     let startup = Duration::from_secs(60);
 
+    let mut bridge_idx = None;
     if !options.part.bridge.is_empty() {
         // First, so that what the other hosts publish from the start reaches this host's
         // processes (a lockstep world waits for every agent's hello).
@@ -845,6 +846,7 @@ fn launch_registered(
         ]);
         let idx = procs.spawn("bridge", &args)?;
         await_ready(&mut procs, &rx, idx, startup)?;
+        bridge_idx = Some(idx);
     }
     let world_idx = if options.world == WorldSource::Sim && !options.part.no_world {
         let mut args: Vec<String> = [
@@ -975,6 +977,18 @@ fn launch_registered(
             Ok(Msg::Exited(i, status)) => {
                 procs.children[i].status = Some(status);
                 let name = procs.children[i].name.clone();
+                if Some(i) == bridge_idx && !status.success() && wind_down.is_none() && !interrupted
+                {
+                    // Cut off from the other hosts, this host's part cannot go on (its agents
+                    // would wait for states for ever): it ends, and the other hosts see its
+                    // agents go silent and declare them dead.
+                    progress.say(&format!(
+                        "fleet: the bridge failed ({}): this host's part of the run stops",
+                        describe(&status)
+                    ));
+                    procs.signal_all(libc::SIGTERM);
+                    wind_down = Some(Instant::now() + Duration::from_secs(10));
+                }
                 if !status.success() && !interrupted {
                     progress.say(&format!(
                         "fleet: {name} crashed ({}); its log {}:\n{}",

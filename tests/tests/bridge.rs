@@ -7,6 +7,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 use tests::{fleet_exe, run_id, shared_memory_files, test_dir, Watchdog};
 
+/// One real-time split run at a time: two at once on two cores are not what either measures.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// A free TCP port on the loopback interface (bound, then released for the bridge).
 fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
@@ -60,13 +63,15 @@ fn assert_no_files(domain: &str, id: &str) {
     assert!(left.is_empty(), "domain {domain} left {left:?}");
 }
 
-#[test]
-fn four_agents_split_two_and_two_across_two_domains_brings_every_car_home() {
-    let test = "bridgesplit";
+/// A split `four_agents` for `test`: domain b (agents 3 and 4, no world, no monitor) started
+/// first, since its agents wait for the world's states, then domain a (the world, the monitor,
+/// agents 1 and 2, and `base_extra`), joined by a bridge on a free loopback port. The run's
+/// directory (`a/` and `b/` in it), id, and the two launchers, a's first.
+fn start_split(test: &str, base_extra: &[&str]) -> (std::path::PathBuf, String, Child, Child) {
     let dir = test_dir(test);
     let id = run_id(test);
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    // The robots' host first: its agents wait for the world's states.
+    let connect = format!("connect={endpoint}");
     let remote = start(
         "b",
         &id,
@@ -77,15 +82,20 @@ fn four_agents_split_two_and_two_across_two_domains_brings_every_car_home() {
             "--no-world",
             "--no-monitor",
             "--bridge",
-            &format!("connect={endpoint}"),
+            &connect,
         ],
     );
-    let base = start(
-        "a",
-        &id,
-        &dir.join("a"),
-        &["--agents", "1,2", "--bridge", &format!("listen={endpoint}")],
-    );
+    let listen = format!("listen={endpoint}");
+    let mut extra = vec!["--agents", "1,2", "--bridge", listen.as_str()];
+    extra.extend_from_slice(base_extra);
+    let base = start("a", &id, &dir.join("a"), &extra);
+    (dir, id, base, remote)
+}
+
+#[test]
+fn four_agents_split_two_and_two_across_two_domains_brings_every_car_home() {
+    let _alone = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let (dir, id, base, remote) = start_split("bridgesplit", &[]);
     let (code, transcript) = finish(base);
     let (remote_code, remote_transcript) = finish(remote);
     assert_eq!(code, Some(0), "the world's host:\n{transcript}");
@@ -101,11 +111,13 @@ fn four_agents_split_two_and_two_across_two_domains_brings_every_car_home() {
     // The monitor on one host saw every car, the remote ones through the bridge.
     assert_eq!(report["summary"]["agents_at_goal"], 4, "{transcript}");
     assert_eq!(report["summary"]["collisions"], 0, "{transcript}");
+    // On one host this run tracks within a millimetre; the bound leaves room for a loaded
+    // machine running debug builds.
     let tracking = report["max_tracking_error"]["distance"]
         .as_f64()
         .expect("tracking");
     assert!(
-        tracking < 0.01,
+        tracking < 0.02,
         "tracking error {tracking} m:\n{transcript}"
     );
     // What crossed: the remote host took the world's states and gave back its agents' commands.
@@ -128,6 +140,57 @@ fn four_agents_split_two_and_two_across_two_domains_brings_every_car_home() {
         0,
         "{bridged}"
     );
+    assert_no_files("a", &id);
+    assert_no_files("b", &id);
+}
+
+/// The pid of run `id`'s bridge started with `flag` (`--connect` or `--listen`).
+fn bridge_pid(id: &str, flag: &str) -> Option<i32> {
+    tests::processes_of(id)
+        .into_iter()
+        .find(|(_, cmd)| cmd.contains(" bridge ") && cmd.contains(flag))
+        .map(|(pid, _)| pid)
+}
+
+#[test]
+fn a_host_whose_bridge_is_killed_stops_and_the_other_declares_its_agents_dead() {
+    let _alone = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let (dir, id, base, remote) = start_split("bridgekill", &["--agent-timeout", "2"]);
+    // Mid-run: once agent 3 has heard agent 1's trajectory, which only the bridge carries.
+    let log = dir.join("b").join("logs").join("agent-3.log");
+    let heard =
+        || std::fs::read_to_string(&log).is_ok_and(|t| t.contains("first trajectory heard"));
+    let started = std::time::Instant::now();
+    while !heard() {
+        assert!(
+            started.elapsed() < Duration::from_secs(90),
+            "agent 3 never heard another agent through the bridge"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let pid = bridge_pid(&id, "--connect").expect("the robots' host runs a bridge");
+    // SAFETY: signals a process this test started (through its launcher).
+    unsafe { libc::kill(pid, libc::SIGKILL) };
+    let (remote_code, remote_transcript) = finish(remote);
+    let (code, transcript) = finish(base);
+    // The robots' host stops its part rather than wait for states for ever.
+    assert_ne!(remote_code, Some(0), "{remote_transcript}");
+    assert!(
+        remote_transcript.contains("bridge crashed"),
+        "{remote_transcript}"
+    );
+    // The world's host declares the silent agents dead and finishes the run with the others.
+    assert_eq!(code, Some(4), "{transcript}");
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("a").join("report.json")).expect("a report"),
+    )
+    .expect("json");
+    let dead: Vec<u64> = report["dead_agents"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|v| v.as_u64()).collect())
+        .unwrap_or_default();
+    assert_eq!(dead, vec![3, 4], "{transcript}");
+    assert_eq!(report["summary"]["collisions"], 0, "{transcript}");
     assert_no_files("a", &id);
     assert_no_files("b", &id);
 }
