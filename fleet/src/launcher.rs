@@ -977,11 +977,17 @@ fn launch_registered(
             Ok(Msg::Exited(i, status)) => {
                 procs.children[i].status = Some(status);
                 let name = procs.children[i].name.clone();
-                if Some(i) == bridge_idx && !status.success() && wind_down.is_none() && !interrupted
+                let states_from_elsewhere =
+                    options.world == WorldSource::Sim && world_idx.is_none();
+                if Some(i) == bridge_idx
+                    && states_from_elsewhere
+                    && !status.success()
+                    && wind_down.is_none()
+                    && !interrupted
                 {
-                    // Cut off from the other hosts, this host's part cannot go on (its agents
-                    // would wait for states for ever): it ends, and the other hosts see its
-                    // agents go silent and declare them dead.
+                    // Cut off from the world's host, this host's agents would wait for states
+                    // for ever: its part ends, and the world's host sees them go silent and
+                    // declares them dead. A host with the world goes on without the others.
                     progress.say(&format!(
                         "fleet: the bridge failed ({}): this host's part of the run stops",
                         describe(&status)
