@@ -10,6 +10,7 @@ byte for byte; ``test_driver.py`` checks every size and offset against the contr
 
 import ctypes
 import math
+import os
 
 import iceoryx2 as iox2
 
@@ -132,8 +133,9 @@ class ClockTick(ctypes.Structure):
 
 
 def run_prefix(run_id):
-    """The iceoryx2 file prefix of a run: ``fleet_<run-id>_``."""
-    return "fleet_" + run_id + "_"
+    """The iceoryx2 file prefix of a run: ``fleet_<run-id>_``, or ``fleet<domain>_<run-id>_``
+    when ``FLEET_DOMAIN`` is set (a bus of its own, as fleet's processes started with it use)."""
+    return "fleet" + os.environ.get("FLEET_DOMAIN", "") + "_" + run_id + "_"
 
 
 def check_run_id(run_id):
