@@ -79,7 +79,8 @@ impl RunId {
     pub fn monitor_ack(&self) -> String {
         format!("fleet/{}/monitor/ack", self.0)
     }
-    /// The iceoryx2 file prefix of this run: `fleet_<run-id>_`.
+    /// The iceoryx2 file prefix of this run: `fleet_<run-id>_`, or `fleet<domain>_<run-id>_`
+    /// with [`DOMAIN_VAR`] set.
     pub fn file_prefix(&self) -> String {
         format!("fleet{}_{}_", domain().unwrap_or_default(), self.0)
     }
@@ -167,6 +168,17 @@ pub fn registered_launcher(run: &RunId) -> std::path::PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn domains_are_short_letters_and_digits_only() {
+        assert!(check_domain("a").is_ok());
+        assert!(check_domain("robot7").is_ok());
+        assert!(check_domain(&"x".repeat(MAX_DOMAIN_LEN)).is_ok());
+        for bad in ["", "a_b", "a-b", "a/b", "é"] {
+            assert!(check_domain(bad).is_err(), "{bad:?} accepted");
+        }
+        assert!(check_domain(&"x".repeat(MAX_DOMAIN_LEN + 1)).is_err());
+    }
 
     #[test]
     fn run_ids_accept_the_documented_alphabet_only() {
