@@ -474,21 +474,12 @@ pub struct Outbox<T: Message> {
 impl<T: Message> Outbox<T> {
     /// Sends `msg` after stamping its header's `sender` and `seq`, then notifies.
     pub fn send(&mut self, msg: &T) -> Result<(), BusError> {
-        let err = |detail: String| BusError::Send {
-            service: self.service.clone(),
-            detail,
-        };
-        let sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(|e| err(format!("{e:?}")))?;
-        let mut sample = sample.write_payload(*msg);
-        let header = sample.payload_mut().header_mut();
+        let mut stamped = *msg;
+        let header = stamped.header_mut();
         header.sender = self.sender;
         header.seq = self.seq;
-        sample.send().map_err(|e| err(format!("{e:?}")))?;
+        publish(&self.publisher, &self.notifier, &self.service, &stamped)?;
         self.seq += 1;
-        self.notifier.notify().map_err(|e| err(format!("{e:?}")))?;
         Ok(())
     }
 
@@ -496,6 +487,27 @@ impl<T: Message> Outbox<T> {
     pub fn service(&self) -> &str {
         &self.service
     }
+}
+
+/// Sends `msg` as it is on `publisher`, then notifies: the sample is there before anyone is
+/// woken for it. What every fleet publisher does ([`Outbox`], and a bridge's feeds).
+pub(crate) fn publish<T: Message>(
+    publisher: &Publisher<Ipc, T, ()>,
+    notifier: &Notifier<Ipc>,
+    service: &str,
+    msg: &T,
+) -> Result<(), BusError> {
+    let err = |detail: String| BusError::Send {
+        service: service.to_string(),
+        detail,
+    };
+    let sample = publisher.loan_uninit().map_err(|e| err(format!("{e:?}")))?;
+    sample
+        .write_payload(*msg)
+        .send()
+        .map_err(|e| err(format!("{e:?}")))?;
+    notifier.notify().map_err(|e| err(format!("{e:?}")))?;
+    Ok(())
 }
 
 /// A typed subscriber with its listener.

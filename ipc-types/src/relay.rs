@@ -116,20 +116,7 @@ impl<T: Message> Feed<T> {
     /// Publishes `msg` as it is (its header's sender and sequence number stay the original
     /// publisher's), then notifies: the sample is there before anyone is woken for it.
     pub fn forward(&mut self, msg: &T) -> Result<(), BusError> {
-        let err = |detail: String| BusError::Send {
-            service: self.service.clone(),
-            detail,
-        };
-        let sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(|e| err(format!("{e:?}")))?;
-        sample
-            .write_payload(*msg)
-            .send()
-            .map_err(|e| err(format!("{e:?}")))?;
-        self.notifier.notify().map_err(|e| err(format!("{e:?}")))?;
-        Ok(())
+        crate::bus::publish(&self.publisher, &self.notifier, &self.service, msg)
     }
 
     /// The service name.
