@@ -82,8 +82,8 @@ impl BudgetGovernor {
     }
 }
 
-/// A [`Deadline`] that moves the planner thread between its two priorities: growing from the
-/// first extension on, finishing once growth stops.
+/// A [`Deadline`] that moves the planner thread between its two priorities: growing (from the
+/// cycle's start, see `Planning::cycle`) until growth stops, finishing after.
 pub(crate) struct PrioritisedDeadline<'a> {
     pub deadline: Deadline,
     pub priority: &'a PlannerPriority,

@@ -185,6 +185,12 @@ impl Planning {
     /// One planning cycle (module doc).
     pub fn cycle(&mut self, request: PlanRequest) -> PlanOutcome {
         let started = Instant::now();
+        // Everything before growth stops (hearing, re-rooting and re-checking the kept tree)
+        // yields to other agents' cycles that are finishing: rooting can wait for the next
+        // extension, a plan due at the tick cannot.
+        if let Some(priority) = &self.priority {
+            priority.growing();
+        }
         let PlanRequest {
             input,
             next_plan_time,
