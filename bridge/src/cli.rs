@@ -32,6 +32,14 @@ pub struct BridgeArgs {
     /// Write what it forwarded as JSON to this file on exit.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// For tests and measurements: hold what arrives from other hosts for MS milliseconds
+    /// plus up to JITTER more (uniform, seeded), in arrival order.
+    #[arg(long, value_name = "MS[,JITTER]")]
+    pub inject_delay: Option<String>,
+    /// The topics `--inject-delay` applies to (contract names, comma-separated: `trajectory,
+    /// event` for what robots tell each other); default every topic.
+    #[arg(long, value_delimiter = ',', requires = "inject_delay")]
+    pub delay_topics: Vec<String>,
 }
 
 /// Runs with parsed arguments: exit 0 when the run ended or a signal stopped it, 2 on bad
@@ -73,6 +81,13 @@ fn run_args(args: &BridgeArgs) -> anyhow::Result<BridgeReport> {
             scenarios::load(&path)?
         }
     };
+    let inject_delay = match &args.inject_delay {
+        Some(spec) => Some(
+            spec.parse::<crate::delay::InjectedDelay>()?
+                .only(&args.delay_topics)?,
+        ),
+        None => None,
+    };
     let options = BridgeOptions {
         run,
         ids: scenario.agents.iter().map(|a| a.id).collect(),
@@ -82,6 +97,7 @@ fn run_args(args: &BridgeArgs) -> anyhow::Result<BridgeReport> {
             config: args.zenoh_config.clone(),
             multicast: args.multicast,
         },
+        inject_delay,
     };
     let report = crate::run(&options)?;
     if let Some(path) = &args.report {

@@ -17,10 +17,12 @@
 
 pub mod cli;
 pub mod counts;
+pub mod delay;
 pub mod link;
 pub mod topics;
 
 use counts::{Counts, Direction};
+use delay::DelayLine;
 use ipc_types::bus::{Bus, WaitOutcome, Wakeable};
 use ipc_types::names::RunId;
 use ipc_types::relay::FeedId;
@@ -59,6 +61,8 @@ pub struct BridgeOptions {
     pub ids: Vec<u32>,
     /// How to join Zenoh.
     pub link: link::LinkOptions,
+    /// A delay to add to what arrives from other hosts (tests and measurements).
+    pub inject_delay: Option<delay::InjectedDelay>,
 }
 
 /// Why the bridge failed.
@@ -304,14 +308,45 @@ fn inbound(
         .collect();
     // The last sequence number per service and sender, to count what the link lost.
     let mut last_seq: HashMap<(usize, u32), u64> = HashMap::new();
+    let mut held = options.inject_delay.clone().map(DelayLine::new);
+    if let Some(line) = &held {
+        let d = line.delay();
+        tracing::info!(
+            "delaying {} from other hosts by {:?} plus up to {:?} (--inject-delay)",
+            d.topics.as_ref().map_or("every topic".to_string(), |k| {
+                k.iter().map(|k| k.name()).collect::<Vec<_>>().join(", ")
+            }),
+            d.base,
+            d.jitter
+        );
+    }
     loop {
         if stop.load(Ordering::SeqCst) {
             return Ok(());
         }
-        let sample = match subscriber.recv_timeout(POLL) {
+        if let Some(line) = held.as_mut() {
+            while let Some(arrived) = line.pop_due(Instant::now()) {
+                deliver(
+                    arrived,
+                    options,
+                    table,
+                    &mut feeds,
+                    &mut last_seq,
+                    counts,
+                    ended,
+                )?;
+            }
+        }
+        let wait = held
+            .as_ref()
+            .and_then(DelayLine::next_due)
+            .map_or(POLL, |due| {
+                due.saturating_duration_since(Instant::now()).min(POLL)
+            });
+        let sample = match subscriber.recv_timeout(wait) {
             Ok(Some(sample)) => sample,
             Ok(None) => {
-                if past_end(ended, false) {
+                if past_end(ended, false) && held.as_ref().is_none_or(DelayLine::is_empty) {
                     stop.store(true, Ordering::SeqCst);
                 }
                 continue;
@@ -323,39 +358,82 @@ fn inbound(
             tracing::warn!("a sample on {key}, not a service of this run's contract: skipped");
             continue;
         };
-        let kind = table[i].1;
-        let bytes = sample.payload().to_bytes();
-        if sample.attachment().is_some() {
-            // A last sample sent again for a host that joined: new here only if this host has
-            // not had it (or a later one of the same sender) already.
-            let seen = ipc_types::wire::header(&bytes).is_some_and(|h| {
-                last_seq
-                    .get(&(i, h.sender))
-                    .is_some_and(|&seq| seq >= h.seq)
-            });
-            if seen {
-                continue;
+        let arrived = Arrived {
+            service: i,
+            bytes: sample.payload().to_bytes().into_owned(),
+            replay: sample.attachment().is_some(),
+        };
+        match held.as_mut() {
+            Some(line) if line.delay().applies_to(table[i].1) => {
+                line.push(Instant::now(), arrived);
             }
-        }
-        let mut c = counts.lock().map_err(|_| BridgeError::Panicked("in"))?;
-        match feeds[i].forward(&bytes, &options.ids) {
-            Ok(f) => {
-                tracing::trace!(key, sender = f.sender, seq = f.seq, "forwarded in");
-                c.sent(Direction::In, kind, bytes.len());
-                if let Some(prev) = last_seq.insert((i, f.sender), f.seq) {
-                    if f.seq > prev + 1 {
-                        c.lost(kind, f.seq - prev - 1);
-                    }
-                }
-                if f.ends_run {
-                    drop(c);
-                    past_end(ended, true);
-                }
-            }
-            Err(e) => {
-                c.invalid(Direction::In, kind);
-                tracing::warn!("from another host on {key}: {e}; skipped");
-            }
+            _ => deliver(
+                arrived,
+                options,
+                table,
+                &mut feeds,
+                &mut last_seq,
+                counts,
+                ended,
+            )?,
         }
     }
+}
+
+/// A sample from another host, on its way to this host's bus.
+struct Arrived {
+    service: usize,
+    bytes: Vec<u8>,
+    replay: bool,
+}
+
+/// Validates and publishes one sample from another host, counting it.
+fn deliver(
+    arrived: Arrived,
+    options: &BridgeOptions,
+    table: &[(String, TopicKind)],
+    feeds: &mut [Box<dyn topics::RemoteSide>],
+    last_seq: &mut HashMap<(usize, u32), u64>,
+    counts: &Mutex<Counts>,
+    ended: &Mutex<Option<Instant>>,
+) -> Result<(), BridgeError> {
+    let Arrived {
+        service: i,
+        bytes,
+        replay,
+    } = arrived;
+    let (key, kind) = (&table[i].0, table[i].1);
+    if replay {
+        // A last sample sent again for a host that joined: new here only if this host has
+        // not had it (or a later one of the same sender) already.
+        let seen = ipc_types::wire::header(&bytes).is_some_and(|h| {
+            last_seq
+                .get(&(i, h.sender))
+                .is_some_and(|&seq| seq >= h.seq)
+        });
+        if seen {
+            return Ok(());
+        }
+    }
+    let mut c = counts.lock().map_err(|_| BridgeError::Panicked("in"))?;
+    match feeds[i].forward(&bytes, &options.ids) {
+        Ok(f) => {
+            tracing::trace!(key, sender = f.sender, seq = f.seq, "forwarded in");
+            c.sent(Direction::In, kind, bytes.len());
+            if let Some(prev) = last_seq.insert((i, f.sender), f.seq) {
+                if f.seq > prev + 1 {
+                    c.lost(kind, f.seq - prev - 1);
+                }
+            }
+            if f.ends_run {
+                drop(c);
+                past_end(ended, true);
+            }
+        }
+        Err(e) => {
+            c.invalid(Direction::In, kind);
+            tracing::warn!("from another host on {key}: {e}; skipped");
+        }
+    }
+    Ok(())
 }

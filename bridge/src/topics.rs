@@ -37,6 +37,19 @@ pub enum TopicKind {
 }
 
 impl TopicKind {
+    /// Every kind, in the contract's order.
+    pub const ALL: [TopicKind; 9] = [
+        Self::Clock,
+        Self::State,
+        Self::Perception,
+        Self::Command,
+        Self::Trajectory,
+        Self::Event,
+        Self::Stats,
+        Self::Truth,
+        Self::Ack,
+    ];
+
     /// The topic's name in the contract.
     pub fn name(self) -> &'static str {
         match self {

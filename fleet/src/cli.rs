@@ -3,10 +3,12 @@
 use crate::exit;
 use crate::launcher::{exit_code, fresh_run_id, launch, LaunchOptions, ProgressMode, WorldSource};
 use crate::table::{count_of, emit};
+use bridge::delay::InjectedDelay;
 use clap::{Parser, Subcommand};
 use ipc_types::names::RunId;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::str::FromStr;
 
 /// The fewest state ticks `fleet bench bus` sends: a 99th percentile of fewer says nothing.
 const MIN_BENCH_TICKS: u64 = 100;
@@ -274,22 +276,37 @@ pub struct RunArgs {
     #[arg(long)]
     pub no_monitor: bool,
     /// Join this host's part of the run to the others through `fleet bridge`: `listen=ENDPOINT`
-    /// or `connect=ENDPOINT`, as Zenoh spells endpoints (`tcp/0.0.0.0:7447`); repeatable.
+    /// or `connect=ENDPOINT`, as Zenoh spells endpoints (`tcp/0.0.0.0:7447`); repeatable. For
+    /// measurements, `delay=MS[,JITTER]` and `delay-topics=KIND[,KIND]` pass the bridge's
+    /// `--inject-delay` and `--delay-topics` (e.g. `delay=100,20`,
+    /// `delay-topics=trajectory,event`).
     #[arg(long)]
     pub bridge: Vec<String>,
 }
 
-/// The `fleet bridge` arguments of `fleet run --bridge listen=EP,connect=EP`.
+/// The `fleet bridge` arguments of `fleet run --bridge listen=EP --bridge connect=EP ...`.
 fn bridge_args(specs: &[String]) -> Result<Vec<String>, String> {
     let mut args = Vec::new();
     for spec in specs {
         match spec.split_once('=') {
             Some(("listen", ep)) if !ep.is_empty() => args.extend(["--listen".into(), ep.into()]),
             Some(("connect", ep)) if !ep.is_empty() => args.extend(["--connect".into(), ep.into()]),
+            Some(("delay", d)) if !d.is_empty() => {
+                d.parse::<InjectedDelay>()
+                    .map_err(|e| format!("--bridge {spec:?}: {e}"))?;
+                args.extend(["--inject-delay".into(), d.into()])
+            }
+            Some(("delay-topics", t)) if !t.is_empty() => {
+                let names: Vec<String> = t.split(',').map(str::to_string).collect();
+                InjectedDelay::from_str("0")
+                    .and_then(|d| d.only(&names))
+                    .map_err(|e| format!("--bridge {spec:?}: {e}"))?;
+                args.extend(["--delay-topics".into(), t.into()])
+            }
             _ => {
                 return Err(format!(
-                    "--bridge {spec:?}: give listen=ENDPOINT or connect=ENDPOINT, e.g. \
-                     listen=tcp/0.0.0.0:7447"
+                    "--bridge {spec:?}: give listen=ENDPOINT, connect=ENDPOINT, delay=MS[,JITTER] \
+                     or delay-topics=KIND[,KIND], e.g. listen=tcp/0.0.0.0:7447"
                 ))
             }
         }
@@ -752,6 +769,33 @@ fn run_dir_name(name: &str, run_id: &RunId) -> String {
 mod tests {
     use super::*;
     use clap::Parser;
+
+    #[test]
+    fn bridge_specs_become_bridge_flags_and_bad_ones_are_named() {
+        let specs = [
+            "listen=tcp/127.0.0.1:7447",
+            "delay=100,20",
+            "delay-topics=trajectory,event",
+        ]
+        .map(String::from);
+        assert_eq!(
+            bridge_args(&specs).unwrap(),
+            [
+                "--listen",
+                "tcp/127.0.0.1:7447",
+                "--inject-delay",
+                "100,20",
+                "--delay-topics",
+                "trajectory,event"
+            ]
+        );
+        let e = bridge_args(&["delay=soon".into()]).unwrap_err();
+        assert!(e.contains("delay=soon") && e.contains("MS,JITTER"), "{e}");
+        let e = bridge_args(&["delay-topics=state,trajectories".into()]).unwrap_err();
+        assert!(e.contains("no topic \"trajectories\""), "{e}");
+        let e = bridge_args(&["listen".into()]).unwrap_err();
+        assert!(e.contains("listen=ENDPOINT"), "{e}");
+    }
 
     #[test]
     fn a_scenario_name_does_not_choose_where_a_run_writes() {
