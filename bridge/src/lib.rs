@@ -293,7 +293,7 @@ fn inbound(
             .map_err(zenoh_err)?;
         Ok((bus, feeds, subscriber))
     };
-    let (_bus, mut feeds, subscriber) = match setup() {
+    let (_bus, feeds, subscriber) = match setup() {
         Ok(s) => s,
         Err(e) => {
             let _ = ids_tx.send(Err(e.to_string()));
@@ -306,8 +306,14 @@ fn inbound(
         .enumerate()
         .map(|(i, (s, _))| (s.as_str(), i))
         .collect();
-    // The last sequence number per service and sender, to count what the link lost.
-    let mut last_seq: HashMap<(usize, u32), u64> = HashMap::new();
+    let mut to_bus = ToBus {
+        options,
+        table,
+        feeds,
+        last_seq: HashMap::new(),
+        counts,
+        ended,
+    };
     let mut held = options.inject_delay.clone().map(DelayLine::new);
     if let Some(line) = &held {
         let d = line.delay();
@@ -326,15 +332,7 @@ fn inbound(
         }
         if let Some(line) = held.as_mut() {
             while let Some(arrived) = line.pop_due(Instant::now()) {
-                deliver(
-                    arrived,
-                    options,
-                    table,
-                    &mut feeds,
-                    &mut last_seq,
-                    counts,
-                    ended,
-                )?;
+                to_bus.deliver(arrived)?;
             }
         }
         let wait = held
@@ -367,15 +365,7 @@ fn inbound(
             Some(line) if line.delay().applies_to(table[i].1) => {
                 line.push(Instant::now(), arrived);
             }
-            _ => deliver(
-                arrived,
-                options,
-                table,
-                &mut feeds,
-                &mut last_seq,
-                counts,
-                ended,
-            )?,
+            _ => to_bus.deliver(arrived)?,
         }
     }
 }
@@ -387,53 +377,66 @@ struct Arrived {
     replay: bool,
 }
 
-/// Validates and publishes one sample from another host, counting it.
-fn deliver(
-    arrived: Arrived,
-    options: &BridgeOptions,
-    table: &[(String, TopicKind)],
-    feeds: &mut [Box<dyn topics::RemoteSide>],
-    last_seq: &mut HashMap<(usize, u32), u64>,
-    counts: &Mutex<Counts>,
-    ended: &Mutex<Option<Instant>>,
-) -> Result<(), BridgeError> {
-    let Arrived {
-        service: i,
-        bytes,
-        replay,
-    } = arrived;
-    let (key, kind) = (&table[i].0, table[i].1);
-    if replay {
-        // A last sample sent again for a host that joined: new here only if this host has
-        // not had it (or a later one of the same sender) already.
-        let seen = ipc_types::wire::header(&bytes).is_some_and(|h| {
-            last_seq
-                .get(&(i, h.sender))
-                .is_some_and(|&seq| seq >= h.seq)
-        });
-        if seen {
-            return Ok(());
+/// Where samples from other hosts go: this host's bus.
+struct ToBus<'a> {
+    options: &'a BridgeOptions,
+    table: &'a [(String, TopicKind)],
+    feeds: Vec<Box<dyn topics::RemoteSide>>,
+    /// The last sequence number per service and sender, to count what the link lost.
+    last_seq: HashMap<(usize, u32), u64>,
+    counts: &'a Mutex<Counts>,
+    ended: &'a Mutex<Option<Instant>>,
+}
+
+impl ToBus<'_> {
+    /// Validates and publishes one sample from another host, counting it.
+    fn deliver(&mut self, arrived: Arrived) -> Result<(), BridgeError> {
+        let Arrived {
+            service: i,
+            bytes,
+            replay,
+        } = arrived;
+        let Self {
+            options,
+            table,
+            feeds,
+            last_seq,
+            counts,
+            ended,
+        } = self;
+        let (key, kind) = (&table[i].0, table[i].1);
+        if replay {
+            // A last sample sent again for a host that joined: new here only if this host has
+            // not had it (or a later one of the same sender) already.
+            let seen = ipc_types::wire::header(&bytes).is_some_and(|h| {
+                last_seq
+                    .get(&(i, h.sender))
+                    .is_some_and(|&seq| seq >= h.seq)
+            });
+            if seen {
+                return Ok(());
+            }
         }
-    }
-    let mut c = counts.lock().map_err(|_| BridgeError::Panicked("in"))?;
-    match feeds[i].forward(&bytes, &options.ids) {
-        Ok(f) => {
-            tracing::trace!(key, sender = f.sender, seq = f.seq, "forwarded in");
-            c.sent(Direction::In, kind, bytes.len());
-            if let Some(prev) = last_seq.insert((i, f.sender), f.seq) {
-                if f.seq > prev + 1 {
-                    c.lost(kind, f.seq - prev - 1);
+        let mut c = counts.lock().map_err(|_| BridgeError::Panicked("in"))?;
+        match feeds[i].forward(&bytes, &options.ids) {
+            Ok(f) => {
+                tracing::trace!(key, sender = f.sender, seq = f.seq, "forwarded in");
+                c.sent(Direction::In, kind, bytes.len());
+                if let Some(prev) = last_seq.insert((i, f.sender), f.seq) {
+                    if f.seq > prev + 1 {
+                        c.lost(kind, f.seq - prev - 1);
+                    }
+                }
+                if f.ends_run {
+                    drop(c);
+                    past_end(ended, true);
                 }
             }
-            if f.ends_run {
-                drop(c);
-                past_end(ended, true);
+            Err(e) => {
+                c.invalid(Direction::In, kind);
+                tracing::warn!("from another host on {key}: {e}; skipped");
             }
         }
-        Err(e) => {
-            c.invalid(Direction::In, kind);
-            tracing::warn!("from another host on {key}: {e}; skipped");
-        }
+        Ok(())
     }
-    Ok(())
 }
