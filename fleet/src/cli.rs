@@ -203,6 +203,44 @@ pub enum BenchCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Split runs under communication delay: two domains joined by `fleet bridge` on loopback.
+    ///
+    /// For each scenario and each one-way delay in `--delays`, a real-time run split in two
+    /// (the world, the monitor and the first half of the agents in one fleet domain, the rest
+    /// in another, as two hosts), the bridges holding what crosses by the delay plus up to
+    /// `--jitter`: collisions, the closest two cars came against the safety distance,
+    /// emergency stops and cars home.
+    Delay {
+        /// Scenario files or built-in names.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "four_agents,intersection"
+        )]
+        scenarios: Vec<String>,
+        /// Agents of a generated crossing scenario run as well (0: none).
+        #[arg(long, default_value_t = 8)]
+        generated: u32,
+        /// One-way delays, milliseconds.
+        #[arg(long, value_delimiter = ',', default_value = "0,50,100,200")]
+        delays: Vec<f64>,
+        /// Up to this much more delay per message, uniform, milliseconds.
+        #[arg(long, default_value_t = 0.0)]
+        jitter: f64,
+        /// The topics delayed (contract names): by default the trajectories the agents plan
+        /// around; `all` delays states, commands and events as well.
+        #[arg(long, value_delimiter = ',', default_value = "trajectory")]
+        topics: Vec<String>,
+        /// The generated scenario's seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Where the runs are written (default: a temp dir).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// The CL-RRT alone (one core, no bus): success, time to a first path, steps per second.
     Planner {
         /// Scenario files or built-in names (default: clutter, slalom, moving_obstacles).
@@ -699,6 +737,38 @@ pub fn main() -> ExitCode {
                 ExitCode::from(exit::BAD_INPUT)
             }
         },
+        FleetCommand::Bench(BenchCommand::Delay {
+            scenarios,
+            generated,
+            delays,
+            jitter,
+            topics,
+            seed,
+            json,
+            out,
+        }) => {
+            let options = crate::bench_delay::DelayOptions {
+                scenarios,
+                generated,
+                delays_ms: delays,
+                jitter_ms: jitter,
+                topics: if topics == ["all"] {
+                    Vec::new()
+                } else {
+                    topics
+                },
+                seed,
+                out,
+                json,
+            };
+            match crate::bench_delay::delay(&options) {
+                Ok(_) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("fleet: error: {e:#}");
+                    ExitCode::from(exit::BAD_INPUT)
+                }
+            }
+        }
         FleetCommand::BenchPeer { run_id, id, agents } => {
             match crate::bench::peer(&run_id, id, agents) {
                 Ok(()) => ExitCode::SUCCESS,
