@@ -25,7 +25,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 /// Monotonic time in seconds, comparable between processes of one machine.
-fn now() -> f64 {
+pub(crate) fn now() -> f64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
@@ -38,7 +38,11 @@ fn now() -> f64 {
 }
 
 /// A state with this flag ends the peers.
-const STOP_FLAG: u32 = 1 << 31;
+pub(crate) const STOP_FLAG: u32 = 1 << 31;
+
+/// The first measured tick: states and trajectories of earlier ticks (a warm-up, until a
+/// bridge carries every topic) are not counted.
+pub(crate) const MEASURED_FROM: u64 = 1_000_000;
 
 /// One latency measurement.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -54,7 +58,7 @@ pub struct Latency {
 }
 
 /// The latency figures of samples in seconds; `None` when there are none.
-fn percentiles(agents: usize, mut v: Vec<f64>) -> Option<Latency> {
+pub(crate) fn percentiles(agents: usize, mut v: Vec<f64>) -> Option<Latency> {
     v.sort_by(f64::total_cmp);
     let last = v.len().checked_sub(1)?;
     let at = |q: f64| v[(last as f64 * q).round() as usize] * 1e6;
@@ -67,7 +71,9 @@ fn percentiles(agents: usize, mut v: Vec<f64>) -> Option<Latency> {
 }
 
 /// The peer side (`fleet bench-peer`): receives states, publishes a trajectory when it is its
-/// turn, receives the others' trajectories, prints its latencies as one JSON line at the end.
+/// turn, receives the others' trajectories, prints its latencies (of measured ticks, from
+/// [`MEASURED_FROM`] on) and how many trajectories it published then as one JSON line at the
+/// end.
 pub fn peer(run: &str, id: u32, agents: usize) -> anyhow::Result<()> {
     let run = RunId::new(run)?;
     let ids: Vec<u32> = (1..=agents as u32).collect();
@@ -88,6 +94,7 @@ pub fn peer(run: &str, id: u32, agents: usize) -> anyhow::Result<()> {
     };
     traj.set_points(&[TrajectoryPoint::default(); 250]);
     let (mut state_lat, mut traj_lat) = (Vec::new(), Vec::new());
+    let mut published = 0u64;
     let mut wakers: Vec<&dyn ipc_types::bus::Wakeable> = vec![&states];
     wakers.extend(others.iter().map(|o| o as &dyn ipc_types::bus::Wakeable));
     let waiter = bus.waiter(&wakers)?;
@@ -100,7 +107,10 @@ pub fn peer(run: &str, id: u32, agents: usize) -> anyhow::Result<()> {
             if s.flags & STOP_FLAG != 0 {
                 break 'run;
             }
-            state_lat.push(t - s.header.sim_time);
+            let measured = s.header.tick >= MEASURED_FROM;
+            if measured {
+                state_lat.push(t - s.header.sim_time);
+            }
             // Every 5th tick one agent, in turn, publishes a full-size trajectory to all others.
             if s.header.tick % 5 == 0 && (s.header.tick / 5) % agents as u64 == (id - 1) as u64 {
                 traj.header = Header {
@@ -109,17 +119,20 @@ pub fn peer(run: &str, id: u32, agents: usize) -> anyhow::Result<()> {
                     ..Header::default()
                 };
                 mine.send(&traj)?;
+                published += u64::from(measured);
             }
         }
         for o in &others {
             while let Some(t) = o.receive(&ids)? {
-                traj_lat.push(now() - t.header.sim_time);
+                if t.header.tick >= MEASURED_FROM {
+                    traj_lat.push(now() - t.header.sim_time);
+                }
             }
         }
     }
     println!(
         "{}",
-        serde_json::json!({"state": state_lat, "trajectory": traj_lat})
+        serde_json::json!({"state": state_lat, "trajectory": traj_lat, "published": published})
     );
     Ok(())
 }
@@ -135,31 +148,11 @@ fn latency(agents: usize, ticks: u64) -> anyhow::Result<(Latency, Option<Latency
         .iter()
         .map(|id| bus.outbox(&run.robot_state(*id), 0))
         .collect::<Result<_, _>>()?;
-    let mut peers = Vec::new();
-    for id in &ids {
-        let mut child = Command::new(&exe)
-            .args([
-                "bench-peer",
-                "--run-id",
-                run.as_str(),
-                "--id",
-                &id.to_string(),
-                "--agents",
-                &agents.to_string(),
-            ])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .context("cannot start a bench peer")?;
-        let mut out = BufReader::new(child.stdout.take().context("peer stdout")?);
-        let mut line = String::new();
-        out.read_line(&mut line)?;
-        if line.trim() != "ready" {
-            bail!("bench peer {id} did not start: {line}");
-        }
-        peers.push((child, out));
-    }
-    for tick in 0..ticks {
+    let peers = ids
+        .iter()
+        .map(|id| Peer::start(&exe, &run, *id, agents, None))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    for tick in MEASURED_FROM..MEASURED_FROM + ticks {
         for (i, out) in outs.iter_mut().enumerate() {
             let msg = RobotState {
                 header: Header {
@@ -187,25 +180,10 @@ fn latency(agents: usize, ticks: u64) -> anyhow::Result<(Latency, Option<Latency
         })?;
     }
     let (mut state, mut traj) = (Vec::new(), Vec::new());
-    for (mut child, mut out) in peers {
-        let mut line = String::new();
-        out.read_line(&mut line)?;
-        let v: serde_json::Value = serde_json::from_str(&line).context("bench peer report")?;
-        state.extend(
-            v["state"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(|x| x.as_f64()),
-        );
-        traj.extend(
-            v["trajectory"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(|x| x.as_f64()),
-        );
-        child.wait()?;
+    for peer in peers {
+        let r = peer.finish()?;
+        state.extend(r.state);
+        traj.extend(r.trajectory);
     }
     drop(outs);
     drop(bus);
@@ -218,8 +196,77 @@ fn latency(agents: usize, ticks: u64) -> anyhow::Result<(Latency, Option<Latency
     Ok((state, traj))
 }
 
+/// A running `fleet bench-peer`.
+pub(crate) struct Peer {
+    child: std::process::Child,
+    out: BufReader<std::process::ChildStdout>,
+}
+
+/// What a peer measured.
+pub(crate) struct PeerReport {
+    /// State latencies, s.
+    pub state: Vec<f64>,
+    /// Latencies of the other peers' trajectories, s.
+    pub trajectory: Vec<f64>,
+    /// Trajectories it published in the measured ticks.
+    pub published: u64,
+}
+
+impl Peer {
+    /// Starts peer `id` of `agents` on run `run` (in fleet domain `domain`, if given) and waits
+    /// until its ports are open.
+    pub(crate) fn start(
+        exe: &Path,
+        run: &RunId,
+        id: u32,
+        agents: usize,
+        domain: Option<&str>,
+    ) -> anyhow::Result<Self> {
+        let mut command = Command::new(exe);
+        if let Some(d) = domain {
+            command.env("FLEET_DOMAIN", d);
+        }
+        let mut child = command
+            .args(["bench-peer", "--run-id", run.as_str(), "--id"])
+            .args([id.to_string(), "--agents".into(), agents.to_string()])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .context("cannot start a bench peer")?;
+        let mut out = BufReader::new(child.stdout.take().context("peer stdout")?);
+        let mut line = String::new();
+        out.read_line(&mut line)?;
+        if line.trim() != "ready" {
+            bail!("bench peer {id} did not start: {line}");
+        }
+        Ok(Self { child, out })
+    }
+
+    /// Its figures, once a stop state reached it.
+    pub(crate) fn finish(mut self) -> anyhow::Result<PeerReport> {
+        let mut line = String::new();
+        self.out.read_line(&mut line)?;
+        let v: serde_json::Value = serde_json::from_str(&line).context("bench peer report")?;
+        let seconds = |key: &str| -> Vec<f64> {
+            v[key]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|x| x.as_f64())
+                .collect()
+        };
+        let report = PeerReport {
+            state: seconds("state"),
+            trajectory: seconds("trajectory"),
+            published: v["published"].as_u64().unwrap_or(0),
+        };
+        self.child.wait()?;
+        Ok(report)
+    }
+}
+
 /// `agents` cars on parallel straight routes 5 m apart, 40 m long.
-fn lanes_scenario(agents: usize) -> String {
+pub(crate) fn lanes_scenario(agents: usize) -> String {
     let mut s = format!(
         "name = \"bench-{agents}-lanes\"\nseed = 1\nduration = 60.0\n\n[world]\nbounds = [-10.0, -10.0, 60.0, {}]\n",
         5.0 * agents as f64 + 5.0

@@ -203,6 +203,23 @@ pub enum BenchCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// What `fleet bridge` adds to a message, against the same message on shared memory.
+    ///
+    /// Per count in `--agents`: states to every peer at 25 Hz and the peers' full-size
+    /// trajectories, once on this bus and once with the peers in another fleet domain joined
+    /// by two bridges over Zenoh on loopback: one-way latency p50 / p99, what the bridge adds
+    /// to the p99, messages and bytes per second, and drops.
+    Bridge {
+        /// Agent counts to measure (at least 2).
+        #[arg(long, value_delimiter = ',', default_value = "4,16")]
+        agents: Vec<usize>,
+        /// Seconds of measured ticks per count and transport.
+        #[arg(long, allow_negative_numbers = true, default_value_t = 10.0)]
+        seconds: f64,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Split runs under communication delay: two domains joined by `fleet bridge` on loopback.
     ///
     /// For each scenario and each one-way delay in `--delays`, a real-time run split in two
@@ -731,6 +748,17 @@ pub fn main() -> ExitCode {
             json,
             out,
         }) => match crate::bench_realtime::realtime(&agents, seconds, seed, json, out) {
+            Ok(_) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("fleet: error: {e:#}");
+                ExitCode::from(exit::BAD_INPUT)
+            }
+        },
+        FleetCommand::Bench(BenchCommand::Bridge {
+            agents,
+            seconds,
+            json,
+        }) => match crate::bench_bridge::bridge(&agents, seconds, json) {
             Ok(_) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("fleet: error: {e:#}");

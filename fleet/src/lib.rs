@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod bench_bridge;
 pub mod bench_delay;
 pub mod bench_planner;
 pub mod bench_realtime;
