@@ -196,6 +196,15 @@ fn latency(agents: usize, ticks: u64) -> anyhow::Result<(Latency, Option<Latency
     Ok((state, traj))
 }
 
+/// The fleet executable `exe` as a command, in fleet domain `domain` if given.
+pub(crate) fn fleet_in(exe: &Path, domain: Option<&str>) -> Command {
+    let mut command = Command::new(exe);
+    if let Some(d) = domain {
+        command.env("FLEET_DOMAIN", d);
+    }
+    command
+}
+
 /// A running `fleet bench-peer`.
 pub(crate) struct Peer {
     child: std::process::Child,
@@ -222,11 +231,7 @@ impl Peer {
         agents: usize,
         domain: Option<&str>,
     ) -> anyhow::Result<Self> {
-        let mut command = Command::new(exe);
-        if let Some(d) = domain {
-            command.env("FLEET_DOMAIN", d);
-        }
-        let mut child = command
+        let mut child = fleet_in(exe, domain)
             .args(["bench-peer", "--run-id", run.as_str(), "--id"])
             .args([id.to_string(), "--agents".into(), agents.to_string()])
             .stdout(Stdio::piped())

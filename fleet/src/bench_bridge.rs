@@ -22,8 +22,9 @@ use ipc_types::{Header, Inbox, Outbox, RobotState, Trajectory, WaitOutcome};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::io::{BufRead, BufReader};
+use std::mem::size_of;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
 /// The fleet domain the bridged peers run in (this process stays in the caller's).
@@ -75,25 +76,35 @@ pub fn bridge(agent_counts: &[usize], seconds: f64, json: bool) -> anyhow::Resul
         let shm = on_shared_memory(&exe, n, ticks)?;
         eprintln!("fleet bench bridge: {n} agents through the bridge, {seconds} s ...");
         let bridged = through_bridge(&exe, n, ticks)?;
-        let per_s = |count: usize| count as f64 / bridged.seconds.max(1e-9);
-        rows.push(BridgeRow {
-            agents: n,
-            message: "state",
-            shm: percentiles(n, shm.0),
-            messages_per_s: per_s(bridged.state.len()),
-            bytes_per_s: per_s(bridged.state.len()) * std::mem::size_of::<RobotState>() as f64,
-            bridge: percentiles(n, bridged.state),
-            drops: bridged.state_drops,
-        });
-        rows.push(BridgeRow {
-            agents: n,
-            message: "trajectory",
-            shm: percentiles(n, shm.1),
-            messages_per_s: per_s(bridged.trajectory.len()),
-            bytes_per_s: per_s(bridged.trajectory.len()) * std::mem::size_of::<Trajectory>() as f64,
-            bridge: percentiles(n, bridged.trajectory),
-            drops: bridged.trajectory_drops,
-        });
+        let per_s = bridged.seconds.max(1e-9).recip();
+        let kinds = [
+            (
+                "state",
+                shm.0,
+                bridged.state,
+                bridged.state_drops,
+                size_of::<RobotState>(),
+            ),
+            (
+                "trajectory",
+                shm.1,
+                bridged.trajectory,
+                bridged.trajectory_drops,
+                size_of::<Trajectory>(),
+            ),
+        ];
+        for (message, shm, through, drops, size) in kinds {
+            let messages_per_s = through.len() as f64 * per_s;
+            rows.push(BridgeRow {
+                agents: n,
+                message,
+                shm: percentiles(n, shm),
+                bridge: percentiles(n, through),
+                messages_per_s,
+                bytes_per_s: messages_per_s * size as f64,
+                drops,
+            });
+        }
     }
     let text = if json {
         format!("{}\n", serde_json::to_string_pretty(&rows)?)
@@ -204,11 +215,7 @@ impl BridgeProcess {
         link: [&str; 2],
         domain: Option<&str>,
     ) -> anyhow::Result<Self> {
-        let mut command = Command::new(exe);
-        if let Some(d) = domain {
-            command.env("FLEET_DOMAIN", d);
-        }
-        let mut child = command
+        let mut child = crate::bench::fleet_in(exe, domain)
             .args(["bridge", "--run-id", run.as_str(), "--scenario"])
             .arg(scenario)
             .args(link)
