@@ -1,6 +1,7 @@
 //! A run across hosts, for real: two fleet domains on this machine (`FLEET_DOMAIN`: each its
 //! own shared-memory files and registry, so neither sees the other's bus) joined only by
-//! `fleet bridge` over Zenoh on the loopback interface.
+//! `fleet bridge` over Zenoh on the loopback interface, and, where the tests run as root,
+//! between two network namespaces joined by a veth pair.
 
 use std::io::Read;
 use std::process::{Child, Command, Stdio};
@@ -20,7 +21,26 @@ fn free_port() -> u16 {
 
 /// `fleet run four_agents` in domain `domain` with `extra`.
 fn start(domain: &str, id: &str, out: &std::path::Path, extra: &[&str]) -> Child {
-    Command::new(fleet_exe())
+    start_in(None, domain, id, out, extra)
+}
+
+/// [`start`] inside network namespace `netns`, if given.
+fn start_in(
+    netns: Option<&str>,
+    domain: &str,
+    id: &str,
+    out: &std::path::Path,
+    extra: &[&str],
+) -> Child {
+    let mut command = match netns {
+        Some(ns) => {
+            let mut c = Command::new("ip");
+            c.args(["netns", "exec", ns]).arg(fleet_exe());
+            c
+        }
+        None => Command::new(fleet_exe()),
+    };
+    command
         .env("FLEET_DOMAIN", domain)
         .args([
             "run",
@@ -193,4 +213,135 @@ fn a_host_whose_bridge_is_killed_stops_and_the_other_declares_its_agents_dead() 
     assert_eq!(report["summary"]["collisions"], 0, "{transcript}");
     assert_no_files("a", &id);
     assert_no_files("b", &id);
+}
+
+/// Two network namespaces joined by a veth pair, `10.231.0.1/24` in the first and
+/// `10.231.0.2/24` in the second, and nothing else: removed (with the pair) when dropped,
+/// and before they are made, should an earlier run have been killed with them in place.
+struct Namespaces([&'static str; 2]);
+
+impl Namespaces {
+    const NAMES: [&'static str; 2] = ["fleettest_a", "fleettest_b"];
+    const ADDRESSES: [&'static str; 2] = ["10.231.0.1", "10.231.0.2"];
+
+    fn ip(args: &[&str]) -> Result<(), String> {
+        let out = Command::new("ip")
+            .args(args)
+            .output()
+            .map_err(|e| format!("ip {args:?}: {e}"))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "ip {args:?}: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            ))
+        }
+    }
+
+    fn remove() {
+        for ns in Self::NAMES {
+            // Absent is fine: nothing to remove.
+            let _ = Self::ip(&["netns", "del", ns]);
+        }
+    }
+
+    fn make() -> Result<Self, String> {
+        Self::remove();
+        let made = Self(Self::NAMES);
+        let [a, b] = Self::NAMES;
+        for ns in Self::NAMES {
+            Self::ip(&["netns", "add", ns])?;
+            Self::ip(&["-n", ns, "link", "set", "lo", "up"])?;
+        }
+        Self::ip(&[
+            "link",
+            "add",
+            "fleetveth_a",
+            "netns",
+            a,
+            "type",
+            "veth",
+            "peer",
+            "name",
+            "fleetveth_b",
+            "netns",
+            b,
+        ])?;
+        for (i, ns) in Self::NAMES.iter().enumerate() {
+            let dev = ["fleetveth_a", "fleetveth_b"][i];
+            let addr = format!("{}/24", Self::ADDRESSES[i]);
+            Self::ip(&["-n", ns, "addr", "add", &addr, "dev", dev])?;
+            Self::ip(&["-n", ns, "link", "set", dev, "up"])?;
+        }
+        Ok(made)
+    }
+}
+
+impl Drop for Namespaces {
+    fn drop(&mut self) {
+        Self::remove();
+    }
+}
+
+#[test]
+fn four_agents_split_between_two_network_namespaces_brings_every_car_home() {
+    // SAFETY: geteuid reads an integer.
+    if unsafe { libc::geteuid() } != 0 {
+        eprintln!("not root: the network-namespace run needs root (CI runs it)");
+        return;
+    }
+    let _alone = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let namespaces = Namespaces::make().expect("root can make network namespaces");
+    let [ns_a, ns_b] = namespaces.0;
+    let dir = test_dir("bridgenetns");
+    let id = run_id("bridgenetns");
+    // Reachable only inside the namespaces: the first one's veth address.
+    let endpoint = format!("tcp/{}:7447", Namespaces::ADDRESSES[0]);
+    let connect = format!("connect={endpoint}");
+    let remote = start_in(
+        Some(ns_b),
+        "b",
+        &id,
+        &dir.join("b"),
+        &[
+            "--agents",
+            "3,4",
+            "--no-world",
+            "--no-monitor",
+            "--bridge",
+            &connect,
+        ],
+    );
+    let listen = format!("listen={endpoint}");
+    let base = start_in(
+        Some(ns_a),
+        "a",
+        &id,
+        &dir.join("a"),
+        &["--agents", "1,2", "--bridge", &listen],
+    );
+    let (code, transcript) = finish(base);
+    let (remote_code, remote_transcript) = finish(remote);
+    assert_eq!(code, Some(0), "the world's namespace:\n{transcript}");
+    assert_eq!(
+        remote_code,
+        Some(0),
+        "the robots' namespace:\n{remote_transcript}"
+    );
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("a").join("report.json")).expect("a report"),
+    )
+    .expect("json");
+    assert_eq!(report["summary"]["agents_at_goal"], 4, "{transcript}");
+    assert_eq!(report["summary"]["collisions"], 0, "{transcript}");
+    assert_no_files("a", &id);
+    assert_no_files("b", &id);
+    drop(namespaces);
+    assert!(
+        Namespaces::NAMES
+            .iter()
+            .all(|ns| !std::path::Path::new("/run/netns").join(ns).exists()),
+        "the namespaces are removed"
+    );
 }
