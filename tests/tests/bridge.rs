@@ -112,25 +112,36 @@ fn start_split(test: &str, base_extra: &[&str]) -> (std::path::PathBuf, String, 
     (dir, id, base, remote)
 }
 
-#[test]
-fn four_agents_split_two_and_two_across_two_domains_brings_every_car_home() {
-    let _alone = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let (dir, id, base, remote) = start_split("bridgesplit", &[]);
+/// Waits for both halves of a split run: both exit 0, and the monitor on the world's side (in
+/// `dir/a`) saw every car home, the remote ones through the bridge, with no collision. Its
+/// report and transcript.
+fn both_done_every_car_home(
+    base: Child,
+    remote: Child,
+    dir: &std::path::Path,
+) -> (serde_json::Value, String) {
     let (code, transcript) = finish(base);
     let (remote_code, remote_transcript) = finish(remote);
-    assert_eq!(code, Some(0), "the world's host:\n{transcript}");
+    assert_eq!(code, Some(0), "the world's side:\n{transcript}");
     assert_eq!(
         remote_code,
         Some(0),
-        "the robots' host:\n{remote_transcript}"
+        "the robots' side:\n{remote_transcript}"
     );
     let report: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.join("a").join("report.json")).expect("a report"),
     )
     .expect("json");
-    // The monitor on one host saw every car, the remote ones through the bridge.
     assert_eq!(report["summary"]["agents_at_goal"], 4, "{transcript}");
     assert_eq!(report["summary"]["collisions"], 0, "{transcript}");
+    (report, transcript)
+}
+
+#[test]
+fn four_agents_split_two_and_two_across_two_domains_brings_every_car_home() {
+    let _alone = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let (dir, id, base, remote) = start_split("bridgesplit", &[]);
+    let (report, transcript) = both_done_every_car_home(base, remote, &dir);
     // On one host this run tracks within a millimetre; the bound leaves room for a loaded
     // machine running debug builds.
     let tracking = report["max_tracking_error"]["distance"]
@@ -321,20 +332,7 @@ fn four_agents_split_between_two_network_namespaces_brings_every_car_home() {
         &dir.join("a"),
         &["--agents", "1,2", "--bridge", &listen],
     );
-    let (code, transcript) = finish(base);
-    let (remote_code, remote_transcript) = finish(remote);
-    assert_eq!(code, Some(0), "the world's namespace:\n{transcript}");
-    assert_eq!(
-        remote_code,
-        Some(0),
-        "the robots' namespace:\n{remote_transcript}"
-    );
-    let report: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("a").join("report.json")).expect("a report"),
-    )
-    .expect("json");
-    assert_eq!(report["summary"]["agents_at_goal"], 4, "{transcript}");
-    assert_eq!(report["summary"]["collisions"], 0, "{transcript}");
+    both_done_every_car_home(base, remote, &dir);
     assert_no_files("a", &id);
     assert_no_files("b", &id);
     drop(namespaces);
