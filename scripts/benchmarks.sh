@@ -6,7 +6,7 @@
 #   scripts/benchmarks.sh [OUT]        # OUT defaults to docs/benchmarks.md
 #
 # FLEET_BENCH_SEEDS (default 3) sets the seeds of every end-to-end sweep; the planner
-# benchmarks use their own defaults. With the default it takes about 20 minutes on 2 cores.
+# benchmarks use their own defaults. With the default it takes about 35 minutes on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -65,6 +65,14 @@ section "Bus" \
 section "Real time: state to command" \
   "Real-time runs of generated scenarios with the simulated world (\`fleet bench realtime\`), the world, the monitor and every agent sharing this machine's cores: how soon the world got each state's command, the states no command answered, commands after the next state, planning cycles that missed their tick, extensions per cycle, tracking error. Targets: state-to-command p99 under 2 ms at 8 agents and under 5 ms at 16, no state without a command." \
   "$fleet" bench realtime --out "$runs/realtime"
+
+section "Across hosts: the bridge" \
+  "States at 25 Hz to N peer processes and their full-size trajectories back (\`fleet bench bridge\`), once on one bus and once with the peers in another fleet domain behind two \`fleet bridge\` processes over Zenoh on loopback: one-way latency, what the bridge adds to the p99, rates and drops. Target: under 1 ms added to a state's p99 at 16 agents." \
+  "$fleet" bench bridge
+
+section "Across hosts: communication delay" \
+  "Real-time runs split across two fleet domains joined by the bridge (\`fleet bench delay\`), the trajectories crossing between them held back by each one-way delay: collisions, the closest two cars came (footprint gap) against the safety distance, emergency stops and cars home. Target: no collision and no closer than the safety distance at 200 ms." \
+  "$fleet" bench delay --out "$runs/delay"
 
 for name in clutter slalom moving_obstacles unknown_map; do
   section "Single-car planning: \`$name\`" \
