@@ -41,8 +41,8 @@ pub struct PlanRequest {
     pub heard: Vec<Trajectory>,
     /// The car has driven on a plan since its last emergency stop.
     pub moved_since_stop: bool,
-    /// The previous outcome came after its plan's start and was not committed.
-    pub dropped_last: bool,
+    /// The previous outcome was not committed, and why.
+    pub dropped_last: Option<Dropped>,
     /// Planning ticks passed over since the previous request because a cycle was running.
     pub skipped: u32,
     /// Real time: the instant by which the outcome must be back for the new plan to start on
@@ -76,6 +76,16 @@ pub struct PlanOutcome {
     pub goal: Goal,
     /// A follower's leader has finished.
     pub leader_done: bool,
+}
+
+/// Why the controller did not commit a cycle's plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dropped {
+    /// It came after its start.
+    Late,
+    /// It conflicts with a trajectory that arrived while it was planned
+    /// ([`crate::delay_check`]).
+    LateConflict,
 }
 
 /// An event's kind, other agent, reason code, text and numbers.
@@ -201,10 +211,12 @@ impl Planning {
             skipped,
             deadline,
         } = request;
-        if dropped_last {
+        if let Some(why) = dropped_last {
             // The executor never drove it: the plan before it is the committed one again.
             self.planner.discard_last_plan();
-            self.governor.came_late();
+            if why == Dropped::Late {
+                self.governor.came_late();
+            }
         }
         for t in &heard {
             self.coordinator.hear(t);

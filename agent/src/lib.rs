@@ -14,6 +14,7 @@ pub mod budget;
 pub mod cli;
 pub mod coordination;
 pub mod cycle;
+pub(crate) mod delay_check;
 pub mod executor;
 pub mod formation;
 pub mod node;

@@ -12,7 +12,8 @@
 
 pub use crate::budget::Budget;
 use crate::coordination::Coordinator;
-use crate::cycle::{EventParts, PlanOutcome, PlanRequest, Planning};
+use crate::cycle::{Dropped, EventParts, PlanOutcome, PlanRequest, Planning};
+use crate::delay_check::DelayCheck;
 use crate::executor::PlanExecutor;
 use crate::formation::Follower;
 use crate::planner::{ClRrt, Knowledge, PlannerError};
@@ -140,8 +141,10 @@ struct Driving {
     goal: Goal,
     /// Trajectories heard since the last request.
     heard: Vec<Trajectory>,
-    /// The last outcome came after its plan's start and was not committed.
-    dropped_last: bool,
+    /// The last outcome was not committed, and why.
+    dropped_last: Option<Dropped>,
+    /// Real time: the check of a finished plan against what arrived while it was planned.
+    delay_check: Option<DelayCheck>,
     /// Planning ticks passed over since the last request.
     skipped: u32,
     /// Real time: wall-clock time from a state's arrival to the outcome's deadline is the time
@@ -286,9 +289,10 @@ impl Agent {
                     leader_done: false,
                     goal,
                     heard: Vec::new(),
-                    dropped_last: false,
+                    dropped_last: None,
                     skipped: 0,
                     handover_margin: realtime.then_some(HANDOVER_MARGIN),
+                    delay_check: realtime.then(|| DelayCheck::new(&spec, scenario.coordination)),
                 }))
             }
         };
@@ -556,15 +560,39 @@ impl Driving {
         self.goal = o.goal;
         self.leader_done = o.leader_done;
         let mut stats = o.stats;
-        if !o.urgent && !self.executor.can_start(o.plan_start, now) {
-            self.dropped_last = true;
-            stats.late = 1;
-            tracing::debug!(
-                planned_at = o.input.time,
-                start = o.plan_start,
-                now,
-                "a plan came after its start: dropped"
-            );
+        let late = !o.urgent && !self.executor.can_start(o.plan_start, now);
+        let conflict = match &self.delay_check {
+            Some(check) if !o.urgent && !late && !self.heard.is_empty() => {
+                let mut trial = self.executor.clone();
+                for plan in &o.commits {
+                    trial.commit(plan.clone());
+                }
+                let plan = trial.committed_trajectory_from(o.plan_start);
+                check.conflict(&plan, o.plan_start, &self.heard)
+            }
+            _ => None,
+        };
+        if late || conflict.is_some() {
+            if late {
+                self.dropped_last = Some(Dropped::Late);
+                stats.late = 1;
+                tracing::debug!(
+                    planned_at = o.input.time,
+                    start = o.plan_start,
+                    now,
+                    "a plan came after its start: dropped"
+                );
+            } else if let Some(c) = conflict {
+                self.dropped_last = Some(Dropped::LateConflict);
+                tracing::info!(
+                    planned_at = o.input.time,
+                    other = c.other,
+                    within = c.within,
+                    "a plan conflicts with agent {}'s trajectory that arrived while it was \
+                     planned: dropped, the committed plan goes on",
+                    c.other
+                );
+            }
             // What it saw stays true; what it decided about its plan does not.
             handed.events.extend(
                 o.events
