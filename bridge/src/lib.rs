@@ -26,6 +26,7 @@ use delay::DelayLine;
 use ipc_types::bus::{Bus, WaitOutcome, Wakeable};
 use ipc_types::names::RunId;
 use ipc_types::relay::FeedId;
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
@@ -314,7 +315,10 @@ fn inbound(
         counts,
         ended,
     };
-    let mut held = options.inject_delay.clone().map(DelayLine::new);
+    let mut held = options
+        .inject_delay
+        .clone()
+        .map(DelayLine::<Arrived<'static>>::new);
     if let Some(line) = &held {
         let d = line.delay();
         tracing::info!(
@@ -358,12 +362,18 @@ fn inbound(
         };
         let arrived = Arrived {
             service: i,
-            bytes: sample.payload().to_bytes().into_owned(),
+            bytes: sample.payload().to_bytes(),
             replay: sample.attachment().is_some(),
         };
         match held.as_mut() {
             Some(line) if line.delay().applies_to(table[i].1) => {
-                line.push(Instant::now(), arrived);
+                // Held: a copy of its own, since the sample goes now.
+                let owned = Arrived {
+                    service: arrived.service,
+                    bytes: Cow::Owned(arrived.bytes.into_owned()),
+                    replay: arrived.replay,
+                };
+                line.push(Instant::now(), owned);
             }
             _ => to_bus.deliver(arrived)?,
         }
@@ -371,9 +381,9 @@ fn inbound(
 }
 
 /// A sample from another host, on its way to this host's bus.
-struct Arrived {
+struct Arrived<'a> {
     service: usize,
-    bytes: Vec<u8>,
+    bytes: Cow<'a, [u8]>,
     replay: bool,
 }
 
@@ -390,7 +400,7 @@ struct ToBus<'a> {
 
 impl ToBus<'_> {
     /// Validates and publishes one sample from another host, counting it.
-    fn deliver(&mut self, arrived: Arrived) -> Result<(), BridgeError> {
+    fn deliver(&mut self, arrived: Arrived<'_>) -> Result<(), BridgeError> {
         let Arrived {
             service: i,
             bytes,

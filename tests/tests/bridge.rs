@@ -88,23 +88,29 @@ fn assert_no_files(domain: &str, id: &str) {
 /// agents 1 and 2, and `base_extra`), joined by a bridge on a free loopback port. The run's
 /// directory (`a/` and `b/` in it), id, and the two launchers, a's first.
 fn start_split(test: &str, base_extra: &[&str]) -> (std::path::PathBuf, String, Child, Child) {
+    start_split_with(test, base_extra, &[])
+}
+
+/// [`start_split`] with `remote_extra` for domain b too.
+fn start_split_with(
+    test: &str,
+    base_extra: &[&str],
+    remote_extra: &[&str],
+) -> (std::path::PathBuf, String, Child, Child) {
     let dir = test_dir(test);
     let id = run_id(test);
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let connect = format!("connect={endpoint}");
-    let remote = start(
-        "b",
-        &id,
-        &dir.join("b"),
-        &[
-            "--agents",
-            "3,4",
-            "--no-world",
-            "--no-monitor",
-            "--bridge",
-            &connect,
-        ],
-    );
+    let mut remote_args = vec![
+        "--agents",
+        "3,4",
+        "--no-world",
+        "--no-monitor",
+        "--bridge",
+        connect.as_str(),
+    ];
+    remote_args.extend_from_slice(remote_extra);
+    let remote = start("b", &id, &dir.join("b"), &remote_args);
     let listen = format!("listen={endpoint}");
     let mut extra = vec!["--agents", "1,2", "--bridge", listen.as_str()];
     extra.extend_from_slice(base_extra);
@@ -171,6 +177,34 @@ fn four_agents_split_two_and_two_across_two_domains_brings_every_car_home() {
         0,
         "{bridged}"
     );
+    assert_no_files("a", &id);
+    assert_no_files("b", &id);
+}
+
+#[test]
+fn four_agents_split_with_trajectories_delayed_200_ms_each_way_still_brings_every_car_home() {
+    let _alone = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let delayed = [
+        "--bridge",
+        "delay=200,20",
+        "--bridge",
+        "delay-topics=trajectory",
+    ];
+    let (dir, id, base, remote) = start_split_with("bridgedelay", &delayed, &delayed);
+    let (report, transcript) = both_done_every_car_home(base, remote, &dir);
+    let closest = report["min_separation"]["distance"]
+        .as_f64()
+        .expect("a separation");
+    assert!(closest > 0.0, "{transcript}");
+    // Both bridges held what crossed.
+    for side in ["a", "b"] {
+        let log = std::fs::read_to_string(dir.join(side).join("logs").join("bridge.log"))
+            .expect("a bridge log");
+        assert!(
+            log.contains("delaying trajectory from other hosts by 200ms plus up to 20ms"),
+            "{side}:\n{log}"
+        );
+    }
     assert_no_files("a", &id);
     assert_no_files("b", &id);
 }
