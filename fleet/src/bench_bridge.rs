@@ -338,6 +338,8 @@ fn through_bridge(exe: &Path, agents: usize, ticks: u64) -> anyhow::Result<Bridg
     })();
     let _ = std::fs::remove_file(&scenario);
     ipc_types::bus::remove_run_files(&run);
+    // What the peers and the far bridge's nodes leave in their domain (node records).
+    ipc_types::bus::remove_run_files_in(&run, Some(REMOTE_DOMAIN));
     result
 }
 

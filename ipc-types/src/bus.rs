@@ -101,7 +101,13 @@ pub fn config_for_run(run: &RunId) -> Config {
 /// empty). A run whose processes were killed (`kill -9`) leaves all of these. Call it only when
 /// every process of the run has ended. Returns how many files were removed.
 pub fn remove_run_files(run: &RunId) -> usize {
-    let prefix = run.file_prefix();
+    remove_run_files_in(run, crate::names::domain().as_deref())
+}
+
+/// [`remove_run_files`] for run `run` of fleet domain `domain` (`None`: no domain), whatever
+/// this process's domain is: for a process that started others in another domain.
+pub fn remove_run_files_in(run: &RunId, domain: Option<&str>) -> usize {
+    let prefix = run.file_prefix_in(domain);
     let config = Config::default();
     let root = String::from_utf8_lossy(config.global.root_path().as_bytes()).into_owned();
     let root = std::path::Path::new(&root);

@@ -82,7 +82,12 @@ impl RunId {
     /// The iceoryx2 file prefix of this run: `fleet_<run-id>_`, or `fleet<domain>_<run-id>_`
     /// with [`DOMAIN_VAR`] set.
     pub fn file_prefix(&self) -> String {
-        format!("fleet{}_{}_", domain().unwrap_or_default(), self.0)
+        self.file_prefix_in(domain().as_deref())
+    }
+
+    /// The iceoryx2 file prefix of this run in fleet domain `domain` (`None`: none).
+    pub fn file_prefix_in(&self, domain: Option<&str>) -> String {
+        format!("fleet{}_{}_", domain.unwrap_or_default(), self.0)
     }
 }
 
@@ -197,5 +202,7 @@ mod tests {
         assert_eq!(r.robot_state(3), "fleet/r1/robot/3/state");
         assert_eq!(r.agent_trajectory(12), "fleet/r1/agent/12/trajectory");
         assert_eq!(r.file_prefix(), "fleet_r1_");
+        assert_eq!(r.file_prefix_in(Some("b")), "fleetb_r1_");
+        assert_eq!(r.file_prefix_in(None), "fleet_r1_");
     }
 }
