@@ -240,23 +240,34 @@ fn split_run(
     ))
 }
 
-/// Waits for `child` until `until`, then stops it (a hung run is a result too).
+/// How long a stopped run gets to stop its processes and clean up before it is killed.
+const STOP_GRACE: Duration = Duration::from_secs(5);
+
+/// Waits for `child` until `until`, then stops it (a hung run is a result too): SIGINT first,
+/// so the launcher stops its processes and cleans up, SIGKILL after [`STOP_GRACE`].
 fn wait(mut child: Child, until: Instant) -> anyhow::Result<ExitStatus> {
-    loop {
-        if let Some(status) = child.try_wait()? {
-            return Ok(status);
+    use std::sync::mpsc::RecvTimeoutError;
+    let pid = child.id() as i32;
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait());
+    });
+    // SAFETY (both signals): a plain signal to our own child, not yet reaped, since its
+    // waiter has not answered.
+    let status = match rx.recv_timeout(until.saturating_duration_since(Instant::now())) {
+        Err(RecvTimeoutError::Timeout) => {
+            unsafe { libc::kill(pid, libc::SIGINT) };
+            match rx.recv_timeout(STOP_GRACE) {
+                Err(RecvTimeoutError::Timeout) => {
+                    unsafe { libc::kill(pid, libc::SIGKILL) };
+                    rx.recv()?
+                }
+                other => other?,
+            }
         }
-        if Instant::now() >= until {
-            // SIGINT first: the launcher then stops its processes and cleans up.
-            // SAFETY: a plain signal to our own child.
-            unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
-            std::thread::sleep(Duration::from_secs(5));
-            let _ = child.kill();
-            return Ok(child.wait()?);
-        }
-        // Polling a child process: nothing here is synchronised by it.
-        std::thread::sleep(Duration::from_millis(200));
-    }
+        other => other?,
+    };
+    Ok(status?)
 }
 
 /// The figures of one run's report.

@@ -369,6 +369,17 @@ fn bridge_args(specs: &[String]) -> Result<Vec<String>, String> {
     Ok(args)
 }
 
+/// A benchmark's exit: 0 when it ran, 2 (bad input) with its error otherwise.
+fn bench_exit<T>(result: anyhow::Result<T>) -> ExitCode {
+    match result {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("fleet: error: {e:#}");
+            ExitCode::from(exit::BAD_INPUT)
+        }
+    }
+}
+
 fn run_scenario(args: &RunArgs) -> ExitCode {
     let loaded = scenarios::load_named(&args.scenario).and_then(|s| match args.seed {
         Some(seed) => s.with_seed(seed),
@@ -720,13 +731,7 @@ pub fn main() -> ExitCode {
                 );
                 return ExitCode::from(exit::BAD_INPUT);
             }
-            match crate::bench::bus(&agents, ticks, json, out) {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(e) => {
-                    eprintln!("fleet: error: {e:#}");
-                    ExitCode::from(exit::BAD_INPUT)
-                }
-            }
+            bench_exit(crate::bench::bus(&agents, ticks, json, out))
         }
         FleetCommand::Bench(BenchCommand::Planner {
             scenarios,
@@ -734,37 +739,23 @@ pub fn main() -> ExitCode {
             grow,
             repeat,
             json,
-        }) => match crate::bench_planner::planner(&scenarios, seeds, grow, repeat, json) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("fleet: error: {e:#}");
-                ExitCode::from(exit::BAD_INPUT)
-            }
-        },
+        }) => bench_exit(crate::bench_planner::planner(
+            &scenarios, seeds, grow, repeat, json,
+        )),
         FleetCommand::Bench(BenchCommand::Realtime {
             agents,
             seconds,
             seed,
             json,
             out,
-        }) => match crate::bench_realtime::realtime(&agents, seconds, seed, json, out) {
-            Ok(_) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("fleet: error: {e:#}");
-                ExitCode::from(exit::BAD_INPUT)
-            }
-        },
+        }) => bench_exit(crate::bench_realtime::realtime(
+            &agents, seconds, seed, json, out,
+        )),
         FleetCommand::Bench(BenchCommand::Bridge {
             agents,
             seconds,
             json,
-        }) => match crate::bench_bridge::bridge(&agents, seconds, json) {
-            Ok(_) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("fleet: error: {e:#}");
-                ExitCode::from(exit::BAD_INPUT)
-            }
-        },
+        }) => bench_exit(crate::bench_bridge::bridge(&agents, seconds, json)),
         FleetCommand::Bench(BenchCommand::Delay {
             scenarios,
             generated,
@@ -789,13 +780,7 @@ pub fn main() -> ExitCode {
                 out,
                 json,
             };
-            match crate::bench_delay::delay(&options) {
-                Ok(_) => ExitCode::SUCCESS,
-                Err(e) => {
-                    eprintln!("fleet: error: {e:#}");
-                    ExitCode::from(exit::BAD_INPUT)
-                }
-            }
+            bench_exit(crate::bench_delay::delay(&options))
         }
         FleetCommand::BenchPeer { run_id, id, agents } => {
             match crate::bench::peer(&run_id, id, agents) {
