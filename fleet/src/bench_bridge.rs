@@ -248,10 +248,7 @@ fn through_bridge(exe: &Path, agents: usize, ticks: u64) -> anyhow::Result<Bridg
     let scenario = std::env::temp_dir().join(format!("fleet-bench-bridge-{run}.toml"));
     std::fs::write(&scenario, lanes_scenario(agents))
         .with_context(|| format!("writing {}", scenario.display()))?;
-    let port = std::net::TcpListener::bind("127.0.0.1:0")?
-        .local_addr()?
-        .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = format!("tcp/127.0.0.1:{}", crate::bench_delay::free_port()?);
     let result = (|| {
         let bus = Bus::open(&run, agents, "bench-world")?;
         let mut outs = state_outboxes(&bus, &run, &ids)?;

@@ -147,7 +147,7 @@ pub fn delay(options: &DelayOptions) -> anyhow::Result<Vec<DelayRow>> {
 }
 
 /// A free TCP port on the loopback interface (bound, then released for the bridge).
-fn free_port() -> anyhow::Result<u16> {
+pub(crate) fn free_port() -> anyhow::Result<u16> {
     Ok(std::net::TcpListener::bind("127.0.0.1:0")?
         .local_addr()?
         .port())

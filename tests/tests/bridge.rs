@@ -19,12 +19,8 @@ fn free_port() -> u16 {
         .expect("the loopback interface takes a listener")
 }
 
-/// `fleet run four_agents` in domain `domain` with `extra`.
-fn start(domain: &str, id: &str, out: &std::path::Path, extra: &[&str]) -> Child {
-    start_in(None, domain, id, out, extra)
-}
-
-/// [`start`] inside network namespace `netns`, if given.
+/// `fleet run four_agents` in domain `domain` with `extra`, inside network namespace `netns`
+/// if given.
 fn start_in(
     netns: Option<&str>,
     domain: &str,
@@ -97,9 +93,21 @@ fn start_split_with(
     base_extra: &[&str],
     remote_extra: &[&str],
 ) -> (std::path::PathBuf, String, Child, Child) {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    start_split_between(test, &endpoint, [None, None], base_extra, remote_extra)
+}
+
+/// [`start_split_with`] on Zenoh endpoint `endpoint`, the world's side (a) and the robots'
+/// side (b) inside network namespaces `netns` where given.
+fn start_split_between(
+    test: &str,
+    endpoint: &str,
+    netns: [Option<&str>; 2],
+    base_extra: &[&str],
+    remote_extra: &[&str],
+) -> (std::path::PathBuf, String, Child, Child) {
     let dir = test_dir(test);
     let id = run_id(test);
-    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let connect = format!("connect={endpoint}");
     let mut remote_args = vec![
         "--agents",
@@ -110,11 +118,11 @@ fn start_split_with(
         connect.as_str(),
     ];
     remote_args.extend_from_slice(remote_extra);
-    let remote = start("b", &id, &dir.join("b"), &remote_args);
+    let remote = start_in(netns[1], "b", &id, &dir.join("b"), &remote_args);
     let listen = format!("listen={endpoint}");
     let mut extra = vec!["--agents", "1,2", "--bridge", listen.as_str()];
     extra.extend_from_slice(base_extra);
-    let base = start("a", &id, &dir.join("a"), &extra);
+    let base = start_in(netns[0], "a", &id, &dir.join("a"), &extra);
     (dir, id, base, remote)
 }
 
@@ -339,33 +347,10 @@ fn four_agents_split_between_two_network_namespaces_brings_every_car_home() {
     let _alone = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let namespaces = Namespaces::make().expect("root can make network namespaces");
     let [ns_a, ns_b] = namespaces.0;
-    let dir = test_dir("bridgenetns");
-    let id = run_id("bridgenetns");
     // Reachable only inside the namespaces: the first one's veth address.
     let endpoint = format!("tcp/{}:7447", Namespaces::ADDRESSES[0]);
-    let connect = format!("connect={endpoint}");
-    let remote = start_in(
-        Some(ns_b),
-        "b",
-        &id,
-        &dir.join("b"),
-        &[
-            "--agents",
-            "3,4",
-            "--no-world",
-            "--no-monitor",
-            "--bridge",
-            &connect,
-        ],
-    );
-    let listen = format!("listen={endpoint}");
-    let base = start_in(
-        Some(ns_a),
-        "a",
-        &id,
-        &dir.join("a"),
-        &["--agents", "1,2", "--bridge", &listen],
-    );
+    let (dir, id, base, remote) =
+        start_split_between("bridgenetns", &endpoint, [Some(ns_a), Some(ns_b)], &[], &[]);
     both_done_every_car_home(base, remote, &dir);
     assert_no_files("a", &id);
     assert_no_files("b", &id);
