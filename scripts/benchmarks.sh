@@ -63,7 +63,7 @@ section "Bus" \
   "$fleet" bench bus
 
 section "Real time: state to command" \
-  "Real-time runs of generated scenarios with the simulated world (\`fleet bench realtime\`), the world, the monitor and every agent sharing this machine's cores: how soon the world got each state's command, the states no command answered, commands after the next state, planning cycles that missed their tick, extensions per cycle, tracking error. Targets: state-to-command p99 under 2 ms at 8 agents and under 5 ms at 16, no state without a command." \
+  "Real-time runs of generated scenarios with the simulated world (\`fleet bench realtime\`), the world, the monitor and every agent sharing this machine's cores: how soon the world got each state's command, the states no command answered, commands after the next state, planning cycles that missed their tick, extensions per cycle, tracking error and cars home when the run ended. Targets: state-to-command p99 under 2 ms at 8 agents and under 5 ms at 16, no state without a command, no missed planning tick." \
   "$fleet" bench realtime --out "$runs/realtime"
 
 section "Across hosts: the bridge" \

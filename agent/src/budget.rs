@@ -22,6 +22,16 @@ const MIN_GROWTH: Duration = Duration::from_millis(2);
 /// How many of the latest cycles the governor's estimate of the work after growing spans.
 const TAIL_WINDOW: usize = 32;
 
+/// The first cycles, before the governor has seen enough of them to know the work after
+/// growing, stop growing halfway to their deadline at the latest: at start every agent roots
+/// its first tree at once and then hears all the others for the first time, so the work after
+/// growing jumps from nothing to its largest in the cycles the governor has the least
+/// history of.
+const WARM_UP: usize = 10;
+
+/// The share of a warming-up cycle's time left for the work after growing.
+const WARM_UP_TAIL_SHARE: f64 = 0.5;
+
 /// Real time: when the tree must stop growing so that the whole cycle is back by its deadline.
 ///
 /// Growing stops on the wall clock, but the work after it (selecting the plan, checking it
@@ -30,12 +40,15 @@ const TAIL_WINDOW: usize = 32;
 /// before the common planning tick. The governor stops growth at the deadline less the largest
 /// such tail of the last 32 cycles (half as much again, and 2 ms), doubled for the next
 /// cycle when one came late anyway, and never later than the scenario's `budget_ms` after the
-/// cycle's start. On a loaded machine planners so do fewer extensions per cycle instead of
+/// cycle's start. Its first cycles keep at least half their time for that work
+/// ([`WARM_UP`]). On a loaded machine planners so do fewer extensions per cycle instead of
 /// missing their ticks.
 #[derive(Debug, Clone)]
 pub struct BudgetGovernor {
     cap: Duration,
     tails: std::collections::VecDeque<Duration>,
+    /// Cycles observed, up to [`WARM_UP`].
+    seen: usize,
 }
 
 impl BudgetGovernor {
@@ -44,6 +57,7 @@ impl BudgetGovernor {
         Self {
             cap,
             tails: std::collections::VecDeque::with_capacity(TAIL_WINDOW),
+            seen: 0,
         }
     }
 
@@ -57,14 +71,20 @@ impl BudgetGovernor {
     pub fn stop_growing(&self, started: Instant, deadline: Instant) -> Instant {
         let latest = started + self.cap;
         let earliest = started + MIN_GROWTH.min(self.cap);
+        let mut tail = self.tail();
+        if self.seen < WARM_UP {
+            let available = deadline.saturating_duration_since(started);
+            tail = tail.max(available.mul_f64(WARM_UP_TAIL_SHARE));
+        }
         deadline
-            .checked_sub(self.tail())
+            .checked_sub(tail)
             .unwrap_or(earliest)
             .clamp(earliest, latest)
     }
 
     /// A cycle told to stop growing at `stopped` had its outcome ready at `done`.
     pub fn observe(&mut self, stopped: Instant, done: Instant) {
+        self.seen = (self.seen + 1).min(WARM_UP);
         self.push(done.saturating_duration_since(stopped));
     }
 
@@ -156,7 +176,15 @@ mod tests {
         let ms = Duration::from_millis;
         let t0 = Instant::now();
         let mut g = BudgetGovernor::new(ms(70));
-        // Nothing seen yet: 2 ms before the deadline, and never past the cap.
+        // Nothing seen yet: halfway to the deadline.
+        assert_eq!(g.stop_growing(t0, t0 + ms(74)), t0 + ms(37));
+        assert_eq!(g.stop_growing(t0, t0 + ms(50)), t0 + ms(25));
+        for _ in 0..WARM_UP - 1 {
+            g.observe(t0, t0);
+        }
+        assert_eq!(g.stop_growing(t0, t0 + ms(50)), t0 + ms(25));
+        // Warmed up on tails of nothing: 2 ms before the deadline, and never past the cap.
+        g.observe(t0, t0);
         assert_eq!(g.stop_growing(t0, t0 + ms(74)), t0 + ms(70));
         assert_eq!(g.stop_growing(t0, t0 + ms(50)), t0 + ms(48));
         // A tail of 8 ms is expected as 8 + 4 + 2 ms.

@@ -114,6 +114,7 @@ pub fn delay(options: &DelayOptions) -> anyhow::Result<Vec<DelayRow>> {
             obstacles: OBSTACLES,
             seed: options.seed,
             size: None,
+            duration: None,
         })?;
         let path = out.join(format!("generated-{n}.toml"));
         std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;

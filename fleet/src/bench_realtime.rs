@@ -7,7 +7,8 @@
 //! over because the cycle before was still running), extensions per cycle, the largest
 //! tracking error, collisions and cars home. Everything shares this machine's cores: the world,
 //! the monitor and every agent. Targets (issue 29): state-to-command p99 under 2 ms at 8 agents
-//! and under 5 ms at 16, no state without a command at any count. Nothing here asserts on time.
+//! and under 5 ms at 16, no state without a command and no missed tick at any count. Nothing
+//! here asserts on time.
 
 use crate::launcher::{fresh_run_id, launch, LaunchOptions};
 use anyhow::Context;
@@ -87,11 +88,11 @@ pub fn realtime(
             obstacles: OBSTACLES,
             seed,
             size: None,
+            duration: Some(seconds),
         })?;
         let path = out.join(format!("generated-{n}.toml"));
         std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;
-        let mut scenario = scenarios::load(&path)?;
-        scenario.duration = scenario.duration.min(seconds);
+        let scenario = scenarios::load(&path)?;
         let dir = out.join(format!("agents-{n}"));
         let mut options = LaunchOptions::quiet_lockstep(scenario, dir.clone());
         options.clock = world::ClockMode::Realtime;
@@ -194,8 +195,10 @@ fn render(rows: &[RealtimeRow]) -> String {
     }
     let _ = writeln!(
         s,
-        "missed ticks: planning cycles dropped as late plus planning ticks passed over; targets: \
-         p99 < 2 ms at 8 agents, < 5 ms at 16, no state without a command"
+        "missed ticks: planning cycles dropped as late plus planning ticks passed over; home: \
+         cars in their goal region when the run ended (after --seconds, or sooner when every car \
+         was home)\ntargets: p99 < 2 ms at 8 agents, < 5 ms at 16, no state without a command, \
+         no missed tick"
     );
     s
 }

@@ -651,6 +651,7 @@ fn generate(
         obstacles,
         seed,
         size,
+        duration: None,
     };
     let text = match scenarios::generate::generate(&options) {
         Ok(t) => t,

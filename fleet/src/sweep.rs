@@ -177,6 +177,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
             obstacles: args.obstacles,
             seed: args.first_seed,
             size: args.size,
+            duration: None,
         })?;
     }
     // Refused before the output folder is made, as bad generator options are.
@@ -205,6 +206,7 @@ pub fn sweep(args: &SweepArgs) -> anyhow::Result<SweepResult> {
                     obstacles: args.obstacles,
                     seed,
                     size: args.size,
+                    duration: None,
                 })?;
                 let path = out.join(format!("generated-{seed}.toml"));
                 std::fs::write(&path, &text)

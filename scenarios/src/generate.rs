@@ -37,6 +37,9 @@ pub struct GenerateOptions {
     pub seed: u64,
     /// World side, m; `None`: large enough for the agents' starts to be [`START_SPACING`] apart.
     pub size: Option<f64>,
+    /// The run's duration, s; `None`: long enough to drive across at a third of the top speed,
+    /// with room for waiting.
+    pub duration: Option<f64>,
 }
 
 /// Why a scenario could not be generated.
@@ -99,6 +102,11 @@ pub fn generate(o: &GenerateOptions) -> Result<String, GenerateError> {
         return Err(GenerateError::Options(format!(
             "--size must be at most {MAX_SIZE} m (the duration grows with it: a run across a \
              larger world takes hours), got {size}"
+        )));
+    }
+    if let Some(d) = o.duration.filter(|d| !(d.is_finite() && *d > 0.0)) {
+        return Err(GenerateError::Options(format!(
+            "the duration must be a positive number of seconds, got {d}"
         )));
     }
     let radius = 0.4 * size;
@@ -174,13 +182,13 @@ pub fn generate(o: &GenerateOptions) -> Result<String, GenerateError> {
     );
     let _ = writeln!(
         t,
-        "name = \"generated-{}-{}-{}\"\nseed = {}\nduration = {:.1}\non_goal = \"leave\"\n",
+        "name = \"generated-{}-{}-{}\"\nseed = {}\nduration = {:?}\non_goal = \"leave\"\n",
         o.agents,
         o.obstacles,
         o.seed,
         o.seed,
         // Time to drive across at a third of the top speed, with room for waiting.
-        (60.0 + 3.0 * size).round()
+        o.duration.unwrap_or((60.0 + 3.0 * size).round())
     );
     let _ = writeln!(
         t,
@@ -228,6 +236,7 @@ mod tests {
                     obstacles: 10,
                     seed,
                     size: None,
+                    duration: None,
                 };
                 let text = generate(&o).expect("generates");
                 let s = load_str(&text, "gen").expect("valid");
@@ -247,6 +256,7 @@ mod tests {
             obstacles: 10,
             seed: 99,
             size: None,
+            duration: None,
         })
         .expect("generates");
         let first = generate(&GenerateOptions {
@@ -254,9 +264,23 @@ mod tests {
             obstacles: 10,
             seed: 0,
             size: None,
+            duration: None,
         })
         .expect("generates");
         assert_ne!(other, first);
+        // A duration given is the run's; the default is the drive across.
+        let timed = generate(&GenerateOptions {
+            agents: 8,
+            obstacles: 10,
+            seed: 0,
+            size: None,
+            duration: Some(20.25),
+        })
+        .expect("generates");
+        assert_eq!(load_str(&timed, "gen").expect("valid").duration, 20.25);
+        let size = default_size(8);
+        let s = load_str(&first, "gen").expect("valid");
+        assert_eq!(s.duration, (60.0 + 3.0 * size).round());
     }
 
     #[test]
@@ -266,6 +290,7 @@ mod tests {
             obstacles,
             seed: 1,
             size,
+            duration: None,
         };
         let e = generate(&o(0, 0, None)).expect_err("no agents");
         assert!(e.to_string().contains("--agents"), "{e}");
@@ -290,6 +315,14 @@ mod tests {
             );
         }
         assert!(generate(&o(8, 0, Some(MAX_SIZE))).is_ok());
+        for bad in [-1.0, 0.0, f64::NAN, f64::INFINITY] {
+            let e = generate(&GenerateOptions {
+                duration: Some(bad),
+                ..o(3, 0, None)
+            })
+            .expect_err("not a duration");
+            assert!(e.to_string().contains("duration must be a positive"), "{e}");
+        }
         let e = generate(&o(8, 200, None)).expect_err("crowded");
         assert!(e.to_string().contains("obstacles fit"), "{e}");
     }

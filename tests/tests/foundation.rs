@@ -52,6 +52,29 @@ fn in_real_time_four_planning_agents_get_home_and_their_states_get_commands() {
 }
 
 #[test]
+fn a_real_time_run_cut_off_by_its_duration_leaves_no_state_unanswered() {
+    // The states of the run's last tick end it: no command is asked for, and none counts as
+    // missing (one per car still driving was counted so).
+    let text = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios/builtin/one_route.toml"),
+    )
+    .expect("the built-in scenario");
+    let cut = text.replace("duration = 120.0", "duration = 2.0");
+    assert_ne!(cut, text, "one_route's duration line");
+    let path = test_dir("cut_short_scenario").join("one_route_2s.toml");
+    std::fs::write(&path, cut).expect("writes");
+    let r = run(
+        "cut_short",
+        path.to_str().expect("a UTF-8 path"),
+        &["--clock", "realtime"],
+    );
+    assert_eq!(r.code(), Some(4), "{}", r.transcript());
+    let rt = &r.report()["realtime"];
+    assert!(rt["states"].as_u64().expect("timed") >= 40, "{rt}");
+    assert_eq!(rt["unanswered"], 0, "{rt}");
+}
+
+#[test]
 fn four_cars_on_separate_routes_all_reach_their_goals_as_separate_processes() {
     let r = run("four_routes", "four_routes", &[]);
     assert_eq!(r.code(), Some(0), "{}", r.transcript());

@@ -190,7 +190,8 @@ pub fn run(
         for (i, state) in sim.states().iter().enumerate() {
             out.states[i].send(state)?;
         }
-        if let Some(timing) = timing.as_mut() {
+        // The last tick's states ask for no command: the run ends with them.
+        if let Some(timing) = timing.as_mut().filter(|_| !finished) {
             let driven = sim.driven();
             let at = (0..ids.len()).filter(|&i| driven.contains(&ids[i]));
             timing.published(tick, Instant::now(), at);
