@@ -171,13 +171,15 @@ fn outbound(
         taps.push(topics::tap(&bus, service, *kind)?);
         // Nothing is dropped on the way: a full link holds this thread back (the bus's own
         // buffers then drop their oldest samples, as they do for any slow reader), and a lost
-        // link leaves no subscriber to wait for.
+        // link leaves no subscriber to wait for. Not express: a tick's burst of states then
+        // leaves in a few batches rather than one write (and one wake-up on the far side) each,
+        // which at 16 agents is what the last of them waited for.
         publishers.push(
             session
                 .declare_publisher(service.clone())
                 .congestion_control(zenoh::qos::CongestionControl::Block)
                 .priority(kind.priority())
-                .express(true)
+                .express(false)
                 .wait()
                 .map_err(zenoh_err)?,
         );
@@ -195,8 +197,14 @@ fn outbound(
     let mut replays: Vec<Instant> = Vec::new();
     let mut looked = Instant::now();
     let mut logged = Instant::now();
+    let every: Vec<usize> = (0..taps.len()).collect();
+    let mut woken = Vec::with_capacity(taps.len());
+    // The first pass, and every pass after a wait that timed out, drains every tap (a sample
+    // published before its tap existed wakes nothing); a pass after a notification drains only
+    // the taps it came from, since a burst of states wakes it several times and 16 agents have
+    // a hundred taps.
+    let mut full_scan = true;
     loop {
-        let outcome = waiter.wait(POLL)?;
         if looked.elapsed() >= POLL {
             looked = Instant::now();
             let now = session.info().peers_zid().wait().count();
@@ -230,8 +238,9 @@ fn outbound(
             }
         }
         let mut ends = false;
-        for (i, tap) in taps.iter().enumerate() {
-            let kind = table[i].1;
+        let scanned = if full_scan { &every[..] } else { &woken[..] };
+        for &i in scanned {
+            let (tap, kind) = (&taps[i], table[i].1);
             while let Some(taken) = tap.take(&options.ids, feeds) {
                 let mut c = counts.lock().map_err(|_| BridgeError::Panicked("out"))?;
                 match taken {
@@ -263,9 +272,13 @@ fn outbound(
                 tracing::info!("{}", c.rates_line());
             }
         }
-        if outcome == WaitOutcome::Terminate || stop.load(Ordering::SeqCst) || past_end(ended, ends)
-        {
+        if stop.load(Ordering::SeqCst) || past_end(ended, ends) {
             return Ok(());
+        }
+        match waiter.wait_noting(POLL, &mut woken)? {
+            WaitOutcome::Terminate => return Ok(()),
+            WaitOutcome::Notified => full_scan = false,
+            WaitOutcome::Timeout => full_scan = true,
         }
     }
 }

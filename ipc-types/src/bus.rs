@@ -421,19 +421,25 @@ impl Waiter<'_> {
     /// notifications of the inboxes that woke it are consumed (one receive each): the others
     /// wake the next wait.
     pub fn wait(&self, timeout: Duration) -> Result<WaitOutcome, BusError> {
-        let mut notified = false;
-        let mut woken = [false; 64];
+        self.wait_noting(timeout, &mut Vec::new())
+    }
+
+    /// [`Waiter::wait`], and the indices (in the order the inboxes were given) of the inboxes
+    /// that woke it, in `woken` (cleared first), so that a caller with many inboxes drains
+    /// only those: a wake-up per message times every inbox adds up.
+    pub fn wait_noting(
+        &self,
+        timeout: Duration,
+        woken: &mut Vec<usize>,
+    ) -> Result<WaitOutcome, BusError> {
+        woken.clear();
         let result = self
             .waitset
             .wait_and_process_once_with_timeout(
                 |id| {
-                    notified = true;
                     for (i, guard) in self.guards.iter().enumerate() {
                         if id.has_event_from(guard) {
-                            match woken.get_mut(i) {
-                                Some(w) => *w = true,
-                                None => self.inboxes[i].consume_notifications(),
-                            }
+                            woken.push(i);
                         }
                     }
                     CallbackProgression::Continue
@@ -443,9 +449,12 @@ impl Waiter<'_> {
             .map_err(|e| BusError::Wait {
                 detail: format!("{e:?}"),
             })?;
-        for (inbox, _) in self.inboxes.iter().zip(woken).filter(|(_, w)| *w) {
-            inbox.consume_notifications();
+        woken.sort_unstable();
+        woken.dedup();
+        for &i in woken.iter() {
+            self.inboxes[i].consume_notifications();
         }
+        let notified = !woken.is_empty();
         Ok(match result {
             WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
                 WaitOutcome::Terminate
@@ -674,6 +683,42 @@ mod tests {
             bus.wait(&[&inbox], Duration::from_millis(1)).unwrap(),
             WaitOutcome::Timeout
         );
+    }
+
+    #[test]
+    fn a_waiter_names_the_inboxes_that_woke_it() {
+        let run = run("noting");
+        let bus = Bus::open(&run, 3, "test").unwrap();
+        let inboxes: Vec<Inbox<RobotState>> = (1..=3)
+            .map(|id| bus.inbox(&run.robot_state(id), 4).unwrap())
+            .collect();
+        let mut outboxes: Vec<Outbox<RobotState>> = (1..=3)
+            .map(|id| bus.outbox(&run.robot_state(id), 0).unwrap())
+            .collect();
+        let wakeables: Vec<&dyn Wakeable> = inboxes.iter().map(|i| i as &dyn Wakeable).collect();
+        let waiter = bus.waiter(&wakeables).unwrap();
+        for i in [2, 0, 2] {
+            let id = i as u32 + 1;
+            outboxes[i]
+                .send(&RobotState {
+                    id,
+                    ..Default::default()
+                })
+                .unwrap();
+        }
+        let mut woken = vec![7];
+        let outcome = waiter
+            .wait_noting(Duration::from_secs(5), &mut woken)
+            .unwrap();
+        assert_eq!(
+            (outcome, woken.as_slice()),
+            (WaitOutcome::Notified, &[0, 2][..])
+        );
+        // Their notifications are consumed: the next wait times out with none.
+        let outcome = waiter
+            .wait_noting(Duration::from_millis(1), &mut woken)
+            .unwrap();
+        assert_eq!((outcome, woken.len()), (WaitOutcome::Timeout, 0));
     }
 
     #[test]
