@@ -64,6 +64,31 @@ pub enum FleetCommand {
         /// The run directory (what `fleet run --out` wrote).
         dir: PathBuf,
     },
+    /// Write (again) a run directory's replay.html, the run playing in a browser.
+    ///
+    /// Every run writes one; this makes it for a run from before, or after its recording was
+    /// replaced. One self-contained file, nothing fetched. Exit status: 0 written; 2 the
+    /// directory, its recording or report is unusable, or the page could not be written.
+    Replay {
+        /// The run directory (what `fleet run --out` wrote).
+        dir: PathBuf,
+        /// Then open it in the desktop's browser (`xdg-open`).
+        #[arg(long)]
+        open: bool,
+    },
+    /// Write a run directory's recording and report as plain data for other tools.
+    ///
+    /// `--csv OUTDIR`: states.csv, obstacles.csv, commands.csv, trajectories.csv (one row per
+    /// point), events.csv, summary.csv and agents.csv, each with a header row whose column
+    /// names carry their units. Exit status: 0 written; 2 the directory, its recording or
+    /// report is unusable, or a file could not be written.
+    Export {
+        /// The run directory (what `fleet run --out` wrote).
+        dir: PathBuf,
+        /// Write the CSV tables into this folder (made if missing).
+        #[arg(long, value_name = "OUTDIR")]
+        csv: PathBuf,
+    },
     /// Run one of the paper's experiments and write its tables and figures.
     ///
     /// `tracking`: PI and fuzzy speed control, each with pure pursuit and LOS guidance (Table 4,
@@ -638,6 +663,49 @@ fn plot_dir(dir: &std::path::Path) -> ExitCode {
     }
 }
 
+/// `fleet replay`.
+fn replay(dir: &std::path::Path, open: bool) -> ExitCode {
+    let path = match export::replay::write_for(dir) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("fleet: error: {e}");
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+    };
+    if !say(&format!("{}\n", path.display())) {
+        return ExitCode::FAILURE;
+    }
+    if open {
+        match std::process::Command::new("xdg-open").arg(&path).status() {
+            Ok(s) if s.success() => {}
+            Ok(s) => eprintln!(
+                "fleet: xdg-open exited with {s}: open {} yourself",
+                path.display()
+            ),
+            Err(e) => eprintln!(
+                "fleet: cannot run xdg-open ({e}): open {} yourself",
+                path.display()
+            ),
+        }
+    }
+    ExitCode::SUCCESS
+}
+
+/// `fleet export`.
+fn export(dir: &std::path::Path, csv: &std::path::Path) -> ExitCode {
+    let tables = export::Run::read(dir).and_then(|run| export::csv::write(&run, csv));
+    match tables {
+        Ok(files) => {
+            let listed: String = files.iter().map(|f| format!("{}\n", f.display())).collect();
+            written(say(&listed))
+        }
+        Err(e) => {
+            eprintln!("fleet: error: {e}");
+            ExitCode::from(exit::BAD_INPUT)
+        }
+    }
+}
+
 /// `fleet generate`.
 fn generate(
     agents: u32,
@@ -793,6 +861,8 @@ pub fn main() -> ExitCode {
             }
         }
         FleetCommand::Plot { dir } => plot_dir(&dir),
+        FleetCommand::Export { dir, csv } => export(&dir, &csv),
+        FleetCommand::Replay { dir, open } => replay(&dir, open),
         FleetCommand::Clean {
             run_ids,
             dry_run,

@@ -335,21 +335,28 @@ fn await_ready(
     }
 }
 
+/// The progress bar's steps: per mille of the way the cars have come.
+const PROGRESS_STEPS: u64 = 1000;
+
+/// The run's progress on the terminal: how far the cars have come (the bar, and its ETA, follow
+/// the monitor's `done`: the cars' share of the way to their goals, not the scenario's
+/// `duration`, which is only a cut-off), cars at goal, and simulated seconds per wall second.
 struct Progress {
     bar: Option<ProgressBar>,
     plain: bool,
     next_plain: f64,
     agents: usize,
+    started: Instant,
 }
 
 impl Progress {
-    fn new(mode: ProgressMode, duration: f64, agents: usize) -> Self {
+    fn new(mode: ProgressMode, agents: usize) -> Self {
         let terminal = std::io::stderr().is_terminal();
         let bar = (mode == ProgressMode::Auto && terminal).then(|| {
-            let bar = ProgressBar::new((duration * 10.0).round() as u64);
-            if let Ok(style) =
-                ProgressStyle::with_template("{spinner} sim {msg} [{bar:30}] {elapsed_precise}")
-            {
+            let bar = ProgressBar::new(PROGRESS_STEPS);
+            if let Ok(style) = ProgressStyle::with_template(
+                "{spinner} {msg} [{bar:30}] {percent:>3}% {elapsed_precise}, ETA {eta}",
+            ) {
                 bar.set_style(style.progress_chars("=> "));
             }
             bar
@@ -359,18 +366,27 @@ impl Progress {
             plain: mode == ProgressMode::Plain || (mode == ProgressMode::Auto && !terminal),
             next_plain: 0.0,
             agents,
+            started: Instant::now(),
         }
     }
 
-    fn update(&mut self, time: f64, at_goal: u64) {
+    /// The monitor's progress line: simulated time, cars at goal, the share of the way done.
+    fn update(&mut self, time: f64, at_goal: u64, done: f64) {
+        let wall = self.started.elapsed().as_secs_f64();
+        let pace = if wall > 0.0 { time / wall } else { 0.0 };
         if let Some(bar) = &self.bar {
-            bar.set_position((time * 10.0).round() as u64);
-            bar.set_message(format!("{time:7.1} s, at goal {at_goal}/{}", self.agents));
+            bar.set_position((done.clamp(0.0, 1.0) * PROGRESS_STEPS as f64).round() as u64);
+            bar.set_message(format!(
+                "sim {time:7.1} s, at goal {at_goal}/{}, x{pace:.1} real time",
+                self.agents
+            ));
         } else if self.plain && time + 1e-9 >= self.next_plain {
             self.next_plain = time + 10.0;
             eprintln!(
-                "fleet: t = {time:7.1} s, {at_goal}/{} agents at goal",
-                self.agents
+                "fleet: t = {time:7.1} s, {at_goal}/{} agents at goal, {:.0} % of the way, \
+                 {pace:.1} simulated s per s",
+                self.agents,
+                100.0 * done.clamp(0.0, 1.0)
             );
         }
     }
@@ -401,6 +417,7 @@ fn narrate(progress: &mut Progress, line: &str) {
         Some("progress") => progress.update(
             v["time"].as_f64().unwrap_or(0.0),
             v["at_goal"].as_u64().unwrap_or(0),
+            v["done"].as_f64().unwrap_or(0.0),
         ),
         Some("collision") => progress.say(&format!(
             "fleet: COLLISION at t = {:.2} s: agent {} with {} {} at ({:.2}, {:.2})",
@@ -955,7 +972,7 @@ fn launch_registered(
         );
     }
 
-    let mut progress = Progress::new(options.progress, scenario.duration, scenario.agents.len());
+    let mut progress = Progress::new(options.progress, scenario.agents.len());
     let mut crashed = Vec::new();
     let mut interrupted = false;
     let mut wind_down: Option<Instant> = None;
@@ -1064,6 +1081,12 @@ fn launch_registered(
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
         .map(|r| with_timing(r, &options.out, &report_path));
+    if report.is_some() {
+        // The page reads the report's summary, so it comes after the real-time figures.
+        if let Err(e) = export::replay::write_for(&options.out) {
+            eprintln!("fleet: cannot write replay.html: {e}");
+        }
+    }
     Ok(LaunchResult {
         report,
         report_path,
@@ -1075,6 +1098,9 @@ fn launch_registered(
 
 /// The simulated world's real-time figures (how soon the commands came), merged into the report.
 const TIMING_FILE: &str = "realtime.json";
+
+/// The run's replay page ([`export::replay`]).
+const REPLAY_FILE: &str = "replay.html";
 
 /// What this host's bridge forwarded, in the run's directory.
 const BRIDGE_FILE: &str = "bridge.json";
@@ -1103,8 +1129,9 @@ fn with_timing(mut report: serde_json::Value, out: &Path, report_path: &Path) ->
 }
 
 /// The files a run writes into its directory, besides the trees and the logs.
-const RUN_FILES: [&str; 7] = [
+const RUN_FILES: [&str; 8] = [
     TIMING_FILE,
+    REPLAY_FILE,
     "report.json",
     "recording.bin",
     "scenario.toml",
@@ -1252,6 +1279,7 @@ mod tests {
             "paths.svg",
             "speed.svg",
             "formation.svg",
+            "replay.html",
             "logs/agent-2.log",
             "logs/agent-14.log",
             "logs/world.log",

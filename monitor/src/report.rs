@@ -546,6 +546,40 @@ impl Recorder {
         self.tracks.values().filter(|t| t.reached.is_some()).count()
     }
 
+    /// How much of the way to their goals the cars have come, 0 to 1: the mean over the agents
+    /// of the share of the straight-line distance from the start to the goal region covered
+    /// (1 at the goal, or dead). For a progress bar's rate and ETA, not a figure of the run.
+    pub fn done_share(&self) -> f64 {
+        let n = self.scenario.agents.len();
+        if n == 0 {
+            return 1.0;
+        }
+        let share: f64 = self
+            .scenario
+            .agents
+            .iter()
+            .map(|a| {
+                let Some(track) = self.tracks.get(&a.id) else {
+                    return 0.0;
+                };
+                if track.reached.is_some() || track.dead {
+                    return 1.0;
+                }
+                let to_goal =
+                    |x: f64, y: f64| ((x - a.goal.x).hypot(y - a.goal.y) - a.goal.radius).max(0.0);
+                let whole = to_goal(a.start.x, a.start.y);
+                let Some([x, y]) = track.last else {
+                    return 0.0;
+                };
+                if whole <= 1e-9 {
+                    return 1.0;
+                }
+                (1.0 - to_goal(x, y) / whole).clamp(0.0, 1.0)
+            })
+            .sum();
+        share / n as f64
+    }
+
     /// Declares agent `id` dead because its robot's state stopped arriving; `false` when it
     /// already is settled (at its goal or dead) or unknown, so nothing changed.
     pub fn declare_silent(&mut self, id: u32) -> bool {
@@ -832,6 +866,22 @@ goal = { x = 15.0, y = 5.0 }
             v: 1.0,
             active: true,
         }
+    }
+
+    #[test]
+    fn the_share_of_the_way_done_counts_each_car_from_its_start_to_its_goal_region() {
+        let mut r = recorder();
+        assert_eq!(r.done_share(), 0.0);
+        // Car 1 halfway from its start to the edge of its goal region; car 2 not seen yet.
+        let edge = 15.0 - r.scenario.agents[0].goal.radius;
+        r.on_tick(0, 0.0, &[car(1, edge / 2.0, 0.0)], &[]);
+        assert!((r.done_share() - 0.25).abs() < 1e-12, "{}", r.done_share());
+        // A car declared dead is settled: all of its way counts.
+        r.on_tick(1, 0.04, &[car(1, edge / 2.0, 0.0), car(2, 0.0, 5.0)], &[2]);
+        assert!((r.done_share() - 0.75).abs() < 1e-12, "{}", r.done_share());
+        // Past the edge of the region, not further than all of it.
+        r.on_tick(2, 0.08, &[car(1, 14.0, 0.0), car(2, 0.0, 5.0)], &[2]);
+        assert_eq!(r.done_share(), 1.0);
     }
 
     #[test]

@@ -340,7 +340,7 @@ fn observe_tick(
         *next_progress = t + options.progress_every;
         emit(
             // Times as the report writes them: `tick * dt` to the nanosecond, not 4.6000000000000005.
-            json!({"type": "progress", "time": clean_time(t), "tick": tick, "at_goal": recorder.agents_at_goal(), "agents": cars.len()}),
+            json!({"type": "progress", "time": clean_time(t), "tick": tick, "at_goal": recorder.agents_at_goal(), "agents": cars.len(), "done": (recorder.done_share() * 1000.0).round() / 1000.0}),
         );
     }
 }

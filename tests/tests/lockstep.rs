@@ -4,6 +4,7 @@
 
 mod bad_input;
 mod coordination;
+mod export;
 mod formation;
 mod monitor_alignment;
 mod planning;
