@@ -68,6 +68,8 @@ struct ReplayData<'a> {
 #[derive(Debug, Serialize)]
 struct AgentData {
     id: u32,
+    /// Its colour in `paths.svg` and `speed.svg` too, `#rrggbb`.
+    colour: String,
     length: f64,
     width: f64,
     rear_overhang: f64,
@@ -142,8 +144,13 @@ fn data<'a>(run: &'a Run, scenario: &'a Scenario, budget: Budget) -> ReplayData<
     let agents = scenario
         .agents
         .iter()
-        .map(|a| AgentData {
+        .enumerate()
+        .map(|(i, a)| AgentData {
             id: a.id,
+            colour: {
+                let monitor::plot::Rgba(r, g, b, _) = monitor::plot::series_colour(i);
+                format!("#{r:02x}{g:02x}{b:02x}")
+            },
             length: a.vehicle.length,
             width: a.vehicle.width,
             rear_overhang: a.vehicle.rear_overhang,
@@ -361,6 +368,9 @@ goal = { x = 50.0, y = 20.0 }
         assert!(!page.contains("/*RUN*/"));
         let data = embedded(&page);
         assert_eq!(data["name"], "replay-test");
+        // The figures' colours: tab10 blue, then orange.
+        assert_eq!(data["agents"][0]["colour"], "#1f77b4");
+        assert_eq!(data["agents"][1]["colour"], "#ff7f0e");
         assert_eq!(data["events"][0]["text"], "stops </script><b>");
         assert_eq!(data["events"][0]["kind"], "emergency_stop");
         // 25 Hz thinned to 10 Hz or less, the last frame kept.

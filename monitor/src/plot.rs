@@ -20,7 +20,9 @@
 //! panel right of the map, so it never hides a path.
 //!
 //! `speed.svg` shows each agent's speed (solid, from the truth frames) and the reference speed
-//! `v_ref` its controller tracked (dashed, from its commands) against simulated time.
+//! `v_ref` its controller tracked (dashed, from its commands) against simulated time, a panel
+//! per agent on one time and speed scale, so that cars driving the same speeds do not hide
+//! each other.
 //!
 //! ```
 //! use monitor::plot::map_layout;
@@ -1493,9 +1495,43 @@ pub fn speed_figure(rec: &Recording, scenario: &Scenario) -> Figure {
     }
 }
 
-/// Draws `speed.svg` (module doc) to `out`: each agent's speed and reference speed against time.
+/// Height of one agent's panel in `speed.svg`, pixels.
+const SPEED_PANEL_HEIGHT: u32 = 150;
+
+/// [`speed_figure`] as one panel per agent, each with its own two lines and legend, all on
+/// the same axes' ranges.
+pub fn speed_figures(rec: &Recording, scenario: &Scenario) -> Vec<Figure> {
+    let all = speed_figure(rec, scenario);
+    let Aspect::Free {
+        x_range, y_range, ..
+    } = all.aspect
+    else {
+        return vec![all];
+    };
+    // speed_figure pushes two lines and two legend entries per agent, in agent order.
+    scenario
+        .agents
+        .iter()
+        .enumerate()
+        .map(|(i, a)| Figure {
+            title: format!("{}: agent {} speed", scenario.name, a.id),
+            x_desc: all.x_desc.clone(),
+            y_desc: all.y_desc.clone(),
+            aspect: Aspect::Free {
+                plot_size: [900, SPEED_PANEL_HEIGHT],
+                x_range,
+                y_range,
+            },
+            shapes: all.shapes[2 * i..2 * i + 2].to_vec(),
+            legend: all.legend[2 * i..2 * i + 2].to_vec(),
+        })
+        .collect()
+}
+
+/// Draws `speed.svg` (module doc) to `out`: each agent's speed and reference speed against
+/// time, a panel each.
 pub fn speed_svg(rec: &Recording, scenario: &Scenario, out: &Path) -> Result<(), PlotError> {
-    write_figure(&speed_figure(rec, scenario), out).map(|_| ())
+    write_panels(&speed_figures(rec, scenario), out).map(|_| ())
 }
 
 /// Car `id` of a truth frame, while it is in the environment.
@@ -1956,6 +1992,22 @@ goal = { x = 35.0, y = 4.0 }
             .filter(|s| matches!(s, Shape::Line { .. }))
             .count();
         assert_eq!(lines, 4);
+        // A panel per agent, each with its own speed and reference, on the same scales.
+        let panels = speed_figures(&rec, &scenario);
+        assert_eq!(panels.len(), 2);
+        for (p, id) in panels.iter().zip([1, 2]) {
+            assert_eq!(p.shapes.len(), 2);
+            assert!(
+                p.title.ends_with(&format!("agent {id} speed")),
+                "{}",
+                p.title
+            );
+            assert!(p.legend[0].label.starts_with(&format!("agent {id}:")));
+        }
+        assert_eq!(
+            panels[0].aspect, panels[1].aspect,
+            "one time and speed scale"
+        );
         let dir = temp_dir("speed");
         let out = dir.join(SPEED_FILE);
         speed_svg(&rec, &scenario, &out).expect("drawn");

@@ -18,7 +18,7 @@ import subprocess
 import sys
 import tempfile
 
-# The page's first car colour (its palette's first entry, #1f77b4).
+# The first car's colour, as in paths.svg (tab10 blue, #1f77b4).
 FIRST_CAR = "31,119,180"
 
 
