@@ -63,6 +63,10 @@ pub enum FleetCommand {
     Plot {
         /// The run directory (what `fleet run --out` wrote).
         dir: PathBuf,
+        /// Which committed trajectories `paths.svg` draws, thin: none, each agent's final one,
+        /// or all of them.
+        #[arg(long, value_enum, default_value = "final")]
+        plans: monitor::plot::PlansShown,
     },
     /// Write (again) a run directory's replay.html, the run playing in a browser.
     ///
@@ -337,10 +341,13 @@ pub struct RunArgs {
     /// Run with this seed instead of the scenario's (each agent derives its own from it).
     #[arg(long, allow_negative_numbers = true)]
     pub seed: Option<u64>,
-    /// Draw each planning agent's final CL-RRT tree under the paths in `paths.svg` (committed
-    /// paths over time are always drawn, thin).
+    /// Draw each planning agent's final CL-RRT tree under the paths in `paths.svg`.
     #[arg(long)]
     pub draw_tree: bool,
+    /// Which committed trajectories `paths.svg` draws, thin: none, each agent's final one, or
+    /// all of them (where each car meant to go, cycle by cycle).
+    #[arg(long, value_enum, default_value = "final")]
+    pub plans: monitor::plot::PlansShown,
     /// Start only these agents (ids, comma-separated): a run split across hosts starts the
     /// others elsewhere, with the same scenario and run id, joined by `--bridge`.
     #[arg(long, value_delimiter = ',', conflicts_with = "no_agents")]
@@ -491,6 +498,7 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         progress: args.progress,
         agent_timeout: args.agent_timeout,
         draw_tree: args.draw_tree,
+        plans: args.plans,
         part: crate::launcher::RunPart {
             agents: if args.no_agents {
                 Some(Vec::new())
@@ -631,7 +639,7 @@ fn clean(run_ids: &[String], min_age: f64, dry_run: bool) -> ExitCode {
 }
 
 /// `fleet plot DIR`.
-fn plot_dir(dir: &std::path::Path) -> ExitCode {
+fn plot_dir(dir: &std::path::Path, plans: monitor::plot::PlansShown) -> ExitCode {
     if !dir.is_dir() {
         eprintln!(
             "fleet: error: {}: not a run directory (it does not exist or is not a directory)",
@@ -639,7 +647,7 @@ fn plot_dir(dir: &std::path::Path) -> ExitCode {
         );
         return ExitCode::from(exit::BAD_INPUT);
     }
-    match monitor::plot::redraw(dir) {
+    match monitor::plot::redraw(dir, plans) {
         Ok(files) => {
             // A `--draw-tree` run's trees are drawn again under its paths.
             let trees = std::fs::read_dir(dir)
@@ -648,7 +656,7 @@ fn plot_dir(dir: &std::path::Path) -> ExitCode {
                 .flatten()
                 .any(|e| crate::launcher::is_tree_file(&e.file_name().to_string_lossy()));
             if trees {
-                if let Err(e) = crate::launcher::draw_trees(dir) {
+                if let Err(e) = crate::launcher::draw_trees(dir, plans) {
                     eprintln!("fleet: error: cannot draw the trees: {e:#}");
                     return ExitCode::from(exit::BAD_INPUT);
                 }
@@ -860,7 +868,7 @@ pub fn main() -> ExitCode {
                 }
             }
         }
-        FleetCommand::Plot { dir } => plot_dir(&dir),
+        FleetCommand::Plot { dir, plans } => plot_dir(&dir, plans),
         FleetCommand::Export { dir, csv } => export(&dir, &csv),
         FleetCommand::Replay { dir, open } => replay(&dir, open),
         FleetCommand::Clean {

@@ -945,6 +945,7 @@ fn launch_variant(
         progress: ProgressMode::Off,
         agent_timeout: 10.0,
         draw_tree: false,
+        plans: monitor::plot::PlansShown::default(),
         part: crate::launcher::RunPart::default(),
     };
     let result = launch(&options)?;

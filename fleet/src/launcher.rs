@@ -73,6 +73,8 @@ pub struct LaunchOptions {
     pub agent_timeout: f64,
     /// Planning agents write their final tree and `paths.svg` is redrawn with it.
     pub draw_tree: bool,
+    /// Which committed trajectories `paths.svg` draws.
+    pub plans: monitor::plot::PlansShown,
     /// Which of the run's processes this host starts (all of them, unless the run is split
     /// across hosts).
     pub part: RunPart,
@@ -112,6 +114,7 @@ impl LaunchOptions {
             progress: ProgressMode::Off,
             agent_timeout: 10.0,
             draw_tree: false,
+            plans: monitor::plot::PlansShown::default(),
             part: RunPart::default(),
         }
     }
@@ -925,6 +928,7 @@ fn launch_registered(
     if clock == "lockstep" && world_idx.is_some() {
         args.push("--sync".into());
     }
+    args.extend(["--plans".to_string(), options.plans.name().to_string()]);
     if source == "states" {
         // No world to declare a silent agent dead: the monitor declares a silent robot so.
         args.extend([
@@ -1072,7 +1076,7 @@ fn launch_registered(
     await_port_holders(&options.run_id, run_end.as_ref().map(|end| &end.bus), &rx);
     drop(run_end);
     if options.draw_tree {
-        if let Err(e) = draw_trees(&options.out) {
+        if let Err(e) = draw_trees(&options.out, options.plans) {
             eprintln!("fleet: cannot draw the trees: {e:#}");
         }
     }
@@ -1189,11 +1193,14 @@ struct TreeFile {
 
 /// Redraws `paths.svg` of run directory `out` with the planning agents' final trees (the
 /// `tree-<id>.json` files they wrote at exit) under the paths.
-pub fn draw_trees(out: &Path) -> anyhow::Result<()> {
+pub fn draw_trees(out: &Path, plans: monitor::plot::PlansShown) -> anyhow::Result<()> {
     let recording_path = out.join("recording.bin");
     let rec = monitor::recording::Recording::read(&recording_path)?;
     let scenario = scenarios::load_str(&rec.scenario, &recording_path.display().to_string())?;
-    let mut extra = monitor::plot::PathsExtra::default();
+    let mut extra = monitor::plot::PathsExtra {
+        plans,
+        ..monitor::plot::PathsExtra::default()
+    };
     for a in &scenario.agents {
         let path = out.join(format!("tree-{}.json", a.id));
         let text = match std::fs::read_to_string(&path) {

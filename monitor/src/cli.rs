@@ -50,6 +50,9 @@ pub struct MonitorArgs {
     /// Refused with `--source truth`, where the world declares a silent agent dead.
     #[arg(long, allow_negative_numbers = true)]
     pub robot_timeout: Option<f64>,
+    /// Which committed trajectories `paths.svg` draws (with `--out`).
+    #[arg(long, value_enum, default_value = "final")]
+    pub plans: crate::plot::PlansShown,
 }
 
 /// `--robot-timeout` when not given, s.
@@ -134,7 +137,7 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
         recording.write(&dir.join("recording.bin"))?;
         // The report and the recording are what the run is judged by; a plot that cannot be
         // drawn is a warning, and `fleet plot DIR` can draw it again from the recording.
-        if let Err(e) = crate::plot::write_run_plots(&recording, &scenario, dir) {
+        if let Err(e) = crate::plot::write_run_plots(&recording, &scenario, dir, args.plans) {
             tracing::warn!("plots not written: {e}");
         }
         println!(

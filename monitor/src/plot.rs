@@ -15,7 +15,8 @@
 //! moving ones filled at their start, a fading outline trail of where they went during the run
 //! and an arrow from start to end); [`PathsExtra`] line sets (very thin, grey); each route
 //! agent's reference route (dashed, waypoints marked); each agent's committed trajectories (thin,
-//! its colour, faded) and the path it drove (thick, its colour); optional footprint snapshots;
+//! its colour, faded: by [`PlansShown`], its last one, all or none) and the path it drove
+//! (thick, its colour); optional footprint snapshots;
 //! the start footprint and the goal region (a circle of the goal's radius). The legend sits in a
 //! panel right of the map, so it never hides a path.
 //!
@@ -965,9 +966,35 @@ pub fn arrow(a: [f64; 2], b: [f64; 2], head: f64, style: LineStyle) -> Vec<Shape
     ]
 }
 
+/// Which committed trajectories `paths.svg` draws (`--plans`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum PlansShown {
+    /// None: the driven paths alone.
+    None,
+    /// Each agent's last committed trajectory, where it meant to stop.
+    #[default]
+    Final,
+    /// Every committed trajectory (every k-th past a few hundred an agent): where each car
+    /// meant to go, cycle by cycle.
+    All,
+}
+
+impl PlansShown {
+    /// The name `--plans` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Final => "final",
+            Self::All => "all",
+        }
+    }
+}
+
 /// Extra things [`paths_svg`] can draw.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PathsExtra {
+    /// Which committed trajectories to draw.
+    pub plans: PlansShown,
     /// Extra line sets (e.g. a planner tree), drawn very thin under the agents' paths (grey, or
     /// tinted with their agent's colour), each with a legend entry.
     pub line_sets: Vec<LineSet>,
@@ -1261,8 +1288,15 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
             .iter()
             .filter(|t| t.agent == a.id && t.points.len() >= 2)
             .collect();
-        let every = mine.len().div_ceil(MAX_TRAJECTORIES_DRAWN).max(1);
-        for t in mine.iter().step_by(every) {
+        let drawn: Vec<_> = match extra.plans {
+            PlansShown::None => Vec::new(),
+            PlansShown::Final => mine.last().into_iter().collect(),
+            PlansShown::All => {
+                let every = mine.len().div_ceil(MAX_TRAJECTORIES_DRAWN).max(1);
+                mine.iter().step_by(every).collect()
+            }
+        };
+        for t in drawn {
             let pts: Vec<[f64; 2]> = t.points.iter().map(|p| [p[1], p[2]]).collect();
             shapes.push(Shape::Line {
                 points: pts,
@@ -1271,9 +1305,14 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
         }
     }
     // Line kinds in grey: each agent's are drawn in its colour (its own entry below).
-    if !rec.trajectories.is_empty() {
+    let plans_label = match extra.plans {
+        PlansShown::None => None,
+        PlansShown::Final => Some("final committed plan (thin)"),
+        PlansShown::All => Some("committed paths (thin)"),
+    };
+    if let Some(label) = plans_label.filter(|_| !rec.trajectories.is_empty()) {
         legend.push(LegendEntry::line(
-            "committed paths (thin)",
+            label,
             LineStyle::solid(Rgba::DARK.alpha(0.5), 1),
         ));
     }
@@ -1653,9 +1692,14 @@ pub fn write_run_plots(
     rec: &Recording,
     scenario: &Scenario,
     dir: &Path,
+    plans: PlansShown,
 ) -> Result<Vec<PathBuf>, PlotError> {
     let paths = dir.join(PATHS_FILE);
-    paths_svg(rec, scenario, &paths, &PathsExtra::default())?;
+    let extra = PathsExtra {
+        plans,
+        ..PathsExtra::default()
+    };
+    paths_svg(rec, scenario, &paths, &extra)?;
     let speed = dir.join(SPEED_FILE);
     speed_svg(rec, scenario, &speed)?;
     let mut written = vec![paths, speed];
@@ -1676,11 +1720,11 @@ pub fn recorded_scenario(rec: &Recording, recording_path: &Path) -> Result<Scena
 }
 
 /// Redraws every plot of run directory `dir` from `dir/recording.bin`; returns the files written.
-pub fn redraw(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+pub fn redraw(dir: &Path, plans: PlansShown) -> Result<Vec<PathBuf>, PlotError> {
     let path = dir.join(RECORDING_FILE);
     let rec = Recording::read(&path)?;
     let scenario = recorded_scenario(&rec, &path)?;
-    write_run_plots(&rec, &scenario, dir)
+    write_run_plots(&rec, &scenario, dir, plans)
 }
 
 #[cfg(test)]
@@ -1898,6 +1942,38 @@ goal = { x = 35.0, y = 4.0 }
     }
 
     #[test]
+    fn plans_draws_no_committed_trajectory_each_agents_last_or_all_of_them() {
+        let (rec, scenario) = recording();
+        let thin = |plans: PlansShown| {
+            let fig = paths_figure(
+                &rec,
+                &scenario,
+                &PathsExtra {
+                    plans,
+                    ..PathsExtra::default()
+                },
+            );
+            let lines = fig
+                .shapes
+                .iter()
+                .filter(|s| {
+                    matches!(s, Shape::Line { style, .. }
+                        if style.width == 1 && (style.colour.3 - COMMITTED_ALPHA).abs() < 1e-12)
+                })
+                .count();
+            let labelled = fig.legend.iter().any(|e| e.label.contains("(thin)"));
+            (lines, labelled)
+        };
+        let per_agent = |id| rec.trajectories.iter().filter(|t| t.agent == id).count();
+        // Agent 1 committed a trajectory every tick, agent 2 none.
+        assert!(per_agent(1) > 1 && per_agent(2) == 0);
+        assert_eq!(thin(PlansShown::None), (0, false));
+        assert_eq!(thin(PlansShown::Final), (1, true), "agent 1's last");
+        assert_eq!(thin(PlansShown::All), (per_agent(1), true));
+        assert_eq!(PathsExtra::default().plans, PlansShown::Final);
+    }
+
+    #[test]
     fn paths_svg_draws_extra_line_sets_and_snapshots_when_asked() {
         let (rec, scenario) = recording();
         let extra = PathsExtra {
@@ -1914,6 +1990,7 @@ goal = { x = 35.0, y = 4.0 }
                 },
             ],
             snapshot_every: Some(2.0),
+            ..PathsExtra::default()
         };
         let fig = paths_figure(&rec, &scenario, &extra);
         assert!(fig.legend.iter().any(|e| e.label == "planner tree"));
@@ -1973,7 +2050,7 @@ goal = { x = 35.0, y = 4.0 }
         assert_eq!(marks.len(), 2, "t = 0 and 5 s");
         assert_eq!(marks[0].len(), 2);
         let dir = temp_dir("formation");
-        let written = write_run_plots(&rec, &with, &dir).expect("drawn");
+        let written = write_run_plots(&rec, &with, &dir, PlansShown::Final).expect("drawn");
         assert!(written.iter().any(|p| p.ends_with(FORMATION_FILE)));
         let svg = std::fs::read_to_string(dir.join(FORMATION_FILE)).expect("written");
         let paths = std::fs::read_to_string(dir.join(PATHS_FILE)).expect("written");
@@ -2058,7 +2135,9 @@ goal = { x = 35.0, y = 4.0 }
     #[test]
     fn redraw_names_the_missing_recording() {
         let dir = temp_dir("missing");
-        let err = redraw(&dir).expect_err("no recording").to_string();
+        let err = redraw(&dir, PlansShown::Final)
+            .expect_err("no recording")
+            .to_string();
         std::fs::remove_dir_all(&dir).expect("removed");
         assert!(err.contains("recording.bin"), "{err}");
     }
