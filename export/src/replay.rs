@@ -18,6 +18,9 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// The page's name in a run directory.
+pub const FILE: &str = "replay.html";
+
 /// The page, with `/*RUN*/` where the run's JSON goes.
 pub const PAGE: &str = include_str!("replay.html");
 
@@ -126,11 +129,11 @@ pub fn page_within(run: &Run, budget: Budget) -> Result<String, ExportError> {
     Ok(PAGE.replacen("/*RUN*/", &json, 1))
 }
 
-/// Writes `replay.html` for the run directory `dir` into it, and returns its path.
+/// Writes [`FILE`] for the run directory `dir` into it, and returns its path.
 pub fn write_for(dir: &Path) -> Result<std::path::PathBuf, ExportError> {
     let run = Run::read(dir)?;
     let html = page(&run)?;
-    let path = dir.join("replay.html");
+    let path = dir.join(FILE);
     std::fs::write(&path, html).map_err(|source| ExportError::Write {
         path: path.clone(),
         source,

@@ -1103,9 +1103,6 @@ fn launch_registered(
 /// The simulated world's real-time figures (how soon the commands came), merged into the report.
 const TIMING_FILE: &str = "realtime.json";
 
-/// The run's replay page ([`export::replay`]).
-const REPLAY_FILE: &str = "replay.html";
-
 /// What this host's bridge forwarded, in the run's directory.
 const BRIDGE_FILE: &str = "bridge.json";
 
@@ -1135,7 +1132,7 @@ fn with_timing(mut report: serde_json::Value, out: &Path, report_path: &Path) ->
 /// The files a run writes into its directory, besides the trees and the logs.
 const RUN_FILES: [&str; 8] = [
     TIMING_FILE,
-    REPLAY_FILE,
+    export::replay::FILE,
     "report.json",
     "recording.bin",
     "scenario.toml",
