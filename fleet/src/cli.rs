@@ -535,6 +535,10 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
             }
             if !result.reported_elsewhere {
                 say(&format!("report: {}\n", result.report_path.display()));
+                let replay = options.out.join(export::replay::FILE);
+                if replay.is_file() {
+                    say(&format!("replay: {}\n", replay.display()));
+                }
             }
             exit_code(&result)
         }

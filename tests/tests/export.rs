@@ -23,6 +23,14 @@ fn table(path: &std::path::Path) -> (Vec<String>, usize) {
 fn a_run_exports_every_stream_as_a_csv_table_with_a_row_per_record() {
     let r = run("export_csv", "four_agents", &[]);
     assert_eq!(r.code(), Some(0), "{}", r.transcript());
+    // Every run writes its replay page and says where.
+    let stdout = String::from_utf8_lossy(&r.output.stdout);
+    let page = r.dir.join("replay.html");
+    assert!(page.is_file(), "no {}", page.display());
+    assert!(
+        stdout.contains(&format!("replay: {}", page.display())),
+        "{stdout}"
+    );
     let out = test_dir("export_csv_tables");
     let done = Command::new(fleet_exe())
         .args(["export"])
