@@ -247,7 +247,7 @@ fn data<'a>(run: &'a Run, scenario: &'a Scenario, budget: Budget) -> ReplayData<
         });
     }
 
-    let events = r
+    let mut events: Vec<EventData> = r
         .events
         .iter()
         .map(|e| EventData {
@@ -260,6 +260,15 @@ fn data<'a>(run: &'a Run, scenario: &'a Scenario, budget: Budget) -> ReplayData<
             text: e.text.clone(),
         })
         .collect();
+    // Collisions are the monitor's, in the report, not an agent's event.
+    events.extend(
+        run.report["collisions"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(collision),
+    );
+    events.sort_by(|a, b| a.t.total_cmp(&b.t));
 
     ReplayData {
         name: &scenario.name,
@@ -275,6 +284,26 @@ fn data<'a>(run: &'a Run, scenario: &'a Scenario, budget: Budget) -> ReplayData<
         events,
         summary: &run.report["summary"],
     }
+}
+
+/// A collision of the report (`{time, agent, other: {kind, id}, x, y}`) as a page event.
+fn collision(c: &serde_json::Value) -> Option<EventData> {
+    let other = &c["other"];
+    let id = other["id"].as_u64().unwrap_or(0) as u32;
+    let with = match other["kind"].as_str()? {
+        "agent" => format!("agent {id}"),
+        "obstacle" => format!("obstacle {id}"),
+        _ => "the world's bounds".to_string(),
+    };
+    Some(EventData {
+        t: mm(c["time"].as_f64()?),
+        agent: c["agent"].as_u64()? as u32,
+        kind: "collision".to_string(),
+        other: if other["kind"] == "agent" { id } else { 0 },
+        x: mm(c["x"].as_f64()?),
+        y: mm(c["y"].as_f64()?),
+        text: format!("collides with {with}"),
+    })
 }
 
 #[cfg(test)]
@@ -353,7 +382,11 @@ goal = { x = 50.0, y = 20.0 }
             values: [0.0; 3],
             text: "stops </script><b>".to_string(),
         });
-        let report = serde_json::json!({"summary": {"agents": 2, "success": true}});
+        let report = serde_json::json!({
+            "summary": {"agents": 2, "success": true},
+            "collisions": [{"tick": 10, "time": 0.4, "agent": 1,
+                            "other": {"kind": "obstacle", "id": 0}, "x": 4.0, "y": 4.5}]
+        });
         Run { recording, report }
     }
 
@@ -374,8 +407,11 @@ goal = { x = 50.0, y = 20.0 }
         // The figures' colours: tab10 blue, then orange.
         assert_eq!(data["agents"][0]["colour"], "#1f77b4");
         assert_eq!(data["agents"][1]["colour"], "#ff7f0e");
-        assert_eq!(data["events"][0]["text"], "stops </script><b>");
-        assert_eq!(data["events"][0]["kind"], "emergency_stop");
+        // The report's collision among the agents' events, in time order.
+        assert_eq!(data["events"][0]["kind"], "collision");
+        assert_eq!(data["events"][0]["text"], "collides with obstacle 0");
+        assert_eq!(data["events"][1]["text"], "stops </script><b>");
+        assert_eq!(data["events"][1]["kind"], "emergency_stop");
         // 25 Hz thinned to 10 Hz or less, the last frame kept.
         let times = data["times"].as_array().expect("times");
         assert_eq!(times.len(), 168, "every third frame of 501, and the last");
@@ -419,7 +455,11 @@ goal = { x = 50.0, y = 20.0 }
             .map(|p| p["points"].as_array().map(Vec::len).unwrap_or(0))
             .sum();
         assert!((1_500..=2_200).contains(&points), "{points} points");
-        assert_eq!(data["events"].as_array().map(Vec::len), Some(501));
+        assert_eq!(
+            data["events"].as_array().map(Vec::len),
+            Some(502),
+            "and the collision"
+        );
         // The emergency stop's commits (tick 30) are kept however thin the rest.
         let stops = data["plans"]["1"]
             .as_array()
