@@ -314,16 +314,9 @@ fn cell(v: &Value) -> String {
     match v {
         Value::Null => String::new(),
         Value::String(s) => s.clone(),
-        Value::Number(n) => n.as_f64().map_or_else(
-            || n.to_string(),
-            |x| {
-                if n.is_f64() {
-                    num(x)
-                } else {
-                    n.to_string()
-                }
-            },
-        ),
+        // Integers as written; floats in the shortest round-trip form, as the tables' own.
+        Value::Number(n) if n.is_f64() => n.as_f64().map_or_else(|| n.to_string(), num),
+        Value::Number(n) => n.to_string(),
         other => other.to_string(),
     }
 }

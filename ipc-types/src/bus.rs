@@ -421,7 +421,8 @@ impl Waiter<'_> {
     /// notifications of the inboxes that woke it are consumed (one receive each): the others
     /// wake the next wait.
     pub fn wait(&self, timeout: Duration) -> Result<WaitOutcome, BusError> {
-        self.wait_noting(timeout, &mut Vec::new())
+        // Nothing collected: a control loop's wait allocates nothing.
+        self.wait_then(timeout, |_| {})
     }
 
     /// [`Waiter::wait`], and the indices (in the order the inboxes were given) of the inboxes
@@ -433,13 +434,29 @@ impl Waiter<'_> {
         woken: &mut Vec<usize>,
     ) -> Result<WaitOutcome, BusError> {
         woken.clear();
+        let outcome = self.wait_then(timeout, |i| woken.push(i))?;
+        woken.sort_unstable();
+        woken.dedup();
+        Ok(outcome)
+    }
+
+    /// The wait itself: each inbox that woke it has its notifications consumed and its index
+    /// handed to `woke`.
+    fn wait_then(
+        &self,
+        timeout: Duration,
+        mut woke: impl FnMut(usize),
+    ) -> Result<WaitOutcome, BusError> {
+        let mut notified = false;
         let result = self
             .waitset
             .wait_and_process_once_with_timeout(
                 |id| {
                     for (i, guard) in self.guards.iter().enumerate() {
                         if id.has_event_from(guard) {
-                            woken.push(i);
+                            self.inboxes[i].consume_notifications();
+                            notified = true;
+                            woke(i);
                         }
                     }
                     CallbackProgression::Continue
@@ -449,12 +466,6 @@ impl Waiter<'_> {
             .map_err(|e| BusError::Wait {
                 detail: format!("{e:?}"),
             })?;
-        woken.sort_unstable();
-        woken.dedup();
-        for &i in woken.iter() {
-            self.inboxes[i].consume_notifications();
-        }
-        let notified = !woken.is_empty();
         Ok(match result {
             WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt => {
                 WaitOutcome::Terminate
