@@ -33,8 +33,12 @@ use std::time::{Duration, Instant};
 pub struct PlanRequest {
     /// The planning tick: measured state, time and what was sensed.
     pub input: TickInput,
-    /// When the new plan starts: the time of the next planning tick, s.
+    /// The time of the next planning tick, s: the cycle's deadline, and where an emergency stop
+    /// starts.
     pub next_plan_time: f64,
+    /// When a new plan starts, s: the next planning tick, or a later one when the others hear
+    /// this agent late ([`crate::delay_check`]).
+    pub plan_start: f64,
     /// The controller's executor at this tick, before its command.
     pub executor: PlanExecutor,
     /// The other agents' trajectories heard since the last request, in arrival order.
@@ -204,6 +208,7 @@ impl Planning {
         let PlanRequest {
             input,
             next_plan_time,
+            plan_start,
             mut executor,
             heard,
             moved_since_stop,
@@ -238,7 +243,7 @@ impl Planning {
                 self,
                 &mut executor,
                 &input,
-                next_plan_time,
+                [next_plan_time, plan_start],
                 &ExtensionBudget(n),
             ),
             Budget::WallClock(cap) => {
@@ -255,15 +260,24 @@ impl Planning {
                             deadline: Deadline(stop),
                             priority: &priority,
                         };
-                        let decision =
-                            plan_cycle(self, &mut executor, &input, next_plan_time, &until);
+                        let decision = plan_cycle(
+                            self,
+                            &mut executor,
+                            &input,
+                            [next_plan_time, plan_start],
+                            &until,
+                        );
                         priority.finishing();
                         self.priority = Some(priority);
                         decision
                     }
-                    None => {
-                        plan_cycle(self, &mut executor, &input, next_plan_time, &Deadline(stop))
-                    }
+                    None => plan_cycle(
+                        self,
+                        &mut executor,
+                        &input,
+                        [next_plan_time, plan_start],
+                        &Deadline(stop),
+                    ),
                 };
                 if let Some(deadline) = deadline {
                     let available = deadline.saturating_duration_since(started);
@@ -348,7 +362,7 @@ impl Planning {
         }
         PlanOutcome {
             input: input.stamp(),
-            plan_start: next_plan_time,
+            plan_start,
             commits,
             urgent,
             trajectory_flags,
@@ -363,14 +377,15 @@ impl Planning {
 }
 
 /// One CL-RRT cycle: rooted at the measured state the first time, then where the committed plan
-/// puts the car at the next planning tick. The new plan is checked against the other agents
+/// puts the car at `next_plan_time` (`[next planning tick, new plan's start]`; the two differ
+/// under communication delay, and an emergency stop starts at the first). The new plan is checked against the other agents
 /// over the safety steps (SPEC 6) and committed, or rejected: then the car brakes along its
 /// committed path. Returns the cycle, why the car stops (if it does) and any collision warnings.
 fn plan_cycle(
     p: &mut Planning,
     executor: &mut PlanExecutor,
     input: &TickInput,
-    next_plan_time: f64,
+    [next_plan_time, plan_start]: [f64; 2],
     budget: &dyn TerminationCondition,
 ) -> CycleDecision {
     let mut commits = Vec::new();
@@ -412,7 +427,7 @@ fn plan_cycle(
             .current_plan()
             .is_some_and(|plan| plan.reaches_goal);
     let prediction = executor
-        .predicted_state_at(next_plan_time)
+        .predicted_state_at(plan_start)
         .filter(|_| p.planned && (drift <= RESYNC_DISTANCE || final_stop));
     let (root, memory) = match prediction {
         Some(predicted) => (predicted, None),
@@ -424,7 +439,13 @@ fn plan_cycle(
                     "off the prediction: planning from the measured state"
                 );
             }
-            (measured, Some(measured_memory.clone()))
+            if plan_start > next_plan_time {
+                // A new plan starts later still (under communication delay): driven on to then.
+                let (root, memory) = drive_on(&p.planner, executor, measured_now, plan_start);
+                (root, Some(memory))
+            } else {
+                (measured, Some(measured_memory.clone()))
+            }
         }
     };
     let result = p

@@ -256,6 +256,12 @@ impl PlanExecutor {
         out
     }
 
+    /// The start times of the plans queued behind the one being driven.
+    #[cfg(test)]
+    pub(crate) fn pending_starts(&self) -> Vec<f64> {
+        self.pending.iter().filter_map(Plan::start_time).collect()
+    }
+
     fn plans(&self) -> impl Iterator<Item = &Plan> {
         self.running
             .iter()

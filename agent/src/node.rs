@@ -13,7 +13,7 @@
 pub use crate::budget::Budget;
 use crate::coordination::Coordinator;
 use crate::cycle::{Dropped, EventParts, PlanOutcome, PlanRequest, Planning};
-use crate::delay_check::DelayCheck;
+use crate::delay_check::{DelayCheck, HearingDelay};
 use crate::executor::PlanExecutor;
 use crate::formation::Follower;
 use crate::planner::{ClRrt, Knowledge, PlannerError};
@@ -141,6 +141,10 @@ struct Driving {
     goal: Goal,
     /// Trajectories heard since the last request.
     heard: Vec<Trajectory>,
+    /// How many of `heard` the hearing delay has noted.
+    aged: usize,
+    /// Real time: how late the others' trajectories arrive, so how far ahead a new plan starts.
+    hearing: Option<HearingDelay>,
     /// The last outcome was not committed, and why.
     dropped_last: Option<Dropped>,
     /// Real time: the check of a finished plan against what arrived while it was planned.
@@ -289,6 +293,13 @@ impl Agent {
                     leader_done: false,
                     goal,
                     heard: Vec::new(),
+                    aged: 0,
+                    hearing: realtime.then(|| {
+                        HearingDelay::new(
+                            scenario.control_period(),
+                            scenario.coordination.stale_timeout,
+                        )
+                    }),
                     dropped_last: None,
                     skipped: 0,
                     handover_margin: realtime.then_some(HANDOVER_MARGIN),
@@ -411,12 +422,23 @@ impl Agent {
 
     /// The time of the first planning tick after `tick`.
     fn next_plan_time(&self, tick: u64) -> f64 {
+        self.plan_time_from(tick, 0.0)
+    }
+
+    /// The time of the first planning tick that is at least `lead` seconds after the first one
+    /// after `tick`.
+    fn plan_time_from(&self, tick: u64, lead: f64) -> f64 {
         let (control_hz, plan_hz) = self.rates;
-        let mut k = tick + 1;
-        while !is_plan_tick(k, control_hz, plan_hz) {
-            k += 1;
-        }
-        k as f64 * self.control_dt
+        let first_from = |mut k: u64| {
+            while !is_plan_tick(k, control_hz, plan_hz) {
+                k += 1;
+            }
+            k
+        };
+        let next = first_from(tick + 1);
+        // A lead within a thousandth of a tick of a whole number of ticks is that number.
+        let ticks = (lead / self.control_dt - 1e-3).ceil().max(0.0) as u64;
+        first_from(next + ticks) as f64 * self.control_dt
     }
 
     /// Processes one tick.
@@ -466,6 +488,11 @@ impl Agent {
             return out;
         }
         let next_plan_time = self.next_plan_time(input.tick);
+        let lead = match &mut self.mode {
+            Mode::Plan(d) => d.note_ages(input.time),
+            Mode::Route(_) => 0.0,
+        };
+        let plan_start = self.plan_time_from(input.tick, lead);
         let mut buffer = std::mem::take(&mut self.buffer);
         let mut handed = Handed::default();
         let step = match &mut self.mode {
@@ -486,7 +513,7 @@ impl Agent {
                 // request so that request starts from what the car now drives.
                 d.apply_finished(input.time, &mut buffer, &mut handed);
                 if input.plan_due {
-                    d.request(input, next_plan_time);
+                    d.request(input, next_plan_time, plan_start);
                     // Inline, the cycle is done already.
                     d.apply_finished(input.time, &mut buffer, &mut handed);
                 }
@@ -524,9 +551,41 @@ impl Agent {
 }
 
 impl Driving {
+    /// Notes the ages of the trajectories heard since the last tick, at the tick at `now`, and
+    /// says how much later than the next planning tick a new plan starts
+    /// ([`HearingDelay::lead`]; 0 in lockstep).
+    fn note_ages(&mut self, now: f64) -> f64 {
+        let Some(hearing) = self.hearing.as_mut() else {
+            return 0.0;
+        };
+        let before = hearing.lead();
+        for t in &self.heard[self.aged.min(self.heard.len())..] {
+            hearing.heard(now, t);
+        }
+        self.aged = self.heard.len();
+        let lead = hearing.lead();
+        if before == 0.0 && lead > 0.0 {
+            tracing::info!(
+                t = now,
+                "trajectories arrive up to {:.2} s late: new plans start {lead:.2} s after the \
+                 next planning tick, so that the others hear them first",
+                hearing.longest()
+            );
+        } else if before > 0.0 && lead == 0.0 {
+            tracing::info!(
+                t = now,
+                "trajectories arrive within a tick again: new plans start at the next planning \
+                 tick"
+            );
+        } else if lead != before {
+            tracing::debug!(t = now, lead, "new plans start later by");
+        }
+        lead
+    }
+
     /// Hands the planning side this planning tick, or passes the tick over while a cycle is
     /// still running.
-    fn request(&mut self, input: &TickInput, next_plan_time: f64) {
+    fn request(&mut self, input: &TickInput, next_plan_time: f64, plan_start: f64) {
         let Some(side) = self.planning.as_mut() else {
             return;
         };
@@ -538,8 +597,12 @@ impl Driving {
         let request = PlanRequest {
             input: input.clone(),
             next_plan_time,
+            plan_start,
             executor: self.executor.clone(),
-            heard: std::mem::take(&mut self.heard),
+            heard: {
+                self.aged = 0;
+                std::mem::take(&mut self.heard)
+            },
             moved_since_stop: self.moved_since_stop,
             dropped_last: std::mem::take(&mut self.dropped_last),
             skipped: std::mem::take(&mut self.skipped),
@@ -601,6 +664,20 @@ impl Driving {
                     .map(|e| (o.input.clone(), e)),
             );
             handed.stats = Some(stats);
+            // The committed plan goes on, and is published again: an agent whose cycles are
+            // dropped one after another (under communication delay) would otherwise fall
+            // silent and become a standing obstacle to the others after the stale timeout.
+            let committed = self.executor.committed_trajectory_from(now);
+            if !committed.is_empty() {
+                *buffer = committed;
+                let flags = (o.trajectory_flags & !Trajectory::EMERGENCY)
+                    | if self.stopping {
+                        Trajectory::EMERGENCY
+                    } else {
+                        0
+                    };
+                handed.trajectory = Some((flags, o.input));
+            }
             return;
         }
         self.stopping = o.stopping;

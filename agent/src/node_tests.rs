@@ -347,3 +347,77 @@ fn the_planner_keeps_the_scenarios_clearance_in_either_clock() {
         crate::planner::PREDICTION_CLEARANCE
     );
 }
+
+/// The start of each plan committed in a run of the open road where another agent's
+/// trajectories arrive `lag` seconds after they were published (a real-time agent's hearing
+/// delay on), against the tick it was committed at: `(tick time, start)`.
+fn plan_starts_when_heard(lag: f64) -> (Run, Vec<(f64, f64)>) {
+    let scenario = open_road("");
+    let dt = scenario.control_period();
+    let mut seen: Vec<f64> = Vec::new();
+    let mut starts = Vec::new();
+    let run = drive(
+        &scenario,
+        scenario.agents[0].vehicle,
+        60.0,
+        |agent, tick, _| {
+            let Mode::Plan(d) = &mut agent.mode else {
+                panic!("agent 1 plans");
+            };
+            let now = tick as f64 * dt;
+            if tick == 0 {
+                d.hearing = Some(HearingDelay::new(dt, 0.5));
+            }
+            // What process() committed at the tick before this one.
+            for s in d.executor.pending_starts() {
+                if !seen.iter().any(|&x| (x - s).abs() < 1e-9) {
+                    seen.push(s);
+                    starts.push((now - dt, s));
+                }
+            }
+            // Agent 2, standing far off the road, published at `now - lag`.
+            let points: Vec<TrajectoryPoint> = (0..10)
+                .map(|i| TrajectoryPoint {
+                    t: now - lag + f64::from(i) * dt,
+                    x: 40.0,
+                    y: 14.0,
+                    theta: 0.0,
+                    v: 0.0,
+                })
+                .collect();
+            let mut t = Trajectory {
+                agent: 2,
+                priority: 2,
+                ..Trajectory::default()
+            };
+            t.set_points(&points);
+            agent.hear(&t);
+        },
+    );
+    (run, starts)
+}
+
+#[test]
+fn heard_late_a_car_drives_no_plan_before_the_others_can_have_heard_it() {
+    let dt = open_road("").control_period();
+    let lag = 0.2;
+    let (r, starts) = plan_starts_when_heard(lag);
+    assert!(r.reached);
+    assert_eq!(r.max_tracking_error, 0.0, "it drives what it published");
+    assert!(starts.len() > 20, "{} plans", starts.len());
+    // Committed at a tick, a plan starts no sooner than the next tick and the lag after it:
+    // what the others have heard by then is what the car drives.
+    for &(at, start) in &starts {
+        assert!(
+            start - at >= dt + lag - 1e-9,
+            "a plan committed at {at:.2} s starts at {start:.2} s"
+        );
+    }
+    // Heard at once (one host), plans start at the next planning tick as they always have.
+    let (r, starts) = plan_starts_when_heard(0.0);
+    assert!(r.reached);
+    let soonest = 1.0 / open_road("").timing.plan_hz + dt;
+    assert!(starts
+        .iter()
+        .all(|&(at, start)| start - at <= soonest + 1e-9));
+}
