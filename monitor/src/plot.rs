@@ -16,9 +16,13 @@
 //! and an arrow from start to end); [`PathsExtra`] line sets (very thin, grey); each route
 //! agent's reference route (dashed, waypoints marked); each agent's committed trajectories (thin,
 //! its colour, faded: by [`PlansShown`], its last one, all or none) and the path it drove
-//! (thick, its colour); optional footprint snapshots;
-//! the start footprint and the goal region (a circle of the goal's radius). The legend sits in a
-//! panel right of the map, so it never hides a path.
+//! (thick, its colour); its footprint at the moving obstacles' trail times (a quarter of the
+//! run apart), each labelled with its time, or the optional footprint snapshots instead;
+//! the start footprint and the goal region (a circle of the goal's radius); then the events
+//! where they happened: for each pair of agents that a yield names, where the one that gave way
+//! passed closest to where the other had been, labelled "2 → 1 +3.1 s" (agent 2 came there
+//! 3.1 s after agent 1), collision warnings, emergency stops and collisions. The legend sits in a panel right of the
+//! map, so it never hides a path.
 //!
 //! `speed.svg` shows each agent's speed (solid, from the truth frames) and the reference speed
 //! `v_ref` its controller tracked (dashed, from its commands) against simulated time, a panel
@@ -1125,6 +1129,44 @@ fn trail_time(t_end: f64, k: usize) -> f64 {
     t_end * k as f64 / TRAIL_MARKS as f64
 }
 
+/// Seconds between the samples of two driven paths that [`passing_point`] compares.
+const PASSING_SAMPLE: f64 = 0.2;
+
+/// Paths farther apart than this everywhere do not meet, m.
+const PASSING_RANGE: f64 = 3.0;
+
+/// Where car `by` came closest to a place car `to` had been at earlier, if within
+/// [`PASSING_RANGE`]: that place on `by`'s path, and how many seconds later `by` came.
+fn passing_point(rec: &Recording, by: u32, to: u32) -> Option<([f64; 2], f64)> {
+    let sampled = |id: u32| {
+        let mut out: Vec<(f64, [f64; 2])> = Vec::new();
+        for f in &rec.frames {
+            if out.last().is_some_and(|(t, _)| f.time - t < PASSING_SAMPLE) {
+                continue;
+            }
+            if let Some(c) = active_car(f, id) {
+                out.push((f.time, [c.state[0], c.state[1]]));
+            }
+        }
+        out
+    };
+    let (mine, theirs) = (sampled(by), sampled(to));
+    let mut best: Option<(f64, [f64; 2], f64)> = None;
+    for &(t, p) in &mine {
+        for &(u, q) in theirs.iter().take_while(|(u, _)| *u < t) {
+            let d = (p[0] - q[0]).hypot(p[1] - q[1]);
+            if d < PASSING_RANGE && best.is_none_or(|b| d < b.0) {
+                best = Some((d, p, t - u));
+            }
+        }
+    }
+    best.map(|(_, at, later)| (at, later))
+}
+
+/// A car that moved less than this since its last footprint drawn at an instant is not drawn
+/// again, m.
+const INSTANT_MOVED: f64 = 0.5;
+
 /// A time as marked on `paths.svg`.
 fn time_mark(t: f64) -> String {
     format!("{t:.1} s")
@@ -1228,13 +1270,6 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
             swatch: Swatch::Area {
                 fill: None,
                 outline: Some(LineStyle::dashed(moving_edge.colour.alpha(0.6), 1)),
-            },
-        });
-        legend.push(LegendEntry {
-            label: "car at the trail's times".into(),
-            swatch: Swatch::Marker {
-                kind: MarkerKind::Dot,
-                colour: Rgba::BLACK,
             },
         });
     }
@@ -1344,29 +1379,44 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
         });
     }
 
+    let mut any_instant = false;
     for (i, a) in scenario.agents.iter().enumerate() {
         let colour = series_colour(i);
         shapes.push(Shape::Line {
             points: driven_path(rec, a.id),
             style: LineStyle::solid(colour, DRIVEN_WIDTH),
         });
-        if any_moving {
-            for k in 0..=TRAIL_MARKS {
+        if extra
+            .snapshot_every
+            .is_none_or(|e| !(e.is_finite() && e > 0.0))
+        {
+            // The car at the instants the moving obstacles' outlines are drawn at, each
+            // labelled with its time: who was where when (a still car is drawn once).
+            let fp = Footprint::new(&a.vehicle);
+            let mut last: Option<[f64; 2]> = Some([a.start.x, a.start.y]);
+            for k in 1..=TRAIL_MARKS {
                 let t = trail_time(t_end, k);
-                if let Some(s) = state_near(rec, a.id, t) {
-                    shapes.push(Shape::Marker {
-                        at: [s[0], s[1]],
-                        kind: MarkerKind::Dot,
-                        size: 4,
-                        colour: Rgba::BLACK,
-                    });
-                    shapes.push(Shape::Label {
-                        at: [s[0] + 0.6, s[1] + 0.6],
-                        text: time_mark(t),
-                        colour,
-                        size: 11,
-                    });
+                let Some(s) = state_near(rec, a.id, t) else {
+                    continue;
+                };
+                if last.is_some_and(|p| (p[0] - s[0]).hypot(p[1] - s[1]) < INSTANT_MOVED) {
+                    continue;
                 }
+                last = Some([s[0], s[1]]);
+                let at = fp.at(s[0], s[1], s[2]);
+                shapes.push(Shape::Area {
+                    points: at.corners().to_vec(),
+                    fill: Some(colour.alpha(0.22)),
+                    outline: Some(LineStyle::solid(colour, 1)),
+                });
+                let c = at.center();
+                shapes.push(Shape::Label {
+                    at: [c[0] + at.bounding_radius() + 0.2, c[1]],
+                    text: time_mark(t),
+                    colour,
+                    size: 11,
+                });
+                any_instant = true;
             }
         }
         shapes.push(Shape::Area {
@@ -1394,6 +1444,15 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
             size: 14,
         });
     }
+    if any_instant {
+        legend.push(LegendEntry {
+            label: "footprint at the time beside it".into(),
+            swatch: Swatch::Area {
+                fill: Some(Rgba::GREY.alpha(0.22)),
+                outline: Some(LineStyle::solid(Rgba::DARK, 1)),
+            },
+        });
+    }
     legend.push(LegendEntry {
         label: "start footprint".into(),
         swatch: Swatch::Area {
@@ -1408,27 +1467,99 @@ pub fn paths_figure(rec: &Recording, scenario: &Scenario, extra: &PathsExtra) ->
             outline: Some(LineStyle::dashed(Rgba::DARK, 2)),
         },
     });
-    let stops: Vec<[f64; 2]> = rec
-        .events
-        .iter()
-        .filter(|e| e.kind == EventKind::EmergencyStop as u32)
-        .map(|e| [e.pose[0], e.pose[1]])
-        .collect();
-    let stop_colour = Rgba(20, 20, 20, 1.0);
-    for at in &stops {
-        shapes.push(Shape::Marker {
-            at: *at,
+    let marked = [
+        (
+            EventKind::CollisionWarning,
+            Rgba(230, 120, 0, 1.0),
+            "collision warning",
+        ),
+        (
+            EventKind::EmergencyStop,
+            Rgba(20, 20, 20, 1.0),
+            "emergency stop",
+        ),
+    ];
+    for (kind, colour, name) in marked {
+        let at: Vec<[f64; 2]> = rec
+            .events
+            .iter()
+            .filter(|e| e.kind == kind as u32)
+            .map(|e| [e.pose[0], e.pose[1]])
+            .collect();
+        shapes.extend(at.iter().map(|&at| Shape::Marker {
+            at,
             kind: MarkerKind::Triangle,
             size: 7,
-            colour: stop_colour,
+            colour,
+        }));
+        if !at.is_empty() {
+            legend.push(LegendEntry {
+                label: format!("{name} ({})", at.len()),
+                swatch: Swatch::Marker {
+                    kind: MarkerKind::Triangle,
+                    colour,
+                },
+            });
+        }
+    }
+    // Who gave way to whom: for each pair that a yield names, the place where the car that
+    // gave way passed closest to where the other had been before it, in its colour and
+    // labelled with how much later it came there (the yield's own pose, at the time it was
+    // decided, when their paths never meet).
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    let mut yields = 0;
+    for e in rec
+        .events
+        .iter()
+        .filter(|e| e.kind == EventKind::Yield as u32)
+    {
+        yields += 1;
+        if !pairs.contains(&(e.agent, e.other)) {
+            pairs.push((e.agent, e.other));
+        }
+    }
+    for (k, &(by, to)) in pairs.iter().enumerate() {
+        let colour = scenario
+            .agents
+            .iter()
+            .position(|a| a.id == by)
+            .map_or(Rgba::DARK, series_colour);
+        let (at, text) =
+            match passing_point(rec, by, to) {
+                Some((at, later)) => (at, format!("{by} → {to} +{later:.1} s")),
+                None => {
+                    let Some(e) = rec.events.iter().find(|e| {
+                        e.kind == EventKind::Yield as u32 && e.agent == by && e.other == to
+                    }) else {
+                        continue;
+                    };
+                    (
+                        [e.pose[0], e.pose[1]],
+                        format!("{by} → {to} (from {})", time_mark(e.time)),
+                    )
+                }
+            };
+        shapes.push(Shape::Marker {
+            at,
+            kind: MarkerKind::Dot,
+            size: 5,
+            colour,
+        });
+        // Alternately below and above the mark, as crossings crowd together.
+        let dy = if k % 2 == 0 { -0.7 } else { 0.7 };
+        shapes.push(Shape::Label {
+            at: [at[0] + 0.5, at[1] + dy],
+            text,
+            colour,
+            size: 11,
         });
     }
-    if !stops.is_empty() {
+    if !pairs.is_empty() {
         legend.push(LegendEntry {
-            label: format!("emergency stop ({})", stops.len()),
+            label: format!("A → B: A gave way to B ({yields})"),
             swatch: Swatch::Marker {
-                kind: MarkerKind::Triangle,
-                colour: stop_colour,
+                kind: MarkerKind::Dot,
+                colour: Rgba::DARK,
             },
         });
     }
@@ -1730,7 +1861,7 @@ pub fn redraw(dir: &Path, plans: PlansShown) -> Result<Vec<PathBuf>, PlotError> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::recording::{CarRecord, CommandRecord, Frame, TrajectoryRecord};
+    use crate::recording::{CarRecord, CommandRecord, EventRecordRaw, Frame, TrajectoryRecord};
 
     const SCENARIO: &str = r#"
 name = "plot-test"
@@ -1909,8 +2040,17 @@ goal = { x = 35.0, y = 4.0 }
                 _ => None,
             })
             .collect();
-        // The run ends at 5 s: the trail's outlines at 1.25, 2.5, 3.75 and 5 s, and each car
-        // marked at those times and at 0 (car 1 at x = 2 + t, car 2 at x = 2 + 2t).
+        // The run ends at 5 s: the trail's outlines at 1.25, 2.5, 3.75 and 5 s, and each car's
+        // footprint at those times, labelled beside it (car 1 at x = 2 + t, car 2 at
+        // x = 2 + 2t).
+        let footprints = |fig: &Figure| {
+            fig.shapes
+                .iter()
+                .filter(|s| {
+                    matches!(s, Shape::Area { fill: Some(f), .. } if (f.3 - 0.22).abs() < 1e-12)
+                })
+                .count()
+        };
         for t in [1.25, 2.5, 3.75, 5.0] {
             let mark = time_mark(t);
             let at: Vec<[f64; 2]> = labels
@@ -1919,26 +2059,86 @@ goal = { x = 35.0, y = 4.0 }
                 .map(|(_, at)| *at)
                 .collect();
             assert_eq!(at.len(), 3, "{mark}: {at:?}");
-            assert!(
-                at.iter().any(|p| (p[0] - (2.6 + t)).abs() < 0.05),
-                "{mark}: {at:?}"
-            );
+            for x in [2.0 + t, 2.0 + 2.0 * t] {
+                assert!(
+                    at.iter().any(|p| p[0] > x && p[0] < x + 6.0),
+                    "{mark} beside x = {x}: {at:?}"
+                );
+            }
         }
+        assert_eq!(footprints(&fig), 8);
         assert!(fig
             .legend
             .iter()
-            .any(|e| e.label == "car at the trail's times"));
-        // Without moving obstacles there is nothing to match, so no marks.
+            .any(|e| e.label == "footprint at the time beside it"));
+        // Without moving obstacles the cars are still drawn at those times.
         let still = scenarios::load_str(
             &SCENARIO.replace("velocity = [0.0, 0.5]\n", ""),
             "plot-test",
         )
         .expect("valid scenario");
         let fig = paths_figure(&rec, &still, &PathsExtra::default());
-        assert!(!fig
-            .shapes
-            .iter()
-            .any(|s| matches!(s, Shape::Label { text, .. } if text.ends_with(" s"))));
+        assert_eq!(footprints(&fig), 8);
+        // Snapshots take their place.
+        let snapshots = PathsExtra {
+            snapshot_every: Some(2.0),
+            ..PathsExtra::default()
+        };
+        assert_eq!(footprints(&paths_figure(&rec, &still, &snapshots)), 0);
+    }
+
+    #[test]
+    fn each_pair_that_yielded_is_marked_where_one_came_after_the_other() {
+        let (mut rec, scenario) = recording();
+        let event = |time: f64, agent: u32, other: u32, kind: EventKind| EventRecordRaw {
+            tick: (time / 0.04).round() as u64,
+            time,
+            agent,
+            kind: kind as u32,
+            other,
+            reason: 0,
+            pose: [2.0 + 2.0 * time, 4.0, 0.0, 2.0],
+            values: [0.0; 3],
+            text: String::new(),
+        };
+        rec.events.push(event(1.0, 2, 1, EventKind::Yield));
+        rec.events.push(event(1.2, 2, 1, EventKind::Yield));
+        rec.events.push(event(2.0, 1, 2, EventKind::Yield));
+        rec.events
+            .push(event(3.0, 2, 1, EventKind::CollisionWarning));
+        let labels = |fig: &Figure| -> Vec<(String, [f64; 2])> {
+            fig.shapes
+                .iter()
+                .filter_map(|s| match s {
+                    Shape::Label { text, at, .. } if text.contains('→') => {
+                        Some((text.clone(), *at))
+                    }
+                    _ => None,
+                })
+                .collect()
+        };
+        let fig = paths_figure(&rec, &scenario, &PathsExtra::default());
+        let said = labels(&fig);
+        // Their paths are 4 m apart: each label where the yield was decided.
+        assert_eq!(said.len(), 2, "{said:?}");
+        assert_eq!(said[0].0, "2 → 1 (from 1.0 s)");
+        assert!((said[0].1[0] - 4.5).abs() < 1e-9, "beside where it was");
+        assert_eq!(said[1].0, "1 → 2 (from 2.0 s)");
+        let legend: Vec<&str> = fig.legend.iter().map(|e| e.label.as_str()).collect();
+        assert!(legend.contains(&"A → B: A gave way to B (3)"));
+        assert!(legend.contains(&"collision warning (1)"));
+        // Car 2 a metre beside car 1's lane and ahead of it: car 1 comes where car 2 was,
+        // later, so its mark is on its own path there.
+        for f in &mut rec.frames {
+            f.cars[1].state[1] = 1.0;
+        }
+        let said = labels(&paths_figure(&rec, &scenario, &PathsExtra::default()));
+        assert!(said[1].0.starts_with("1 → 2 +0."), "{said:?}");
+        assert!(said[1].0.ends_with(" s"), "{said:?}");
+        assert!(
+            (said[1].1[1] - 0.7).abs() < 1e-9,
+            "on car 1's lane: {said:?}"
+        );
     }
 
     #[test]
