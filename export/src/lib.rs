@@ -2,11 +2,14 @@
 //!
 //! A run directory holds `recording.bin` (every truth frame, committed trajectory, command and
 //! event, see [`monitor::recording`]) and `report.json` (the monitor's figures). Only Rust code
-//! reads the first; [`csv`] writes both as plain tables for notebooks and spreadsheets, and
-//! [`replay`] as a page that plays the run in a browser.
+//! reads the first; [`csv`] writes both as plain tables for notebooks and spreadsheets,
+//! [`replay`] as a page that plays the run in a browser, and (with the `rerun` feature)
+//! `rerun` as a file for the Rerun viewer.
 
 pub mod csv;
 pub mod replay;
+#[cfg(feature = "rerun")]
+pub mod rerun;
 
 use std::path::{Path, PathBuf};
 
@@ -27,6 +30,14 @@ pub enum ExportError {
         /// What is wrong with it.
         detail: String,
     },
+    /// The Rerun file could not be written.
+    #[error("{path}: {detail}")]
+    Rerun {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        detail: String,
+    },
     /// A file could not be written.
     #[error("{path}: {source}")]
     Write {
@@ -42,6 +53,58 @@ pub enum ExportError {
 pub(crate) fn event_kind(kind: u32) -> String {
     ipc_types::EventKind::from_u32(kind)
         .map_or_else(|| format!("unknown {kind}"), |k| k.name().to_string())
+}
+
+/// The scenario a recording carries (its own copy, as the run loaded it).
+pub(crate) fn recorded_scenario(run: &Run) -> Result<scenarios::Scenario, ExportError> {
+    scenarios::load_str(&run.recording.scenario, "recording.bin (its scenario)").map_err(|e| {
+        ExportError::Report {
+            path: "recording.bin".into(),
+            detail: format!("its scenario does not load: {e}"),
+        }
+    })
+}
+
+/// A collision the monitor's report lists.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ReportCollision {
+    /// When, s.
+    pub time: f64,
+    /// The agent that collided.
+    pub agent: u32,
+    /// The other agent, 0 when it hit an obstacle or the bounds.
+    pub other_agent: u32,
+    /// Where, m.
+    pub at: [f64; 2],
+    /// What it touched, in words ("collides with obstacle 3").
+    pub what: String,
+}
+
+/// The report's collisions (`{time, agent, other: {kind, id}, x, y}`); an entry missing a
+/// field is left out.
+pub(crate) fn report_collisions(report: &serde_json::Value) -> Vec<ReportCollision> {
+    let one = |c: &serde_json::Value| {
+        let other = &c["other"];
+        let id = other["id"].as_u64().unwrap_or(0) as u32;
+        let with = match other["kind"].as_str()? {
+            "agent" => format!("agent {id}"),
+            "obstacle" => format!("obstacle {id}"),
+            _ => "the world's bounds".to_string(),
+        };
+        Some(ReportCollision {
+            time: c["time"].as_f64()?,
+            agent: c["agent"].as_u64()? as u32,
+            other_agent: if other["kind"] == "agent" { id } else { 0 },
+            at: [c["x"].as_f64()?, c["y"].as_f64()?],
+            what: format!("collides with {with}"),
+        })
+    };
+    report["collisions"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(one)
+        .collect()
 }
 
 /// A run directory's recording and report, read for export.

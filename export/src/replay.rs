@@ -112,12 +112,7 @@ pub fn page(run: &Run) -> Result<String, ExportError> {
 
 /// The page for `run` within `budget`.
 pub fn page_within(run: &Run, budget: Budget) -> Result<String, ExportError> {
-    let r = &run.recording;
-    let scenario: Scenario = scenarios::load_str(&r.scenario, "recording.bin (its scenario)")
-        .map_err(|e| ExportError::Report {
-            path: "recording.bin".into(),
-            detail: format!("its scenario does not load: {e}"),
-        })?;
+    let scenario = crate::recorded_scenario(run)?;
     let data = data(run, &scenario, budget);
     // `</` would end the script element early.
     let json = serde_json::to_string(&data)
@@ -262,11 +257,17 @@ fn data<'a>(run: &'a Run, scenario: &'a Scenario, budget: Budget) -> ReplayData<
         .collect();
     // Collisions are the monitor's, in the report, not an agent's event.
     events.extend(
-        run.report["collisions"]
-            .as_array()
+        crate::report_collisions(&run.report)
             .into_iter()
-            .flatten()
-            .filter_map(collision),
+            .map(|c| EventData {
+                t: mm(c.time),
+                agent: c.agent,
+                kind: "collision".to_string(),
+                other: c.other_agent,
+                x: mm(c.at[0]),
+                y: mm(c.at[1]),
+                text: c.what,
+            }),
     );
     events.sort_by(|a, b| a.t.total_cmp(&b.t));
 
@@ -286,28 +287,8 @@ fn data<'a>(run: &'a Run, scenario: &'a Scenario, budget: Budget) -> ReplayData<
     }
 }
 
-/// A collision of the report (`{time, agent, other: {kind, id}, x, y}`) as a page event.
-fn collision(c: &serde_json::Value) -> Option<EventData> {
-    let other = &c["other"];
-    let id = other["id"].as_u64().unwrap_or(0) as u32;
-    let with = match other["kind"].as_str()? {
-        "agent" => format!("agent {id}"),
-        "obstacle" => format!("obstacle {id}"),
-        _ => "the world's bounds".to_string(),
-    };
-    Some(EventData {
-        t: mm(c["time"].as_f64()?),
-        agent: c["agent"].as_u64()? as u32,
-        kind: "collision".to_string(),
-        other: if other["kind"] == "agent" { id } else { 0 },
-        x: mm(c["x"].as_f64()?),
-        y: mm(c["y"].as_f64()?),
-        text: format!("collides with {with}"),
-    })
-}
-
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use ipc_types::EventKind;
     use monitor::recording::{CarRecord, EventRecordRaw, Frame, Recording, TrajectoryRecord};
@@ -339,7 +320,7 @@ goal = { x = 50.0, y = 20.0 }
 
     /// `seconds` of a run at 25 Hz: two cars driving along x, a trajectory per car every
     /// 0.1 s, one event whose text would end a script element.
-    fn run(seconds: f64) -> Run {
+    pub(crate) fn run(seconds: f64) -> Run {
         let mut recording = Recording::new("replay-test", "lockstep", SCENARIO);
         let ticks = (seconds * 25.0) as u64;
         for tick in 0..=ticks {

@@ -84,14 +84,19 @@ pub enum FleetCommand {
     ///
     /// `--csv OUTDIR`: states.csv, obstacles.csv, commands.csv, trajectories.csv (one row per
     /// point), events.csv, summary.csv and agents.csv, each with a header row whose column
-    /// names carry their units. Exit status: 0 written; 2 the directory, its recording or
-    /// report is unusable, or a file could not be written.
+    /// names carry their units. `--rerun FILE.rrd`: the run for the Rerun viewer, on a
+    /// `sim_time` timeline (a fleet built with `--features rerun`). Exit status: 0 written; 2
+    /// the directory, its recording or report is unusable, or a file could not be written.
+    #[command(group = clap::ArgGroup::new("format").required(true).multiple(true))]
     Export {
         /// The run directory (what `fleet run --out` wrote).
         dir: PathBuf,
         /// Write the CSV tables into this folder (made if missing).
-        #[arg(long, value_name = "OUTDIR")]
-        csv: PathBuf,
+        #[arg(long, value_name = "OUTDIR", group = "format")]
+        csv: Option<PathBuf>,
+        /// Write the run as a Rerun recording to this file (`rerun FILE.rrd` opens it).
+        #[arg(long, value_name = "FILE.rrd", group = "format")]
+        rerun: Option<PathBuf>,
     },
     /// Run one of the paper's experiments and write its tables and figures.
     ///
@@ -348,6 +353,12 @@ pub struct RunArgs {
     /// all of them (where each car meant to go, cycle by cycle).
     #[arg(long, value_enum, default_value = "final")]
     pub plans: monitor::plot::PlansShown,
+    /// Stream the run as it goes to a Rerun viewer you started (`rerun`), at this address;
+    /// without one, the viewer's default on this machine. Needs a fleet built with `--features
+    /// rerun`.
+    #[arg(long, value_name = "URL", num_args = 0..=1, value_parser = viewer_address,
+          default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    pub rerun: Option<String>,
     /// Start only these agents (ids, comma-separated): a run split across hosts starts the
     /// others elsewhere, with the same scenario and run id, joined by `--bridge`.
     #[arg(long, value_delimiter = ',', conflicts_with = "no_agents")]
@@ -473,6 +484,20 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
             return ExitCode::from(exit::BAD_INPUT);
         }
     }
+    if args.rerun.is_some() && rerun_watchers().is_none() {
+        eprintln!(
+            "fleet: error: --rerun: this fleet was built without Rerun support; build it with \
+             `cargo build --release --features rerun`"
+        );
+        return ExitCode::from(exit::BAD_INPUT);
+    }
+    if args.rerun.is_some() && args.no_monitor {
+        eprintln!(
+            "fleet: error: --rerun streams what the monitor sees, and --no-monitor starts none \
+             here: pass --rerun on the host that runs the monitor"
+        );
+        return ExitCode::from(exit::BAD_INPUT);
+    }
     let bridge = match bridge_args(&args.bridge) {
         Ok(b) => b,
         Err(e) => {
@@ -499,6 +524,7 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         agent_timeout: args.agent_timeout,
         draw_tree: args.draw_tree,
         plans: args.plans,
+        rerun: args.rerun.clone(),
         part: crate::launcher::RunPart {
             agents: if args.no_agents {
                 Some(Vec::new())
@@ -704,18 +730,84 @@ fn replay(dir: &std::path::Path, open: bool) -> ExitCode {
 }
 
 /// `fleet export`.
-fn export(dir: &std::path::Path, csv: &std::path::Path) -> ExitCode {
-    let tables = export::Run::read(dir).and_then(|run| export::csv::write(&run, csv));
-    match tables {
-        Ok(files) => {
-            let listed: String = files.iter().map(|f| format!("{}\n", f.display())).collect();
-            written(say(&listed))
-        }
+fn export(
+    dir: &std::path::Path,
+    csv: Option<&std::path::Path>,
+    rerun: Option<&std::path::Path>,
+) -> ExitCode {
+    let done = export::Run::read(dir)
+        .map_err(|e| e.to_string())
+        .and_then(|run| {
+            let mut listed = String::new();
+            if let Some(csv) = csv {
+                let files = export::csv::write(&run, csv).map_err(|e| e.to_string())?;
+                listed.extend(files.iter().map(|f| format!("{}\n", f.display())));
+            }
+            if let Some(rrd) = rerun {
+                listed.push_str(&write_rerun(&run, rrd)?);
+            }
+            Ok(listed)
+        });
+    match done {
+        Ok(listed) => written(say(&listed)),
         Err(e) => {
             eprintln!("fleet: error: {e}");
             ExitCode::from(exit::BAD_INPUT)
         }
     }
+}
+
+/// `--rerun URL`: a Rerun viewer's gRPC address.
+fn viewer_address(url: &str) -> Result<String, String> {
+    if (url.starts_with("rerun+http://") || url.starts_with("rerun+https://"))
+        && url.ends_with("/proxy")
+    {
+        Ok(url.to_string())
+    } else {
+        Err(format!(
+            "not a Rerun viewer's address: expected rerun+http://HOST:PORT/proxy (the viewer's \
+             default is rerun+http://127.0.0.1:9876/proxy), got `{url}`"
+        ))
+    }
+}
+
+/// What makes the monitor's `--rerun` viewer stream.
+#[cfg(feature = "rerun")]
+fn rerun_watchers() -> Option<&'static monitor::cli::WatcherFactory> {
+    Some(&|url, scenario, run| {
+        let live = export::rerun::LiveStream::connect(url, scenario, run.as_str())?;
+        Ok(Box::new(live) as Box<dyn monitor::run::Watcher>)
+    })
+}
+
+/// A fleet built without the `rerun` feature: the monitor refuses `--rerun`.
+#[cfg(not(feature = "rerun"))]
+fn rerun_watchers() -> Option<&'static monitor::cli::WatcherFactory> {
+    None
+}
+
+/// `fleet export --rerun`: writes the file and says what it holds.
+#[cfg(feature = "rerun")]
+fn write_rerun(run: &export::Run, path: &std::path::Path) -> Result<String, String> {
+    let w = export::rerun::write(run, path).map_err(|e| e.to_string())?;
+    Ok(format!(
+        "{}: {} frames, {} committed trajectories, {} events on the `{}` timeline\n",
+        path.display(),
+        w.frames,
+        w.plans,
+        w.events,
+        export::rerun::TIMELINE
+    ))
+}
+
+/// `fleet export --rerun` in a fleet built without the `rerun` feature.
+#[cfg(not(feature = "rerun"))]
+fn write_rerun(_: &export::Run, path: &std::path::Path) -> Result<String, String> {
+    Err(format!(
+        "{}: this fleet was built without Rerun support; build it with `cargo build --release \
+         --features rerun` (it adds the Rerun SDK to the build)",
+        path.display()
+    ))
 }
 
 /// `fleet generate`.
@@ -873,7 +965,7 @@ pub fn main() -> ExitCode {
             }
         }
         FleetCommand::Plot { dir, plans } => plot_dir(&dir, plans),
-        FleetCommand::Export { dir, csv } => export(&dir, &csv),
+        FleetCommand::Export { dir, csv, rerun } => export(&dir, csv.as_deref(), rerun.as_deref()),
         FleetCommand::Replay { dir, open } => replay(&dir, open),
         FleetCommand::Clean {
             run_ids,
@@ -904,7 +996,7 @@ pub fn main() -> ExitCode {
         FleetCommand::Experiment(a) => crate::experiment::main_with(&a),
         FleetCommand::World(a) => world::cli::main_with(a),
         FleetCommand::Agent(a) => agent::cli::main_with(a),
-        FleetCommand::Monitor(a) => monitor::cli::main_with(a),
+        FleetCommand::Monitor(a) => monitor::cli::main_watched(a, rerun_watchers()),
         FleetCommand::Bridge(a) => bridge::cli::main_with(a),
     }
 }
@@ -961,6 +1053,51 @@ mod tests {
         assert!(e.contains("no topic \"trajectories\""), "{e}");
         let e = bridge_args(&["listen".into()]).unwrap_err();
         assert!(e.contains("listen=ENDPOINT"), "{e}");
+    }
+
+    #[test]
+    fn rerun_takes_a_viewer_address_or_the_default_and_export_needs_a_format() {
+        let rerun = |args: &[&str]| match parses(args).map(|a| a.command) {
+            Ok(FleetCommand::Run(r)) => Ok(r.rerun),
+            Ok(_) => panic!("a run"),
+            Err(e) => Err(e.to_string()),
+        };
+        assert_eq!(rerun(&["run", "four_agents"]), Ok(None));
+        assert_eq!(
+            rerun(&["run", "four_agents", "--rerun"]),
+            Ok(Some("rerun+http://127.0.0.1:9876/proxy".into()))
+        );
+        assert_eq!(
+            rerun(&[
+                "run",
+                "four_agents",
+                "--rerun",
+                "rerun+http://10.0.0.1:9876/proxy"
+            ]),
+            Ok(Some("rerun+http://10.0.0.1:9876/proxy".into()))
+        );
+        let e = rerun(&["run", "--rerun", "four_agents"]).unwrap_err();
+        assert!(e.contains("not a Rerun viewer's address"), "{e}");
+        let e = parses(&["export", "runs/x"])
+            .expect_err("no format")
+            .to_string();
+        assert!(e.contains("--csv") && e.contains("--rerun"), "{e}");
+        assert!(parses(&["export", "runs/x", "--rerun", "x.rrd"]).is_ok());
+    }
+
+    #[cfg(not(feature = "rerun"))]
+    #[test]
+    fn a_fleet_without_the_rerun_feature_says_how_to_get_it() {
+        assert!(rerun_watchers().is_none());
+        let run = export::Run {
+            recording: monitor::recording::Recording::new("r", "lockstep", ""),
+            report: serde_json::json!({"summary": {}}),
+        };
+        let e = write_rerun(&run, std::path::Path::new("x.rrd")).expect_err("refused");
+        assert!(
+            e.starts_with("x.rrd: ") && e.contains("--features rerun"),
+            "{e}"
+        );
     }
 
     #[test]

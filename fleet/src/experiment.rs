@@ -946,6 +946,7 @@ fn launch_variant(
         agent_timeout: 10.0,
         draw_tree: false,
         plans: monitor::plot::PlansShown::default(),
+        rerun: None,
         part: crate::launcher::RunPart::default(),
     };
     let result = launch(&options)?;

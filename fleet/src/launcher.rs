@@ -75,6 +75,8 @@ pub struct LaunchOptions {
     pub draw_tree: bool,
     /// Which committed trajectories `paths.svg` draws.
     pub plans: monitor::plot::PlansShown,
+    /// The Rerun viewer the monitor streams the run to as it goes (`--rerun URL`).
+    pub rerun: Option<String>,
     /// Which of the run's processes this host starts (all of them, unless the run is split
     /// across hosts).
     pub part: RunPart,
@@ -115,6 +117,7 @@ impl LaunchOptions {
             agent_timeout: 10.0,
             draw_tree: false,
             plans: monitor::plot::PlansShown::default(),
+            rerun: None,
             part: RunPart::default(),
         }
     }
@@ -929,6 +932,9 @@ fn launch_registered(
         args.push("--sync".into());
     }
     args.extend(["--plans".to_string(), options.plans.name().to_string()]);
+    if let Some(url) = &options.rerun {
+        args.extend(["--rerun".to_string(), url.clone()]);
+    }
     if source == "states" {
         // No world to declare a silent agent dead: the monitor declares a silent robot so.
         args.extend([

@@ -5,7 +5,7 @@
 //! ends. The launcher's own monitor also gets `--sync` and `--out DIR` and writes `report.json`,
 //! `recording.bin` and the plots (`paths.svg`, `speed.svg`, see [`crate::plot`]).
 
-use crate::run::{run, MonitorOptions, Source};
+use crate::run::{run, MonitorOptions, Source, Watcher};
 use anyhow::Context;
 use clap::Parser;
 use ipc_types::names::{registered_clock, registered_scenario, registered_world, RunId};
@@ -53,7 +53,17 @@ pub struct MonitorArgs {
     /// Which committed trajectories `paths.svg` draws (with `--out`).
     #[arg(long, value_enum, default_value = "final")]
     pub plans: crate::plot::PlansShown,
+    /// Stream the run as it goes to the Rerun viewer at this address (one the user started,
+    /// e.g. `rerun+http://127.0.0.1:9876/proxy`, what `rerun` listens on by default); needs a
+    /// fleet built with `--features rerun`.
+    #[arg(long, value_name = "URL")]
+    pub rerun: Option<String>,
 }
+
+/// Makes the [`Watcher`] for `--rerun URL`, given the run's scenario and id (the launcher's
+/// binary supplies it: the monitor does not build the Rerun SDK itself).
+pub type WatcherFactory =
+    dyn Fn(&str, &scenarios::Scenario, &RunId) -> anyhow::Result<Box<dyn Watcher>>;
 
 /// `--robot-timeout` when not given, s.
 const DEFAULT_ROBOT_TIMEOUT: f64 = 10.0;
@@ -61,8 +71,13 @@ const DEFAULT_ROBOT_TIMEOUT: f64 = 10.0;
 /// Runs with parsed arguments; exit 0 when the report was written (or the watch ended), 2 on
 /// bad input or a failed start.
 pub fn main_with(args: MonitorArgs) -> ExitCode {
+    main_watched(args, None)
+}
+
+/// [`main_with`], with what makes the watcher `--rerun` asks for (none: `--rerun` is refused).
+pub fn main_watched(args: MonitorArgs, watchers: Option<&WatcherFactory>) -> ExitCode {
     ipc_types::logging::init();
-    match run_args(&args) {
+    match run_args(&args, watchers) {
         Ok(()) => {
             ipc_types::logging::log_peak_memory();
             ExitCode::SUCCESS
@@ -74,7 +89,7 @@ pub fn main_with(args: MonitorArgs) -> ExitCode {
     }
 }
 
-fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
+fn run_args(args: &MonitorArgs, watchers: Option<&WatcherFactory>) -> anyhow::Result<()> {
     let run_id = RunId::new(&args.run_id)?;
     let robot_timeout = match (args.source, args.robot_timeout) {
         (Source::Truth, Some(_)) => anyhow::bail!(
@@ -127,7 +142,19 @@ fn run_args(args: &MonitorArgs) -> anyhow::Result<()> {
             )
         })?,
     };
-    let (report, recording) = run(&scenario, &run_id, &options)?;
+    let mut watcher = match (&args.rerun, watchers) {
+        (None, _) => None,
+        (Some(url), Some(make)) => Some(make(url, &scenario, &run_id)?),
+        (Some(_), None) => anyhow::bail!(
+            "--rerun: this fleet was built without Rerun support; build it with `cargo build \
+             --release --features rerun`"
+        ),
+    };
+    let watching: Option<&mut dyn Watcher> = match watcher.as_mut() {
+        Some(w) => Some(w.as_mut()),
+        None => None,
+    };
+    let (report, recording) = run(&scenario, &run_id, &options, watching)?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let path = dir.join("report.json");

@@ -69,12 +69,25 @@ fn emit(line: serde_json::Value) {
     let _ = out.flush();
 }
 
+/// Something that follows a run's recording as the monitor makes it (a live viewer): after
+/// each pass over the bus it is shown the recording so far, and once more at the end.
+pub trait Watcher {
+    /// The recording has grown (frames, trajectories, commands and events are only appended
+    /// while the run goes on).
+    fn catch_up(&mut self, recording: &Recording);
+    /// The run has ended; the recording is complete.
+    fn finish(&mut self, recording: &Recording) {
+        self.catch_up(recording);
+    }
+}
+
 /// Watches run `run` of `scenario` until it ends (or a termination signal); returns the report
-/// and the recording of everything seen.
+/// and the recording of everything seen. A `watcher` is shown the recording as it grows.
 pub fn run(
     scenario: &Scenario,
     run: &RunId,
     options: &MonitorOptions,
+    mut watcher: Option<&mut dyn Watcher>,
 ) -> Result<(Report, Recording), BusError> {
     let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
     let name = if options.sync {
@@ -295,12 +308,18 @@ pub fn run(
                 break;
             }
         }
+        if let Some(w) = watcher.as_deref_mut() {
+            w.catch_up(&recording);
+        }
         if waiter.wait(Duration::from_secs(1))? == WaitOutcome::Terminate {
             break;
         }
     }
     // Events, trajectories and commands sent just before the end are still queued.
     drain_agents(&agents, &ids, &mut recorder, &mut recording);
+    if let Some(w) = watcher {
+        w.finish(&recording);
+    }
     if launcher_cleaned_up {
         // The launcher removed the run's bus files on its way out: closing the ports would
         // remove them again, and iceoryx2 warns of a corrupted system for each one that is
