@@ -67,6 +67,9 @@ pub enum FleetCommand {
         /// or all of them.
         #[arg(long, value_enum, default_value = "final")]
         plans: monitor::plot::PlansShown,
+        /// Also write each plot as a PNG beside its SVG, at twice its size (for slides).
+        #[arg(long)]
+        png: bool,
     },
     /// Write (again) a run directory's replay.html, the run playing in a browser.
     ///
@@ -669,7 +672,7 @@ fn clean(run_ids: &[String], min_age: f64, dry_run: bool) -> ExitCode {
 }
 
 /// `fleet plot DIR`.
-fn plot_dir(dir: &std::path::Path, plans: monitor::plot::PlansShown) -> ExitCode {
+fn plot_dir(dir: &std::path::Path, plans: monitor::plot::PlansShown, png: bool) -> ExitCode {
     if !dir.is_dir() {
         eprintln!(
             "fleet: error: {}: not a run directory (it does not exist or is not a directory)",
@@ -689,6 +692,23 @@ fn plot_dir(dir: &std::path::Path, plans: monitor::plot::PlansShown) -> ExitCode
                 if let Err(e) = crate::launcher::draw_trees(dir, plans) {
                     eprintln!("fleet: error: cannot draw the trees: {e:#}");
                     return ExitCode::from(exit::BAD_INPUT);
+                }
+            }
+            let mut files = files;
+            if png {
+                let svgs: Vec<PathBuf> = files
+                    .iter()
+                    .filter(|f| f.extension().is_some_and(|e| e == "svg"))
+                    .cloned()
+                    .collect();
+                for svg in svgs {
+                    match monitor::png::write_beside(&svg) {
+                        Ok(p) => files.push(p),
+                        Err(e) => {
+                            eprintln!("fleet: error: {e}");
+                            return ExitCode::from(exit::BAD_INPUT);
+                        }
+                    }
                 }
             }
             let listed: String = files.iter().map(|f| format!("{}\n", f.display())).collect();
@@ -964,7 +984,7 @@ pub fn main() -> ExitCode {
                 }
             }
         }
-        FleetCommand::Plot { dir, plans } => plot_dir(&dir, plans),
+        FleetCommand::Plot { dir, plans, png } => plot_dir(&dir, plans, png),
         FleetCommand::Export { dir, csv, rerun } => export(&dir, csv.as_deref(), rerun.as_deref()),
         FleetCommand::Replay { dir, open } => replay(&dir, open),
         FleetCommand::Clean {

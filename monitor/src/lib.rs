@@ -23,6 +23,7 @@ pub mod check;
 pub mod cli;
 pub mod formation;
 pub mod plot;
+pub mod png;
 pub mod recording;
 pub mod report;
 pub mod run;

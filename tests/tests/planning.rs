@@ -170,13 +170,40 @@ fn draw_tree_puts_the_planners_final_tree_into_paths_svg() {
     let plotted = Command::new(fleet_exe())
         .arg("plot")
         .arg(&dir)
+        .arg("--png")
         .output()
         .expect("fleet plots");
-    assert_eq!(plotted.status.code(), Some(0), "{plotted:?}");
+    let fontless = String::from_utf8_lossy(&plotted.stderr).contains("no font on this system");
+    if fontless {
+        // A machine without a single font: the PNG is refused, with what to install.
+        assert_eq!(plotted.status.code(), Some(2), "{plotted:?}");
+        assert!(String::from_utf8_lossy(&plotted.stderr).contains("fonts-dejavu-core"));
+    } else {
+        assert_eq!(plotted.status.code(), Some(0), "{plotted:?}");
+    }
     let svg = std::fs::read_to_string(dir.join("paths.svg")).expect("paths.svg");
     assert!(
         svg.contains("CL-RRT tree, agent 1"),
         "fleet plot drew no tree"
+    );
+    // `--png`: each plot beside its SVG, as PNG (its size is in the header: twice the SVG's).
+    let listed = String::from_utf8_lossy(&plotted.stdout);
+    for name in ["paths.png", "speed.png"].iter().filter(|_| !fontless) {
+        let png = std::fs::read(dir.join(name)).expect(name);
+        assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "{name} is a PNG");
+        assert!(listed.contains(name), "{listed}");
+    }
+    let png = std::fs::read(dir.join("paths.png")).unwrap_or_else(|_| vec![0; 24]);
+    let width = u32::from_be_bytes([png[16], png[17], png[18], png[19]]);
+    let svg_width: u32 = svg
+        .split("width=\"")
+        .nth(1)
+        .and_then(|w| w.split('"').next())
+        .and_then(|w| w.parse().ok())
+        .expect("the SVG's width");
+    assert!(
+        fontless || width == 2 * svg_width,
+        "{width} px for {svg_width}"
     );
     // An edge of three numbers is an error that names the file, not a line left out.
     std::fs::write(
