@@ -145,6 +145,8 @@ struct Driving {
     aged: usize,
     /// Real time: how late the others' trajectories arrive, so how far ahead a new plan starts.
     hearing: Option<HearingDelay>,
+    /// The lead of the last planning tick, s (to log when it starts and ends).
+    lead: f64,
     /// The last outcome was not committed, and why.
     dropped_last: Option<Dropped>,
     /// Real time: the check of a finished plan against what arrived while it was planned.
@@ -294,6 +296,7 @@ impl Agent {
                     goal,
                     heard: Vec::new(),
                     aged: 0,
+                    lead: 0.0,
                     hearing: realtime.then(|| {
                         HearingDelay::new(
                             scenario.control_period(),
@@ -489,7 +492,7 @@ impl Agent {
         }
         let next_plan_time = self.next_plan_time(input.tick);
         let lead = match &mut self.mode {
-            Mode::Plan(d) => d.note_ages(input.time),
+            Mode::Plan(d) => d.note_ages(input.time, input.plan_due),
             Mode::Route(_) => 0.0,
         };
         let plan_start = self.plan_time_from(input.tick, lead);
@@ -552,18 +555,22 @@ impl Agent {
 
 impl Driving {
     /// Notes the ages of the trajectories heard since the last tick, at the tick at `now`, and
-    /// says how much later than the next planning tick a new plan starts
-    /// ([`HearingDelay::lead`]; 0 in lockstep).
-    fn note_ages(&mut self, now: f64) -> f64 {
+    /// on a planning tick (`plan_due`) says how much later than the next planning tick a new
+    /// plan starts ([`HearingDelay::lead`]; 0 in lockstep, and between planning ticks, where
+    /// no plan is asked for and the control step need not scan the window).
+    fn note_ages(&mut self, now: f64, plan_due: bool) -> f64 {
         let Some(hearing) = self.hearing.as_mut() else {
             return 0.0;
         };
-        let before = hearing.lead();
         for t in &self.heard[self.aged.min(self.heard.len())..] {
             hearing.heard(now, t);
         }
         self.aged = self.heard.len();
-        let lead = hearing.lead();
+        if !plan_due {
+            return 0.0;
+        }
+        let before = std::mem::replace(&mut self.lead, hearing.lead());
+        let lead = self.lead;
         if before == 0.0 && lead > 0.0 {
             tracing::info!(
                 t = now,
