@@ -101,11 +101,13 @@ pub enum FleetCommand {
         #[arg(long, value_name = "FILE.rrd", group = "format")]
         rerun: Option<PathBuf>,
     },
-    /// Run one of the paper's experiments and write its tables and figures.
+    /// Run the paper's experiments and write their tables and figures.
     ///
     /// `tracking`: PI and fuzzy speed control, each with pure pursuit and LOS guidance (Table 4,
-    /// Figs 8 to 10). Exit status: 0 every run reached the end without a collision; 3 a
-    /// collision; 4 a run did not reach the end; 2 bad input or a failed run; 130 interrupted.
+    /// Figs 8 to 10). `paper`: that and every other experiment the paper shows (Figs 11 to 14,
+    /// 16, 20 and 21, Tables 5 and 6), with an index.html and index.md setting each beside what
+    /// the paper reports. Exit status: 0 every run reached its end without a collision; 3 a
+    /// collision; 4 a run did not reach its end; 2 bad input or a failed run; 130 interrupted.
     Experiment(crate::experiment::ExperimentArgs),
     /// Write a random valid multi-agent scenario.
     ///

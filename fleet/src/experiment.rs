@@ -84,6 +84,9 @@ pub const SETTLING_BAND: f64 = 0.02;
 pub enum ExperimentName {
     /// The paper's tracking comparison: PI and fuzzy, each with pure pursuit and LOS.
     Tracking,
+    /// Every experiment the paper shows, with an index.html and index.md of their figures and
+    /// tables beside what the paper reports.
+    Paper,
 }
 
 /// `fleet experiment`.
@@ -92,14 +95,15 @@ pub struct ExperimentArgs {
     /// Which experiment.
     #[arg(value_enum)]
     pub name: ExperimentName,
-    /// Output directory (default: runs/experiment-tracking-ID, ID the run id prefix).
+    /// Output directory (default: runs/experiment-NAME-ID, ID the run id prefix).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Run id prefix (default: a fresh one); each run's id is `<prefix>-<variant>`, at most 32
     /// characters in all.
     #[arg(long)]
     pub run_id: Option<String>,
-    /// The base scenario (file or built-in name): one agent with a route.
+    /// The base scenario of `tracking` (file or built-in name): one agent with a route.
+    /// `paper` runs the built-ins and refuses this.
     #[arg(long, default_value = "tracking")]
     pub scenario: String,
 }
@@ -1137,8 +1141,14 @@ pub fn run_tracking(
 /// a collision, 4 when one did not reach it, 3 on a collision, 2 on bad input or a failed run,
 /// 130 when interrupted.
 pub fn main_with(args: &ExperimentArgs) -> ExitCode {
-    match args.name {
-        ExperimentName::Tracking => {}
+    if args.name == ExperimentName::Paper {
+        if args.scenario != "tracking" {
+            eprintln!(
+                "fleet: error: --scenario is for `tracking`; `paper` runs the paper's built-in scenarios"
+            );
+            return ExitCode::from(exit::BAD_INPUT);
+        }
+        return crate::paper::main_with(args.out.clone(), args.run_id.clone());
     }
     let base = match scenarios::load_named(&args.scenario) {
         Ok(s) => s,

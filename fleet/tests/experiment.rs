@@ -1,5 +1,6 @@
-//! `fleet experiment tracking` and `fleet plot DIR` through the real executable: every run is
-//! the world, monitor and agent processes in lockstep, with a run id unique to the test.
+//! `fleet experiment tracking`, `fleet experiment paper` and `fleet plot DIR` through the real
+//! executable: every run is the world, monitor and agent processes in lockstep, with a run id
+//! unique to the test.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -108,6 +109,100 @@ fn the_tracking_experiment_runs_four_cars_to_the_end_close_to_the_reference_and_
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_paper_experiment_reruns_every_experiment_and_indexes_each_figure_and_table_beside_the_paper()
+{
+    let dir = test_dir("paper");
+    let out_dir = dir.join("out");
+    let out = fleet(&[
+        "experiment",
+        "paper",
+        "--out",
+        &out_dir.display().to_string(),
+        "--run-id",
+        &run_id("paper"),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", describe(&out));
+    let html = std::fs::read_to_string(out_dir.join("index.html")).expect("index.html");
+    let md = std::fs::read_to_string(out_dir.join("index.md")).expect("index.md");
+    // One section per experiment, each with the paper's line and this run's.
+    assert_eq!(html.matches("<section>").count(), 5, "{html}");
+    assert_eq!(html.matches("<strong>The paper:</strong>").count(), 5);
+    assert_eq!(md.matches("- **fleet:** ").count(), 5, "{md}");
+    for figure in [
+        "tracking/fig8_paths.svg",
+        "tracking/fig9_speed.svg",
+        "tracking/fig10_distance.svg",
+        "fig11_moving_obstacles.svg",
+        "fig12_four_agents_plans.svg",
+        "fig13_four_agents_passing.svg",
+        "fig14_four_agents_separation.svg",
+        "fig16_four_agents_swap.svg",
+        "fig20_formation_paths.svg",
+        "fig21_formation_error.svg",
+    ] {
+        assert!(
+            html.contains(&format!("<img src=\"{figure}\""))
+                && md.contains(&format!("]({figure})")),
+            "{figure} is not in the index"
+        );
+        let text = std::fs::read_to_string(out_dir.join(figure))
+            .unwrap_or_else(|e| panic!("{figure}: {e}"));
+        assert!(text.starts_with("<svg"), "{figure} is not an SVG");
+    }
+    let gaps =
+        std::fs::read_to_string(out_dir.join("fig14_four_agents_separation.svg")).expect("written");
+    assert!(gaps.contains("agents 1 and 2") && gaps.contains("safety distance 2 m"));
+    // Tables 4, 5 and 6 in the page, and 5 and 6 as data: every car of the swap arrived, on a
+    // path no shorter than most of the straight line to its goal (its goal region's radius
+    // aside) and not several times longer.
+    for caption in ["Table 4", "Table 5", "Table 6"] {
+        assert!(
+            html.contains(&format!("<h3>{caption}")),
+            "{caption} is not in the page"
+        );
+    }
+    let rows = read_json(&out_dir.join("tables5_6.json"));
+    let rows = rows.as_array().expect("rows");
+    assert_eq!(rows.len(), 4);
+    for r in rows {
+        let (straight, path) = (
+            r["straight_line"].as_f64().expect("number"),
+            r["path_length"].as_f64().expect("number"),
+        );
+        assert!(
+            path > 0.8 * straight && path < 2.0 * straight,
+            "agent {}: {path} m against {straight} m",
+            r["agent"]
+        );
+        assert!(r["travel_time"].as_f64().is_some_and(|t| t > 0.0));
+    }
+    // Every run keeps its own directory, replay included.
+    for run in [
+        "moving_obstacles",
+        "four_agents",
+        "four_agents_swap",
+        "formation_obstacles",
+    ] {
+        assert!(
+            out_dir.join("runs").join(run).join("replay.html").is_file(),
+            "{run}: no replay"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_paper_experiment_refuses_a_scenario_of_its_own() {
+    let out = fleet(&["experiment", "paper", "--scenario", "four_agents"]);
+    assert_eq!(out.status.code(), Some(2), "{}", describe(&out));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--scenario is for `tracking`"),
+        "{}",
+        describe(&out)
+    );
 }
 
 #[test]
