@@ -14,13 +14,14 @@
 //!
 //! [`check`] is the geometry of one tick, [`align`] the states brought to common ticks,
 //! [`report`] the accumulated record, [`recording`] the file of everything seen, [`plot`] the
-//! SVG plots drawn from it, [`stuck`] the spells a car stood frozen, [`run`] the bus loop,
+//! SVG plots drawn from it with the figure toolkit of [`figure`], [`stuck`] the spells a car stood frozen, [`run`] the bus loop,
 //! [`cli`] the command line.
 #![warn(missing_docs)]
 
 pub mod align;
 pub mod check;
 pub mod cli;
+pub mod figure;
 pub mod formation;
 pub mod plot;
 pub mod png;
