@@ -1,9 +1,10 @@
 //! The `agent` command line: `agent --scenario S --id N --run-id R [--clock lockstep|realtime]`.
 
 use crate::node::{Agent, Budget};
-use crate::run::{run, AgentClock};
+use crate::run::run;
 use clap::Parser;
 use ipc_types::names::RunId;
+use ipc_types::ClockMode;
 use std::process::ExitCode;
 
 /// One fleet robot: drives its car over the bus.
@@ -21,7 +22,7 @@ pub struct AgentArgs {
     pub run_id: String,
     /// Lockstep answers every tick; real time answers the newest.
     #[arg(long, value_enum, default_value = "lockstep")]
-    pub clock: AgentClock,
+    pub clock: ClockMode,
     /// Write this agent's final planner tree to `DIR/tree-<id>.json` when it stops.
     #[arg(long)]
     pub tree_out: Option<std::path::PathBuf>,
@@ -34,7 +35,7 @@ pub fn main_with(args: AgentArgs) -> ExitCode {
     let result = (|| -> anyhow::Result<()> {
         let scenario = scenarios::load_named(&args.scenario)?;
         let run_id = RunId::new(&args.run_id)?;
-        let budget = Budget::for_scenario(&scenario, args.clock == AgentClock::Lockstep);
+        let budget = Budget::for_scenario(&scenario, args.clock == ClockMode::Lockstep);
         let agent = Agent::start(&scenario, args.id, budget)?;
         let mut agent = agent;
         let exit = run(&scenario, &run_id, args.id, args.clock, &mut agent)?;

@@ -16,8 +16,8 @@ use ipc_types::bus::{Bus, BusError};
 use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
 use ipc_types::{
-    is_plan_tick, AgentEvent, ClockTick, Command, Header, Inbox, Outbox, Perception, PlanStats,
-    RobotState, RunPhase, StateFlags, Trajectory, WaitOutcome,
+    is_plan_tick, AgentEvent, ClockMode, ClockTick, Command, Header, Inbox, Outbox, Perception,
+    PlanStats, RobotState, RunPhase, StateFlags, Trajectory, WaitOutcome,
 };
 use scenarios::Scenario;
 use std::time::Duration;
@@ -36,25 +36,16 @@ pub enum AgentExit {
     Terminated,
 }
 
-/// Whether the agent answers every state (lockstep) or only the newest (real time).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum AgentClock {
-    /// Answer every state in order.
-    Lockstep,
-    /// Answer the newest state only.
-    Realtime,
-}
-
 /// Runs agent `id` of `scenario` on run `run` until it is done.
 pub fn run(
     scenario: &Scenario,
     run: &RunId,
     id: u32,
-    clock_mode: AgentClock,
+    clock_mode: ClockMode,
     agent: &mut Agent,
 ) -> Result<AgentExit, BusError> {
     let ids: Vec<u32> = scenario.agents.iter().map(|a| a.id).collect();
-    if clock_mode == AgentClock::Realtime {
+    if clock_mode == ClockMode::Realtime {
         // The controller answers every state before anything else on the machine runs; the
         // planner thread, started with the agent, stays ordinary and nice.
         runtime::sched::control_loop(&format!("agent {id}'s controller"));
@@ -123,7 +114,7 @@ pub fn run(
         }) {
             sensed = p.or(sensed);
         }
-        if clock_mode == AgentClock::Lockstep {
+        if clock_mode == ClockMode::Lockstep {
             for (other, inbox) in &peers {
                 while let Some(t) = inbox.next_valid_of(&ids, *other) {
                     heard.push(t);
@@ -131,7 +122,7 @@ pub fn run(
             }
         }
         heard_state |= !queued.is_empty();
-        if clock_mode == AgentClock::Realtime && queued.len() > 1 {
+        if clock_mode == ClockMode::Realtime && queued.len() > 1 {
             queued.drain(..queued.len() - 1);
         }
         // The clock after the states: the world publishes a tick's clock before its states, so
@@ -142,7 +133,7 @@ pub fn run(
         // the agent saw the tick's state before the clock said it was the last was a matter of
         // wake-up order, so its planning cycle there (stats, trajectory, events, command) ran in
         // some runs and not in others, and reached the monitor or not as the two raced.
-        if clock_mode == AgentClock::Lockstep {
+        if clock_mode == ClockMode::Lockstep {
             if let Some((RunPhase::Finished, last)) = end {
                 let before = queued.len();
                 queued.retain(|s| s.header.tick < last);
@@ -220,7 +211,7 @@ pub fn run(
                 None => None,
             };
             // A DONE command goes after the events in both clocks: the world parks the car on it.
-            let command_first = clock_mode == AgentClock::Realtime && !out.finished;
+            let command_first = clock_mode == ClockMode::Realtime && !out.finished;
             if command_first {
                 if let Some(c) = &command {
                     commands.send(c)?;
@@ -244,7 +235,7 @@ pub fn run(
                 finished_at = Some(input.tick);
             }
         }
-        if clock_mode == AgentClock::Realtime {
+        if clock_mode == ClockMode::Realtime {
             for (other, inbox) in &peers {
                 while let Some(t) = inbox.next_valid_of(&ids, *other) {
                     agent.hear(&t);

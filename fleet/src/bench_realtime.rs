@@ -95,7 +95,7 @@ pub fn realtime(
         let scenario = scenarios::load(&path)?;
         let dir = out.join(format!("agents-{n}"));
         let mut options = LaunchOptions::quiet_lockstep(scenario, dir.clone());
-        options.clock = world::ClockMode::Realtime;
+        options.clock = ipc_types::ClockMode::Realtime;
         let result = launch(&options)?;
         anyhow::ensure!(!result.interrupted, "interrupted");
         let report = result

@@ -331,7 +331,7 @@ pub struct RunArgs {
     /// Clock: lockstep (reproducible, as fast as possible) or realtime (wall-clock rates);
     /// default lockstep, and realtime with `--world external` (the only clock it can keep).
     #[arg(long, value_enum)]
-    pub clock: Option<world::ClockMode>,
+    pub clock: Option<ipc_types::ClockMode>,
     /// Run id (default: a fresh one); concurrent runs need different ids.
     #[arg(long)]
     pub run_id: Option<String>,
@@ -461,15 +461,15 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         return ExitCode::from(exit::BAD_INPUT);
     }
     let clock = match (args.world, args.clock) {
-        (WorldSource::External, Some(world::ClockMode::Lockstep)) => {
+        (WorldSource::External, Some(ipc_types::ClockMode::Lockstep)) => {
             eprintln!(
                 "fleet: error: --clock lockstep needs the simulated world: with --world external \
                  the robots keep their own time, and the run is real time"
             );
             return ExitCode::from(exit::BAD_INPUT);
         }
-        (WorldSource::External, _) => world::ClockMode::Realtime,
-        (WorldSource::Sim, clock) => clock.unwrap_or(world::ClockMode::Lockstep),
+        (WorldSource::External, _) => ipc_types::ClockMode::Realtime,
+        (WorldSource::Sim, clock) => clock.unwrap_or(ipc_types::ClockMode::Lockstep),
     };
     let out = args
         .out

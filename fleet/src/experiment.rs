@@ -943,7 +943,7 @@ fn launch_variant(
     let options = LaunchOptions {
         scenario,
         out: dir.to_path_buf(),
-        clock: world::ClockMode::Lockstep,
+        clock: ipc_types::ClockMode::Lockstep,
         run_id,
         world: WorldSource::Sim,
         progress: ProgressMode::Off,

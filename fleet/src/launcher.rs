@@ -62,7 +62,7 @@ pub struct LaunchOptions {
     /// Output directory.
     pub out: PathBuf,
     /// Lockstep or real time.
-    pub clock: world::ClockMode,
+    pub clock: ipc_types::ClockMode,
     /// The run id.
     pub run_id: RunId,
     /// Simulated or external world.
@@ -110,7 +110,7 @@ impl LaunchOptions {
         Self {
             scenario,
             out,
-            clock: world::ClockMode::Lockstep,
+            clock: ipc_types::ClockMode::Lockstep,
             run_id: fresh_run_id(),
             world: WorldSource::Sim,
             progress: ProgressMode::Off,
@@ -615,7 +615,7 @@ pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
     std::fs::write(&registered, &scenario.text)
         .with_context(|| format!("cannot write {}", registered.display()))?;
     let clock_path = registered_clock(run);
-    std::fs::write(&clock_path, clock_name(options))
+    std::fs::write(&clock_path, run_clock(options).as_str())
         .with_context(|| format!("cannot write {}", clock_path.display()))?;
     let world_path = registered_world(run);
     let world_name = match options.world {
@@ -631,10 +631,10 @@ pub fn launch(options: &LaunchOptions) -> anyhow::Result<LaunchResult> {
 }
 
 /// The clock the run's processes keep: an external world is always real time.
-fn clock_name(options: &LaunchOptions) -> &'static str {
-    match (options.world, options.clock) {
-        (WorldSource::External, _) | (_, world::ClockMode::Realtime) => "realtime",
-        _ => "lockstep",
+fn run_clock(options: &LaunchOptions) -> ipc_types::ClockMode {
+    match options.world {
+        WorldSource::External => ipc_types::ClockMode::Realtime,
+        WorldSource::Sim => options.clock,
     }
 }
 
@@ -851,7 +851,7 @@ fn launch_registered(
         log_dir: log_dir.to_path_buf(),
     };
     let scenario_arg = scenario_path.display().to_string();
-    let clock = clock_name(options);
+    let clock = run_clock(options);
     let startup = Duration::from_secs(60);
 
     let mut bridge_idx = None;
@@ -879,7 +879,7 @@ fn launch_registered(
             "--run-id",
             &run,
             "--clock",
-            clock,
+            clock.as_str(),
         ]
         .iter()
         .map(|s| s.to_string())
@@ -888,7 +888,7 @@ fn launch_registered(
             "--agent-timeout".to_string(),
             options.agent_timeout.to_string(),
         ]);
-        if clock == "lockstep" {
+        if clock == ipc_types::ClockMode::Lockstep {
             args.push("--monitor-sync".into());
         } else {
             args.push("--timing-out".into());
@@ -923,12 +923,12 @@ fn launch_registered(
         "--source",
         source,
         "--clock",
-        clock,
+        clock.as_str(),
     ]
     .iter()
     .map(|s| s.to_string())
     .collect();
-    if clock == "lockstep" && world_idx.is_some() {
+    if clock == ipc_types::ClockMode::Lockstep && world_idx.is_some() {
         args.push("--sync".into());
     }
     args.extend(["--plans".to_string(), options.plans.name().to_string()]);
@@ -964,7 +964,7 @@ fn launch_registered(
             "--run-id",
             &run,
             "--clock",
-            clock,
+            clock.as_str(),
         ]
         .iter()
         .map(|s| s.to_string())

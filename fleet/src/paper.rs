@@ -165,7 +165,7 @@ fn launch_scenario(name: &str, dir: &Path, run_id: RunId) -> anyhow::Result<Opti
     let result = launch(&LaunchOptions {
         scenario: scenario.clone(),
         out: dir.to_path_buf(),
-        clock: world::ClockMode::Lockstep,
+        clock: ipc_types::ClockMode::Lockstep,
         run_id,
         world: WorldSource::Sim,
         progress: ProgressMode::Off,

@@ -43,8 +43,8 @@ pub struct SweepArgs {
     pub out: Option<PathBuf>,
     /// Clock of every run: lockstep (reproducible) or realtime (wall-clock rates, as a real
     /// robot runs; the planners get what CPU the machine has).
-    #[arg(long, value_enum, default_value_t = world::ClockMode::Lockstep)]
-    pub clock: world::ClockMode,
+    #[arg(long, value_enum, default_value_t = ipc_types::ClockMode::Lockstep)]
+    pub clock: ipc_types::ClockMode,
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,

@@ -16,6 +16,8 @@
 //!   the number of agents; the first creator of a service fixes them.
 //! * Receivers validate every message ([`Validate`]) before use: finite numbers, counts within
 //!   capacity, known ids.
+//! * The run's clock is one of two [`ClockMode`]s, lockstep or real time; every process is told
+//!   it (`--clock`) and the report names it.
 //!
 //! | service (after `fleet/<run-id>/`) | message | publisher | subscribers | rate |
 //! |---|---|---|---|---|
@@ -31,6 +33,7 @@
 #![warn(missing_docs)]
 
 pub mod bus;
+pub mod clock_mode;
 pub mod logging;
 pub mod msg;
 pub mod names;
@@ -40,5 +43,6 @@ pub mod relay;
 pub mod wire;
 
 pub use bus::{BusError, Inbox, Outbox, WaitOutcome};
+pub use clock_mode::ClockMode;
 pub use msg::*;
 pub use qos::Qos;

@@ -9,6 +9,7 @@ use crate::run::{run, MonitorOptions, Source, Watcher};
 use anyhow::Context;
 use clap::Parser;
 use ipc_types::names::{registered_clock, registered_scenario, registered_world, RunId};
+use ipc_types::ClockMode;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -40,8 +41,8 @@ pub struct MonitorArgs {
     pub source: Source,
     /// Clock mode of the run, for the report (`lockstep` or `realtime`); by default the one the
     /// launcher registered for the run (`unknown` for a run not started by fleet).
-    #[arg(long, value_parser = ["lockstep", "realtime"])]
-    pub clock: Option<String>,
+    #[arg(long, value_enum)]
+    pub clock: Option<ClockMode>,
     /// Simulated seconds between progress lines (0 for none).
     #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub progress_every: f64,
@@ -122,12 +123,11 @@ fn run_args(args: &MonitorArgs, watchers: Option<&WatcherFactory>) -> anyhow::Re
     let options = MonitorOptions {
         source: args.source,
         sync: args.sync,
-        clock: match &args.clock {
-            Some(c) => c.clone(),
-            None => std::fs::read_to_string(registered_clock(&run_id))
-                .map(|c| c.trim().to_string())
-                .unwrap_or_else(|_| "unknown".to_string()),
-        },
+        clock: args.clock.or_else(|| {
+            std::fs::read_to_string(registered_clock(&run_id))
+                .ok()
+                .and_then(|c| c.trim().parse().ok())
+        }),
         // A run not started by fleet: the source tells (states stand for a world of robots).
         world: std::fs::read_to_string(registered_world(&run_id))
             .map(|w| w.trim().to_string())

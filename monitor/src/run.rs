@@ -17,8 +17,8 @@ use ipc_types::names::{registered_launcher, RunId};
 use ipc_types::qos::buffer;
 use ipc_types::registration::{launcher_pid, live_launcher};
 use ipc_types::{
-    AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox, PlanStats,
-    RobotState, RunPhase, StateFlags, Trajectory, Truth, WaitOutcome,
+    AgentEvent, ClockMode, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox,
+    PlanStats, RobotState, RunPhase, StateFlags, Trajectory, Truth, WaitOutcome,
 };
 use scenarios::Scenario;
 use serde_json::json;
@@ -43,8 +43,9 @@ pub struct MonitorOptions {
     pub source: Source,
     /// Acknowledge every tick (lockstep, the launcher's own monitor).
     pub sync: bool,
-    /// Label for the report: `lockstep` or `realtime`.
-    pub clock: String,
+    /// The run's clock, for the report (`None`: not known, a run not started by fleet, reported
+    /// as `unknown`).
+    pub clock: Option<ClockMode>,
     /// Label for the report: `simulated` or `external` (the world the run has, which an
     /// observer reading the state topics of a simulated run cannot tell from them).
     pub world: String,
@@ -79,6 +80,11 @@ pub trait Watcher {
     fn finish(&mut self, recording: &Recording) {
         self.catch_up(recording);
     }
+}
+
+/// The clock as the report and the recording name it: `unknown` when it is not known.
+fn clock_label(clock: Option<ClockMode>) -> &'static str {
+    clock.map_or("unknown", ClockMode::as_str)
 }
 
 /// Watches run `run` of `scenario` until it ends (or a termination signal); returns the report
@@ -131,7 +137,7 @@ pub fn run(
         stats,
         commands,
     };
-    let mut recording = Recording::new(run.as_str(), &options.clock, &scenario.text);
+    let mut recording = Recording::new(run.as_str(), clock_label(options.clock), &scenario.text);
     let mut ack: Option<Outbox<MonitorAck>> = if options.sync {
         Some(bus.outbox(&run.monitor_ack(), 0)?)
     } else {
@@ -332,7 +338,7 @@ pub fn run(
     tracing::info!(ticks = recording.frames.len(), complete, "monitor finished");
     Ok((
         recorder.finish(
-            &options.clock,
+            clock_label(options.clock),
             &options.world,
             complete,
             started.elapsed().as_secs_f64(),

@@ -1,9 +1,9 @@
 //! The `world` command line: `world --scenario S --run-id R [--clock lockstep|realtime]`.
 
 use crate::run::{run, WorldOptions};
-use crate::ClockMode;
 use clap::Parser;
 use ipc_types::names::RunId;
+use ipc_types::ClockMode;
 use std::process::ExitCode;
 use std::time::Duration;
 

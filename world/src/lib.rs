@@ -14,12 +14,3 @@ pub mod cli;
 pub mod run;
 pub mod sim;
 pub mod timing;
-
-/// The two clock modes (docs/method.md, "Two clocks").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ClockMode {
-    /// Tick k+1 only after every live agent commanded tick k: reproducible, as fast as possible.
-    Lockstep,
-    /// Wall-clock rates, as a real robot needs.
-    Realtime,
-}

@@ -12,10 +12,10 @@
 
 use crate::sim::Sim;
 use crate::timing::{CommandTiming, TimingReport};
-use crate::ClockMode;
 use ipc_types::bus::{Bus, BusError, Waiter, Wakeable};
 use ipc_types::names::RunId;
 use ipc_types::qos::buffer;
+use ipc_types::ClockMode;
 use ipc_types::{
     is_plan_tick, AgentEvent, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox,
     Perception, RobotState, RunPhase, Truth, WaitOutcome,
