@@ -422,7 +422,7 @@ fn plan_cycle(
     // follower's goal is its slot, which moves until the leader is done.
     let goal = p.planner.goal();
     let final_stop = (p.follower.is_none() || p.leader_done)
-        && (s.x - goal.x).hypot(s.y - goal.y) <= goal.radius
+        && goal.contains(s.x, s.y)
         && executor
             .current_plan()
             .is_some_and(|plan| plan.reaches_goal);

@@ -470,7 +470,7 @@ impl Agent {
             Mode::Plan(d) if d.follower => (d.leader_done, d.goal),
             _ => (true, self.spec.goal),
         };
-        let in_goal = may_finish && (s.x - goal.x).hypot(s.y - goal.y) <= goal.radius;
+        let in_goal = may_finish && goal.contains(s.x, s.y);
         if in_goal && (self.on_goal == OnGoal::Leave || s.v < AT_REST) {
             self.finished = true;
             let mut e = self.event(EventKind::GoalReached, input);

@@ -565,8 +565,7 @@ impl Recorder {
                 if track.reached.is_some() || track.dead {
                     return 1.0;
                 }
-                let to_goal =
-                    |x: f64, y: f64| ((x - a.goal.x).hypot(y - a.goal.y) - a.goal.radius).max(0.0);
+                let to_goal = |x: f64, y: f64| a.goal.distance_outside(x, y);
                 let whole = to_goal(a.start.x, a.start.y);
                 let Some([x, y]) = track.last else {
                     return 0.0;

@@ -319,6 +319,20 @@ pub struct Goal {
     pub radius: f64,
 }
 
+impl Goal {
+    /// Whether `(x, y)` (a rear-axle centre) is in the goal region, its edge included: the one
+    /// test of arrival that the planner, the agent and the monitor share.
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        let (dx, dy) = (x - self.x, y - self.y);
+        dx * dx + dy * dy <= self.radius * self.radius
+    }
+
+    /// How far `(x, y)` is from the goal region, m (0 inside it).
+    pub fn distance_outside(&self, x: f64, y: f64) -> f64 {
+        ((x - self.x).hypot(y - self.y) - self.radius).max(0.0)
+    }
+}
+
 /// `controller`: the speed controller of SPEC 3.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

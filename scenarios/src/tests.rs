@@ -1442,3 +1442,16 @@ fn a_goal_region_wider_than_the_world_is_refused() {
     );
     assert_eq!(ok(&text).agents[0].goal.radius, 111.0);
 }
+
+#[test]
+fn the_goal_region_holds_its_edge_and_says_how_far_a_point_outside_is() {
+    let g = Goal {
+        x: 10.0,
+        y: -2.0,
+        radius: 1.5,
+    };
+    assert!(g.contains(10.0, -2.0) && g.contains(11.5, -2.0) && g.contains(10.75, -0.75));
+    assert!(!g.contains(11.51, -2.0) && !g.contains(11.1, -0.9));
+    assert_eq!(g.distance_outside(10.5, -2.0), 0.0);
+    assert!((g.distance_outside(14.0, 1.0) - 3.5).abs() < 1e-12);
+}

@@ -499,10 +499,7 @@ impl ClRrt {
         }
         let root = self.tree.nodes[0].state;
         // Arrived (at rest in the goal region): nothing to grow, the plan is to stay.
-        let arrived = root.v <= ROOT_REST_SPEED && {
-            let (dx, dy) = (root.x - self.goal.x, root.y - self.goal.y);
-            dx * dx + dy * dy <= self.goal.radius * self.goal.radius
-        };
+        let arrived = root.v <= ROOT_REST_SPEED && self.goal.contains(root.x, root.y);
 
         // Samples that give no leg (outside the bounds, already covered by a node, a target
         // the car does not fit at) do not count as extensions.
@@ -683,7 +680,7 @@ impl ClRrt {
     }
 
     fn in_goal(&self, x: f64, y: f64) -> bool {
-        (x - self.goal.x).hypot(y - self.goal.y) <= self.goal.radius
+        self.goal.contains(x, y)
     }
 
     // ---- step 1 and 2: root, re-root, re-check ----
@@ -783,10 +780,7 @@ impl ClRrt {
             }
         }
         let goal = self.goal;
-        let in_goal = move |p: &PlanState| {
-            let (dx, dy) = (p.x - goal.x, p.y - goal.y);
-            dx * dx + dy * dy <= goal.radius * goal.radius
-        };
+        let in_goal = move |p: &PlanState| goal.contains(p.x, p.y);
         let dt = self.control_dt;
         let mut checked = 0u64;
         // A tree too big to keep whole keeps its most promising subtrees.
@@ -1245,10 +1239,7 @@ impl ClRrt {
             let entry = parent_entry.or_else(|| {
                 self.tree.poses[chunk_start..end]
                     .iter()
-                    .find(|p| {
-                        let (dx, dy) = (p.x - goal.x, p.y - goal.y);
-                        dx * dx + dy * dy <= goal.radius * goal.radius
-                    })
+                    .find(|p| goal.contains(p.x, p.y))
                     .map(|p| p.t)
             });
             let park_ok = rest && {
@@ -1348,7 +1339,7 @@ impl ClRrt {
             let r = &mut self.tree.nodes[0];
             r.rest = root_rest;
             r.park_ok = root_rest;
-            if r.goal_entry.is_none() && (root.x - g[0]).hypot(root.y - g[1]) <= self.goal.radius {
+            if r.goal_entry.is_none() && self.goal.contains(root.x, root.y) {
                 r.goal_entry = Some(root.t);
             }
         }
