@@ -21,7 +21,7 @@ use crate::formation::Follower;
 use crate::node::{TickInput, AT_REST};
 use crate::planner::{
     ClRrt, ControllerMemory, CycleResult, Deadline, ExtensionBudget, Knowledge, Plan, PlanState,
-    PlannerStatus, TerminationCondition,
+    TerminationCondition,
 };
 use ipc_types::{EventKind, Header, PlanStats, StopReason, Trajectory, TrajectoryPoint};
 use runtime::sched::PlannerPriority;
@@ -720,12 +720,7 @@ fn stats_message(
             ..Header::default()
         },
         agent,
-        status: match r.status {
-            PlannerStatus::InvalidStart => 1,
-            PlannerStatus::Timeout => 2,
-            PlannerStatus::ApproximateSolution => 3,
-            PlannerStatus::ExactSolution => 4,
-        },
+        status: r.status.wire(),
         extensions: r.stats.extensions,
         tree_size: r.stats.tree_size as u32,
         pruned: r.stats.pruned as u32,

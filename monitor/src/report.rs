@@ -804,7 +804,10 @@ fn planning(stats: &[PlanStats]) -> Option<PlanningReport> {
         max_tree_size: stats.iter().map(|s| s.tree_size).max().unwrap_or(0),
         final_tree_size: stats.last().map(|s| s.tree_size).unwrap_or(0),
         replans_new_obstacles: stats.iter().filter(|s| s.replanned != 0).count() as u32,
-        failed_cycles: stats.iter().filter(|s| s.status == 1).count() as u32,
+        failed_cycles: stats
+            .iter()
+            .filter(|s| s.plan_status() == Some(ipc_types::PlanStatus::InvalidStart))
+            .count() as u32,
         cycles_without_goal_path: stats.iter().filter(|s| s.reaches_goal == 0).count() as u32,
         late_cycles: stats.iter().filter(|s| s.late != 0).count() as u32,
         skipped_ticks: stats.iter().map(|s| s.skipped).sum(),

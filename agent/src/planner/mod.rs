@@ -376,24 +376,19 @@ pub struct CycleStats {
     pub rooting: std::time::Duration,
 }
 
-/// How a cycle ended, as OMPL's planner status.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PlannerStatus {
-    /// The root collides (or is not a finite state): there is no plan; brake along the
-    /// committed path.
-    InvalidStart,
-    /// No path to the goal is known and the best plan does not end nearer to it than the root;
-    /// the plan, if any, is the best safe one (it may hold the car or continue the committed
-    /// plan). No plan at all means nothing safe remains: brake along the committed path.
-    Timeout,
-    /// No path to the goal is known yet, but the plan ends at least 0.5 m nearer to it than the
-    /// root.
-    ApproximateSolution,
-    /// The tree holds a feasible path to the goal region and the plan follows it: all the way
-    /// when it fits one plan ([`Plan::reaches_goal`]), otherwise as far as a plan reaches,
-    /// ending in a verified stop ([`CycleResult::goal_path`] describes the whole path).
-    ExactSolution,
-}
+/// How a cycle ended, as OMPL's planner status: the contract's [`ipc_types::PlanStatus`], the
+/// number the agent's stats carry. For the planner:
+/// - `InvalidStart`: the root collides (or is not a finite state): there is no plan; brake
+///   along the committed path.
+/// - `Timeout`: no path to the goal is known and the best plan does not end nearer to it than
+///   the root; the plan, if any, is the best safe one (it may hold the car or continue the
+///   committed plan). No plan at all means nothing safe remains: brake along the committed path.
+/// - `ApproximateSolution`: no path to the goal is known yet, but the plan ends at least 0.5 m
+///   nearer to it than the root.
+/// - `ExactSolution`: the tree holds a feasible path to the goal region and the plan follows it:
+///   all the way when it fits one plan ([`Plan::reaches_goal`]), otherwise as far as a plan
+///   reaches, ending in a verified stop ([`CycleResult::goal_path`] describes the whole path).
+pub use ipc_types::PlanStatus as PlannerStatus;
 
 /// The path to the goal a plan follows.
 #[derive(Debug, Clone, Copy, PartialEq)]

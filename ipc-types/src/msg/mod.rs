@@ -20,7 +20,7 @@ pub use command::{Command, WATCHDOG_TIMEOUT};
 pub use event::{AgentEvent, EventKind, StopReason, EVENT_TEXT_LEN};
 pub use perception::{ObstacleKind, ObstacleMsg, Perception, MAX_OBSTACLES, MAX_POLYGON_VERTICES};
 pub use state::{RobotState, StateFlags};
-pub use stats::PlanStats;
+pub use stats::{PlanStats, PlanStatus};
 pub use trajectory::{Trajectory, TrajectoryPoint, TRAJECTORY_CAPACITY};
 pub use truth::{Truth, TruthCar};
 

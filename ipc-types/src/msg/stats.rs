@@ -13,7 +13,7 @@ use iceoryx2::prelude::ZeroCopySend;
 /// |---|---|---|---|
 /// | 0 | `header` | [`Header`] | the planning tick |
 /// | 32 | `agent` | u32 | robot id |
-/// | 36 | `status` | u32 | 1 invalid start, 2 timeout, 3 approximate, 4 exact solution |
+/// | 36 | `status` | u32 | a [`PlanStatus`]: 1 invalid start, 2 timeout, 3 approximate, 4 exact solution |
 /// | 40 | `extensions` | u32 | tree extensions this cycle |
 /// | 44 | `tree_size` | u32 | nodes after the cycle |
 /// | 48 | `pruned` | u32 | nodes pruned by the re-check |
@@ -34,7 +34,7 @@ pub struct PlanStats {
     pub header: Header,
     /// Robot id.
     pub agent: u32,
-    /// Planner status (1 invalid start, 2 timeout, 3 approximate, 4 exact).
+    /// How the cycle ended, a [`PlanStatus`] as its number ([`PlanStats::plan_status`]).
     pub status: u32,
     /// Extensions this cycle.
     pub extensions: u32,
@@ -62,6 +62,48 @@ pub struct PlanStats {
     pub budget: f64,
 }
 
+/// How a planning cycle ended, as OMPL's planner status; on the wire its number, in
+/// [`PlanStats::status`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum PlanStatus {
+    /// The car's own state is not valid (it collides, or is not finite): no plan.
+    InvalidStart = 1,
+    /// No path to the goal is known and the plan, if any, does not end nearer to it.
+    Timeout = 2,
+    /// No path to the goal is known yet, but the plan ends nearer to it.
+    ApproximateSolution = 3,
+    /// A feasible path to the goal region is known and the plan follows it.
+    ExactSolution = 4,
+}
+
+impl PlanStatus {
+    /// Every status, in the order of their numbers.
+    pub const ALL: [PlanStatus; 4] = [
+        PlanStatus::InvalidStart,
+        PlanStatus::Timeout,
+        PlanStatus::ApproximateSolution,
+        PlanStatus::ExactSolution,
+    ];
+
+    /// Its number on the wire.
+    pub fn wire(self) -> u32 {
+        self as u32
+    }
+
+    /// The status a wire number stands for, if any.
+    pub fn from_wire(n: u32) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.wire() == n)
+    }
+}
+
+impl PlanStats {
+    /// The cycle's status (`None` for a number no status has, which validation refuses).
+    pub fn plan_status(&self) -> Option<PlanStatus> {
+        PlanStatus::from_wire(self.status)
+    }
+}
+
 impl Validate for PlanStats {
     fn validate(&self, known_ids: &[u32]) -> Result<(), MessageError> {
         const M: &str = "PlanStats";
@@ -69,7 +111,7 @@ impl Validate for PlanStats {
         known(M, "agent", self.agent, known_ids)?;
         finite(M, "cycle_time", self.cycle_time)?;
         finite(M, "budget", self.budget)?;
-        if !(1..=4).contains(&self.status) {
+        if self.plan_status().is_none() {
             return Err(MessageError::Unknown {
                 message: M,
                 field: "status",
@@ -77,5 +119,28 @@ impl Validate for PlanStats {
             });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_status_travels_as_its_number_and_no_other_number_validates() {
+        for s in PlanStatus::ALL {
+            assert_eq!(PlanStatus::from_wire(s.wire()), Some(s));
+        }
+        assert_eq!(PlanStatus::ExactSolution.wire(), 4);
+        let stats = |status| PlanStats {
+            agent: 1,
+            status,
+            ..PlanStats::default()
+        };
+        assert!(stats(1).validate(&[1]).is_ok());
+        for n in [0, 5, u32::MAX] {
+            assert_eq!(stats(n).plan_status(), None);
+            assert!(stats(n).validate(&[1]).is_err(), "{n}");
+        }
     }
 }
