@@ -92,8 +92,20 @@ pub enum Dropped {
     LateConflict,
 }
 
-/// An event's kind, other agent, reason code, text and numbers.
-pub type EventParts = (EventKind, u32, u32, String, [f64; 3]);
+/// An event the agent publishes once its tick is known ([`ipc_types::AgentEvent`]'s parts).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventParts {
+    /// What happened.
+    pub kind: EventKind,
+    /// The other agent concerned (0: none).
+    pub other: u32,
+    /// Why, as the kind's reason code (an emergency stop's `StopReason`; else 0).
+    pub reason: u32,
+    /// In words.
+    pub text: String,
+    /// The kind's numbers (`AgentEvent::value`, `value2`, `value3`).
+    pub values: [f64; 3],
+}
 
 /// The planning side of a planning agent.
 #[derive(Debug)]
@@ -325,13 +337,13 @@ impl Planning {
                 .map(|m| self.coordinator.yields(&m))
                 .unwrap_or_default();
             for (other, after) in yields {
-                events.push((
-                    EventKind::Yield,
+                events.push(EventParts {
+                    kind: EventKind::Yield,
                     other,
-                    0,
-                    format!("gives way to agent {other}: passes {after:.1} s after it"),
-                    [after, 0.0, 0.0],
-                ));
+                    reason: 0,
+                    text: format!("gives way to agent {other}: passes {after:.1} s after it"),
+                    values: [after, 0.0, 0.0],
+                });
             }
         }
         let replanned = new_obstacles > 0 && result.stats.pruned > 0;
@@ -627,16 +639,16 @@ fn follow_the_leader(p: &mut Planning, input: &TickInput) {
 fn cycle_events(result: &CycleResult, new_obstacles: usize) -> Vec<EventParts> {
     let mut events = Vec::new();
     if new_obstacles > 0 && result.stats.pruned > 0 {
-        events.push((
-            EventKind::Replan,
-            0,
-            0,
-            format!(
+        events.push(EventParts {
+            kind: EventKind::Replan,
+            other: 0,
+            reason: 0,
+            text: format!(
                 "{new_obstacles} new obstacle(s) pruned {} node(s)",
                 result.stats.pruned
             ),
-            [new_obstacles as f64, result.stats.pruned as f64, 0.0],
-        ));
+            values: [new_obstacles as f64, result.stats.pruned as f64, 0.0],
+        });
     }
     events
 }
@@ -655,13 +667,13 @@ pub(crate) fn coordination_events(
     let mut events = Vec::new();
     for note in notes {
         let Note::Stale { other, age } = *note;
-        events.push((
-            EventKind::StaleTrajectory,
+        events.push(EventParts {
+            kind: EventKind::StaleTrajectory,
             other,
-            0,
-            format!("agent {other} silent for {age:.2} s: a standing obstacle"),
-            [age, 0.0, 0.0],
-        ));
+            reason: 0,
+            text: format!("agent {other} silent for {age:.2} s: a standing obstacle"),
+            values: [age, 0.0, 0.0],
+        });
     }
     if let Some(stop) = stop {
         let end = committed
@@ -683,25 +695,25 @@ pub(crate) fn coordination_events(
             StopReason::BothStop => format!("both stop, agent {} too close", stop.other),
             StopReason::StaleAgent => format!("silent agent {} in the way", stop.other),
         };
-        events.push((
-            EventKind::EmergencyStop,
-            stop.other,
-            stop.reason as u32,
-            why,
-            [end[0], end[1], stop.conflict_in],
-        ));
+        events.push(EventParts {
+            kind: EventKind::EmergencyStop,
+            other: stop.other,
+            reason: stop.reason as u32,
+            text: why,
+            values: [end[0], end[1], stop.conflict_in],
+        });
     }
     for w in warnings {
-        events.push((
-            EventKind::CollisionWarning,
-            w.other,
-            0,
-            format!(
+        events.push(EventParts {
+            kind: EventKind::CollisionWarning,
+            other: w.other,
+            reason: 0,
+            text: format!(
                 "collision warning: agent {} within {:.2} m",
                 w.other, w.separation
             ),
-            [w.separation, w.conflict_in, 0.0],
-        ));
+            values: [w.separation, w.conflict_in, 0.0],
+        });
     }
     events
 }

@@ -528,12 +528,12 @@ impl Agent {
         }
         self.buffer = buffer;
         out.stats = handed.stats;
-        for (at, (kind, other, reason, text, values)) in handed.events {
-            let mut e = self.event(kind, &at);
-            e.other = other;
-            e.reason = reason;
-            e.set_text(&text);
-            [e.value, e.value2, e.value3] = values;
+        for (at, parts) in handed.events {
+            let mut e = self.event(parts.kind, &at);
+            e.other = parts.other;
+            e.reason = parts.reason;
+            e.set_text(&parts.text);
+            [e.value, e.value2, e.value3] = parts.values;
             out.events.push(e);
         }
         match step.margin {
@@ -667,7 +667,7 @@ impl Driving {
             handed.events.extend(
                 o.events
                     .into_iter()
-                    .filter(|e| matches!(e.0, EventKind::Replan | EventKind::StaleTrajectory))
+                    .filter(|e| matches!(e.kind, EventKind::Replan | EventKind::StaleTrajectory))
                     .map(|e| (o.input.clone(), e)),
             );
             handed.stats = Some(stats);

@@ -291,8 +291,8 @@ fn a_stop_for_want_of_anything_but_dead_ends_says_so() {
     let text = |dead_end: bool| {
         let events = coordination_events(&input, &[], &[], Some(call), &[], dead_end);
         assert_eq!(events.len(), 1);
-        assert_eq!(events[0].0, EventKind::EmergencyStop);
-        events[0].3.clone()
+        assert_eq!(events[0].kind, EventKind::EmergencyStop);
+        events[0].text.clone()
     };
     assert_eq!(text(true), "no safe continuation but into a dead end");
     assert_eq!(text(false), "no safe continuation found");
