@@ -31,7 +31,7 @@ pub struct AgentArgs {
 /// Runs with parsed arguments; exit 0 when the agent ended normally, 2 on bad input or a
 /// failed start.
 pub fn main_with(args: AgentArgs) -> ExitCode {
-    ipc_types::logging::init();
+    runtime::logging::init();
     let result = (|| -> anyhow::Result<()> {
         let scenario = scenarios::load_named(&args.scenario)?;
         let run_id = RunId::new(&args.run_id)?;
@@ -55,7 +55,7 @@ pub fn main_with(args: AgentArgs) -> ExitCode {
     })();
     match result {
         Ok(()) => {
-            ipc_types::logging::log_peak_memory();
+            runtime::logging::log_peak_memory();
             ExitCode::SUCCESS
         }
         Err(e) => {

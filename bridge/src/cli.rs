@@ -45,7 +45,7 @@ pub struct BridgeArgs {
 /// Runs with parsed arguments: exit 0 when the run ended or a signal stopped it, 2 on bad
 /// input or a failure.
 pub fn main_with(args: BridgeArgs) -> ExitCode {
-    ipc_types::logging::init();
+    runtime::logging::init();
     match run_args(&args) {
         Ok(report) => {
             eprintln!(

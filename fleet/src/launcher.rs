@@ -23,8 +23,8 @@ use ipc_types::names::{
     registered_clock, registered_launcher, registered_scenario, registered_world, registration_dir,
     registry_dir, RunId,
 };
-use ipc_types::registration::live_launcher;
 use ipc_types::{ClockTick, Header, RunPhase};
+use runtime::registration::live_launcher;
 use scenarios::Scenario;
 use std::io::{BufRead, BufReader, IsTerminal};
 use std::os::unix::process::CommandExt;
@@ -693,7 +693,7 @@ impl RunClaim {
             {
                 Ok(mut f) => {
                     use std::io::Write as _;
-                    write!(f, "{}", ipc_types::registration::launcher_record())
+                    write!(f, "{}", runtime::registration::launcher_record())
                         .with_context(|| format!("cannot write {}", pid_path.display()))?;
                     return Ok(Self { dir, cleared });
                 }

@@ -34,11 +34,9 @@
 
 pub mod bus;
 pub mod clock_mode;
-pub mod logging;
 pub mod msg;
 pub mod names;
 pub mod qos;
-pub mod registration;
 pub mod relay;
 pub mod wire;
 

@@ -77,10 +77,10 @@ pub fn main_with(args: MonitorArgs) -> ExitCode {
 
 /// [`main_with`], with what makes the watcher `--rerun` asks for (none: `--rerun` is refused).
 pub fn main_watched(args: MonitorArgs, watchers: Option<&WatcherFactory>) -> ExitCode {
-    ipc_types::logging::init();
+    runtime::logging::init();
     match run_args(&args, watchers) {
         Ok(()) => {
-            ipc_types::logging::log_peak_memory();
+            runtime::logging::log_peak_memory();
             ExitCode::SUCCESS
         }
         Err(e) => {

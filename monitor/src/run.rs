@@ -15,11 +15,11 @@ use crate::report::{clean_time, Recorder, Report};
 use ipc_types::bus::{Bus, BusError, Wakeable};
 use ipc_types::names::{registered_launcher, RunId};
 use ipc_types::qos::buffer;
-use ipc_types::registration::{launcher_pid, live_launcher};
 use ipc_types::{
     AgentEvent, ClockMode, ClockTick, Command, EventKind, Header, Inbox, MonitorAck, Outbox,
     PlanStats, RobotState, RunPhase, StateFlags, Trajectory, Truth, WaitOutcome,
 };
+use runtime::registration::{launcher_pid, live_launcher};
 use scenarios::Scenario;
 use serde_json::json;
 use std::collections::BTreeSet;

@@ -49,10 +49,10 @@ fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
 
 /// Parses the arguments and runs; exit 0 on a completed run, 2 on bad input or a failed start.
 pub fn main_with(args: WorldArgs) -> ExitCode {
-    ipc_types::logging::init();
+    runtime::logging::init();
     match run_args(&args) {
         Ok(()) => {
-            ipc_types::logging::log_peak_memory();
+            runtime::logging::log_peak_memory();
             ExitCode::SUCCESS
         }
         Err(e) => {

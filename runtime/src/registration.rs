@@ -1,9 +1,9 @@
 //! Who holds a run: the launcher whose pid is in the run's registration
-//! ([`crate::names::registered_launcher`]), and whether that process still exists. The launcher
+//! ([`ipc_types::names::registered_launcher`]), and whether that process still exists. The launcher
 //! reads it to take over an id a dead launcher left; an attached monitor reads it to notice that
 //! the run it watches has ended.
 
-use crate::names::{registered_launcher, RunId};
+use ipc_types::names::{registered_launcher, RunId};
 
 /// What a launcher writes into the `launcher.pid` of the run it takes: its pid and its start
 /// time ([`process_start_time`]), `"<pid> <start>"`; the pid alone where the start time cannot
