@@ -606,7 +606,7 @@ pub const DEFINITIONS: [(&str, &str); 9] = [
     ("RMS a / jerk / steer rate", "RMS of the forward differences of the sampled speed (a), of a (jerk) and of the actual steering angle, up to the end time"),
 ];
 
-fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
+pub(crate) fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
     std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
 }
 
@@ -932,15 +932,10 @@ struct Reference {
     v_coast: f64,
 }
 
-/// Runs one variant through the processes into `dir` and reads its recording.
-fn launch_variant(
-    variant: &Variant,
-    scenario: Scenario,
-    dir: &Path,
-    run_id: RunId,
-    r: &Reference,
-) -> anyhow::Result<Launched> {
-    let options = LaunchOptions {
+/// How an experiment's run is launched: the whole scenario into `dir`, lockstep, the simulated
+/// world, no progress bar.
+pub(crate) fn lockstep_options(scenario: Scenario, dir: &Path, run_id: RunId) -> LaunchOptions {
+    LaunchOptions {
         scenario,
         out: dir.to_path_buf(),
         clock: ipc_types::ClockMode::Lockstep,
@@ -952,8 +947,26 @@ fn launch_variant(
         plans: monitor::plot::PlansShown::default(),
         rerun: None,
         part: crate::launcher::RunPart::default(),
-    };
-    let result = launch(&options)?;
+    }
+}
+
+/// The run id `<prefix>-<suffix>`, checked (the `--run-id` a user gave starts it).
+pub(crate) fn prefixed_run_id(prefix: &str, suffix: &str) -> anyhow::Result<RunId> {
+    let id = format!("{prefix}-{suffix}");
+    RunId::new(&id).with_context(|| {
+        format!("--run-id: {id} is not a usable run id (at most 32 letters, digits and -)")
+    })
+}
+
+/// Runs one variant through the processes into `dir` and reads its recording.
+fn launch_variant(
+    variant: &Variant,
+    scenario: Scenario,
+    dir: &Path,
+    run_id: RunId,
+    r: &Reference,
+) -> anyhow::Result<Launched> {
+    let result = launch(&lockstep_options(scenario, dir, run_id))?;
     if result.interrupted {
         return Ok(Launched::Interrupted);
     }
@@ -1010,12 +1023,7 @@ pub fn run_tracking(
     // Every run id is checked before anything runs.
     let run_ids = VARIANTS
         .iter()
-        .map(|v| {
-            let id = format!("{run_prefix}-{}", v.id_suffix);
-            RunId::new(&id).with_context(|| {
-                format!("--run-id: {id} is not a usable run id (at most 32 letters, digits and -)")
-            })
-        })
+        .map(|v| prefixed_run_id(run_prefix, v.id_suffix))
         .collect::<anyhow::Result<Vec<RunId>>>()?;
     let reference = Reference {
         route,

@@ -21,8 +21,12 @@
 //! sets this run's figures against that claim rather than against numbers.
 
 use crate::exit;
-use crate::experiment::{run_tracking, table_markdown, ExperimentOutcome, RunNumbers};
-use crate::launcher::{launch, LaunchOptions, ProgressMode, RunPart, WorldSource};
+use crate::experiment::{
+    lockstep_options, prefixed_run_id, run_tracking, table_markdown, write_file, ExperimentOutcome,
+    RunNumbers,
+};
+use crate::launcher::launch;
+use crate::table::fixed_or_dash;
 use anyhow::{bail, Context};
 use ipc_types::names::RunId;
 use ipc_types::StateFlags;
@@ -92,9 +96,9 @@ pub fn run_paper(out: &Path, prefix: &str) -> anyhow::Result<PaperOutcome> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     // Every run id is checked before anything runs (the tracking ones add `-pi-pp` and alike).
     for (_, _, suffix) in RUNS {
-        run_id(prefix, suffix)?;
+        prefixed_run_id(prefix, suffix)?;
     }
-    run_id(prefix, "tr-fuzzy-los")?;
+    prefixed_run_id(prefix, "tr-fuzzy-los")?;
     let mut outcome = PaperOutcome {
         sections: Vec::new(),
         collisions: 0,
@@ -123,7 +127,7 @@ pub fn run_paper(out: &Path, prefix: &str) -> anyhow::Result<PaperOutcome> {
     for (k, (dir, name, suffix)) in RUNS.iter().enumerate() {
         let dir = out.join("runs").join(dir);
         eprintln!("experiment paper: {}/5 {name} ({})", k + 2, dir.display());
-        match launch_scenario(name, &dir, run_id(prefix, suffix)?)? {
+        match launch_scenario(name, &dir, prefixed_run_id(prefix, suffix)?)? {
             Some(run) => runs.push(run),
             None => {
                 outcome.interrupted = true;
@@ -142,39 +146,16 @@ pub fn run_paper(out: &Path, prefix: &str) -> anyhow::Result<PaperOutcome> {
     outcome.sections.push(four_agents_section(four, out)?);
     outcome.sections.push(swap_section(swap, out)?);
     outcome.sections.push(formation_section(formation, out)?);
-    write_text(&out.join("index.md"), &index_markdown(&outcome.sections))?;
-    write_text(&out.join("index.html"), &index_html(&outcome.sections))?;
+    write_file(&out.join("index.md"), &index_markdown(&outcome.sections))?;
+    write_file(&out.join("index.html"), &index_html(&outcome.sections))?;
     Ok(outcome)
-}
-
-fn run_id(prefix: &str, suffix: &str) -> anyhow::Result<RunId> {
-    let id = format!("{prefix}-{suffix}");
-    RunId::new(&id).with_context(|| {
-        format!("--run-id: {id} is not a usable run id (at most 32 letters, digits and -)")
-    })
-}
-
-fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
-    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Launches the built-in `name` into `dir` and reads what it left; `None` when interrupted.
 fn launch_scenario(name: &str, dir: &Path, run_id: RunId) -> anyhow::Result<Option<PaperRun>> {
     let scenario = scenarios::load_named(name)?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let result = launch(&LaunchOptions {
-        scenario: scenario.clone(),
-        out: dir.to_path_buf(),
-        clock: ipc_types::ClockMode::Lockstep,
-        run_id,
-        world: WorldSource::Sim,
-        progress: ProgressMode::Off,
-        agent_timeout: 10.0,
-        draw_tree: false,
-        plans: PlansShown::default(),
-        rerun: None,
-        part: RunPart::default(),
-    })?;
+    let result = launch(&lockstep_options(scenario.clone(), dir, run_id))?;
     if result.interrupted {
         return Ok(None);
     }
@@ -366,24 +347,8 @@ fn separation_figure(run: &PaperRun, fig: &str) -> Figure {
     for (k, ((a, b), points)) in gaps.into_iter().enumerate() {
         let style = LineStyle::solid(series_colour(k), 2);
         legend.push(LegendEntry::line(format!("agents {a} and {b}"), style));
-        // Runs of points under the top, so that a line does not leave the plotting area.
-        let mut piece: Vec<[f64; 2]> = Vec::new();
-        for p in points {
-            if p[1] <= top {
-                piece.push(p);
-            } else if !piece.is_empty() {
-                shapes.push(Shape::Line {
-                    points: std::mem::take(&mut piece),
-                    style,
-                });
-            }
-        }
-        if !piece.is_empty() {
-            shapes.push(Shape::Line {
-                points: piece,
-                style,
-            });
-        }
+        // Drawing clips each line to the plotting area, so far-apart pairs leave it at the top.
+        shapes.push(Shape::Line { points, style });
     }
     let line = LineStyle::dashed(Rgba::BLACK, 2);
     shapes.push(Shape::Line {
@@ -455,10 +420,6 @@ pub fn agent_routes(run: &PaperRun) -> Vec<AgentRoute> {
         .collect()
 }
 
-fn opt(v: Option<f64>, digits: usize) -> String {
-    v.map_or("-".into(), |v| format!("{v:.digits$}"))
-}
-
 /// Table 5 (route lengths) and Table 6 (travel times), as Markdown.
 pub fn tables_5_6(rows: &[AgentRoute]) -> (String, String) {
     let mut t5 = String::from(
@@ -475,7 +436,7 @@ pub fn tables_5_6(rows: &[AgentRoute]) -> (String, String) {
             r.priority,
             r.straight_line,
             r.path_length,
-            opt(
+            fixed_or_dash(
                 (r.straight_line > 0.0).then(|| r.path_length / r.straight_line),
                 3
             )
@@ -485,8 +446,8 @@ pub fn tables_5_6(rows: &[AgentRoute]) -> (String, String) {
             "| {} | {} | {} | {} | {} | {} |",
             r.agent,
             r.priority,
-            opt(r.travel_time, 2),
-            opt(r.mean_speed, 2),
+            fixed_or_dash(r.travel_time, 2),
+            fixed_or_dash(r.mean_speed, 2),
             r.yields,
             r.emergency_stops
         );
@@ -507,15 +468,15 @@ fn swap_section(run: &PaperRun, out: &Path) -> anyhow::Result<Section> {
     )?;
     let rows = agent_routes(run);
     let (t5, t6) = tables_5_6(&rows);
-    write_text(
+    write_file(
         &out.join("table5.md"),
         &format!("# Table 5: route lengths\n\n{t5}"),
     )?;
-    write_text(
+    write_file(
         &out.join("table6.md"),
         &format!("# Table 6: travel times\n\n{t6}"),
     )?;
-    write_text(
+    write_file(
         &out.join("tables5_6.json"),
         &(serde_json::to_string_pretty(&rows)? + "\n"),
     )?;
