@@ -141,7 +141,7 @@ pub struct TreeGovernor {
 impl Default for TreeGovernor {
     fn default() -> Self {
         Self {
-            keep: crate::planner::KEEP_POSES,
+            keep: crate::planner::Tuning::DEFAULT.keep_poses,
         }
     }
 }
@@ -155,7 +155,10 @@ impl TreeGovernor {
     /// A cycle that had `available` from its start to its deadline started with a tree of
     /// `poses` poses and took `rooting` to re-root and re-check it.
     pub fn observe(&mut self, poses: usize, rooting: Duration, available: Duration) {
-        use crate::planner::{KEEP_POSES, MIN_KEEP_POSES};
+        let (min_keep, keep) = {
+            let t = crate::planner::Tuning::DEFAULT;
+            (t.min_keep_poses, t.keep_poses)
+        };
         let target = available.mul_f64(ROOTING_SHARE);
         if rooting > target && !rooting.is_zero() {
             let fits = poses as f64 * target.as_secs_f64() / rooting.as_secs_f64() * 0.8;
@@ -163,7 +166,7 @@ impl TreeGovernor {
         } else if rooting < target / 2 {
             self.keep += self.keep / 4;
         }
-        self.keep = self.keep.clamp(MIN_KEEP_POSES, KEEP_POSES);
+        self.keep = self.keep.clamp(min_keep, keep);
     }
 }
 
@@ -206,7 +209,8 @@ mod tests {
 
     #[test]
     fn the_tree_is_kept_as_large_as_its_re_check_fits_a_quarter_of_the_cycle() {
-        use crate::planner::{KEEP_POSES, MIN_KEEP_POSES};
+        const KEEP_POSES: usize = crate::planner::Tuning::DEFAULT.keep_poses;
+        const MIN_KEEP_POSES: usize = crate::planner::Tuning::DEFAULT.min_keep_poses;
         let ms = Duration::from_millis;
         let mut g = TreeGovernor::default();
         assert_eq!(g.keep(), KEEP_POSES);

@@ -139,7 +139,7 @@ pub struct Planning {
 
 /// How far (m) the car may be from where its committed plan predicted before the next plan is
 /// rooted at the measured state (see `plan_cycle`). Below the clearance the planner keeps from
-/// obstacles when its model is not exact (`PREDICTION_CLEARANCE`, 3 cm), so that what the car
+/// obstacles when its model is not exact (`Tuning::prediction_clearance`, 3 cm), so that what the car
 /// drifts within one planning period on top of it still fits. Not smaller: a fresh tree every
 /// cycle (a car far unlike its model drifts a centimetre a period) left a test car circling
 /// past its goal.

@@ -344,7 +344,7 @@ fn the_planner_keeps_the_scenarios_clearance_in_either_clock() {
     coarse.planner.clearance = 0.0;
     assert_eq!(
         clearance(&coarse, Budget::Extensions(10)),
-        crate::planner::PREDICTION_CLEARANCE
+        crate::planner::Tuning::DEFAULT.prediction_clearance
     );
 }
 

@@ -55,7 +55,7 @@
 //!    [`TerminationCondition`]: sample ([`GaussianSampler`]), pick a node
 //!    among the k nearest in a kiddo k-d tree by a cost-to-go heuristic (below), simulate the
 //!    leg node -> sample with a [`control::SpeedProfile`] that brakes to rest at the sample, keep
-//!    an intermediate node every [`NODE_SPACING_TICKS`] control ticks (so later extensions
+//!    an intermediate node every [`Tuning::node_spacing_ticks`] control ticks (so later extensions
 //!    branch from moving states) and a *rest node* where the car has stopped (the reference
 //!    asks for rest, or it brakes and the car stands still). A leg stops at its first colliding
 //!    tick and keeps what came before; the tree grows up to 200 s ahead of the root, further than
@@ -96,7 +96,7 @@
 //!
 //! # Node selection
 //!
-//! The k-d tree returns the [`NEAREST_CANDIDATES`] nodes nearest the sample (Euclidean, rear
+//! The k-d tree returns the [`Tuning::nearest_candidates`] nodes nearest the sample (Euclidean, rear
 //! axle). Each is scored by the estimated time at which the car would reach the sample from it:
 //! the node's time from the root plus the time to drive `d + R_min |alpha|` (`d` the distance,
 //! `alpha` the bearing of the sample off the node's heading, `R_min = L / tan(delta_max)` the
@@ -161,6 +161,7 @@ mod propagator;
 mod sampler;
 mod termination;
 mod tree;
+mod tuning;
 mod validity;
 
 #[cfg(test)]
@@ -170,11 +171,7 @@ pub use bench::{
     bench_first_solution, bench_first_solution_reusing, bench_grown_tree, cluttered_scenario,
     slalom_scenario, BenchSample, GrowSample,
 };
-pub use cl_rrt::{
-    ClRrt, PlannerError, NEAREST_CANDIDATES, NODE_SPACING_TICKS, PLAN_CAPACITY,
-    PREDICTION_CLEARANCE,
-};
-pub(crate) use cl_rrt::{KEEP_POSES, MIN_KEEP_POSES};
+pub use cl_rrt::{ClRrt, PlannerError};
 pub(crate) use knowledge::{pose_at as trajectory_pose_at, speed_at};
 pub use knowledge::{Knowledge, OtherTrajectory};
 pub(crate) use propagator::brake_override;
@@ -184,6 +181,7 @@ pub use termination::{
     AnyOf, Deadline, ExtensionBudget, FirstSolution, Progress, TerminationCondition,
     WallClockBudget, SAMPLES_PER_EXTENSION,
 };
+pub use tuning::{Tuning, PLAN_CAPACITY};
 pub use validity::{KnowledgeChecker, StateValidityChecker};
 
 use control::{AnyGuidance, AnySpeedController, RefPath, SpeedProfile};

@@ -574,7 +574,7 @@ fn the_checked_footprint_keeps_the_scenarios_clearance_and_a_coarser_prediction_
     exact.planner.clearance = 0.0;
     coarse.planner.clearance = 0.0;
     assert_eq!(grown_by(&exact), 0.0);
-    assert!((grown_by(&coarse) - PREDICTION_CLEARANCE).abs() < 1e-12);
+    assert!((grown_by(&coarse) - Tuning::DEFAULT.prediction_clearance).abs() < 1e-12);
 }
 
 #[test]

@@ -15,8 +15,8 @@
 //! to itself (a range of the pose arena), so an edge can be re-checked against new knowledge
 //! without re-simulating it, and a plan's trajectory is the concatenation of its nodes' ranges.
 
-use super::cl_rrt::NODE_SPACING_TICKS;
 use super::propagator::NodeMemory;
+use super::tuning::Tuning;
 use super::{Leg, PlanState};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use std::num::NonZeroUsize;
@@ -542,7 +542,8 @@ impl Tree {
         self.index.clear();
         // Room for a first cycle's growth, so the arenas are not copied as they double.
         self.nodes.reserve(INITIAL_NODES);
-        self.poses.reserve(INITIAL_NODES * NODE_SPACING_TICKS);
+        self.poses
+            .reserve(INITIAL_NODES * Tuning::DEFAULT.node_spacing_ticks);
         self.legs.reserve(INITIAL_NODES / 8);
         self.index.points.reserve(INITIAL_NODES);
         self.index.briefs.reserve(INITIAL_NODES);
