@@ -8,7 +8,7 @@ use ipc_types::ClockMode;
 use std::process::ExitCode;
 
 /// One fleet robot: drives its car over the bus.
-#[derive(Debug, Parser)]
+#[derive(Debug, Clone, PartialEq, Parser)]
 #[command(name = "agent", version)]
 pub struct AgentArgs {
     /// Scenario file, or the name of a built-in scenario.
@@ -26,6 +26,26 @@ pub struct AgentArgs {
     /// Write this agent's final planner tree to `DIR/tree-<id>.json` when it stops.
     #[arg(long)]
     pub tree_out: Option<std::path::PathBuf>,
+}
+
+impl AgentArgs {
+    /// The arguments that parse back into `self` (how the launcher starts an agent).
+    pub fn to_args(&self) -> Vec<String> {
+        let Self {
+            scenario,
+            id,
+            run_id,
+            clock,
+            tree_out,
+        } = self;
+        runtime::command_line::CommandLine::new()
+            .value("--scenario", scenario)
+            .value("--id", id)
+            .value("--run-id", run_id)
+            .value("--clock", clock)
+            .option("--tree-out", tree_out.as_ref().map(|p| p.display()))
+            .into_vec()
+    }
 }
 
 /// Runs with parsed arguments; exit 0 when the agent ended normally, 2 on bad input or a
@@ -68,4 +88,31 @@ pub fn main_with(args: AgentArgs) -> ExitCode {
 /// `main` of the `agent` binary.
 pub fn main() -> ExitCode {
     main_with(AgentArgs::parse())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_arguments_written_parse_back_into_the_same_struct() {
+        let args = AgentArgs {
+            scenario: "four_agents".into(),
+            id: 3,
+            run_id: "r-1".into(),
+            clock: ClockMode::Realtime,
+            tree_out: Some("/tmp/out dir".into()),
+        };
+        let parsed =
+            AgentArgs::try_parse_from(std::iter::once("agent".into()).chain(args.to_args()));
+        assert_eq!(parsed.map_err(|e| e.to_string()), Ok(args.clone()));
+        let bare = AgentArgs {
+            tree_out: None,
+            clock: ClockMode::Lockstep,
+            ..args
+        };
+        let parsed =
+            AgentArgs::try_parse_from(std::iter::once("agent".into()).chain(bare.to_args()));
+        assert_eq!(parsed.map_err(|e| e.to_string()), Ok(bare));
+    }
 }

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Join one run's topics on this host to Zenoh, both ways.
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct BridgeArgs {
     /// Run id of the run to bridge (the same on every host).
     #[arg(long)]
@@ -40,6 +40,34 @@ pub struct BridgeArgs {
     /// event` for what robots tell each other); default every topic.
     #[arg(long, value_delimiter = ',', requires = "inject_delay")]
     pub delay_topics: Vec<String>,
+}
+
+impl BridgeArgs {
+    /// The arguments that parse back into `self` (how the launcher starts a bridge).
+    pub fn to_args(&self) -> Vec<String> {
+        let Self {
+            run_id,
+            scenario,
+            listen,
+            connect,
+            zenoh_config,
+            multicast,
+            report,
+            inject_delay,
+            delay_topics,
+        } = self;
+        runtime::command_line::CommandLine::new()
+            .value("--run-id", run_id)
+            .option("--scenario", scenario.as_ref())
+            .each("--listen", listen)
+            .each("--connect", connect)
+            .option("--zenoh-config", zenoh_config.as_ref().map(|p| p.display()))
+            .switch("--multicast", *multicast)
+            .option("--report", report.as_ref().map(|p| p.display()))
+            .option("--inject-delay", inject_delay.as_ref())
+            .joined("--delay-topics", delay_topics)
+            .into_vec()
+    }
 }
 
 /// Runs with parsed arguments: exit 0 when the run ended or a signal stopped it, 2 on bad
@@ -106,4 +134,50 @@ fn run_args(args: &BridgeArgs) -> anyhow::Result<BridgeReport> {
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
     }
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Command {
+        #[command(flatten)]
+        args: BridgeArgs,
+    }
+
+    fn round_trip(args: &BridgeArgs) -> Result<BridgeArgs, String> {
+        Command::try_parse_from(std::iter::once("bridge".into()).chain(args.to_args()))
+            .map(|c| c.args)
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn the_arguments_written_parse_back_into_the_same_struct() {
+        let full = BridgeArgs {
+            run_id: "r-1".into(),
+            scenario: Some("four_agents".into()),
+            listen: vec!["tcp/0.0.0.0:7447".into(), "udp/0.0.0.0:7448".into()],
+            connect: vec!["tcp/10.0.0.2:7447".into()],
+            zenoh_config: Some("/etc/zenoh.json5".into()),
+            multicast: true,
+            report: Some("/tmp/run/bridge.json".into()),
+            inject_delay: Some("100,20".into()),
+            delay_topics: vec!["trajectory".into(), "event".into()],
+        };
+        assert_eq!(round_trip(&full), Ok(full.clone()));
+        let bare = BridgeArgs {
+            scenario: None,
+            listen: Vec::new(),
+            connect: Vec::new(),
+            zenoh_config: None,
+            multicast: false,
+            report: None,
+            inject_delay: None,
+            delay_topics: Vec::new(),
+            ..full
+        };
+        assert_eq!(round_trip(&bare), Ok(bare));
+    }
 }

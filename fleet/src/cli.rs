@@ -1,7 +1,9 @@
 //! The `fleet` command line; `run() -> ExitCode` maps every outcome to an exit code in one place.
 
 use crate::exit;
-use crate::launcher::{exit_code, fresh_run_id, launch, LaunchOptions, ProgressMode, WorldSource};
+use crate::launcher::{
+    exit_code, fresh_run_id, launch, BridgeLink, LaunchOptions, ProgressMode, WorldSource,
+};
 use crate::table::{count_of, emit};
 use bridge::delay::InjectedDelay;
 use clap::{Parser, Subcommand};
@@ -387,24 +389,27 @@ pub struct RunArgs {
     pub bridge: Vec<String>,
 }
 
-/// The `fleet bridge` arguments of `fleet run --bridge listen=EP --bridge connect=EP ...`.
-fn bridge_args(specs: &[String]) -> Result<Vec<String>, String> {
-    let mut args = Vec::new();
+/// The bridge of `fleet run --bridge listen=EP --bridge connect=EP ...` (`None` without one).
+fn bridge_args(specs: &[String]) -> Result<Option<BridgeLink>, String> {
+    if specs.is_empty() {
+        return Ok(None);
+    }
+    let mut link = BridgeLink::default();
     for spec in specs {
         match spec.split_once('=') {
-            Some(("listen", ep)) if !ep.is_empty() => args.extend(["--listen".into(), ep.into()]),
-            Some(("connect", ep)) if !ep.is_empty() => args.extend(["--connect".into(), ep.into()]),
+            Some(("listen", ep)) if !ep.is_empty() => link.listen.push(ep.into()),
+            Some(("connect", ep)) if !ep.is_empty() => link.connect.push(ep.into()),
             Some(("delay", d)) if !d.is_empty() => {
                 d.parse::<InjectedDelay>()
                     .map_err(|e| format!("--bridge {spec:?}: {e}"))?;
-                args.extend(["--inject-delay".into(), d.into()])
+                link.inject_delay = Some(d.into());
             }
             Some(("delay-topics", t)) if !t.is_empty() => {
                 let names: Vec<String> = t.split(',').map(str::to_string).collect();
                 InjectedDelay::from_str("0")
                     .and_then(|d| d.only(&names))
                     .map_err(|e| format!("--bridge {spec:?}: {e}"))?;
-                args.extend(["--delay-topics".into(), t.into()])
+                link.delay_topics = names;
             }
             _ => {
                 return Err(format!(
@@ -414,7 +419,7 @@ fn bridge_args(specs: &[String]) -> Result<Vec<String>, String> {
             }
         }
     }
-    Ok(args)
+    Ok(Some(link))
 }
 
 /// A benchmark's exit: 0 when it ran, 2 (bad input) with its error otherwise.
@@ -511,7 +516,7 @@ fn run_scenario(args: &RunArgs) -> ExitCode {
         }
     };
     let split = args.agents.is_some() || args.no_agents || args.no_world || args.no_monitor;
-    if split && bridge.is_empty() {
+    if split && bridge.is_none() {
         eprintln!(
             "fleet: error: --agents, --no-agents, --no-world and --no-monitor start part of a \
              run: give \
@@ -1060,15 +1065,14 @@ mod tests {
         .map(String::from);
         assert_eq!(
             bridge_args(&specs).unwrap(),
-            [
-                "--listen",
-                "tcp/127.0.0.1:7447",
-                "--inject-delay",
-                "100,20",
-                "--delay-topics",
-                "trajectory,event"
-            ]
+            Some(BridgeLink {
+                listen: vec!["tcp/127.0.0.1:7447".into()],
+                connect: Vec::new(),
+                inject_delay: Some("100,20".into()),
+                delay_topics: vec!["trajectory".into(), "event".into()],
+            })
         );
+        assert_eq!(bridge_args(&[]).unwrap(), None);
         let e = bridge_args(&["delay=soon".into()]).unwrap_err();
         assert!(e.contains("delay=soon") && e.contains("MS,JITTER"), "{e}");
         let e = bridge_args(&["delay-topics=state,trajectories".into()]).unwrap_err();

@@ -23,7 +23,8 @@ use ipc_types::names::{
     registered_clock, registered_launcher, registered_scenario, registered_world, registration_dir,
     registry_dir, RunId,
 };
-use ipc_types::{ClockTick, Header, RunPhase};
+use ipc_types::{ClockMode, ClockTick, Header, RunPhase};
+use monitor::run::Source;
 use runtime::registration::live_launcher;
 use scenarios::Scenario;
 use std::io::{BufRead, BufReader, IsTerminal};
@@ -92,8 +93,21 @@ pub struct RunPart {
     pub no_world: bool,
     /// The monitor runs on another host (no report is written here).
     pub no_monitor: bool,
-    /// `fleet bridge` arguments (`--listen EP`, `--connect EP`); empty: no bridge.
-    pub bridge: Vec<String>,
+    /// How this host's bridge joins the others; `None`: no bridge.
+    pub bridge: Option<BridgeLink>,
+}
+
+/// What `fleet run --bridge ...` gives this host's bridge (see `fleet bridge --help`).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct BridgeLink {
+    /// Zenoh endpoints to listen on.
+    pub listen: Vec<String>,
+    /// Zenoh endpoints to connect to.
+    pub connect: Vec<String>,
+    /// `--inject-delay MS[,JITTER]`, for measurements.
+    pub inject_delay: Option<String>,
+    /// `--delay-topics`: the topics the delay applies to (every topic when empty).
+    pub delay_topics: Vec<String>,
 }
 
 impl RunPart {
@@ -193,12 +207,13 @@ struct Processes {
 }
 
 impl Processes {
-    fn spawn(&mut self, name: &str, args: &[String]) -> anyhow::Result<usize> {
+    fn spawn(&mut self, name: &str, subcommand: &str, args: &[String]) -> anyhow::Result<usize> {
         let log = self.log_dir.join(format!("{}.log", name.replace(' ', "-")));
         let log_file = std::fs::File::create(&log)
             .with_context(|| format!("cannot create {}", log.display()))?;
         let mut cmd = Command::new(&self.exe);
-        cmd.args(args)
+        cmd.arg(subcommand)
+            .args(args)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::from(log_file));
@@ -855,46 +870,42 @@ fn launch_registered(
     let startup = Duration::from_secs(60);
 
     let mut bridge_idx = None;
-    if !options.part.bridge.is_empty() {
+    if let Some(link) = &options.part.bridge {
         // First, so that what the other hosts publish from the start reaches this host's
         // processes (a lockstep world waits for every agent's hello).
-        let mut args: Vec<String> = ["bridge", "--run-id", &run, "--scenario", &scenario_arg]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        args.extend(options.part.bridge.iter().cloned());
-        args.extend([
-            "--report".to_string(),
-            options.out.join(BRIDGE_FILE).display().to_string(),
-        ]);
-        let idx = procs.spawn("bridge", &args)?;
+        let BridgeLink {
+            listen,
+            connect,
+            inject_delay,
+            delay_topics,
+        } = link.clone();
+        let args = bridge::cli::BridgeArgs {
+            run_id: run.clone(),
+            scenario: Some(scenario_arg.clone()),
+            listen,
+            connect,
+            zenoh_config: None,
+            multicast: false,
+            report: Some(options.out.join(BRIDGE_FILE)),
+            inject_delay,
+            delay_topics,
+        };
+        let idx = procs.spawn("bridge", "bridge", &args.to_args())?;
         await_ready(&mut procs, &rx, idx, startup)?;
         bridge_idx = Some(idx);
     }
     let world_idx = if options.world == WorldSource::Sim && !options.part.no_world {
-        let mut args: Vec<String> = [
-            "world",
-            "--scenario",
-            &scenario_arg,
-            "--run-id",
-            &run,
-            "--clock",
-            clock.as_str(),
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        args.extend([
-            "--agent-timeout".to_string(),
-            options.agent_timeout.to_string(),
-        ]);
-        if clock == ipc_types::ClockMode::Lockstep {
-            args.push("--monitor-sync".into());
-        } else {
-            args.push("--timing-out".into());
-            args.push(options.out.join(TIMING_FILE).display().to_string());
-        }
-        let idx = procs.spawn("world", &args)?;
+        let lockstep = clock == ClockMode::Lockstep;
+        let args = world::cli::WorldArgs {
+            scenario: scenario_arg.clone(),
+            run_id: run.clone(),
+            clock,
+            agent_timeout: options.agent_timeout,
+            startup_timeout: WORLD_STARTUP_TIMEOUT,
+            monitor_sync: lockstep,
+            timing_out: (!lockstep).then(|| options.out.join(TIMING_FILE)),
+        };
+        let idx = procs.spawn("world", "world", &args.to_args())?;
         await_ready(&mut procs, &rx, idx, startup)?;
         Some(idx)
     } else {
@@ -906,46 +917,28 @@ fn launch_registered(
     } else {
         None
     };
-    let out_arg = options.out.display().to_string();
     let source = if options.world == WorldSource::Sim {
-        "truth"
+        Source::Truth
     } else {
-        "states"
+        Source::States
     };
-    let mut args: Vec<String> = [
-        "monitor",
-        "--run-id",
-        &run,
-        "--scenario",
-        &scenario_arg,
-        "--out",
-        &out_arg,
-        "--source",
-        source,
-        "--clock",
-        clock.as_str(),
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    if clock == ipc_types::ClockMode::Lockstep && world_idx.is_some() {
-        args.push("--sync".into());
-    }
-    args.extend(["--plans".to_string(), options.plans.name().to_string()]);
-    if let Some(url) = &options.rerun {
-        args.extend(["--rerun".to_string(), url.clone()]);
-    }
-    if source == "states" {
-        // No world to declare a silent agent dead: the monitor declares a silent robot so.
-        args.extend([
-            "--robot-timeout".to_string(),
-            options.agent_timeout.to_string(),
-        ]);
-    }
     let monitor_idx = if options.part.no_monitor {
         None
     } else {
-        let idx = procs.spawn("monitor", &args)?;
+        let args = monitor::cli::MonitorArgs {
+            run_id: run.clone(),
+            scenario: Some(scenario_arg.clone()),
+            out: Some(options.out.clone()),
+            sync: clock == ClockMode::Lockstep && world_idx.is_some(),
+            source,
+            clock: Some(clock),
+            progress_every: MONITOR_PROGRESS_EVERY,
+            // No world to declare a silent agent dead: the monitor declares a silent robot so.
+            robot_timeout: (source == Source::States).then_some(options.agent_timeout),
+            plans: options.plans,
+            rerun: options.rerun.clone(),
+        };
+        let idx = procs.spawn("monitor", "monitor", &args.to_args())?;
         await_ready(&mut procs, &rx, idx, startup)?;
         Some(idx)
     };
@@ -954,25 +947,14 @@ fn launch_registered(
         .iter()
         .filter(|a| options.part.has_agent(a.id))
     {
-        let id = a.id.to_string();
-        let mut args: Vec<String> = [
-            "agent",
-            "--scenario",
-            &scenario_arg,
-            "--id",
-            &id,
-            "--run-id",
-            &run,
-            "--clock",
-            clock.as_str(),
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        if options.draw_tree {
-            args.extend(["--tree-out".to_string(), out_arg.clone()]);
-        }
-        procs.spawn(&format!("agent {id}"), &args)?;
+        let args = agent::cli::AgentArgs {
+            scenario: scenario_arg.clone(),
+            id: a.id,
+            run_id: run.clone(),
+            clock,
+            tree_out: options.draw_tree.then(|| options.out.clone()),
+        };
+        procs.spawn(&format!("agent {}", a.id), "agent", &args.to_args())?;
     }
     if options.world == WorldSource::External {
         // Nothing moves until the robots publish: say what the run is waiting for.
@@ -1108,6 +1090,13 @@ fn launch_registered(
 
 /// The simulated world's real-time figures (how soon the commands came), merged into the report.
 const TIMING_FILE: &str = "realtime.json";
+
+/// Seconds the world waits for every agent's hello (the world's own default).
+const WORLD_STARTUP_TIMEOUT: f64 = 60.0;
+
+/// Simulated seconds between the monitor's progress lines, which the progress bar follows (the
+/// monitor's own default).
+const MONITOR_PROGRESS_EVERY: f64 = 1.0;
 
 /// What this host's bridge forwarded, in the run's directory.
 const BRIDGE_FILE: &str = "bridge.json";

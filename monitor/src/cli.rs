@@ -15,7 +15,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 /// The fleet monitor: checks every footprint at every tick and reports collisions.
-#[derive(Debug, Parser)]
+#[derive(Debug, Clone, PartialEq, Parser)]
 #[command(name = "monitor", version)]
 pub struct MonitorArgs {
     /// Run id of the run to watch.
@@ -59,6 +59,36 @@ pub struct MonitorArgs {
     /// fleet built with `--features rerun`.
     #[arg(long, value_name = "URL")]
     pub rerun: Option<String>,
+}
+
+impl MonitorArgs {
+    /// The arguments that parse back into `self` (how the launcher starts its monitor).
+    pub fn to_args(&self) -> Vec<String> {
+        let Self {
+            run_id,
+            scenario,
+            out,
+            sync,
+            source,
+            clock,
+            progress_every,
+            robot_timeout,
+            plans,
+            rerun,
+        } = self;
+        runtime::command_line::CommandLine::new()
+            .value("--run-id", run_id)
+            .option("--scenario", scenario.as_ref())
+            .option("--out", out.as_ref().map(|p| p.display()))
+            .switch("--sync", *sync)
+            .value("--source", source.name())
+            .option("--clock", clock.as_ref())
+            .value("--progress-every", progress_every)
+            .option("--robot-timeout", robot_timeout.as_ref())
+            .value("--plans", plans.name())
+            .option("--rerun", rerun.as_ref())
+            .into_vec()
+    }
 }
 
 /// Makes the [`Watcher`] for `--rerun URL`, given the run's scenario and id (the launcher's
@@ -183,4 +213,44 @@ fn run_args(args: &MonitorArgs, watchers: Option<&WatcherFactory>) -> anyhow::Re
 /// `main` of the `monitor` binary.
 pub fn main() -> ExitCode {
     main_with(MonitorArgs::parse())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::PlansShown;
+
+    fn round_trip(args: &MonitorArgs) -> Result<MonitorArgs, String> {
+        MonitorArgs::try_parse_from(std::iter::once("monitor".into()).chain(args.to_args()))
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn the_arguments_written_parse_back_into_the_same_struct() {
+        let full = MonitorArgs {
+            run_id: "r-1".into(),
+            scenario: Some("four_agents".into()),
+            out: Some("/tmp/run dir".into()),
+            sync: true,
+            source: Source::States,
+            clock: Some(ClockMode::Realtime),
+            progress_every: 0.5,
+            robot_timeout: Some(3.0),
+            plans: PlansShown::All,
+            rerun: Some("rerun+http://127.0.0.1:9876/proxy".into()),
+        };
+        assert_eq!(round_trip(&full), Ok(full.clone()));
+        let bare = MonitorArgs {
+            scenario: None,
+            out: None,
+            sync: false,
+            source: Source::Truth,
+            clock: None,
+            robot_timeout: None,
+            plans: PlansShown::None,
+            rerun: None,
+            ..full
+        };
+        assert_eq!(round_trip(&bare), Ok(bare));
+    }
 }

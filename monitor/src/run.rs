@@ -36,6 +36,16 @@ pub enum Source {
     States,
 }
 
+impl Source {
+    /// Its command-line spelling (`--source`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Truth => "truth",
+            Source::States => "states",
+        }
+    }
+}
+
 /// How the monitor runs.
 #[derive(Debug, Clone)]
 pub struct MonitorOptions {

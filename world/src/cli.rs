@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 /// The fleet world: simulates every car and obstacle of a scenario and publishes their states.
-#[derive(Debug, Parser)]
+#[derive(Debug, Clone, PartialEq, Parser)]
 #[command(name = "world", version)]
 pub struct WorldArgs {
     /// Scenario file, or the name of a built-in scenario.
@@ -35,6 +35,30 @@ pub struct WorldArgs {
     /// unanswered, latency percentiles) to this JSON file at the end.
     #[arg(long)]
     pub timing_out: Option<std::path::PathBuf>,
+}
+
+impl WorldArgs {
+    /// The arguments that parse back into `self` (how the launcher starts the world).
+    pub fn to_args(&self) -> Vec<String> {
+        let Self {
+            scenario,
+            run_id,
+            clock,
+            agent_timeout,
+            startup_timeout,
+            monitor_sync,
+            timing_out,
+        } = self;
+        runtime::command_line::CommandLine::new()
+            .value("--scenario", scenario)
+            .value("--run-id", run_id)
+            .value("--clock", clock)
+            .value("--agent-timeout", agent_timeout)
+            .value("--startup-timeout", startup_timeout)
+            .switch("--monitor-sync", *monitor_sync)
+            .option("--timing-out", timing_out.as_ref().map(|p| p.display()))
+            .into_vec()
+    }
 }
 
 fn seconds(name: &str, value: f64) -> anyhow::Result<Duration> {
@@ -97,4 +121,35 @@ fn run_args(args: &WorldArgs) -> anyhow::Result<()> {
 /// `main` of the `world` binary.
 pub fn main() -> ExitCode {
     main_with(WorldArgs::parse())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn round_trip(args: &WorldArgs) -> Result<WorldArgs, String> {
+        WorldArgs::try_parse_from(std::iter::once("world".into()).chain(args.to_args()))
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn the_arguments_written_parse_back_into_the_same_struct() {
+        let args = WorldArgs {
+            scenario: "/tmp/a scenario.toml".into(),
+            run_id: "r-1".into(),
+            clock: ClockMode::Realtime,
+            agent_timeout: 2.5,
+            startup_timeout: 0.1 + 0.2,
+            monitor_sync: false,
+            timing_out: Some("/tmp/timing.json".into()),
+        };
+        assert_eq!(round_trip(&args), Ok(args.clone()));
+        let lockstep = WorldArgs {
+            clock: ClockMode::Lockstep,
+            monitor_sync: true,
+            timing_out: None,
+            ..args
+        };
+        assert_eq!(round_trip(&lockstep), Ok(lockstep));
+    }
 }
