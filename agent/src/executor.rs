@@ -59,7 +59,7 @@ pub struct PlanExecutor {
 }
 
 impl PlanExecutor {
-    /// An executor for the car's controllers (fresh ones, as [`crate::tracking::controllers`]
+    /// An executor for the car's controllers (fresh ones, as [`crate::planner::controllers`]
     /// builds them) ticking every `control_dt` seconds (a non-positive or non-finite period
     /// reads as 0.04 s).
     pub fn new(guidance: AnyGuidance, speed: AnySpeedController, control_dt: f64) -> Self {
@@ -383,7 +383,7 @@ mod tests {
     fn the_executor_switches_legs_after_their_step_counts() {
         let scenario = one_agent([0.0, -15.0, 60.0, 15.0], [3.0, 0.0], [50.0, 0.0], "");
         let spec = &scenario.agents[0];
-        let Ok((guidance, speed)) = crate::tracking::controllers(spec, &scenario.control) else {
+        let Ok((guidance, speed)) = crate::planner::controllers(spec, &scenario.control) else {
             panic!("controllers")
         };
         let dt = scenario.control_period();

@@ -16,9 +16,10 @@ use crate::cycle::{Dropped, EventParts, PlanOutcome, PlanRequest, Planning};
 use crate::delay_check::{DelayCheck, HearingDelay};
 use crate::executor::PlanExecutor;
 use crate::formation::Follower;
+use crate::planner::controllers;
 use crate::planner::{ClRrt, Knowledge, PlannerError};
 use crate::planner_thread::{PlannerThread, PlannerThreadError};
-use crate::tracking::{controllers, RouteTracker, TrackerError};
+use crate::tracking::{RouteTracker, TrackerError};
 use ipc_types::{
     is_plan_tick, AgentEvent, EventKind, Header, PlanStats, Trajectory, TrajectoryPoint,
 };

@@ -9,55 +9,13 @@
 //! The committed trajectory is the closed loop simulated forward on the agent's own prediction
 //! model until the car is at rest.
 
-use control::{
-    AnyGuidance, AnySpeedController, ClosedLoop, ConfigError, ControlStep, Fuzzy, FuzzyConfig,
-    FuzzyRules, Los, LosConfig, Pi, PiGains, PurePursuit, RefPath, SpeedProfile,
-};
+use control::{ClosedLoop, ConfigError, ControlStep, RefPath, SpeedProfile};
 use ipc_types::{TrajectoryPoint, TRAJECTORY_CAPACITY};
-use scenarios::{AgentSpec, ControlSettings, ControllerKind, GuidanceKind};
+use scenarios::{AgentSpec, ControlSettings};
 use vehicle::{CarState, Plant, VehicleParams};
 
 /// Below this remaining distance the route counts as driven: the reference is rest.
 const END_TOLERANCE: f64 = 0.05;
-
-/// The steering law and speed controller an agent's spec asks for.
-pub fn controllers(
-    spec: &AgentSpec,
-    settings: &ControlSettings,
-) -> Result<(AnyGuidance, AnySpeedController), ConfigError> {
-    let p = &spec.vehicle;
-    let guidance: AnyGuidance = match spec.guidance {
-        GuidanceKind::PurePursuit => PurePursuit::new(p, settings.anchor)?.into(),
-        GuidanceKind::Los => Los::new(
-            p,
-            LosConfig {
-                n: settings.los_factor,
-                acceptance_radius: settings.los_switch_radius,
-            },
-        )?
-        .into(),
-    };
-    let speed: AnySpeedController = match spec.controller {
-        ControllerKind::Pi => Pi::new(
-            p,
-            PiGains {
-                kp: settings.kp,
-                ki: settings.ki,
-                ..PiGains::default()
-            },
-        )?
-        .into(),
-        ControllerKind::Fuzzy => Fuzzy::new(
-            p,
-            FuzzyConfig {
-                rules: FuzzyRules(settings.fuzzy_rules),
-                ..FuzzyConfig::default()
-            },
-        )?
-        .into(),
-    };
-    Ok((guidance, speed))
-}
 
 /// The accelerations a speed profile is shaped with: the car's limits, halved, so the sluggish
 /// longitudinal channel (tau_v = 12 s) can follow the reference instead of saturating.
@@ -88,7 +46,7 @@ impl RouteTracker {
         physics_dt: f64,
     ) -> Result<Self, TrackerError> {
         let route = RefPath::new(points).map_err(|e| TrackerError::Route(e.to_string()))?;
-        let (guidance, speed) = controllers(spec, settings)?;
+        let (guidance, speed) = crate::planner::controllers(spec, settings)?;
         let profile = SpeedProfile::plan(
             0.0,
             0.0,

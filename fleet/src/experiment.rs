@@ -854,7 +854,7 @@ pub fn offline_samples(scenario: &Scenario, route: &RefPath) -> anyhow::Result<V
             scenario.origin
         )
     };
-    let (guidance, speed) = agent::tracking::controllers(spec, &scenario.control)
+    let (guidance, speed) = agent::planner::controllers(spec, &scenario.control)
         .with_context(|| format!("{}: agent {}", scenario.origin, spec.id))?;
     let (a_accel, a_decel) = agent::tracking::profile_limits(&spec.vehicle);
     let profile = control::SpeedProfile::plan(

@@ -1,7 +1,7 @@
 //! The emergency-stop decision (SPEC 6) from constructed states, and the coordinator's rules.
 
 use super::*;
-use crate::planner::{Knowledge, KnowledgeChecker};
+use crate::planner::{Knowledge, KnowledgeChecker, StateValidityChecker};
 use ipc_types::Header;
 
 /// A pose of one's own far from everyone (the full safety distance applies).

@@ -13,15 +13,16 @@
 //!
 //! The numbers that shape all of them are one [`Tuning`].
 
+use super::problem::Problem;
 use super::propagator::{at_rest, ClosedLoopPropagator, NodeMemory};
-use super::sampler::{GaussianSampler, PlannerRng, PointSampler, SampleKind};
+use super::sampler::{GaussianSampler, PlannerRng, SampleKind};
 use super::termination::{Progress, TerminationCondition};
 use super::tree::{Brief, Node, Reroot, Tree, Verdict, NONE};
 use super::tuning::{Tuning, PLAN_CAPACITY};
-use super::validity::{KnowledgeChecker, StateValidityChecker};
+use super::validity::{Environment, KnowledgeChecker, StateValidityChecker};
 use super::{
     ControllerMemory, CycleResult, CycleStats, GoalPath, Guide, Knowledge, Leg, Plan, PlanState,
-    Planner, PlannerStatus,
+    PlannerStatus,
 };
 use commitment::{Commitment, Committed};
 use control::{ConfigError, RefPath};
@@ -97,9 +98,9 @@ pub struct ClRrt {
 }
 
 impl ClRrt {
-    /// The planner of agent `spec` in `scenario`: its controllers from
-    /// [`crate::tracking::controllers`], settings from `scenario.planner`, `.control` and
-    /// `.timing`, its random generator seeded from the scenario seed and the agent id.
+    /// The planner of agent `spec` in `scenario` ([`Problem::for_agent`]), tuned by
+    /// `scenario.planner` ([`Tuning::for_scenario`]), its random generator seeded from the
+    /// scenario seed and the agent id.
     pub fn new(spec: &AgentSpec, scenario: &Scenario) -> Result<Self, PlannerError> {
         Self::with_seed(spec, scenario, scenario.seed)
     }
@@ -110,26 +111,28 @@ impl ClRrt {
         scenario: &Scenario,
         seed: u64,
     ) -> Result<Self, PlannerError> {
-        Self::with_tuning(
-            spec,
-            scenario,
-            seed,
+        Self::for_problem(
+            Problem::for_agent(spec, scenario, seed)?,
             Tuning::for_scenario(&scenario.planner),
         )
     }
 
-    /// Like [`ClRrt::with_seed`] with its own [`Tuning`] (which then also sets the horizon and
-    /// the clearance, not the scenario's `[planner]` table).
-    pub fn with_tuning(
-        spec: &AgentSpec,
-        scenario: &Scenario,
-        seed: u64,
-        tuning: Tuning,
-    ) -> Result<Self, PlannerError> {
-        spec.vehicle.validate()?;
-        let (guidance, speed) = crate::tracking::controllers(spec, &scenario.control)?;
-        let control_dt = scenario.control_period();
-        let prediction_dt = scenario.timing.prediction_dt;
+    /// The planner of `problem`, tuned by `tuning`.
+    pub fn for_problem(problem: Problem, tuning: Tuning) -> Result<Self, PlannerError> {
+        let Problem {
+            vehicle,
+            start,
+            goal,
+            on_goal,
+            controllers,
+            control_dt,
+            prediction_dt,
+            prediction_exact,
+            min_coast_time,
+            sampler,
+            rng,
+        } = problem;
+        vehicle.validate()?;
         for (name, v) in [
             ("control period", control_dt),
             ("prediction_dt", prediction_dt),
@@ -141,29 +144,23 @@ impl ClRrt {
             }
         }
         let propagator = ClosedLoopPropagator::new(
-            spec.vehicle,
-            ControllerMemory { guidance, speed },
+            vehicle,
+            controllers,
             control_dt,
             prediction_dt,
-            scenario.control.min_coast_time,
+            min_coast_time,
         );
         let horizon = tuning.horizon;
         let horizon = if horizon.is_finite() && horizon > 0.0 {
             horizon
         } else {
-            12.0
+            Tuning::DEFAULT.horizon
         };
-        let p = &spec.vehicle;
-        let root = PlanState {
-            x: spec.start.x,
-            y: spec.start.y,
-            theta: spec.start.theta,
-            ..PlanState::default()
-        };
-        let tree = Tree::with_root(root_node(root, propagator.fresh_memory(&root), NONE));
+        let p = &vehicle;
+        let tree = Tree::with_root(root_node(start, propagator.fresh_memory(&start), NONE));
         // The scenario's clearance: what the robot's tracking and perception need. The exact
         // prediction adds nothing to it; a coarser one needs its own floor.
-        let clearance = if prediction_dt == scenario.timing.physics_dt {
+        let clearance = if prediction_exact {
             tuning.clearance
         } else {
             tuning.clearance.max(tuning.prediction_clearance)
@@ -174,10 +171,10 @@ impl ClRrt {
             propagator,
             footprint: Footprint::new(p).grown(clearance),
             clearance,
-            sampler: GaussianSampler::new(&scenario.planner, spec.goal, scenario.world.bounds),
-            rng: PlannerRng::new(seed, spec.id),
-            goal: spec.goal,
-            leave_on_goal: scenario.on_goal == OnGoal::Leave,
+            sampler,
+            rng,
+            goal,
+            leave_on_goal: on_goal == OnGoal::Leave,
             control_dt,
             horizon_ticks: (horizon / control_dt).ceil() as usize,
             min_turn_radius: p.wheelbase / p.max_steer.tan(),
@@ -334,14 +331,39 @@ impl ClRrt {
         self.tree.poses.len()
     }
 
-    /// One cycle from `root` (see [`crate::planner`]).
+    /// One cycle from `root` (see [`crate::planner`]), checked against `environment` (an
+    /// agent's [`Knowledge`], or an [`super::ObstacleList`]).
     pub fn cycle(
         &mut self,
         root: PlanState,
-        knowledge: &Knowledge,
+        environment: &impl Environment,
         budget: &dyn TerminationCondition,
     ) -> CycleResult {
-        self.cycle_from(root, None, knowledge, budget)
+        self.cycle_from(root, None, environment, budget)
+    }
+
+    /// Repeats cycles from the same root (the car standing still while it thinks) until a plan
+    /// reaches the goal, the start is invalid, or `max_cycles` cycles ran; the last result.
+    pub fn solve(
+        &mut self,
+        root: PlanState,
+        environment: &impl Environment,
+        budget: &dyn TerminationCondition,
+        max_cycles: u32,
+    ) -> Option<CycleResult> {
+        let mut last = None;
+        for _ in 0..max_cycles {
+            let result = self.cycle(root, environment, budget);
+            let done = matches!(
+                result.status,
+                PlannerStatus::ExactSolution | PlannerStatus::InvalidStart
+            );
+            last = Some(result);
+            if done {
+                break;
+            }
+        }
+        last
     }
 
     /// One cycle from `root`; when the root does not lie on the committed plan (the first
@@ -351,12 +373,12 @@ impl ClRrt {
         &mut self,
         root: PlanState,
         memory: Option<&ControllerMemory>,
-        knowledge: &Knowledge,
+        environment: &impl Environment,
         budget: &dyn TerminationCondition,
     ) -> CycleResult {
         let started = Instant::now();
         let mut stats = CycleStats::default();
-        let checker = KnowledgeChecker::new(knowledge, self.footprint);
+        let checker = environment.checker(self.footprint);
         if !root.is_finite() {
             return self.finish(PlannerStatus::InvalidStart, None, stats, started);
         }
@@ -392,7 +414,7 @@ impl ClRrt {
         // tree's node nearest the goal is often one a crossing car will block, and eq. 35's
         // Gaussian about the car finds the ways round and the waits (16-agent runs left cars
         // short of their goals with it).
-        let use_frontier = checker.knowledge().other_ids().next().is_none();
+        let use_frontier = !checker.has_others();
         loop {
             let progress = Progress {
                 extensions,
@@ -457,16 +479,5 @@ impl ClRrt {
 
     fn in_goal(&self, x: f64, y: f64) -> bool {
         self.goal.contains(x, y)
-    }
-}
-
-impl Planner for ClRrt {
-    fn cycle(
-        &mut self,
-        root: PlanState,
-        knowledge: &Knowledge,
-        budget: &dyn TerminationCondition,
-    ) -> CycleResult {
-        ClRrt::cycle(self, root, knowledge, budget)
     }
 }

@@ -872,6 +872,7 @@ mod tests {
         );
         // The checker's pose test, which tries a disc about the rear axle first, agrees with
         // the exact test too, walls included.
+        use crate::planner::StateValidityChecker;
         let checker = crate::planner::KnowledgeChecker::new(&k, own);
         let mut axle_shortcut = 0;
         for _ in 0..20_000 {

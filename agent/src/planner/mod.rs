@@ -16,11 +16,17 @@
 //! | OMPL | here | implementation |
 //! |---|---|---|
 //! | state | [`PlanState`] `{x, y, theta, v, delta, t}` | |
-//! | `StatePropagator` | [`StatePropagator`] | [`ClosedLoopPropagator`]: `control::simulate_with` on a `Plant` |
-//! | `StateValidityChecker`, `MotionValidator` | [`StateValidityChecker`] | [`KnowledgeChecker`] over a [`Knowledge`] |
-//! | `ValidStateSampler` | [`PointSampler`] | [`GaussianSampler`] (eq. 35 about the car or, while unsolved, the tree's frontier; goal and uniform mix) |
+//! | `ProblemDefinition` | [`Problem`] (start, goal region, car, closed loop, timing, sampler, random stream) | [`Problem::for_agent`] from a scenario, or written out |
+//! | `StateValidityChecker`, `MotionValidator` | [`StateValidityChecker`], made per cycle by an [`Environment`] | [`KnowledgeChecker`] over an agent's [`Knowledge`]; [`ObstacleListChecker`] over a fixed [`ObstacleList`] |
+//! | `StatePropagator` | [`ClosedLoopPropagator`] (one closed loop: the executor's) | |
+//! | `ValidStateSampler` | [`GaussianSampler`] (eq. 35 about the car or, while unsolved, the tree's frontier; goal and uniform mix) | |
 //! | `PlannerTerminationCondition` | [`TerminationCondition`] | [`ExtensionBudget`], [`WallClockBudget`], [`Deadline`], [`FirstSolution`], [`AnyOf`] |
-//! | `Planner::solve` | [`Planner`] | [`ClRrt`] |
+//! | `Planner::solve` | [`ClRrt::cycle`], [`ClRrt::solve`] | |
+//!
+//! The propagator and the sampler are concrete: the tree's legs must be the executor's closed
+//! loop, tick for tick, and eq. 35 is the method's sampler. The validity checker is the seam
+//! that varies (what the car knows in a run; a fixed list in a test or benchmark), and the
+//! planner is generic over it at no cost (monomorphised).
 //!
 //! A planning outcome is a [`PlannerStatus`] inside a [`CycleResult`]; `Err` is kept for real
 //! failures (a car or controller that cannot be built, [`PlannerError`]).
@@ -157,6 +163,7 @@
 mod bench;
 mod cl_rrt;
 mod knowledge;
+mod problem;
 mod propagator;
 mod sampler;
 mod termination;
@@ -174,15 +181,18 @@ pub use bench::{
 pub use cl_rrt::{ClRrt, PlannerError};
 pub(crate) use knowledge::{pose_at as trajectory_pose_at, speed_at};
 pub use knowledge::{Knowledge, OtherTrajectory};
+pub use problem::{controllers, Problem};
 pub(crate) use propagator::brake_override;
-pub use propagator::{ClosedLoopPropagator, NodeMemory, PropagationEnd, Rollout, StatePropagator};
-pub use sampler::{GaussianSampler, PlannerRng, PointSampler, Sample, SampleKind};
+pub use propagator::{ClosedLoopPropagator, NodeMemory, Rollout};
+pub use sampler::{GaussianSampler, PlannerRng, Sample, SampleKind};
 pub use termination::{
     AnyOf, Deadline, ExtensionBudget, FirstSolution, Progress, TerminationCondition,
     WallClockBudget, SAMPLES_PER_EXTENSION,
 };
 pub use tuning::{Tuning, PLAN_CAPACITY};
-pub use validity::{KnowledgeChecker, StateValidityChecker};
+pub use validity::{
+    Environment, KnowledgeChecker, ObstacleList, ObstacleListChecker, StateValidityChecker,
+};
 
 use control::{AnyGuidance, AnySpeedController, RefPath, SpeedProfile};
 use ipc_types::TrajectoryPoint;
@@ -417,41 +427,5 @@ impl CycleResult {
     /// raise an emergency stop.
     pub fn needs_emergency_stop(&self) -> bool {
         self.plan.is_none()
-    }
-}
-
-/// A motion planner with the cycle of SPEC 5: the seam another planner drops into.
-pub trait Planner {
-    /// One planning cycle from `root` (the state at the tick the new plan will take over).
-    fn cycle(
-        &mut self,
-        root: PlanState,
-        knowledge: &Knowledge,
-        budget: &dyn TerminationCondition,
-    ) -> CycleResult;
-
-    /// Repeats cycles from the same root (the car standing still while it thinks) until the
-    /// goal is reached, the start is invalid, or `max_cycles` cycles ran; returns the last
-    /// result.
-    fn solve(
-        &mut self,
-        root: PlanState,
-        knowledge: &Knowledge,
-        budget: &dyn TerminationCondition,
-        max_cycles: u32,
-    ) -> Option<CycleResult> {
-        let mut last = None;
-        for _ in 0..max_cycles {
-            let result = self.cycle(root, knowledge, budget);
-            let done = matches!(
-                result.status,
-                PlannerStatus::ExactSolution | PlannerStatus::InvalidStart
-            );
-            last = Some(result);
-            if done {
-                break;
-            }
-        }
-        last
     }
 }

@@ -34,30 +34,6 @@ impl NodeMemory {
     }
 }
 
-/// How a propagation ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct PropagationEnd {
-    /// Control ticks run.
-    pub ticks: usize,
-    /// Whether the visitor stopped it (rather than the tick limit).
-    pub stopped: bool,
-}
-
-/// OMPL's `StatePropagator`: drives a memory along a leg.
-pub trait StatePropagator {
-    /// Advances `memory` by up to `ticks` control ticks along `leg` (`new_leg`: the leg starts
-    /// here), calling `visit` with the state after each tick and the command that led to it;
-    /// `visit` returning `false` stops after that tick.
-    fn propagate(
-        &self,
-        memory: &mut NodeMemory,
-        leg: &Leg,
-        new_leg: bool,
-        ticks: usize,
-        visit: &mut dyn FnMut(&CarState, &ControlStep) -> bool,
-    ) -> PropagationEnd;
-}
-
 /// Whether a tick left the car at rest at the end of its reference: stopped while the
 /// reference brakes (or asks for rest). The planner ends a leg there and the executor, once the
 /// leg's predicted ticks are driven, holds.
@@ -97,7 +73,7 @@ pub struct ClosedLoopPropagator {
 
 impl ClosedLoopPropagator {
     /// The propagator of a car with `params` and controllers `template` (fresh ones, as built by
-    /// [`crate::tracking::controllers`]), profiles shaped by [`crate::tracking::profile_limits`].
+    /// [`crate::planner::controllers`]), profiles shaped by [`crate::tracking::profile_limits`].
     pub fn new(
         params: VehicleParams,
         template: ControllerMemory,
@@ -311,30 +287,6 @@ impl ClosedLoopPropagator {
             !at_rest(s, step, &leg.profile)
         });
         r.memory()
-    }
-}
-
-impl StatePropagator for ClosedLoopPropagator {
-    fn propagate(
-        &self,
-        memory: &mut NodeMemory,
-        leg: &Leg,
-        new_leg: bool,
-        ticks: usize,
-        visit: &mut dyn FnMut(&CarState, &ControlStep) -> bool,
-    ) -> PropagationEnd {
-        let mut r = self.rollout(memory, leg, new_leg);
-        let mut stopped = false;
-        let ran = r.run(ticks, |s, step| {
-            let go = visit(s, step);
-            stopped = !go;
-            go
-        });
-        *memory = r.memory();
-        PropagationEnd {
-            ticks: ran,
-            stopped,
-        }
     }
 }
 

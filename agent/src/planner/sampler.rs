@@ -93,18 +93,6 @@ pub struct Sample {
     pub kind: SampleKind,
 }
 
-/// Draws points for the tree to grow toward.
-pub trait PointSampler {
-    /// One sample; `origin` is the root of the tree, `frontier` its node nearest the goal while
-    /// no path to the goal is known (`None` once one is).
-    fn sample(
-        &mut self,
-        rng: &mut PlannerRng,
-        origin: &PlanState,
-        frontier: Option<&PlanState>,
-    ) -> Sample;
-}
-
 /// The mixture of the module doc.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GaussianSampler {
@@ -185,8 +173,10 @@ impl GaussianSampler {
     }
 }
 
-impl PointSampler for GaussianSampler {
-    fn sample(
+impl GaussianSampler {
+    /// One sample; `origin` is the root of the tree, `frontier` its node nearest the goal while
+    /// no path to the goal is known (`None` once one is).
+    pub fn sample(
         &mut self,
         rng: &mut PlannerRng,
         origin: &PlanState,

@@ -61,7 +61,7 @@ fn bounds(xmin: f64, ymin: f64, xmax: f64, ymax: f64) -> Bounds {
     }
 }
 
-fn circle(id: u32, center: [f64; 2], radius: f64, velocity: [f64; 2]) -> Obstacle {
+pub(crate) fn circle(id: u32, center: [f64; 2], radius: f64, velocity: [f64; 2]) -> Obstacle {
     Obstacle {
         id,
         shape: ObstacleShape::Circle { center, radius },
@@ -69,7 +69,7 @@ fn circle(id: u32, center: [f64; 2], radius: f64, velocity: [f64; 2]) -> Obstacl
     }
 }
 
-fn rect(id: u32, center: [f64; 2], size: [f64; 2]) -> Obstacle {
+pub(crate) fn rect(id: u32, center: [f64; 2], size: [f64; 2]) -> Obstacle {
     Obstacle {
         id,
         shape: ObstacleShape::Rect {
@@ -309,7 +309,7 @@ fn the_propagator_matches_the_worlds_plant_under_the_same_commands_over_five_sec
 /// and the world's plant driven by the commands the propagator issued.
 fn propagator_against_world(scenario: &Scenario) -> f64 {
     let spec = &scenario.agents[0];
-    let (guidance, speed) = match crate::tracking::controllers(spec, &scenario.control) {
+    let (guidance, speed) = match crate::planner::controllers(spec, &scenario.control) {
         Ok(c) => c,
         Err(e) => panic!("{e}"),
     };
@@ -329,19 +329,19 @@ fn propagator_against_world(scenario: &Scenario) -> f64 {
         delta: 0.1,
         t: 0.0,
     };
-    let mut memory = prop.fresh_memory(&root);
+    let memory = prop.fresh_memory(&root);
     let Some(leg) = prop.leg_to([2.0, 0.0], [30.0, 8.0], 1.0) else {
         panic!("a leg")
     };
     let mut predicted = Vec::new();
     let mut commands = Vec::new();
     let ticks = (5.0 / dt).round() as usize;
-    let end = prop.propagate(&mut memory, &leg, true, ticks, &mut |s, step| {
+    let ran = prop.rollout(&memory, &leg, true).run(ticks, |s, step| {
         predicted.push(*s);
         commands.push(step.actuation);
         true
     });
-    assert_eq!(end.ticks, ticks);
+    assert_eq!(ran, ticks);
     // The world: its own plant, the same commands, held for its substeps.
     let mut world = Plant::new(spec.vehicle, root.car(), scenario.timing.physics_dt);
     let substeps = scenario.physics_steps_per_control();
@@ -394,7 +394,7 @@ pub(crate) fn drive(scenario: &Scenario, budget: u32, max_time: f64) -> Drive {
         Ok(p) => p,
         Err(e) => panic!("{e}"),
     };
-    let (guidance, speed) = match crate::tracking::controllers(spec, &scenario.control) {
+    let (guidance, speed) = match crate::planner::controllers(spec, &scenario.control) {
         Ok(c) => c,
         Err(e) => panic!("{e}"),
     };
@@ -1031,7 +1031,7 @@ proptest! {
 // ---- helpers shared with the executor's tests ----
 
 pub(crate) fn executor_for(scenario: &Scenario) -> PlanExecutor {
-    match crate::tracking::controllers(&scenario.agents[0], &scenario.control) {
+    match crate::planner::controllers(&scenario.agents[0], &scenario.control) {
         Ok((g, s)) => PlanExecutor::new(g, s, scenario.control_period()),
         Err(e) => panic!("{e}"),
     }

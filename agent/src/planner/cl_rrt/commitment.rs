@@ -100,7 +100,7 @@ mod tests {
         let scenario =
             crate::planner::tests::load(scenarios::builtin_text("one_route").expect("a built-in"));
         let spec = &scenario.agents[0];
-        let (guidance, speed) = crate::tracking::controllers(spec, &scenario.control).unwrap();
+        let (guidance, speed) = crate::planner::controllers(spec, &scenario.control).unwrap();
         let propagator = ClosedLoopPropagator::new(
             spec.vehicle,
             crate::planner::ControllerMemory { guidance, speed },

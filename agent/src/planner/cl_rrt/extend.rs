@@ -11,7 +11,7 @@ impl ClRrt {
         &mut self,
         from: u32,
         target: [f64; 2],
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> bool {
         let Some(start) = self.tree.nodes.get(from as usize) else {
@@ -43,7 +43,7 @@ impl ClRrt {
         from: u32,
         leg: Leg,
         is_stop: bool,
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> Option<u32> {
         let start = self.tree.nodes.get(from as usize)?;
@@ -143,7 +143,7 @@ impl ClRrt {
     pub(super) fn stop_branch(
         &mut self,
         from: u32,
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> Option<u32> {
         let n = self.tree.nodes.get_mut(from as usize)?;
@@ -166,7 +166,7 @@ impl ClRrt {
 /// the tuning's `late_park_step` s after the first second): a car waiting where a higher-priority car will
 /// pass later would only be found in the way when it is too late to move.
 pub(super) fn park_clear(
-    checker: &KnowledgeChecker<'_>,
+    checker: &impl StateValidityChecker,
     s: &PlanState,
     dt: f64,
     tuning: &Tuning,

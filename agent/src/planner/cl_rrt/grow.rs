@@ -61,7 +61,7 @@ impl ClRrt {
     /// simulated.
     pub(super) fn direct_chain(
         &mut self,
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> u32 {
         let goal = [self.goal.x, self.goal.y];
@@ -103,7 +103,7 @@ impl ClRrt {
     pub(super) fn guide_leg(
         &mut self,
         k: usize,
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> Option<u32> {
         let guide = self.guides.get(k)?;
@@ -130,10 +130,10 @@ impl ClRrt {
         &mut self,
         target: [f64; 2],
         kind: SampleKind,
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> bool {
-        if !checker.knowledge().bounds().contains(target[0], target[1])
+        if !checker.bounds().contains(target[0], target[1])
             || self.tree.poses.len() >= self.tuning.max_poses
         {
             return false;
@@ -234,7 +234,7 @@ impl ClRrt {
         &self,
         scored: &[Candidate],
         target: [f64; 2],
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> Option<u32> {
         // The position from the candidate, not the node: a node is several hundred bytes, and
@@ -268,7 +268,7 @@ impl ClRrt {
         &self,
         from: [f64; 2],
         to: [f64; 2],
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> bool {
         let (dx, dy) = (to[0] - from[0], to[1] - from[1]);

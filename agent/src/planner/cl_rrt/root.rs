@@ -20,14 +20,14 @@ impl ClRrt {
         &mut self,
         root: PlanState,
         memory: Option<&ControllerMemory>,
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) {
         let located = self.locate(&root);
-        let static_changed = checker.knowledge().static_revision() != self.checked_static;
-        let dynamic_changed = checker.knowledge().dynamic_revision() != self.checked_dynamic;
-        self.checked_static = checker.knowledge().static_revision();
-        self.checked_dynamic = checker.knowledge().dynamic_revision();
+        let static_changed = checker.static_revision() != self.checked_static;
+        let dynamic_changed = checker.dynamic_revision() != self.checked_dynamic;
+        self.checked_static = checker.static_revision();
+        self.checked_dynamic = checker.dynamic_revision();
         let (derived, located) = match located {
             Some((derived, Some(located))) => (derived, located),
             Some((derived, None)) => {

@@ -19,7 +19,7 @@ impl ClRrt {
     /// path to the goal the plan follows, if any.
     pub(super) fn select_and_commit(
         &mut self,
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> (PlannerStatus, Option<Plan>, Option<GoalPath>) {
         let cap = (PLAN_CAPACITY - 1) as u32;
@@ -151,7 +151,7 @@ impl ClRrt {
         goal_end: u32,
         cap: u32,
         stop_of: &[u32],
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> Option<u32> {
         let chain = self.tree.path_to(goal_end);
@@ -193,7 +193,7 @@ impl ClRrt {
     pub(super) fn best_partial_end(
         &mut self,
         cap: u32,
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> Option<u32> {
         let root_t = self.tree.nodes[0].state.t;
@@ -292,7 +292,7 @@ impl ClRrt {
     pub(super) fn escapable(
         &self,
         s: &PlanState,
-        checker: &KnowledgeChecker<'_>,
+        checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> bool {
         let r = 1.2 * self.min_turn_radius;
