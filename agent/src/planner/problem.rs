@@ -189,14 +189,10 @@ mod tests {
     fn a_problem_written_out_by_hand_is_planned_around_a_fixed_obstacle_list() {
         let list = ObstacleList::new(walls(), &obstacles());
         let mut planner = ClRrt::for_problem(problem(7), Tuning::DEFAULT).unwrap();
-        let results = plan(&mut planner, &list, 20);
-        let last = results.last().unwrap();
-        assert_eq!(
-            last.status,
-            PlannerStatus::ExactSolution,
-            "{} cycles",
-            results.len()
-        );
+        let last = planner
+            .solve(PlanState::default(), &list, &ExtensionBudget(200), 20)
+            .unwrap();
+        assert_eq!(last.status, PlannerStatus::ExactSolution);
         let plan = last.plan.as_ref().unwrap();
         let end = plan.trajectory.last().unwrap();
         assert!(
