@@ -13,11 +13,12 @@
 //!
 //! The numbers that shape all of them are one [`Tuning`].
 
+use super::nearest::Brief;
 use super::problem::Problem;
 use super::propagator::{at_rest, ClosedLoopPropagator, NodeMemory};
 use super::sampler::{GaussianSampler, PlannerRng, SampleKind};
 use super::termination::{Progress, TerminationCondition};
-use super::tree::{Brief, Node, Reroot, Tree, Verdict, NONE};
+use super::tree::{Node, Reroot, Tree, Verdict, NONE};
 use super::tuning::{Tuning, PLAN_CAPACITY};
 use super::validity::{Environment, KnowledgeChecker, StateValidityChecker};
 use super::{

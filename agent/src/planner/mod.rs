@@ -163,6 +163,7 @@
 mod bench;
 mod cl_rrt;
 mod knowledge;
+mod nearest;
 mod problem;
 mod propagator;
 mod sampler;
