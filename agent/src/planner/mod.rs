@@ -162,8 +162,10 @@
 
 mod bench;
 mod cl_rrt;
+mod grid;
 mod knowledge;
 mod nearest;
+mod others;
 mod problem;
 mod propagator;
 mod sampler;
@@ -180,8 +182,9 @@ pub use bench::{
     slalom_scenario, BenchSample, GrowSample,
 };
 pub use cl_rrt::{ClRrt, PlannerError};
-pub(crate) use knowledge::{pose_at as trajectory_pose_at, speed_at};
-pub use knowledge::{Knowledge, OtherTrajectory};
+pub use knowledge::Knowledge;
+pub use others::OtherTrajectory;
+pub(crate) use others::{pose_at as trajectory_pose_at, speed_at};
 pub use problem::{controllers, Problem};
 pub(crate) use propagator::brake_override;
 pub use propagator::{ClosedLoopPropagator, NodeMemory, Rollout};
