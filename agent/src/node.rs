@@ -705,5 +705,4 @@ impl Driving {
 }
 
 #[cfg(test)]
-#[path = "node_tests.rs"]
 mod tests;
