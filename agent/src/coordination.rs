@@ -47,6 +47,13 @@
 //! and stop again, for ever; this way the higher one moves first. The margin is
 //! then held as above, and released only once the pair is [`MARGIN_SLACK`] beyond the safety
 //! distance apart, so that the rule has no gap at the safety distance itself.
+//!
+//! | file | what |
+//! |---|---|
+//! | `coordination.rs` | the [`Coordinator`]: whom to plan around, stale and gone peers, yields |
+//! | `coordination/emergency.rs` | the emergency-stop rules: [`Coordinator::assess`], [`emergency_decision`], the collision warnings |
+//! | `coordination/margin.rs` | the margin kept between cars already too close, and [`Coordinator::unstick`] |
+//! | `coordination/motion.rs` | a car's timed [`Motion`] and the distance tests between two |
 
 use crate::planner::{speed_at, trajectory_pose_at, Knowledge, OtherTrajectory};
 use ipc_types::{StopReason, Trajectory, TrajectoryPoint, WATCHDOG_TIMEOUT};
@@ -54,6 +61,15 @@ use scenarios::geometry::{Footprint, PlacedFootprint};
 use scenarios::{CoordinationSettings, OnGoal, Scenario, VehicleParams};
 use std::borrow::Cow;
 use std::collections::BTreeMap;
+
+mod emergency;
+mod margin;
+mod motion;
+
+pub use emergency::{emergency_decision, Assessment, StopCall, StopDecision, Warning};
+pub use margin::{held_margin, release_margin, residual_margin};
+pub use motion::Motion;
+use motion::{footprint_gap, sparse};
 
 /// The unit of the safety steps, s (SPEC 6 counts the horizons in 0.04 s steps).
 pub const SAFETY_STEP: f64 = 0.04;
@@ -83,274 +99,6 @@ const STANDING_SPEED: f64 = 0.05;
 /// ([`Coordinator::unstick`]): one more than that car needs to lower its own margin from the
 /// safety distance to [`MIN_MARGIN`] at the default safety distance of 2 m.
 pub const OUTRANKED_EPISODES: u32 = 10;
-
-/// The safety distance to use between two cars `gap` metres apart now: the full `safety`
-/// unless they are already closer, then the gap less [`MARGIN_SLACK`] (at least
-/// [`MIN_MARGIN`]).
-pub fn residual_margin(safety: f64, gap: f64) -> f64 {
-    if gap >= safety {
-        safety
-    } else {
-        release_margin(safety, gap)
-    }
-}
-
-/// The margin a stuck car takes afresh ([`Coordinator::unstick`]): the gap less
-/// [`MARGIN_SLACK`], between [`MIN_MARGIN`] and `safety`. Unlike [`residual_margin`] it is
-/// below `safety` already from `safety + MARGIN_SLACK` on, continuous in the gap.
-pub fn release_margin(safety: f64, gap: f64) -> f64 {
-    (gap - MARGIN_SLACK).max(MIN_MARGIN).min(safety)
-}
-
-/// The safety distance between a pair `gap` metres apart now that was given `held` when it came
-/// inside the safety distance: `held` while the gap has not shrunk below it, otherwise (no
-/// margin held yet, or something other than a checked plan, a braking car say, brought them
-/// closer) the [`residual_margin`] of the gap now.
-pub fn held_margin(safety: f64, held: Option<f64>, gap: f64) -> f64 {
-    match held {
-        Some(h) if gap >= h => h,
-        _ => residual_margin(safety, gap),
-    }
-}
-
-/// Footprint-to-footprint distance (0 on contact), cheap for footprints far apart: beyond
-/// their bounding discs' gap of 10 m the discs' gap is returned, a lower bound that is enough to
-/// tell "far".
-fn footprint_gap(a: &PlacedFootprint, b: &PlacedFootprint) -> f64 {
-    let (ca, cb) = (a.center(), b.center());
-    let gap = (ca[0] - cb[0]).hypot(ca[1] - cb[1]) - a.bounding_radius() - b.bounding_radius();
-    if gap > 10.0 {
-        return gap;
-    }
-    a.distance(b)
-}
-
-/// Every [`YIELD_CHECK_STEPS`]-th pose of a motion (and its last), placed.
-fn sparse(m: &Motion) -> Vec<(f64, PlacedFootprint)> {
-    let pts = m.points();
-    pts.iter()
-        .step_by(YIELD_CHECK_STEPS)
-        .chain(std::iter::once(&pts[pts.len() - 1]))
-        .map(|p| (p.t, m.footprint.at(p.x, p.y, p.theta)))
-        .collect()
-}
-
-/// A car's motion: timed rear-axle poses (in time order, not empty) and its footprint.
-#[derive(Debug, Clone)]
-pub struct Motion {
-    points: Vec<TrajectoryPoint>,
-    footprint: Footprint,
-}
-
-impl Motion {
-    /// The motion along `points` of a car with `vehicle`'s footprint; `None` when no point is
-    /// finite. Non-finite points are dropped and the rest sorted by time.
-    pub fn new(points: Vec<TrajectoryPoint>, vehicle: &VehicleParams) -> Option<Self> {
-        Self::with_footprint(points, Footprint::new(vehicle))
-    }
-
-    fn with_footprint(mut points: Vec<TrajectoryPoint>, footprint: Footprint) -> Option<Self> {
-        points.retain(|p| [p.t, p.x, p.y, p.theta, p.v].iter().all(|c| c.is_finite()));
-        if points.is_empty() {
-            return None;
-        }
-        points.sort_by(|a, b| a.t.total_cmp(&b.t));
-        Some(Self { points, footprint })
-    }
-
-    /// The timed poses.
-    pub fn points(&self) -> &[TrajectoryPoint] {
-        &self.points
-    }
-
-    /// The rear-axle pose at `t` (held at the ends).
-    pub fn pose_at(&self, t: f64) -> [f64; 3] {
-        trajectory_pose_at(&self.points, t)
-    }
-
-    /// The speed at `t` (0 after the end).
-    pub fn speed_at(&self, t: f64) -> f64 {
-        speed_at(&self.points, t)
-    }
-
-    /// The footprint at `t`.
-    pub fn placed_at(&self, t: f64) -> PlacedFootprint {
-        let [x, y, theta] = self.pose_at(t);
-        self.footprint.at(x, y, theta)
-    }
-
-    /// Footprint-to-footprint distance to `other` at `t` (0 on contact).
-    pub fn distance_at(&self, other: &Motion, t: f64) -> f64 {
-        footprint_gap(&self.placed_at(t), &other.placed_at(t))
-    }
-
-    /// The first safety step `k` in `0..=steps` at which the two cars, at `from + k` steps, come
-    /// closer than `safety`.
-    pub fn first_conflict(
-        &self,
-        other: &Motion,
-        from: f64,
-        steps: u32,
-        safety: f64,
-    ) -> Option<u32> {
-        (0..=steps).find(|&k| self.distance_at(other, from + k as f64 * SAFETY_STEP) < safety)
-    }
-
-    /// The smallest distance to `other` over `0..=steps` safety steps from `from`, and the step.
-    pub fn min_distance(&self, other: &Motion, from: f64, steps: u32) -> (f64, u32) {
-        (0..=steps)
-            .map(|k| (self.distance_at(other, from + k as f64 * SAFETY_STEP), k))
-            .fold(
-                (f64::INFINITY, 0),
-                |best, d| if d.0 < best.0 { d } else { best },
-            )
-    }
-
-    /// Full braking from the pose and speed at `from` along this motion's path (SPEC 6: the
-    /// emergency-stop trajectory): the car keeps its speed for `lag` s (dead time and actuator
-    /// lag), then decelerates at `decel` to rest, and never runs past the path's end.
-    pub fn braking(&self, from: f64, decel: f64, lag: f64) -> Motion {
-        let [x, y, theta] = self.pose_at(from);
-        let v = self.speed_at(from).max(0.0);
-        let mut path = vec![[x, y, theta]];
-        path.extend(
-            self.points
-                .iter()
-                .filter(|p| p.t > from)
-                .map(|p| [p.x, p.y, p.theta]),
-        );
-        let mut arc = vec![0.0];
-        for w in path.windows(2) {
-            let last = arc[arc.len() - 1];
-            arc.push(last + (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]));
-        }
-        let total = arc[arc.len() - 1];
-        let decel = if decel.is_finite() && decel > 0.0 {
-            decel
-        } else {
-            f64::MAX
-        };
-        let lag = if lag.is_finite() { lag.max(0.0) } else { 0.0 };
-        let stop_time = if v > 0.0 { lag + v / decel } else { 0.0 };
-        let travelled = |tau: f64| {
-            let d = if tau < lag {
-                v * tau
-            } else {
-                let b = (tau - lag).min(v / decel);
-                v * lag + v * b - 0.5 * decel * b * b
-            };
-            d.min(total)
-        };
-        let pose_at_arc = |s: f64| {
-            let i = arc
-                .partition_point(|&a| a <= s)
-                .clamp(1, path.len().max(2) - 1);
-            if path.len() < 2 {
-                return path[0];
-            }
-            let (a, b) = (path[i - 1], path[i]);
-            let span = arc[i] - arc[i - 1];
-            let f = if span > 0.0 {
-                ((s - arc[i - 1]) / span).clamp(0.0, 1.0)
-            } else {
-                1.0
-            };
-            [
-                a[0] + f * (b[0] - a[0]),
-                a[1] + f * (b[1] - a[1]),
-                a[2] + f * vehicle::wrap_angle(b[2] - a[2]),
-            ]
-        };
-        let speed = |tau: f64| {
-            if tau < lag {
-                v
-            } else {
-                (v - decel * (tau - lag)).max(0.0)
-            }
-        };
-        let mut points = Vec::new();
-        let mut k = 0u32;
-        loop {
-            let tau = (k as f64 * SAFETY_STEP).min(stop_time);
-            let [px, py, pt] = pose_at_arc(travelled(tau));
-            let at_rest = tau >= stop_time;
-            points.push(TrajectoryPoint {
-                t: from + tau,
-                x: px,
-                y: py,
-                theta: pt,
-                v: if at_rest { 0.0 } else { speed(tau) },
-            });
-            if at_rest {
-                break;
-            }
-            k += 1;
-        }
-        Motion {
-            points,
-            footprint: self.footprint,
-        }
-    }
-
-    /// Where it ends (at rest, for a committed trajectory).
-    pub fn end(&self) -> TrajectoryPoint {
-        self.points[self.points.len() - 1]
-    }
-}
-
-/// The higher-priority agent's side of an inner-horizon conflict (SPEC 6).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum StopDecision {
-    /// The lower-priority agent's emergency stop alone keeps them apart.
-    Continue,
-    /// The higher-priority agent must stop too; both stopping keeps them apart.
-    StopsToo,
-    /// Not even both stopping keeps the safety distance: both stop and a collision warning goes
-    /// out before the collision. `separation`: the smallest predicted distance, m; `in_steps`:
-    /// when, in safety steps from now.
-    BothStop {
-        /// Smallest distance of the two braking cars, m.
-        separation: f64,
-        /// When, in safety steps.
-        in_steps: u32,
-    },
-}
-
-/// SPEC 6's decision for the higher-priority agent, given the lower-priority agent's
-/// emergency-stop motion (full braking from its state), the higher one's committed motion and
-/// its own emergency-stop motion, compared at equal times over `steps` safety steps from `now`:
-/// if the higher one going on stays `safety` away from the braking lower one it continues;
-/// otherwise, if its own emergency stop keeps them `safety` apart it stops too; otherwise both
-/// stop and warn.
-///
-/// The paper predicts the higher-priority agent "one step on" and compares with the lower one's
-/// stop position; comparing whole timed motions over the outer horizon is the same test made
-/// with everything both cars will do before they stand still, so a pass is a pass at every
-/// instant and not only at one.
-pub fn emergency_decision(
-    lower_stop: &Motion,
-    higher_plan: &Motion,
-    higher_stop: &Motion,
-    now: f64,
-    steps: u32,
-    safety: f64,
-) -> StopDecision {
-    if higher_plan
-        .first_conflict(lower_stop, now, steps, safety)
-        .is_none()
-    {
-        return StopDecision::Continue;
-    }
-    let (separation, in_steps) = higher_stop.min_distance(lower_stop, now, steps);
-    if separation >= safety {
-        StopDecision::StopsToo
-    } else {
-        StopDecision::BothStop {
-            separation,
-            in_steps,
-        }
-    }
-}
 
 /// The coordination flags' level (SPEC 6: the flags widen the next cycle's sampling, with
 /// different strengths for the two agents of an inner conflict).
@@ -387,39 +135,6 @@ impl Flags {
             _ => Trajectory::SECURITY | Trajectory::ANGLE,
         }
     }
-}
-
-/// Why and for whom the agent must make an emergency stop.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StopCall {
-    /// The agent it stops for.
-    pub other: u32,
-    /// Why.
-    pub reason: StopReason,
-    /// Seconds from now to the predicted conflict.
-    pub conflict_in: f64,
-}
-
-/// A collision warning: both stop and still come too close.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Warning {
-    /// The other agent.
-    pub other: u32,
-    /// The smallest predicted distance of the two braking cars, m.
-    pub separation: f64,
-    /// Seconds from now to it.
-    pub conflict_in: f64,
-}
-
-/// What [`Coordinator::assess`] makes of a trajectory about to be committed.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Assessment {
-    /// The flags for the next cycle.
-    pub flags: Flags,
-    /// The plan must be rejected and the car stopped (the earliest conflict that asks for it).
-    pub stop: Option<StopCall>,
-    /// Collision warnings (both stop and still come too close).
-    pub warnings: Vec<Warning>,
 }
 
 /// Something the coordinator noticed while refreshing.
@@ -702,163 +417,6 @@ impl Coordinator {
             peer.changed = false;
         }
         notes
-    }
-
-    /// Called when this car at `me` has been stuck (standing, with no plan that takes it
-    /// anywhere) for `episodes` periods of a second or so: the margin to every other car
-    /// standing still from `now` on within [`MARGIN_SLACK`] of the safety distance becomes the
-    /// smaller of the gap and the margin held, less [`MARGIN_SLACK`] (at least [`MIN_MARGIN`]),
-    /// toward a planning car of higher priority only after [`OUTRANKED_EPISODES`] (see the
-    /// module doc). Returns the agents whose margin it lowered, and the new margins.
-    pub fn unstick(&mut self, now: f64, me: [f64; 3], episodes: u32) -> Vec<(u32, f64)> {
-        let (safety, control_dt) = (self.settings.safety_distance, self.control_dt);
-        let mine = Footprint::new(&self.vehicle).at(me[0], me[1], me[2]);
-        let mut out = Vec::new();
-        for (&id, peer) in self.peers.iter_mut() {
-            if gone(peer, self.on_goal) {
-                continue;
-            }
-            let planning_above = peer.priority < self.priority
-                && !(peer.scripted() || peer.finished() || peer.stale);
-            if planning_above && episodes <= OUTRANKED_EPISODES {
-                continue;
-            }
-            let seen = peer.seen(control_dt);
-            let standing = seen.speed_at(now).abs() < STANDING_SPEED
-                && seen
-                    .points()
-                    .iter()
-                    .filter(|p| p.t >= now)
-                    .all(|p| p.v.abs() < STANDING_SPEED);
-            let gap = footprint_gap(&mine, &seen.placed_at(now));
-            if !standing || gap >= safety + MARGIN_SLACK {
-                continue;
-            }
-            let margin = release_margin(safety, peer.held.map_or(gap, |h| h.min(gap)));
-            if peer.held.is_none_or(|h| margin < h) {
-                peer.held = Some(margin);
-                out.push((id, margin));
-            }
-        }
-        out
-    }
-
-    /// Records an emergency stop this agent makes: when it stops for a lower-priority agent
-    /// (`stops_too`, `both_stop`), its planner plans around that agent from the next cycle on,
-    /// until the two are [`RELEASE_DISTANCE`] beyond the safety distance apart. Otherwise the
-    /// higher one, which plans as if the lower one were not there, would propose the same
-    /// blocked plan every cycle and stop for it again, for as long as the lower one, which
-    /// must keep clear of it, cannot move either.
-    pub fn stopped_for(&mut self, call: &StopCall) {
-        if matches!(call.reason, StopReason::StopsToo | StopReason::BothStop) {
-            self.stopped_for.insert(call.other);
-        }
-    }
-
-    /// Checks `own` (the trajectory about to be committed, from `now` on) against every other
-    /// agent over the safety steps (see the module doc).
-    pub fn assess(&self, own: &Motion, now: f64) -> Assessment {
-        let c = &self.settings;
-        let mut out = Assessment::default();
-        let mut own_stop: Option<Motion> = None;
-        let mut earliest = f64::INFINITY;
-        for (&id, peer) in &self.peers {
-            if self.gone(peer) {
-                continue;
-            }
-            let other = peer.seen(self.control_dt);
-            let margin = held_margin(c.safety_distance, peer.held, own.distance_at(&other, now));
-            let Some(k) = own.first_conflict(&other, now, c.outer_steps, margin) else {
-                continue;
-            };
-            let conflict_in = k as f64 * SAFETY_STEP;
-            let inner = k <= c.inner_steps;
-            let mut call = None;
-            if self.outranked_by(peer) {
-                out.flags = out
-                    .flags
-                    .max(if inner { Flags::Inner } else { Flags::Outer });
-                if inner {
-                    call = Some(if peer.stale {
-                        StopReason::StaleAgent
-                    } else {
-                        StopReason::InnerConflict
-                    });
-                }
-            } else if inner {
-                out.flags = out.flags.max(Flags::HigherInner);
-                let lower_stop = peer.emergency_stop(&other, now, self.control_dt);
-                let mine = own_stop.get_or_insert_with(|| {
-                    own.braking(
-                        now,
-                        self.vehicle.max_decel,
-                        lag(&self.vehicle, self.control_dt),
-                    )
-                });
-                match emergency_decision(&lower_stop, own, mine, now, c.outer_steps, margin) {
-                    StopDecision::Continue => {}
-                    StopDecision::StopsToo => call = Some(StopReason::StopsToo),
-                    StopDecision::BothStop {
-                        separation,
-                        in_steps,
-                    } => {
-                        call = Some(StopReason::BothStop);
-                        out.warnings.push(Warning {
-                            other: id,
-                            separation,
-                            conflict_in: in_steps as f64 * SAFETY_STEP,
-                        });
-                    }
-                }
-            }
-            if let Some(reason) = call {
-                if conflict_in < earliest {
-                    earliest = conflict_in;
-                    out.stop = Some(StopCall {
-                        other: id,
-                        reason,
-                        conflict_in,
-                    });
-                }
-            }
-        }
-        out
-    }
-
-    /// Collision warnings for an emergency stop the priority rules did not call (no safe
-    /// continuation found): every other agent that, braking fully from where it is now as
-    /// well (a scripted car: driving on, as it does), still comes closer to `own_stop` than
-    /// the safety distance within the outer safety step. [`Coordinator::assess`] warns the
-    /// same way for the stops it calls (SPEC 6's both-stop branch); without this a car that
-    /// found no way on and braked too close to another would say nothing before it.
-    pub fn stop_warnings(&self, own_stop: &Motion, now: f64) -> Vec<Warning> {
-        let c = &self.settings;
-        let mut out = Vec::new();
-        for (&id, peer) in &self.peers {
-            if self.gone(peer) {
-                continue;
-            }
-            let seen = peer.seen(self.control_dt);
-            let theirs = if peer.stale || peer.scripted() {
-                seen
-            } else {
-                Cow::Owned(peer.emergency_stop(&seen, now, self.control_dt))
-            };
-            let margin = held_margin(
-                c.safety_distance,
-                peer.held,
-                own_stop.distance_at(&theirs, now),
-            );
-            let (separation, k) = own_stop.min_distance(&theirs, now, c.outer_steps);
-            if separation < margin {
-                out.push(Warning {
-                    other: id,
-                    separation,
-                    conflict_in: k as f64 * SAFETY_STEP,
-                });
-            }
-        }
-        out
     }
 
     /// The agents this one starts giving way to (SPEC 6): those that outrank it and whose
