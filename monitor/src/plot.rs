@@ -130,14 +130,24 @@ impl PlansShown {
 
 /// One agent's driven path from the truth frames: rear-axle (x, y) while the car is active.
 pub fn driven_path(rec: &Recording, id: u32) -> Vec<[f64; 2]> {
+    active_samples(rec, id, |_, c| [c.state[0], c.state[1]])
+}
+
+/// `pick(time, car)` for every truth frame in which agent `id` is active.
+fn active_samples(
+    rec: &Recording,
+    id: u32,
+    pick: impl Fn(f64, &crate::recording::CarRecord) -> [f64; 2],
+) -> Vec<[f64; 2]> {
+    let pick = &pick;
     rec.frames
         .iter()
         .flat_map(|f| {
             f.cars
                 .iter()
                 .filter(|c| c.id == id && c.flags & StateFlags::ACTIVE != 0)
+                .map(move |c| pick(f.time, c))
         })
-        .map(|c| [c.state[0], c.state[1]])
         .collect()
 }
 

@@ -5,15 +5,7 @@ use super::*;
 
 /// One agent's speed against time from the truth frames: (t, v) while the car is active.
 pub fn speed_trace(rec: &Recording, id: u32) -> Vec<[f64; 2]> {
-    rec.frames
-        .iter()
-        .flat_map(|f| {
-            f.cars
-                .iter()
-                .filter(|c| c.id == id && c.flags & StateFlags::ACTIVE != 0)
-                .map(move |c| [f.time, c.state[3]])
-        })
-        .collect()
+    active_samples(rec, id, |t, c| [t, c.state[3]])
 }
 
 /// One agent's commanded reference speed against time: (t, v_ref) of its commands (not its
