@@ -75,12 +75,15 @@ def entries(shared):
 
 def main():
     # Without the hack's own pins, or a pin would hold itself in place after the need went.
-    saved = OUT.read_text()
+    lock = ROOT / "Cargo.lock"
+    saved, saved_lock = OUT.read_text(), lock.read_text()
     OUT.write_text(HEADER + "\n[build-dependencies]\n")
     try:
         builds = [features(args) for args in BUILDS]
     finally:
+        # `cargo tree` re-resolved the lock file without the pins: put both back.
         OUT.write_text(saved)
+        lock.write_text(saved_lock)
     shared = {}
     for crate in set(builds[0]) & set(builds[1]):
         sets = [b[crate] for b in builds]
