@@ -1,28 +1,31 @@
 #!/usr/bin/env python3
 """Writes workspace-hack/Cargo.toml: for every dependency that the default build and the
-`rerun` build share, the union of the features the two ask of it (see workspace-hack/src/lib.rs).
+`rerun` build share but would compile with different features, the union of both (see
+workspace-hack/src/lib.rs).
 
     scripts/workspace-hack.py            # from the repository root, after a dependency changed
     scripts/workspace-hack.py --check    # exit 1 if the file is not what it would write
 
 The builds compared are the ones CI runs: `cargo test --workspace` and `cargo test -p export -p
-fleet --features export/rerun,fleet/rerun`. Features are read with `cargo tree`, normal, build
-and dev edges together; the host side (build scripts, proc macros) is pinned for the crates
-only build scripts and proc macros use (HOST below).
+fleet --features export/rerun,fleet/rerun --lib --bins`. Cargo's unit graph (`--unit-graph`,
+unstable, so through RUSTC_BOOTSTRAP=1; nothing is compiled) says which features each
+dependency is compiled with, for the target and for the host (build scripts and proc macros,
+pinned in [build-dependencies]) apart. Pins are added until both builds agree.
 """
 
+import json
+import os
 import pathlib
 import subprocess
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 OUT = ROOT / "workspace-hack" / "Cargo.toml"
+LOCK = ROOT / "Cargo.lock"
 BUILDS = [
     ["--workspace"],
-    ["-p", "export", "-p", "fleet", "--features", "export/rerun,fleet/rerun"],
+    ["-p", "export", "-p", "fleet", "--features", "export/rerun,fleet/rerun", "--lib", "--bins"],
 ]
-# Dependencies of build scripts and proc macros, pinned in [build-dependencies] as well.
-HOST = {"proc-macro2", "syn", "cc", "regex", "regex-automata", "regex-syntax"}
 
 HEADER = """[package]
 name = "workspace-hack"
@@ -33,74 +36,82 @@ license.workspace = true
 publish = false
 
 # Each entry: the union of the features that the default build and the `rerun` build ask of a
-# dependency both share. Regenerate with scripts/workspace-hack.py after a dependency changes.
-[dependencies]
+# dependency both share. Written by scripts/workspace-hack.py; regenerate after a dependency
+# changes.
 """
 
 
-def features(args):
-    """{(name, version): features} of the external crates in one build."""
-    cmd = ["cargo", "tree", *args, "-e", "normal,build,dev", "-f", "{p}|{f}", "--prefix", "none"]
-    text = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout
+def units(args):
+    """{(name, version, side): features} of the registry crates one build compiles (side is
+    "host" for build scripts, proc macros and what they use, else "target")."""
+    env = dict(os.environ, RUSTC_BOOTSTRAP="1")
+    cmd = ["cargo", "test", *args, "--no-run", "-Z", "unstable-options", "--unit-graph"]
+    text = subprocess.run(cmd, cwd=ROOT, env=env, check=True, capture_output=True, text=True).stdout
     out = {}
-    for line in text.splitlines():
-        if "|" not in line:
+    for u in json.loads(text)["units"]:
+        pid = u["pkg_id"]
+        if not pid.startswith("registry+") or u["mode"] != "build":
             continue
-        crate, feats = line.split("|", 1)
-        crate = crate.replace(" (*)", "").strip()
-        if "(" in crate:  # a path dependency: the workspace's own
+        if "custom-build" in u["target"]["kind"]:
             continue
-        name, version = crate.split(" ")[:2]
-        found = {f.replace(" (*)", "").strip() for f in feats.split(",")} - {""}
-        out.setdefault((name, version.lstrip("v")), set()).update(found)
+        name, version = pid.split("#")[-1].split("@")
+        # Host units are built without debug information (build-override), target ones with.
+        side = "host" if u["profile"]["debuginfo"] in (0, "none") else "target"
+        out.setdefault((name, version, side), set()).update(u["features"])
     return out
 
 
-def entries(shared):
-    """The dependency lines, one per crate; a second major version gets its own key."""
-    lines, names = [], set()
-    for (name, version), union in sorted(shared.items()):
-        key = name if name not in names else f"{name}-{version.split('.')[0]}"
-        names.add(name)
+def render(pins):
+    sections = {"target": [], "host": []}
+    keys = {}
+    for (name, version, side), feats in sorted(pins.items()):
+        key = name
+        if (name, side) in keys and keys[(name, side)] != version:
+            key = f"{name}-{version.split('.')[0]}"
+        keys[(name, side)] = version
         parts = [f'package = "{name}"'] if key != name else []
         parts.append(f'version = "={version}"')
-        if "default" not in union:
+        if "default" not in feats:
             parts.append("default-features = false")
-        feats = sorted(union - {"default"})
-        if feats:
-            parts.append("features = [" + ", ".join(f'"{f}"' for f in feats) + "]")
-        lines.append((name, f"{key} = {{ " + ", ".join(parts) + " }"))
-    return lines
+        rest = sorted(feats - {"default"})
+        if rest:
+            parts.append("features = [" + ", ".join(f'"{f}"' for f in rest) + "]")
+        sections[side].append(f"{key} = {{ " + ", ".join(parts) + " }")
+    return (HEADER + "[dependencies]\n" + "\n".join(sections["target"]) + "\n\n"
+            + "# The host side (build scripts, proc macros and what they use) is resolved apart.\n"
+            + "[build-dependencies]\n" + "\n".join(sections["host"]) + "\n")
 
 
 def main():
-    # Without the hack's own pins, or a pin would hold itself in place after the need went.
-    lock = ROOT / "Cargo.lock"
-    saved, saved_lock = OUT.read_text(), lock.read_text()
-    OUT.write_text(HEADER + "\n[build-dependencies]\n")
+    saved, saved_lock = OUT.read_text(), LOCK.read_text()
+    pins = {}
     try:
-        builds = [features(args) for args in BUILDS]
+        for _ in range(6):
+            OUT.write_text(render(pins))
+            a, b = (units(args) for args in BUILDS)
+            differ = {k: a[k] | b[k] for k in set(a) & set(b) if a[k] != b[k]}
+            if not differ:
+                break
+            for k, feats in differ.items():
+                pins[k] = pins.get(k, set()) | feats
+        else:
+            print("the two builds still disagree after 6 rounds:", sorted(differ))
+            return 1
     finally:
-        # `cargo tree` re-resolved the lock file without the pins: put both back.
+        # `cargo` re-resolved the lock file for each trial: put both back.
         OUT.write_text(saved)
-        lock.write_text(saved_lock)
-    shared = {}
-    for crate in set(builds[0]) & set(builds[1]):
-        sets = [b[crate] for b in builds]
-        if sets[0] != sets[1]:
-            shared[crate] = sets[0] | sets[1]
-    lines = entries(shared)
-    text = HEADER + "\n".join(l for _, l in lines) + "\n\n"
-    text += "# The host side (build scripts and proc macros) is resolved on its own.\n"
-    text += "[build-dependencies]\n" + "\n".join(l for n, l in lines if n in HOST) + "\n"
+        LOCK.write_text(saved_lock)
+    text = render(pins)
     if "--check" in sys.argv[1:]:
         if text != saved:
             print(f"{OUT.relative_to(ROOT)} is out of date: run scripts/workspace-hack.py")
             return 1
-        print(f"{OUT.relative_to(ROOT)}: up to date ({len(lines)} pinned)")
+        print(f"{OUT.relative_to(ROOT)}: up to date ({len(pins)} pinned)")
         return 0
     OUT.write_text(text)
-    print(f"wrote {OUT.relative_to(ROOT)}: {len(lines)} dependencies pinned")
+    subprocess.run(["cargo", "metadata", "--format-version", "1"], cwd=ROOT, check=True,
+                   capture_output=True)  # the lock file, with the pins
+    print(f"wrote {OUT.relative_to(ROOT)}: {len(pins)} dependencies pinned")
     return 0
 
 
