@@ -5,8 +5,8 @@ and real-time runs of one_route, clutter and four_agents through it with --world
     python3 examples/python-driver/test_driver.py            # from the repository root
 
 It needs iceoryx2 (requirements.txt) and a build of fleet: target/release/fleet, or the
-binary named by $FLEET (CI names the test build's target/debug/fleet). Standard library only (unittest); exit status 0 when every test
-passed.
+binary named by $FLEET (CI names the test build's target/debug/fleet). Standard library only
+(unittest); exit status 0 when every test passed.
 """
 
 import ctypes
