@@ -6,8 +6,8 @@ workspace-hack/src/lib.rs).
     scripts/workspace-hack.py            # from the repository root, after a dependency changed
     scripts/workspace-hack.py --check    # exit 1 if the file is not what it would write
 
-The builds compared are the ones CI runs: `cargo test --workspace` and `cargo test -p export -p
-fleet --features export/rerun,fleet/rerun --lib --bins`. Cargo's unit graph (`--unit-graph`,
+The builds compared are the ones CI runs: `cargo test --workspace` against `cargo test -p export
+-p fleet --features export/rerun,fleet/rerun --lib --bins`, and the two clippy runs likewise. Cargo's unit graph (`--unit-graph`,
 unstable, so through RUSTC_BOOTSTRAP=1; nothing is compiled) says which features each
 dependency is compiled with, for the target and for the host (build scripts and proc macros,
 pinned in [build-dependencies]) apart. Pins are added until both builds agree.
@@ -22,9 +22,11 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 OUT = ROOT / "workspace-hack" / "Cargo.toml"
 LOCK = ROOT / "Cargo.lock"
-BUILDS = [
-    ["--workspace"],
-    ["-p", "export", "-p", "fleet", "--features", "export/rerun,fleet/rerun", "--lib", "--bins"],
+RERUN = ["-p", "export", "-p", "fleet", "--features", "export/rerun,fleet/rerun"]
+# The pairs of builds that must agree: CI's default steps, then its Rerun step's.
+PAIRS = [
+    (["test", "--workspace", "--no-run"], ["test", *RERUN, "--lib", "--bins", "--no-run"]),
+    (["clippy", "--workspace", "--all-targets"], ["clippy", *RERUN, "--all-targets"]),
 ]
 
 HEADER = """[package]
@@ -42,22 +44,24 @@ publish = false
 
 
 def units(args):
-    """{(name, version, side): features} of the registry crates one build compiles (side is
-    "host" for build scripts, proc macros and what they use, else "target")."""
+    """{(name, version, side): the feature sets it is compiled with} for the registry crates one
+    build compiles (side is "host" for build scripts, proc macros and what they use, else
+    "target"). One crate can be compiled more than once on a side: a build that has one variant
+    more than the other compiles what depends on it again."""
     env = dict(os.environ, RUSTC_BOOTSTRAP="1")
-    cmd = ["cargo", "test", *args, "--no-run", "-Z", "unstable-options", "--unit-graph"]
+    cmd = ["cargo", *args, "-Z", "unstable-options", "--unit-graph"]
     text = subprocess.run(cmd, cwd=ROOT, env=env, check=True, capture_output=True, text=True).stdout
     out = {}
     for u in json.loads(text)["units"]:
         pid = u["pkg_id"]
-        if not pid.startswith("registry+") or u["mode"] != "build":
-            continue
-        if "custom-build" in u["target"]["kind"]:
+        # A build script's own compilation is always a host unit; its run says whose it is.
+        script = "custom-build" in u["target"]["kind"]
+        if not pid.startswith("registry+") or (script and u["mode"] != "run-custom-build"):
             continue
         name, version = pid.split("#")[-1].split("@")
         # Host units are built without debug information (build-override), target ones with.
         side = "host" if u["profile"]["debuginfo"] in (0, "none") else "target"
-        out.setdefault((name, version, side), set()).update(u["features"])
+        out.setdefault((name, version, side), set()).add(frozenset(u["features"]))
     return out
 
 
@@ -88,12 +92,16 @@ def main():
     try:
         for _ in range(6):
             OUT.write_text(render(pins))
-            a, b = (units(args) for args in BUILDS)
-            differ = {k: a[k] | b[k] for k in set(a) & set(b) if a[k] != b[k]}
+            differ = {}
+            for default, rerun in PAIRS:
+                a, b = units(default), units(rerun)
+                for k in set(a) & set(b):
+                    if a[k] != b[k]:
+                        differ[k] = differ.get(k, set()) | a[k] | b[k]
             if not differ:
                 break
-            for k, feats in differ.items():
-                pins[k] = pins.get(k, set()) | feats
+            for k, variants in differ.items():
+                pins[k] = pins.get(k, set()).union(*variants)
         else:
             print("the two builds still disagree after 6 rounds:", sorted(differ))
             return 1
