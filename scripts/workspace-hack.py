@@ -26,6 +26,7 @@ RERUN = ["-p", "export", "-p", "fleet", "--features", "export/rerun,fleet/rerun"
 # The pairs of builds that must agree: CI's default steps, then its Rerun step's.
 PAIRS = [
     (["test", "--workspace", "--no-run"], ["test", *RERUN, "--lib", "--bins", "--no-run"]),
+    # and what a developer lints the feature with (CONTRIBUTING.md).
     (["clippy", "--workspace", "--all-targets"], ["clippy", *RERUN, "--all-targets"]),
 ]
 
