@@ -20,11 +20,10 @@ use commands::{
 };
 use run::run_scenario;
 pub use run::RunArgs;
+#[cfg(all(test, not(feature = "rerun")))]
+use commands::write_rerun;
 #[cfg(test)]
-use {
-    commands::write_rerun,
-    run::{bridge_args, run_dir_name},
-};
+use run::{bridge_args, run_dir_name};
 
 /// The fewest state ticks `fleet bench bus` sends: a 99th percentile of fewer says nothing.
 const MIN_BENCH_TICKS: u64 = 100;
