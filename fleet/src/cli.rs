@@ -15,13 +15,13 @@ use std::str::FromStr;
 mod commands;
 mod run;
 
+#[cfg(all(test, not(feature = "rerun")))]
+use commands::write_rerun;
 use commands::{
     check, clean, export_run, generate, plot_dir, replay, rerun_watchers, say, written,
 };
 use run::run_scenario;
 pub use run::RunArgs;
-#[cfg(all(test, not(feature = "rerun")))]
-use commands::write_rerun;
 #[cfg(test)]
 use run::{bridge_args, run_dir_name};
 
