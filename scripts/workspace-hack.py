@@ -7,7 +7,8 @@ workspace-hack/src/lib.rs).
     scripts/workspace-hack.py --check    # exit 1 if the file is not what it would write
 
 The builds compared are the ones CI runs: `cargo test --workspace` against `cargo test -p export
--p fleet --features export/rerun,fleet/rerun --lib --bins`, and the two clippy runs likewise. Cargo's unit graph (`--unit-graph`,
+-p fleet --features export/rerun,fleet/rerun --lib --bins --test docs`, and the two clippy runs
+likewise. Cargo's unit graph (`--unit-graph`,
 unstable, so through RUSTC_BOOTSTRAP=1; nothing is compiled) says which features each
 dependency is compiled with, for the target and for the host (build scripts and proc macros,
 pinned in [build-dependencies]) apart. Pins are added until both builds agree.
@@ -25,7 +26,8 @@ LOCK = ROOT / "Cargo.lock"
 RERUN = ["-p", "export", "-p", "fleet", "--features", "export/rerun,fleet/rerun"]
 # The pairs of builds that must agree: CI's default steps, then its Rerun step's.
 PAIRS = [
-    (["test", "--workspace", "--no-run"], ["test", *RERUN, "--lib", "--bins", "--no-run"]),
+    (["test", "--workspace", "--no-run"],
+     ["test", *RERUN, "--lib", "--bins", "--test", "docs", "--no-run"]),
     # and what a developer lints the feature with (CONTRIBUTING.md).
     (["clippy", "--workspace", "--all-targets"], ["clippy", *RERUN, "--all-targets"]),
 ]
