@@ -14,6 +14,10 @@
 //! monitor has ended and before anything is stopped. Then, with every child gone, it waits up to
 //! [`PORT_HOLDERS_GRACE`] for the run's other live iceoryx2 nodes (a robot's driver, attached
 //! monitors) to leave, and only then removes the run's files.
+//!
+//! This file holds the run's order from start to end (about 620 lines); the parts it orders
+//! are under `launcher/`: the child processes, the progress display, the run id's claim and the
+//! run's files.
 
 use crate::exit;
 use anyhow::{bail, Context};

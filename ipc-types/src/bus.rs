@@ -4,6 +4,9 @@
 //! [`Outbox`]es (publisher + notifier) and [`Inbox`]es (subscriber + listener) with the limits of
 //! [`Qos`], and [`Bus::wait`] sleeps until any of a set of inboxes was notified, a timeout passed,
 //! or SIGINT/SIGTERM arrived.
+//!
+//! One file (about 650 lines before its tests) because [`Outbox`] and [`Inbox`] mirror each
+//! other, port for port and limit for limit, and are read side by side.
 
 use crate::msg::{AgentTopic, Message, MessageError};
 use crate::names::RunId;

@@ -22,6 +22,10 @@
 //!   `v`, so a controller overshoot stays visible.
 //! - Bad commands do not panic: a NaN steering command holds the current angle, a NaN throttle
 //!   brakes fully (the safe reading of garbage). Infinite commands saturate like large ones.
+//!
+//! The model is one file on purpose (about 640 lines before its tests): the state, the ODE,
+//! the integration and the clamps are read together, and the planner, the controllers and the
+//! world all step this one model.
 
 use crate::VehicleParams;
 
