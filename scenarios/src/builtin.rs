@@ -36,6 +36,23 @@ const BUILTINS: &[(&str, &str)] = &[
         "moving_obstacles",
         include_str!("../builtin/moving_obstacles.toml"),
     ),
+    (
+        "narrow_gap_110",
+        include_str!("../builtin/narrow_gap_110.toml"),
+    ),
+    (
+        "narrow_gap_125",
+        include_str!("../builtin/narrow_gap_125.toml"),
+    ),
+    (
+        "narrow_gap_150",
+        include_str!("../builtin/narrow_gap_150.toml"),
+    ),
+    (
+        "narrow_parking",
+        include_str!("../builtin/narrow_parking.toml"),
+    ),
+    ("narrow_uturn", include_str!("../builtin/narrow_uturn.toml")),
     ("one_route", include_str!("../builtin/one_route.toml")),
     ("slalom", include_str!("../builtin/slalom.toml")),
     ("tracking", include_str!("../builtin/tracking.toml")),
