@@ -51,7 +51,7 @@ section() {
 }
 
 section "Planner: time to a first path" \
-  "The CL-RRT alone (\`fleet bench planner\`): one process, one core, no bus, every obstacle known, planning from the first planning agent's start to its goal. Each seed is planned three times and the fastest kept. Targets: a median first path under 10 ms on \`clutter\` and under 40 ms on \`slalom\`, and 3 million checked closed-loop steps a second on \`clutter\`." \
+  "The CL-RRT alone (\`fleet bench planner\`): one process, one core, no bus, every obstacle known, planning from the first planning agent's start to its goal. Each seed is planned three times and the fastest kept. \`<=10 ms\`: the share of seeds whose first path came within 10 ms of planning; \`x naive\`: checked steps per second over a naive closed loop of the same car and controllers timed in the same run (four Euler substeps per 0.04 s step, trig on each, 120 discs, no tree). Targets: a median first path under 10 ms on \`clutter\` and under 40 ms on \`slalom\`, and 3 million checked closed-loop steps a second on \`clutter\`." \
   "$fleet" bench planner
 
 section "Planner: grown trees" \

@@ -17,9 +17,17 @@
 //! With `--grow CYCLES` it does not stop at the first path but grows the tree for that many
 //! whole cycles ([`agent::planner::bench_grown_tree`]): the cost of the 10 000-node trees of
 //! whole runs, where most samples give no leg.
+//!
+//! Beside the first-path figures: the share of seeds whose first path came within `--budget-ms`
+//! (10 ms by default; a planning cycle's share of a core in real time), and the yardstick, a
+//! naive closed loop of the same car and controllers ([`agent::planner::bench_naive_loop`]) timed
+//! in the same run, so that checked steps per second also read as a ratio to it.
 
 use crate::table::{count_of, emit, fixed_or_dash};
-use agent::planner::{bench_first_solution_reusing, bench_grown_tree, BenchSample, GrowSample};
+use agent::planner::{
+    bench_first_solution_reusing, bench_grown_tree, bench_naive_loop, BenchSample, GrowSample,
+    NaiveSample,
+};
 use anyhow::Context;
 use std::fmt::Write as _;
 
@@ -64,6 +72,14 @@ pub struct PlannerRow {
     pub probes_per_s: f64,
     /// Extensions per second of planning.
     pub extensions_per_s: f64,
+    /// The wall-clock budget of `within_budget`, ms (`--budget-ms`).
+    pub budget_ms: f64,
+    /// Share of seeds whose first path came within `budget_ms`.
+    pub within_budget: f64,
+    /// The naive closed loop's steps per second (the yardstick), timed in the same run.
+    pub naive_steps_per_s: f64,
+    /// `steps_checked_per_s` over `naive_steps_per_s`.
+    pub checked_vs_naive: f64,
     /// Closed-loop states checked, all seeds together (with `planning_s`, the rate's parts: an
     /// instruction count divided by this is the cost of a step).
     pub steps_checked: u64,
@@ -84,9 +100,21 @@ fn planning_secs(elapsed: impl Iterator<Item = std::time::Duration>) -> f64 {
     elapsed.map(|e| e.as_secs_f64()).sum::<f64>().max(1e-12)
 }
 
-fn row(name: &str, samples: &[BenchSample], repeat: u32) -> PlannerRow {
+fn row(
+    name: &str,
+    samples: &[BenchSample],
+    repeat: u32,
+    budget_ms: f64,
+    naive: &NaiveSample,
+) -> PlannerRow {
     let ok: Vec<&BenchSample> = samples.iter().filter(|s| s.success).collect();
     let secs = planning_secs(samples.iter().map(|s| s.elapsed));
+    let checked_per_s = samples.iter().map(|s| s.steps_checked as f64).sum::<f64>() / secs;
+    let in_budget = ok
+        .iter()
+        .filter(|s| s.time_to_first_solution.as_secs_f64() * 1e3 <= budget_ms)
+        .count();
+    let naive_per_s = naive.steps_per_s();
     let times: Vec<f64> = ok
         .iter()
         .map(|s| s.time_to_first_solution.as_secs_f64() * 1e3)
@@ -105,12 +133,41 @@ fn row(name: &str, samples: &[BenchSample], repeat: u32) -> PlannerRow {
             .map(|s| s.steps_simulated as f64)
             .sum::<f64>()
             / secs,
-        steps_checked_per_s: samples.iter().map(|s| s.steps_checked as f64).sum::<f64>() / secs,
+        steps_checked_per_s: checked_per_s,
         probes_per_s: samples.iter().map(|s| s.probes as f64).sum::<f64>() / secs,
         extensions_per_s: samples.iter().map(|s| s.extensions as f64).sum::<f64>() / secs,
+        budget_ms,
+        within_budget: in_budget as f64 / samples.len().max(1) as f64,
+        naive_steps_per_s: naive_per_s,
+        checked_vs_naive: if naive_per_s > 0.0 {
+            checked_per_s / naive_per_s
+        } else {
+            f64::NAN
+        },
         steps_checked: samples.iter().map(|s| s.steps_checked).sum(),
         planning_s: secs,
     }
+}
+
+/// Steps of one timing of the naive loop: about a fifth of a second on a 2-core machine.
+const NAIVE_STEPS: u64 = 250_000;
+
+/// The naive loop of `agent`, the fastest of `repeat` timings (as the planner's seeds are).
+fn naive_yardstick(
+    label: &str,
+    scenario: &scenarios::Scenario,
+    agent: u32,
+    repeat: u32,
+) -> anyhow::Result<NaiveSample> {
+    let mut fastest: Option<NaiveSample> = None;
+    for _ in 0..repeat {
+        let sample = bench_naive_loop(scenario, agent, NAIVE_STEPS)
+            .with_context(|| format!("{label}: no naive loop for agent {agent}"))?;
+        if fastest.is_none_or(|f| sample.elapsed < f.elapsed) {
+            fastest = Some(sample);
+        }
+    }
+    fastest.with_context(|| format!("{label}: the naive loop never ran"))
 }
 
 /// Whether two runs of one seed planned the same (all but their timing).
@@ -183,17 +240,34 @@ fn grow_row(name: &str, cycles: u32, samples: &[GrowSample]) -> GrowRow {
     }
 }
 
-/// The scenarios asked for (default: clutter, slalom, moving_obstacles), each with its label
+/// What `fleet bench planner` runs when no scenario is named.
+pub const DEFAULT_SCENARIOS: [&str; 4] = ["clutter", "slalom", "moving_obstacles", "narrow"];
+
+/// The built-ins `narrow` stands for: gaps of 1.5, 1.25 and 1.1 car widths, a U-turn bay and a
+/// parking slot.
+pub const NARROW: [&str; 5] = [
+    "narrow_gap_150",
+    "narrow_gap_125",
+    "narrow_gap_110",
+    "narrow_uturn",
+    "narrow_parking",
+];
+
+/// The scenarios asked for (default: [`DEFAULT_SCENARIOS`]; `narrow` is the [`NARROW`] family), each with its label
 /// (as asked for), loaded, with its first planning agent's id.
 fn load(scenarios: &[String]) -> anyhow::Result<Vec<(String, scenarios::Scenario, u32)>> {
-    let names: Vec<String> = if scenarios.is_empty() {
-        ["clutter", "slalom", "moving_obstacles"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect()
+    let asked: Vec<&str> = if scenarios.is_empty() {
+        DEFAULT_SCENARIOS.to_vec()
     } else {
-        scenarios.to_vec()
+        scenarios.iter().map(String::as_str).collect()
     };
+    let names: Vec<String> = asked
+        .iter()
+        .flat_map(|name| match *name {
+            "narrow" => NARROW.iter().map(|n| n.to_string()).collect(),
+            _ => vec![name.to_string()],
+        })
+        .collect();
     names
         .iter()
         .map(|name| {
@@ -214,7 +288,7 @@ fn load(scenarios: &[String]) -> anyhow::Result<Vec<(String, scenarios::Scenario
         .collect()
 }
 
-/// Runs the planner benchmark on `scenarios` (default: clutter, slalom, moving_obstacles):
+/// Runs the planner benchmark on `scenarios` (default: [`DEFAULT_SCENARIOS`]):
 /// time to a first path, each seed `repeat` times keeping its fastest, or with `grow` the cost
 /// of growing whole runs' trees.
 pub fn planner(
@@ -222,8 +296,13 @@ pub fn planner(
     seeds: u64,
     grow: Option<u32>,
     repeat: u32,
+    budget_ms: f64,
     json: bool,
 ) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        budget_ms.is_finite() && budget_ms > 0.0,
+        "--budget-ms: {budget_ms} is not a positive number of milliseconds"
+    );
     let loaded = load(scenarios)?;
     if let Some(cycles) = grow {
         return grown(&loaded, seeds, cycles, json);
@@ -249,7 +328,8 @@ pub fn planner(
             }
             samples.push(fastest);
         }
-        rows.push(row(label, &samples, repeat));
+        let naive = naive_yardstick(label, scenario, *agent, repeat)?;
+        rows.push(row(label, &samples, repeat, budget_ms, &naive));
     }
     if json {
         return emit(&format!("{}\n", serde_json::to_string_pretty(&rows)?));
@@ -268,34 +348,49 @@ pub fn planner(
     )?;
     writeln!(
         out,
-        "{:<w$} {:>7} {:>11} {:>9} {:>8} {:>7} {:>14} {:>14} {:>12} {:>10}",
+        "{:<w$} {:>7} {:>9} {:>11} {:>9} {:>8} {:>7} {:>14} {:>14} {:>9} {:>12} {:>10}",
         "scenario",
         "success",
+        format!("<={} ms", fixed_or_dash(Some(budget_ms), 0)),
         "median [ms]",
         "p90 [ms]",
         "len [m]",
         "dur [s]",
         "sim steps/s",
         "checked/s",
+        "x naive",
         "probes/s",
         "ext/s"
     )?;
     for r in &rows {
         writeln!(
             out,
-            "{:<w$} {:>6.0}% {} {} {} {} {} {} {} {}",
+            "{:<w$} {:>6.0}% {:>8.0}% {} {} {} {} {} {} {} {} {}",
             r.scenario,
             r.success_rate * 100.0,
+            r.within_budget * 100.0,
             cell(r.median_ms, 11, 2),
             cell(r.p90_ms, 9, 2),
             cell(r.length_m, 8, 1),
             cell(r.duration_s, 7, 1),
             cell(r.steps_simulated_per_s, 14, 0),
             cell(r.steps_checked_per_s, 14, 0),
+            cell(r.checked_vs_naive, 9, 2),
             cell(r.probes_per_s, 12, 0),
             cell(r.extensions_per_s, 10, 0)
         )?;
     }
+    let naive = rows.first().map_or(f64::NAN, |r| r.naive_steps_per_s);
+    writeln!(
+        out,
+        "x naive: checked steps/s over a naive closed loop of the same car and controllers timed \
+         in this run ({} Euler substeps per {} s step, trig on each, {} discs, no tree; {} \
+         steps/s on the first scenario's car)",
+        agent::planner::NAIVE_SUBSTEPS,
+        agent::planner::NAIVE_STEP,
+        agent::planner::NAIVE_DISCS,
+        fixed_or_dash(naive.is_finite().then_some(naive), 0)
+    )?;
     writeln!(
         out,
         "targets: >= 3e6 checked steps/s on clutter; median first path < 10 ms on clutter, < 40 ms on slalom"
@@ -352,4 +447,77 @@ fn grown(
         )?;
     }
     emit(&out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    fn sample(success: bool, ms: u64, steps_checked: u64) -> BenchSample {
+        BenchSample {
+            success,
+            time_to_first_solution: Duration::from_millis(ms),
+            steps_checked,
+            elapsed: Duration::from_millis(ms),
+            ..BenchSample::default()
+        }
+    }
+
+    #[test]
+    fn the_budget_counts_first_paths_in_time_and_the_rate_reads_against_the_naive_loop() {
+        let samples = [
+            sample(true, 4, 1_000),
+            sample(true, 10, 1_000),
+            sample(true, 30, 1_000),
+            sample(false, 6, 1_000),
+        ];
+        let naive = NaiveSample {
+            steps: 10_000,
+            elapsed: Duration::from_millis(100),
+            ..NaiveSample::default()
+        };
+        let r = row("x", &samples, 1, 10.0, &naive);
+        // Two of four seeds found their first path within 10 ms (the failed one does not count,
+        // however quick).
+        assert_eq!(r.within_budget, 0.5);
+        assert_eq!(r.budget_ms, 10.0);
+        // 4 000 steps in 50 ms against 10 000 in 100 ms.
+        assert!((r.naive_steps_per_s - 100_000.0).abs() < 1e-6);
+        assert!(
+            (r.checked_vs_naive - 0.8).abs() < 1e-9,
+            "{}",
+            r.checked_vs_naive
+        );
+    }
+
+    #[test]
+    fn by_default_the_narrow_family_runs_beside_the_standard_maps() {
+        let labels: Vec<String> = load(&[]).unwrap().into_iter().map(|(l, _, _)| l).collect();
+        assert_eq!(
+            labels,
+            [
+                "clutter",
+                "slalom",
+                "moving_obstacles",
+                "narrow_gap_150",
+                "narrow_gap_125",
+                "narrow_gap_110",
+                "narrow_uturn",
+                "narrow_parking"
+            ]
+        );
+        // Asked for by name, the family is the same five; other names pass through.
+        let asked = load(&["narrow".into(), "clutter".into()]).unwrap();
+        assert_eq!(asked.len(), 6);
+        assert_eq!(asked[5].0, "clutter");
+    }
+
+    #[test]
+    fn a_budget_that_is_not_a_positive_time_is_refused() {
+        for bad in [0.0, -1.0, f64::NAN] {
+            let e = planner(&["clutter".into()], 1, None, 1, bad, true).unwrap_err();
+            assert!(e.to_string().contains("--budget-ms"), "{e}");
+        }
+    }
 }

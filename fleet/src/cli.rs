@@ -314,7 +314,9 @@ pub enum BenchCommand {
     },
     /// The CL-RRT alone (one core, no bus): success, time to a first path, steps per second.
     Planner {
-        /// Scenario files or built-in names (default: clutter, slalom, moving_obstacles).
+        /// Scenario files or built-in names; `narrow` is the narrow-passage family (gaps of
+        /// 1.5, 1.25 and 1.1 car widths, a U-turn bay, a parking slot). Default: clutter,
+        /// slalom, moving_obstacles, narrow.
         scenarios: Vec<String>,
         /// Seeds per scenario.
         #[arg(long, allow_negative_numbers = true, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
@@ -329,6 +331,15 @@ pub enum BenchCommand {
         /// every time, and on a shared machine interference only adds time. 1: one pass.
         #[arg(long, allow_negative_numbers = true, default_value_t = 3, conflicts_with = "grow", value_parser = clap::value_parser!(u32).range(1..=100))]
         repeat: u32,
+        /// The real-time question: also give the share of seeds whose first path came within
+        /// this many milliseconds of wall-clock planning (a cycle's share of a core).
+        #[arg(
+            long,
+            allow_negative_numbers = true,
+            default_value_t = 10.0,
+            conflicts_with = "grow"
+        )]
+        budget_ms: f64,
         /// Print JSON instead of the table.
         #[arg(long)]
         json: bool,
@@ -392,9 +403,10 @@ pub fn main() -> ExitCode {
             seeds,
             grow,
             repeat,
+            budget_ms,
             json,
         }) => bench_exit(crate::bench_planner::planner(
-            &scenarios, seeds, grow, repeat, json,
+            &scenarios, seeds, grow, repeat, budget_ms, json,
         )),
         FleetCommand::Bench(BenchCommand::Realtime {
             agents,

@@ -428,8 +428,8 @@ fn bench_planner_labels_rows_as_asked_and_prints_a_dash_where_no_seed_found_a_pa
         .find(|l| l.starts_with(file.as_str()))
         .unwrap_or_else(|| panic!("no row labelled {file}: {text}"));
     let cells: Vec<&str> = row[file.len()..].split_whitespace().collect();
-    // success, then median, p90, length and duration: none.
-    assert_eq!(cells[..5], ["0%", "-", "-", "-", "-"], "{row}");
+    // success and within the budget, then median, p90, length and duration: none.
+    assert_eq!(cells[..6], ["0%", "0%", "-", "-", "-", "-"], "{row}");
     assert!(!text.contains("NaN"), "{text}");
 }
 

@@ -1,6 +1,6 @@
 //! Benchmark helpers: time to a first feasible plan with the whole map known, the cost of
-//! growing a whole run's tree, and two maps to measure them on (a cluttered field and a
-//! slalom).
+//! growing a whole run's tree, two maps to measure them on (a cluttered field and a slalom),
+//! and the naive closed loop the rates are compared with (`naive.rs`).
 //!
 //! `fleet bench planner` runs the measurement and prints the table (build with `--release`;
 //! nothing asserts on time).
@@ -9,6 +9,9 @@ use super::{
     AnyOf, ClRrt, ExtensionBudget, FirstSolution, Knowledge, PlanState, PlannerRng, PlannerStatus,
 };
 use scenarios::{Scenario, ScenarioError};
+
+mod naive;
+pub use naive::{bench_naive_loop, NaiveSample, NAIVE_DISCS, NAIVE_STEP, NAIVE_SUBSTEPS};
 use std::fmt::Write as _;
 use std::time::{Duration, Instant};
 

@@ -178,8 +178,9 @@ mod validity;
 pub(crate) mod tests;
 
 pub use bench::{
-    bench_first_solution, bench_first_solution_reusing, bench_grown_tree, cluttered_scenario,
-    slalom_scenario, BenchSample, GrowSample,
+    bench_first_solution, bench_first_solution_reusing, bench_grown_tree, bench_naive_loop,
+    cluttered_scenario, slalom_scenario, BenchSample, GrowSample, NaiveSample, NAIVE_DISCS,
+    NAIVE_STEP, NAIVE_SUBSTEPS,
 };
 pub use cl_rrt::{ClRrt, PlannerError};
 pub use knowledge::Knowledge;
