@@ -149,7 +149,8 @@ fn row(
     }
 }
 
-/// Steps of one timing of the naive loop: about a fifth of a second on a 2-core machine.
+/// Steps of one timing of the naive loop: about a tenth of a second on this project's 2-core
+/// test machine.
 const NAIVE_STEPS: u64 = 250_000;
 
 /// The naive loop of `agent`, the fastest of `repeat` timings (as the planner's seeds are).
@@ -253,8 +254,8 @@ pub const NARROW: [&str; 5] = [
     "narrow_parking",
 ];
 
-/// The scenarios asked for (default: [`DEFAULT_SCENARIOS`]; `narrow` is the [`NARROW`] family), each with its label
-/// (as asked for), loaded, with its first planning agent's id.
+/// The scenarios asked for (default: [`DEFAULT_SCENARIOS`]; `narrow` is the [`NARROW`]
+/// family), each with its label (as asked for), loaded, with its first planning agent's id.
 fn load(scenarios: &[String]) -> anyhow::Result<Vec<(String, scenarios::Scenario, u32)>> {
     let asked: Vec<&str> = if scenarios.is_empty() {
         DEFAULT_SCENARIOS.to_vec()
@@ -351,7 +352,7 @@ pub fn planner(
         "{:<w$} {:>7} {:>9} {:>11} {:>9} {:>8} {:>7} {:>14} {:>14} {:>9} {:>12} {:>10}",
         "scenario",
         "success",
-        format!("<={} ms", fixed_or_dash(Some(budget_ms), 0)),
+        format!("<={budget_ms} ms"),
         "median [ms]",
         "p90 [ms]",
         "len [m]",
