@@ -69,8 +69,8 @@ fn discs_beside(a: [f64; 2], b: [f64; 2]) -> Vec<[f64; 3]> {
 }
 
 /// Times `steps` control steps of the naive closed loop of agent `agent_id` of `scenario` (its
-/// car, steering law and speed controller, the scenario's speed limits); `None` for an unknown
-/// agent, controllers that cannot be built, or a goal at the start.
+/// car and its limits, its steering law and speed controller; it starts at rest, facing its
+/// goal); `None` for an unknown agent, controllers that cannot be built, or a goal at the start.
 pub fn bench_naive_loop(scenario: &Scenario, agent_id: u32, steps: u64) -> Option<NaiveSample> {
     let spec = scenario.agent(agent_id)?;
     let (guidance, speed) = controllers(spec, &scenario.control).ok()?;
