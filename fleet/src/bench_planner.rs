@@ -110,15 +110,12 @@ fn row(
     let ok: Vec<&BenchSample> = samples.iter().filter(|s| s.success).collect();
     let secs = planning_secs(samples.iter().map(|s| s.elapsed));
     let checked_per_s = samples.iter().map(|s| s.steps_checked as f64).sum::<f64>() / secs;
-    let in_budget = ok
-        .iter()
-        .filter(|s| s.time_to_first_solution.as_secs_f64() * 1e3 <= budget_ms)
-        .count();
     let naive_per_s = naive.steps_per_s();
     let times: Vec<f64> = ok
         .iter()
         .map(|s| s.time_to_first_solution.as_secs_f64() * 1e3)
         .collect();
+    let in_budget = times.iter().filter(|&&ms| ms <= budget_ms).count();
     PlannerRow {
         scenario: name.to_string(),
         seeds: samples.len() as u64,
