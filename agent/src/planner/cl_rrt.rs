@@ -7,6 +7,7 @@
 //! | 1, 2: root, re-root on the committed plan, re-check | `root.rs` |
 //! | 3, 4: guides, direct chain, sampled extensions, goal connection | `grow.rs` |
 //! | a leg simulated and checked, the nodes it leaves, stop branches | `extend.rs` |
+//! | 4: legs through narrow passages | `gate.rs` |
 //! | 5, 6: the plan end, the plan along the tree | `select.rs` |
 //! | the committed plan and the ones before it | `commitment.rs` |
 //! | the emergency stop (SPEC 6) | `emergency.rs` |
@@ -37,6 +38,7 @@ use std::time::Instant;
 mod commitment;
 mod emergency;
 mod extend;
+mod gate;
 mod grow;
 mod root;
 mod select;
@@ -96,6 +98,15 @@ pub struct ClRrt {
     guides: Vec<Guide>,
     /// This cycle's first guide leg that came to rest clear: its rest node.
     guide_end: Option<u32>,
+    /// The narrow passages of the static map ([`super::gaps`]) and the map they are of (its
+    /// revision and obstacle count).
+    gaps: Vec<super::gaps::Gap>,
+    gaps_of: Option<(u64, usize)>,
+    /// The (node, passage) pairs a gate leg was tried for this cycle (node ids change when
+    /// the tree is re-rooted): a leg that failed once fails again.
+    gates_tried: std::collections::HashSet<(u32, usize)>,
+    /// Gate legs simulated this cycle, per passage.
+    gate_legs: Vec<u32>,
 }
 
 impl ClRrt {
@@ -190,6 +201,10 @@ impl ClRrt {
             crowded_poses: tuning.crowded_poses,
             guides: Vec::new(),
             guide_end: None,
+            gaps: Vec::new(),
+            gaps_of: None,
+            gates_tried: std::collections::HashSet::new(),
+            gate_legs: Vec::new(),
         })
     }
 
@@ -390,6 +405,10 @@ impl ClRrt {
             return self.finish(PlannerStatus::InvalidStart, None, stats, started);
         }
         let root = self.tree.nodes[0].state;
+        self.refresh_gaps(&checker);
+        self.gates_tried.clear();
+        self.gate_legs.clear();
+        self.gate_legs.resize(self.gaps.len(), 0);
         // Arrived (at rest in the goal region): nothing to grow, the plan is to stay.
         let arrived = root.v <= ROOT_REST_SPEED && self.goal.contains(root.x, root.y);
 
@@ -427,6 +446,16 @@ impl ClRrt {
                 break;
             }
             samples += 1;
+            let first_new = self.tree.nodes.len();
+            if let Some(gap) = self.draw_gap() {
+                if self.grow_through_gap(gap, &checker, &mut stats) {
+                    extensions += 1;
+                }
+                if let Some(f) = frontier.as_mut() {
+                    f.offer(&self.tree, first_new, &self.goal);
+                }
+                continue;
+            }
             let centre = if self.solved || !use_frontier {
                 None
             } else {
@@ -434,7 +463,6 @@ impl ClRrt {
                 self.tree.nodes.get(f.id as usize).map(|n| n.state)
             };
             let sample = self.sampler.sample(&mut self.rng, &root, centre.as_ref());
-            let first_new = self.tree.nodes.len();
             if self.grow_toward(sample.point, sample.kind, &checker, &mut stats) {
                 extensions += 1;
             }

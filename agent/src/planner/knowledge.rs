@@ -144,6 +144,11 @@ impl Knowledge {
         }
     }
 
+    /// The static obstacles' geometry.
+    pub fn statics(&self) -> &[ObstacleGeometry] {
+        &self.statics
+    }
+
     /// The world bounds.
     pub fn bounds(&self) -> &Bounds {
         &self.bounds

@@ -162,6 +162,7 @@
 
 mod bench;
 mod cl_rrt;
+pub mod gaps;
 mod grid;
 mod knowledge;
 mod nearest;

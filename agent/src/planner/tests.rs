@@ -1208,9 +1208,10 @@ fn a_clear_guide_is_the_plan_and_a_blocked_one_is_not() {
 
 #[test]
 fn frontier_sampling_is_off_while_another_agent_constrains_the_car() {
-    // A wall with a gap between the car and its goal that 30 extensions do not get through:
-    // the tree is unsolved, so frontier sampling would apply; a standing agent far from
-    // everything is known.
+    // A wall with a gap between the car and its goal that 30 extensions do not get through
+    // (6 m: too wide to count as a narrow passage, which gate legs would cross at once): the
+    // tree is unsolved, so frontier sampling would apply; a standing agent far from everything
+    // is known.
     let scenario = |share: f64| {
         one_agent(
             [0.0, -15.0, 60.0, 15.0],
@@ -1219,7 +1220,7 @@ fn frontier_sampling_is_off_while_another_agent_constrains_the_car() {
             &format!(
                 "[planner]\nfrontier_share = {share}\n[[obstacle]]\nshape = \"rect\"\n\
                  center = [25.0, -5.5]\nsize = [1.0, 19.0]\n[[obstacle]]\nshape = \"rect\"\n\
-                 center = [25.0, 12.0]\nsize = [1.0, 6.0]\n"
+                 center = [25.0, 12.5]\nsize = [1.0, 5.0]\n"
             ),
         )
     };

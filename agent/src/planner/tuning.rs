@@ -100,6 +100,17 @@ pub struct Tuning {
     /// ... and along the leg's reference when less than this (m) of that trajectory is left,
     /// 1 m.
     pub min_brake_path: f64,
+    /// The share of samples that are narrow passages ([`super::gaps`]) when the map has any,
+    /// 0.15 (taken from the rest of the mixture).
+    pub gap_share: f64,
+    /// Passages up to this many car widths wide count as narrow, 3.
+    pub gap_widths: f64,
+    /// A gate leg's coasting speed through a passage the footprint just fits (m/s), 1.3: slow
+    /// enough for the shortest lookahead, so the car tracks the passage's axis closely; a
+    /// metre per second more per metre of room to spare.
+    pub gate_speed: f64,
+    /// Most gate legs per passage and cycle, 24.
+    pub gate_legs: u32,
 }
 
 impl Tuning {
@@ -135,6 +146,10 @@ impl Tuning {
         progress: 0.5,
         brake_path_step: 3,
         min_brake_path: 1.0,
+        gap_share: 0.15,
+        gap_widths: 3.0,
+        gate_speed: 1.3,
+        gate_legs: 24,
     };
 
     /// The defaults with what the scenario's `[planner]` table sets (`horizon`, `clearance`).

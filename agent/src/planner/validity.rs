@@ -33,6 +33,9 @@ pub trait StateValidityChecker {
     /// non-finite pose is not).
     fn static_valid(&self, fp: &PlacedFootprint) -> bool;
 
+    /// The static obstacles (where the narrow passages are, [`super::gaps`]).
+    fn static_obstacles(&self) -> &[ObstacleGeometry];
+
     /// Whether the placed footprint is clear, at time `t`, of the moving obstacles and of the
     /// other agents (by their safety distance).
     fn dynamic_valid(&self, fp: &PlacedFootprint, t: f64) -> bool;
@@ -201,6 +204,10 @@ impl StateValidityChecker for KnowledgeChecker<'_> {
         self.knowledge.static_revision()
     }
 
+    fn static_obstacles(&self) -> &[ObstacleGeometry] {
+        self.knowledge.statics()
+    }
+
     fn dynamic_revision(&self) -> u64 {
         self.knowledge.dynamic_revision()
     }
@@ -283,6 +290,10 @@ impl StateValidityChecker for ObstacleListChecker<'_> {
     // The list never changes: nothing a kept tree was checked against is new.
     fn static_revision(&self) -> u64 {
         0
+    }
+
+    fn static_obstacles(&self) -> &[ObstacleGeometry] {
+        &self.list.statics
     }
 
     fn dynamic_revision(&self) -> u64 {

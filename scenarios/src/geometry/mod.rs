@@ -286,6 +286,57 @@ impl ObstacleGeometry {
         shape_distance(&self.pose_at(t), &*self.shape, &f.pose, &f.cuboid)
     }
 
+    /// The closest points of two obstacles as placed at t = 0 (on `self`, on `other`) when
+    /// they are apart by more than 0 and at most `max_dist`; `None` when they touch, overlap,
+    /// lie further apart, or parry cannot answer for the pair.
+    pub fn closest_points(&self, other: &Self, max_dist: f64) -> Option<([f64; 2], [f64; 2])> {
+        match query::closest_points(
+            &self.pose_at(0.0),
+            &*self.shape,
+            &other.pose_at(0.0),
+            &*other.shape,
+            max_dist,
+        ) {
+            Ok(query::ClosestPoints::WithinMargin(a, b)) => Some(([a.x, a.y], [b.x, b.y])),
+            _ => None,
+        }
+    }
+
+    /// The distance from point `p` to the obstacle as placed at t = 0; 0 inside it.
+    pub fn distance_to_point(&self, p: [f64; 2]) -> f64 {
+        self.shape
+            .distance_to_point(&self.pose_at(0.0), Vector::new(p[0], p[1]), true)
+            .max(0.0)
+    }
+
+    /// The four walls of `bounds` as obstacles: slabs `thickness` deep just outside each side,
+    /// overlapping at the corners (left, right, bottom, top).
+    pub fn walls(bounds: &Bounds, thickness: f64) -> [Self; 4] {
+        let (w, h) = (bounds.xmax - bounds.xmin, bounds.ymax - bounds.ymin);
+        let (cx, cy) = (
+            0.5 * (bounds.xmin + bounds.xmax),
+            0.5 * (bounds.ymin + bounds.ymax),
+        );
+        let t = thickness;
+        let slab = |center: [f64; 2], size: [f64; 2]| {
+            Self::new(&Obstacle {
+                id: u32::MAX,
+                shape: ObstacleShape::Rect {
+                    center,
+                    size,
+                    angle: 0.0,
+                },
+                velocity: [0.0, 0.0],
+            })
+        };
+        [
+            slab([bounds.xmin - 0.5 * t, cy], [t, h + 2.0 * t]),
+            slab([bounds.xmax + 0.5 * t, cy], [t, h + 2.0 * t]),
+            slab([cx, bounds.ymin - 0.5 * t], [w + 2.0 * t, t]),
+            slab([cx, bounds.ymax + 0.5 * t], [w + 2.0 * t, t]),
+        ]
+    }
+
     /// The axis-aligned box `[xmin, ymin, xmax, ymax]` covering the obstacle at time `t`.
     pub fn aabb_at(&self, t: f64) -> [f64; 4] {
         let dx = self.velocity[0] * t;

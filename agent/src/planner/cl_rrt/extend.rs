@@ -32,17 +32,18 @@ impl ClRrt {
         let Some(leg) = self.propagator.leg_to(origin, target, start.state.v) else {
             return false;
         };
-        self.run_leg(from, leg, false, checker, stats);
+        self.run_leg(from, leg, false, self.horizon_ticks, checker, stats);
         true
     }
 
-    /// Simulates `leg` from node `from` as a new leg (module doc, step 3); returns the rest node
-    /// it ends in when it ends at rest, clear for parking.
+    /// Simulates `leg` from node `from` as a new leg (module doc, step 3) for at most `horizon`
+    /// ticks; returns the rest node it ends in when it ends at rest, clear for parking.
     pub(super) fn run_leg(
         &mut self,
         from: u32,
         leg: Leg,
         is_stop: bool,
+        horizon: usize,
         checker: &impl StateValidityChecker,
         stats: &mut CycleStats,
     ) -> Option<u32> {
@@ -53,7 +54,6 @@ impl ClRrt {
         self.tree.legs.push(leg);
 
         let dt = self.control_dt;
-        let horizon = self.horizon_ticks;
         let goal = self.goal;
         let mut parent = from;
         let mut parent_ticks = start.ticks;
@@ -157,7 +157,7 @@ impl ClRrt {
         let leg = self
             .propagator
             .leg_to([s.x, s.y], [s.x + d * cos, s.y + d * sin], s.v)?;
-        self.run_leg(from, leg, true, checker, stats)
+        self.run_leg(from, leg, true, self.horizon_ticks, checker, stats)
     }
 }
 

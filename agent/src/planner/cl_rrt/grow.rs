@@ -7,9 +7,9 @@ use super::*;
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Candidate {
     score: f64,
-    id: u32,
+    pub(super) id: u32,
     /// The node's rear-axle position.
-    pos: [f64; 2],
+    pub(super) pos: [f64; 2],
 }
 
 /// The tree's node nearest the goal, not braking (the sampler's frontier), kept up to date as
@@ -121,7 +121,7 @@ impl ClRrt {
             steps: None,
             full_brake: false,
         };
-        self.run_leg(0, leg, false, checker, stats)
+        self.run_leg(0, leg, false, self.horizon_ticks, checker, stats)
     }
 
     /// One extension toward `target`: the best of the nearest nodes by the heuristic of the

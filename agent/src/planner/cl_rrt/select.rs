@@ -168,7 +168,8 @@ impl ClRrt {
             if let Some(&c) = stop_of.get(n as usize).filter(|&&c| c != NONE) {
                 return Some(c);
             }
-            if node.stop_tried {
+            // A braking node is already stopping along its own leg; no leg branches from it.
+            if node.stop_tried || node.braking {
                 continue;
             }
             if tries >= self.tuning.stop_tries {
