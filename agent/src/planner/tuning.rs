@@ -109,7 +109,8 @@ pub struct Tuning {
     /// enough for the shortest lookahead, so the car tracks the passage's axis closely; a
     /// metre per second more per metre of room to spare.
     pub gate_speed: f64,
-    /// Most gate legs per passage and cycle, 24.
+    /// Most tries per passage and cycle (gate legs, and extensions toward its entry when no
+    /// node can take one), 24.
     pub gate_legs: u32,
 }
 

@@ -37,7 +37,7 @@ impl ClRrt {
     }
 
     /// Picks one of the passages at random, if the map has any, in the tuning's `gap_share` of
-    /// the samples, unless it has had the tuning's `gate_legs` this cycle.
+    /// the samples, unless it has had the tuning's `gate_legs` tries this cycle.
     pub(super) fn draw_gap(&mut self) -> Option<(usize, Gap)> {
         if self.gaps.is_empty() || self.rng.uniform() >= self.tuning.gap_share {
             return None;
@@ -177,14 +177,15 @@ impl ClRrt {
                     && self.line_clear(c.2, c.3, checker, stats)
             })
             .map(|c| (c.1, c.3));
+        // Either way the passage has had a try this cycle.
+        if let Some(n) = self.gate_legs.get_mut(k) {
+            *n += 1;
+        }
         let Some((from, entry)) = from else {
             let entry = gap.along(dir, -(approach + half));
             return self.grow_toward(entry, SampleKind::Gaussian, checker, stats);
         };
         self.gates_tried.insert((from, k));
-        if let Some(n) = self.gate_legs.get_mut(k) {
-            *n += 1;
-        }
         let start = &self.tree.nodes[from as usize];
         let Ok(path) = RefPath::new(vec![start.pos(), entry, exit]) else {
             return false;
