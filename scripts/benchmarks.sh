@@ -51,7 +51,7 @@ section() {
 }
 
 section "Planner: time to a first path" \
-  "The CL-RRT alone (\`fleet bench planner\`): one process, one core, no bus, every obstacle known, planning from the first planning agent's start to its goal. Each seed is planned three times and the fastest kept. \`<=10 ms\`: the share of seeds whose first path came within 10 ms of planning; \`x naive\`: checked steps per second over a naive closed loop of the same car and controllers timed in the same run (four Euler substeps per 0.04 s step, trig on each, 120 discs, no tree). Targets: a median first path under 10 ms on \`clutter\` and under 40 ms on \`slalom\`, and 3 million checked closed-loop steps a second on \`clutter\`." \
+  "The CL-RRT alone (\`fleet bench planner\`): one process, one core, no bus, every obstacle known, planning from the first planning agent's start to its goal. Each seed is planned three times and the fastest kept. \`<=10 ms\`: the share of seeds whose first path came within 10 ms of planning; \`x naive\`: checked steps per second over a naive closed loop of the same car and controllers timed in the same run (four Euler substeps per 0.04 s step, trig on each, 120 discs, no tree). The default scenarios are \`clutter\`, \`slalom\`, \`moving_obstacles\` and the \`narrow\` family (doors of 1.5, 1.25 and 1.1 car widths, a U-turn bay, a parking slot). Targets: on \`slalom\` a median first path of at most 7 ms and a p90 at most twice it; every \`narrow\` built-in 20 of 20 seeds within 100 ms; 95 % within 10 ms on \`clutter\`, \`slalom\` and \`narrow\`; checked steps per second at least 2.5 times the naive loop's." \
   "$fleet" bench planner
 
 section "Planner: grown trees" \

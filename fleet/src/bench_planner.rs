@@ -391,7 +391,9 @@ pub fn planner(
     )?;
     writeln!(
         out,
-        "targets: >= 3e6 checked steps/s on clutter; median first path < 10 ms on clutter, < 40 ms on slalom"
+        "targets: slalom median first path <= 7 ms and p90 <= twice its median; every narrow \
+         built-in 20 of 20 seeds within 100 ms; >= 95 % within 10 ms on clutter, slalom and \
+         narrow; checked steps/s >= 2.5 x naive"
     )?;
     emit(&out)
 }
