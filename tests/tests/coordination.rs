@@ -28,7 +28,7 @@ const SEEDS_EIGHT: u64 = 1;
 /// The `intersection` seed of `cargo test --workspace`: a car in it brakes for want of anything
 /// but dead ends to stop in, and still gets home (the test asserts the brake, so that it says
 /// when planner changes move it: then pick another seed from `fleet sweep intersection`).
-const INTERSECTION_SEED: u64 = 4;
+const INTERSECTION_SEED: u64 = 2;
 
 /// Runs `scenario` (a name or file) with seeds 1..=`seeds`, one after another, asserting exit 0,
 /// no collision and every agent at its goal; returns the reports.

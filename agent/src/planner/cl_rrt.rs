@@ -447,7 +447,10 @@ impl ClRrt {
             }
             samples += 1;
             let first_new = self.tree.nodes.len();
-            if let Some(gap) = self.draw_gap() {
+            // Passages while no path to the goal is known: they are where a first path is hard
+            // to find, and a gate leg is slow; once a path is known the rest of the mixture
+            // refines it.
+            if let Some(gap) = (!self.solved).then(|| self.draw_gap()).flatten() {
                 if self.grow_through_gap(gap, &checker, &mut stats) {
                     extensions += 1;
                 }

@@ -100,8 +100,8 @@ pub struct Tuning {
     /// ... and along the leg's reference when less than this (m) of that trajectory is left,
     /// 1 m.
     pub min_brake_path: f64,
-    /// The share of samples that are narrow passages ([`super::gaps`]) when the map has any,
-    /// 0.15 (taken from the rest of the mixture).
+    /// The share of samples that are narrow passages ([`super::gaps`]) when the map has any
+    /// and no path to the goal is known, 0.15 (taken from the rest of the mixture).
     pub gap_share: f64,
     /// Passages up to this many car widths wide count as narrow, 3.
     pub gap_widths: f64,
