@@ -32,10 +32,16 @@ pub struct Gap {
 }
 
 impl Gap {
+    /// `p` in the gap's frame along `dir` (the axis either way): how far along `dir` past the
+    /// centre, and how far to the right of the line through it.
+    pub fn coordinates(&self, p: [f64; 2], dir: [f64; 2]) -> (f64, f64) {
+        let (dx, dy) = (p[0] - self.centre[0], p[1] - self.centre[1]);
+        (dx * dir[0] + dy * dir[1], dx * dir[1] - dy * dir[0])
+    }
+
     /// The axis pointing away from `p`'s side of the gap: the way a car at `p` crosses it.
     pub fn crossing_from(&self, p: [f64; 2]) -> [f64; 2] {
-        let (dx, dy) = (self.centre[0] - p[0], self.centre[1] - p[1]);
-        if dx * self.axis[0] + dy * self.axis[1] >= 0.0 {
+        if self.coordinates(p, self.axis).0 <= 0.0 {
             self.axis
         } else {
             [-self.axis[0], -self.axis[1]]
@@ -67,6 +73,7 @@ pub fn find_gaps(
         return Vec::new();
     }
     let walls = ObstacleGeometry::walls(bounds, widest + 1.0);
+    let wall_boxes = walls.each_ref().map(|w| w.aabb_at(0.0));
     let boxes: Vec<[f64; 4]> = statics.iter().map(|o| o.aabb_at(0.0)).collect();
     let apart = |a: &[f64; 4], b: &[f64; 4]| {
         a[0] - b[2] > widest || b[0] - a[2] > widest || a[1] - b[3] > widest || b[1] - a[3] > widest
@@ -108,8 +115,8 @@ pub fn find_gaps(
                 offer(a, b);
             }
         }
-        for wall in &walls {
-            if !apart(&boxes[i], &wall.aabb_at(0.0)) {
+        for (wall, wall_box) in walls.iter().zip(&wall_boxes) {
+            if !apart(&boxes[i], wall_box) {
                 offer(a, wall);
             }
         }
@@ -158,15 +165,23 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_wall_with_a_door_has_one_gap_in_the_door_crossed_along_x() {
-        // A wall across the map at x = 30 with a 2 m door from y = 18 to 20.
-        let statics = [
+    /// A wall across the map at x = 30 with a 2 m door from y = 18 to 20.
+    fn door() -> [ObstacleGeometry; 2] {
+        [
             rect(0, [30.0, 9.0], [0.4, 18.0]),
             rect(1, [30.0, 25.0], [0.4, 10.0]),
-        ];
+        ]
+    }
+
+    /// The gaps up to 4.8 m wide for the default car, `fits` answering for the footprint.
+    fn gaps_in(statics: &[ObstacleGeometry], fits: bool) -> Vec<Gap> {
         let fp = Footprint::new(&VehicleParams::default());
-        let gaps = find_gaps(&statics, &bounds(), &fp, 4.8, |_, _| true);
+        find_gaps(statics, &bounds(), &fp, 4.8, |_, _| fits)
+    }
+
+    #[test]
+    fn a_wall_with_a_door_has_one_gap_in_the_door_crossed_along_x() {
+        let gaps = gaps_in(&door(), true);
         assert_eq!(gaps.len(), 1, "{gaps:?}");
         let g = gaps[0];
         assert!((g.width - 2.0).abs() < 1e-9);
@@ -180,25 +195,20 @@ mod tests {
 
     #[test]
     fn too_narrow_too_wide_or_blocked_is_no_gap() {
-        let fp = Footprint::new(&VehicleParams::default());
         // A door of 1.5 m: narrower than the car (1.6 m).
         let narrow = [
             rect(0, [30.0, 9.0], [0.4, 18.0]),
             rect(1, [30.0, 24.75], [0.4, 10.5]),
         ];
-        assert!(find_gaps(&narrow, &bounds(), &fp, 4.8, |_, _| true).is_empty());
+        assert!(gaps_in(&narrow, true).is_empty());
         // A door of 8 m: wider than the widest counted.
         let wide = [
             rect(0, [30.0, 5.0], [0.4, 10.0]),
             rect(1, [30.0, 24.0], [0.4, 12.0]),
         ];
-        assert!(find_gaps(&wide, &bounds(), &fp, 4.8, |_, _| true).is_empty());
+        assert!(gaps_in(&wide, true).is_empty());
         // The checker refuses the footprint there (a third obstacle in the door, say).
-        let door = [
-            rect(0, [30.0, 9.0], [0.4, 18.0]),
-            rect(1, [30.0, 25.0], [0.4, 10.0]),
-        ];
-        assert!(find_gaps(&door, &bounds(), &fp, 4.8, |_, _| false).is_empty());
+        assert!(gaps_in(&door(), false).is_empty());
     }
 
     #[test]
@@ -208,8 +218,7 @@ mod tests {
             rect(0, [18.0, 10.8], [1.8, 4.6]),
             rect(1, [22.2, 10.8], [1.8, 4.6]),
         ];
-        let fp = Footprint::new(&VehicleParams::default());
-        let gaps = find_gaps(&statics, &bounds(), &fp, 4.8, |_, _| true);
+        let gaps = gaps_in(&statics, true);
         assert_eq!(gaps.len(), 1, "{gaps:?}");
         let g = gaps[0];
         assert!((g.width - 2.4).abs() < 1e-9, "{g:?}");
@@ -221,9 +230,7 @@ mod tests {
     #[test]
     fn an_obstacle_near_a_wall_leaves_a_gap_against_it() {
         // A block 3 m from the bottom wall.
-        let statics = [rect(0, [30.0, 5.0], [4.0, 4.0])];
-        let fp = Footprint::new(&VehicleParams::default());
-        let gaps = find_gaps(&statics, &bounds(), &fp, 4.8, |_, _| true);
+        let gaps = gaps_in(&[rect(0, [30.0, 5.0], [4.0, 4.0])], true);
         assert_eq!(gaps.len(), 1, "{gaps:?}");
         assert!((gaps[0].width - 3.0).abs() < 1e-9);
         assert!((gaps[0].centre[1] - 1.5).abs() < 1e-9);

@@ -53,6 +53,21 @@ impl Brief {
             t: s.t,
         }
     }
+
+    /// Whether `target` lies inside one of the node's minimum turning circles (radius
+    /// `r_min`): not reachable without reversing.
+    #[inline]
+    pub fn turns_short_of(&self, target: [f64; 2], r_min: f64) -> bool {
+        let inside = |side: f64| {
+            let (cx, cy) = (
+                self.x - side * r_min * self.sin,
+                self.y + side * r_min * self.cos,
+            );
+            let (ex, ey) = (target[0] - cx, target[1] - cy);
+            ex * ex + ey * ey < r_min * r_min
+        };
+        inside(1.0) || inside(-1.0)
+    }
 }
 
 /// The nodes a leg may start from (not braking, at a finite position), for nearest-node

@@ -66,8 +66,8 @@ impl ClRrt {
             return false;
         };
         let dir = gap.crossing_from(n.pos());
-        // Slow through a tight passage, faster through a wider one: a metre per second more
-        // per metre of room to spare beside the footprint.
+        // Slow through a tight passage, faster through a wider one: half a metre per second
+        // more per metre of room to spare beside the footprint.
         let spare = (gap.width - 2.0 * self.footprint.half_extents()[1]).max(0.0);
         let speed = (self.tuning.gate_speed + 0.5 * spare).min(self.v_max);
         let lookahead = control::lookahead_distance(speed);
@@ -96,10 +96,8 @@ impl ClRrt {
         // passage or just beyond it (a parking slot), else as far beyond the passage as the
         // footprint fits, else at its middle.
         let goal = [self.goal.x, self.goal.y];
-        let (gx, gy) = (goal[0] - gap.centre[0], goal[1] - gap.centre[1]);
-        let along = gx * dir[0] + gy * dir[1];
-        let off_axis = (gx * dir[1] - gy * dir[0]).abs();
-        let at_goal = (off_axis <= 0.5 * self.goal.radius
+        let (along, off_axis) = gap.coordinates(goal, dir);
+        let at_goal = (off_axis.abs() <= 0.5 * self.goal.radius
             && (-half..=half + self.car_length()).contains(&along))
         .then(|| gap.along(dir, along));
         let beyond = [1.0, 0.5, 0.0].map(|f| gap.along(dir, half + f * self.car_length()));
@@ -130,8 +128,7 @@ impl ClRrt {
             )
             .into_iter()
             .filter_map(|b| {
-                let (gx, gy) = (b.x - gap.centre[0], b.y - gap.centre[1]);
-                let ahead = -(gx * dir[0] + gy * dir[1]) - half - self.tuning.min_leg;
+                let ahead = -gap.coordinates([b.x, b.y], dir).0 - half - self.tuning.min_leg;
                 let a = approach.min(ahead);
                 if a < shortest
                     || b.ticks + self.tuning.min_leg_ticks > self.tuning.max_tree_ticks
@@ -147,12 +144,7 @@ impl ClRrt {
                 {
                     return None;
                 }
-                // Inside a minimum turning circle: not reachable without reversing.
-                let inside = |side: f64| {
-                    let (cx, cy) = (b.x - side * r_min * b.sin, b.y + side * r_min * b.cos);
-                    (entry[0] - cx).powi(2) + (entry[1] - cy).powi(2) < r_min * r_min
-                };
-                if inside(1.0) || inside(-1.0) {
+                if b.turns_short_of(entry, r_min) {
                     return None;
                 }
                 let bearing = dy.atan2(dx);

@@ -202,14 +202,7 @@ impl ClRrt {
             if d < self.tuning.min_leg {
                 continue;
             }
-            let (s, c) = (n.sin, n.cos);
-            // Inside a minimum turning circle: not reachable without reversing.
-            let inside = |side: f64| {
-                let (cx, cy) = (n.x - side * r_min * s, n.y + side * r_min * c);
-                let (ex, ey) = (target[0] - cx, target[1] - cy);
-                ex * ex + ey * ey < r_min * r_min
-            };
-            if inside(1.0) || inside(-1.0) {
+            if n.turns_short_of(target, r_min) {
                 continue;
             }
             // A goal leg shorter than the braking distance overshoots the goal.
