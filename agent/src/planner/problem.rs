@@ -159,10 +159,11 @@ mod tests {
         }
     }
 
-    /// A wall across the straight line with a gap to its north, and a post south of it.
+    /// A wall across the straight line from the southern edge, with a gap to its north, and a
+    /// post south of the line.
     fn obstacles() -> Vec<Obstacle> {
         vec![
-            rect(0, [20.0, -4.0], [2.0, 24.0]),
+            rect(0, [20.0, -6.0], [2.0, 28.0]),
             circle(1, [30.0, -6.0], 2.0, [0.0, 0.0]),
         ]
     }

@@ -1271,15 +1271,17 @@ fn a_grown_tree_benchmark_repeats_and_grows_past_the_first_path() {
         Err(e) => panic!("{e}"),
     };
     let agent = scenario.agents[0].id;
-    let grown = |seed| bench_grown_tree(&scenario, agent, seed, 3).expect("agent 1 plans");
-    let (a, b) = (grown(7), grown(7));
-    assert_eq!(a.cycles, 3);
-    // Whole cycles: at least the budget's extensions each time, whether or not a path was
-    // found (a cycle without a path also tries the goal once from its best node).
-    assert!(a.extensions >= 3 * u64::from(scenario.planner.extensions));
-    assert!(a.samples >= a.extensions);
     let first = bench_first_solution(&scenario, agent, 7, 200);
     assert!(first.success);
+    // Two whole cycles more than the first path took.
+    let cycles = first.cycles + 2;
+    let grown = |seed| bench_grown_tree(&scenario, agent, seed, cycles).expect("agent 1 plans");
+    let (a, b) = (grown(7), grown(7));
+    assert_eq!(a.cycles, cycles);
+    // Whole cycles: at least the budget's extensions each time, whether or not a path was
+    // found (a cycle without a path also tries the goal once from its best node).
+    assert!(a.extensions >= u64::from(cycles) * u64::from(scenario.planner.extensions));
+    assert!(a.samples >= a.extensions);
     assert!(a.steps_checked > first.steps_checked);
     // The same seed, the same tree.
     assert_eq!(

@@ -106,9 +106,16 @@ pub struct Tuning {
     /// Passages up to this many car widths wide count as narrow, 3.
     pub gap_widths: f64,
     /// A gate leg's coasting speed through a passage the footprint just fits (m/s), 1.3: slow
-    /// enough for the shortest lookahead, so the car tracks the passage's axis closely; a
-    /// metre per second more per metre of room to spare.
+    /// enough for the shortest lookahead, so the car tracks the passage's axis closely; half
+    /// a metre per second more per metre of room to spare.
     pub gate_speed: f64,
+    /// The widest radius of a gate leg's turn onto the passage's axis, in minimum turning
+    /// radii, 1.5 (each try draws one from 1 to this).
+    pub gate_turn: f64,
+    /// How far inside the passage's axis a gate leg's turn may aim, m, 0.5 (each try draws
+    /// from 0 to this, scaled down for turns of less than a right angle): the closed loop runs
+    /// wide of a sharp turn, by about 0.3 m at the gate speed.
+    pub gate_inset: f64,
     /// Most tries per passage and cycle (gate legs, and extensions toward its entry when no
     /// node can take one), 24.
     pub gate_legs: u32,
@@ -150,6 +157,8 @@ impl Tuning {
         gap_share: 0.15,
         gap_widths: 3.0,
         gate_speed: 1.3,
+        gate_turn: 1.5,
+        gate_inset: 0.5,
         gate_legs: 24,
     };
 

@@ -1,21 +1,48 @@
 //! Gate legs: extensions through a narrow passage ([`crate::planner::gaps`]).
 //!
-//! A gate leg's reference runs from a tree node to an *entry* point on the passage's axis, far
-//! enough before its near end for the steering law to settle on the axis (pure pursuit settles
-//! by about e per lookahead travelled: three lookaheads where the footprint just fits, one
-//! where two metres are to spare, plus a car length; shorter where a wall stands closer, and
-//! per node, no further back than the node), then through the passage to an *exit* point: the
-//! goal, where the goal lies on the axis in or just beyond the passage (a parking slot); else a
-//! car length beyond its far end, or nearer where the footprint does not fit that far; else its
-//! middle. It coasts at the tuning's `gate_speed` where the footprint just fits (the shortest
-//! lookahead, the closest tracking), faster where there is room to spare. The node it starts
-//! from is the one with the least turning left unsettled at the passage, not the one that
-//! arrives soonest. The leg is simulated and checked like any other and ends at rest; being
-//! slow and long, it may simulate twice the horizon of an ordinary leg.
+//! A gate leg's reference runs from a tree node straight to a circle, round the circle onto
+//! the passage's axis at an *entry* point (`fillet.rs`: a Dubins-like "straight, then turn"),
+//! then through the passage to an *exit* point. The entry lies far enough before the passage
+//! for the steering law to settle on the axis (pure pursuit settles by about e per lookahead
+//! travelled: three lookaheads where the footprint just fits, one where two metres are to
+//! spare, plus a car length), shorter where a wall stands closer, but never so short that the
+//! car's front is in the passage before the turn is over. The exit is the goal, where the goal
+//! lies on the axis in or just beyond the passage (a parking slot); else a car length beyond
+//! its far end, or nearer where the footprint does not fit that far; else its middle.
+//!
+//! Each try draws the turn's shape afresh: a radius from one to `gate_turn` minimum turning
+//! radii, and an aim up to `gate_inset` inside the axis, since the closed loop runs wide of a
+//! sharp turn (about 0.3 m at the gate speed, with the lag of the steering actuator). The
+//! simulation decides which shapes bring the car in straight; the tree keeps those. The leg
+//! coasts at the tuning's `gate_speed` where the footprint just fits (the shortest lookahead,
+//! the closest tracking), faster where there is room to spare. The node it starts from is one
+//! of those nearest a point drawn across the axis before the passage, the one with the least
+//! turning left unsettled at the passage, not the one that arrives soonest. The leg is
+//! simulated and checked like any other and ends at rest; being slow and long, it may
+//! simulate twice the horizon of an ordinary leg.
 
 use super::*;
 use crate::planner::gaps::{find_gaps, Gap};
-use std::f64::consts::FRAC_PI_2;
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+
+mod fillet;
+use fillet::Fillet;
+
+/// The spacing of a gate leg's reference points along its arc, m: a chord of a 4 m circle
+/// this long strays 2 mm from it.
+const ARC_STEP: f64 = 0.25;
+
+/// A node a gate leg may start from, with its turn onto the axis.
+struct Candidate {
+    /// The turning left to settle at the passage (smaller is better).
+    unsettled: f64,
+    node: u32,
+    /// The node's position.
+    at: [f64; 2],
+    fillet: Fillet,
+    /// Where the turn ends on (or just inside) the axis.
+    entry: [f64; 2],
+}
 
 impl ClRrt {
     /// The passages of the checker's static map, found again when the map changed.
@@ -76,10 +103,12 @@ impl ClRrt {
         let approach = (3.0 - spare).clamp(1.0, 3.0) * lookahead + self.car_length();
         let half = 0.5 * gap.depth;
         let heading = dir[1].atan2(dir[0]);
-        // The full approach where it fits, a shorter one (down to a lookahead and half a car
-        // length) where a wall or an obstacle stands closer before the passage.
-        let shortest = lookahead + 0.5 * self.car_length();
-        let Some(approach) = (0..)
+        // The full approach where it fits, a shorter one where a wall or an obstacle stands
+        // closer before the passage, down to the car's front: the turn onto the axis must be
+        // over before the front enters (the reference's arc does most of the settling). Every
+        // shorter approach fits too: its line is part of the longest one's.
+        let shortest = self.footprint.offset() + self.footprint.half_extents()[0];
+        let Some(longest) = (0..)
             .map(|k| approach - k as f64)
             .take_while(|a| *a >= shortest)
             .find(|a| {
@@ -113,74 +142,122 @@ impl ClRrt {
             return false;
         };
         // The candidates behind the entry (only they can turn onto the axis without doubling
-        // back), each with its own entry: the full approach when the node lies behind it, else
-        // as much of it as lies ahead of the node (down to the shortest). Best first by how much
-        // turning the steering law still has to settle when the car reaches the passage: the
-        // corner at the entry, plus the node's own turn toward the entry as it has decayed on
-        // the way there, decayed again over the approach (pure pursuit settles by about e per
-        // lookahead travelled).
+        // back), each with each approach that lies ahead of it, and the reference's turn onto
+        // the axis from there (`fillet.rs`). Best first by how much turning the steering law
+        // still has to settle when the car reaches the passage: the node's own turn toward the
+        // arc as it has decayed on the way (pure pursuit settles by about e per lookahead
+        // travelled), and the arc's (the loop runs wide of an arc and straightens early, the
+        // more the longer the arc, up to about a lookahead of it), decayed again over the
+        // approach.
         let r_min = self.min_turn_radius;
-        let mut scored: Vec<(f64, u32, [f64; 2], [f64; 2])> = self
-            .tree
-            .nearest_briefs(
-                gap.along(dir, -(approach + half)),
-                self.tuning.wide_candidates,
-            )
-            .into_iter()
-            .filter_map(|b| {
-                let ahead = -gap.coordinates([b.x, b.y], dir).0 - half - self.tuning.min_leg;
-                let a = approach.min(ahead);
-                if a < shortest
-                    || b.ticks + self.tuning.min_leg_ticks > self.tuning.max_tree_ticks
-                    || self.gates_tried.contains(&(b.id, k))
-                {
-                    return None;
-                }
-                let entry = gap.along(dir, -(a + half));
-                let (dx, dy) = (entry[0] - b.x, entry[1] - b.y);
-                let d2 = dx * dx + dy * dy;
-                if d2 < self.tuning.min_leg * self.tuning.min_leg
-                    || d2 > self.max_leg * self.max_leg
-                {
-                    return None;
-                }
-                if b.turns_short_of(entry, r_min) {
-                    return None;
-                }
-                let bearing = dy.atan2(dx);
-                let turn = vehicle::wrap_angle(bearing - b.theta).abs();
-                let corner = vehicle::wrap_angle(heading - bearing).abs();
-                // An entry beside or behind the node, or a corner sharper than a right angle,
-                // is more than pure pursuit turns through cleanly.
-                if turn > FRAC_PI_2 || corner > FRAC_PI_2 + 1e-9 {
-                    return None;
-                }
-                let unsettled =
-                    (corner + turn * (-d2.sqrt() / lookahead).exp()) * (-a / lookahead).exp();
-                Some((unsettled, b.id, [b.x, b.y], entry))
-            })
+        // The turn's shape is drawn afresh each try (module doc): its radius, and how far
+        // inside the axis it aims to make up for the loop running wide of a sharp turn.
+        let radius = (1.0 + (self.tuning.gate_turn - 1.0) * self.rng.uniform()) * r_min;
+        let inset = self.tuning.gate_inset * self.rng.uniform();
+        let approaches: Vec<f64> = (0..)
+            .map(|k| longest - k as f64)
+            .take_while(|a| *a >= shortest)
             .collect();
-        scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut scored: Vec<Candidate> = Vec::new();
+        // The candidates are the nodes nearest a point drawn across the axis at the deepest
+        // entry, up to two turning diameters to either side: a turn onto the axis can start
+        // from either side, and the nodes nearest the entry itself are soon those of legs
+        // that failed at the passage's mouth.
+        let deepest = gap.along(dir, -(longest + half));
+        let sideways = 2.0 * radius * (2.0 * self.rng.uniform() - 1.0);
+        for b in self.tree.nearest_briefs(
+            [
+                deepest[0] - sideways * dir[1],
+                deepest[1] + sideways * dir[0],
+            ],
+            self.tuning.wide_candidates,
+        ) {
+            let behind = -gap.coordinates([b.x, b.y], dir).0 - half - self.tuning.min_leg;
+            if b.ticks + self.tuning.min_leg_ticks > self.tuning.max_tree_ticks
+                || self.gates_tried.contains(&(b.id, k))
+            {
+                continue;
+            }
+            for &a in approaches.iter().filter(|a| **a <= behind) {
+                let on_axis = gap.along(dir, -(a + half));
+                let Some(fillet) = Fillet::onto([b.x, b.y], on_axis, dir, radius) else {
+                    continue;
+                };
+                // Aimed inside by as much of the inset as the turn is of a right angle.
+                let aim = inset * (fillet.sweep / FRAC_PI_2).min(1.0) * fillet.side;
+                let entry = [on_axis[0] - aim * dir[1], on_axis[1] + aim * dir[0]];
+                let Some(fillet) = Fillet::onto([b.x, b.y], entry, dir, radius) else {
+                    continue;
+                };
+                let (dx, dy) = (fillet.tangent[0] - b.x, fillet.tangent[1] - b.y);
+                let straight = dx.hypot(dy);
+                let length = straight + fillet.arc_length();
+                if length < self.tuning.min_leg || length > self.max_leg {
+                    continue;
+                }
+                let bearing = if straight > 1e-6 {
+                    if b.turns_short_of(fillet.tangent, r_min) {
+                        continue;
+                    }
+                    dy.atan2(dx)
+                } else {
+                    fillet.heading_at_tangent()
+                };
+                // An arc starting beside or behind the node is more than pure pursuit turns
+                // through cleanly.
+                let turn = vehicle::wrap_angle(bearing - b.theta).abs();
+                if turn > FRAC_PI_2 {
+                    continue;
+                }
+                let arc = 0.5 * fillet.sweep.min(lookahead / radius);
+                let unsettled =
+                    (arc + turn * (-straight / lookahead).exp()) * (-a / lookahead).exp();
+                scored.push(Candidate {
+                    unsettled,
+                    node: b.id,
+                    at: [b.x, b.y],
+                    fillet,
+                    entry,
+                });
+            }
+        }
+        scored.sort_by(|a, b| {
+            a.unsettled
+                .total_cmp(&b.unsettled)
+                .then(a.node.cmp(&b.node))
+        });
         let from = scored
             .iter()
             .find(|c| {
                 stats.probes += 1;
-                checker.static_valid(&self.footprint.at(c.3[0], c.3[1], heading))
-                    && self.line_clear(c.2, c.3, checker, stats)
+                checker.static_valid(&self.footprint.at(c.entry[0], c.entry[1], heading))
+                    && (c.fillet.tangent == c.at
+                        || self.line_clear(c.at, c.fillet.tangent, checker, stats))
+                    && self.arc_clear(&c.fillet, checker, stats)
             })
-            .map(|c| (c.1, c.3));
+            .map(|c| (c.node, c.fillet));
         // Either way the passage has had a try this cycle.
         if let Some(n) = self.gate_legs.get_mut(k) {
             *n += 1;
         }
-        let Some((from, entry)) = from else {
-            let entry = gap.along(dir, -(approach + half));
+        let Some((from, fillet)) = from else {
+            let entry = gap.along(dir, -(longest + half));
             return self.grow_toward(entry, SampleKind::Gaussian, checker, stats);
         };
         self.gates_tried.insert((from, k));
         let start = &self.tree.nodes[from as usize];
-        let Ok(path) = RefPath::new(vec![start.pos(), entry, exit]) else {
+        let mut points = vec![start.pos(), fillet.tangent];
+        points.extend(fillet.arc_points(ARC_STEP));
+        points.push(exit);
+        let Ok(path) = RefPath::new(points) else {
             return false;
+        };
+        // A sharp turn into a passage with less than a metre to spare at the slow speed: the
+        // shortest lookahead follows the arc closest.
+        let speed = if fillet.sweep > FRAC_PI_4 && spare < 1.0 {
+            speed.min(self.tuning.gate_speed)
+        } else {
+            speed
         };
         let profile = self
             .propagator
@@ -195,6 +272,21 @@ impl ClRrt {
         true
     }
 
+    /// Whether the footprint clears the statics along `fillet`'s arc, facing along it.
+    fn arc_clear(
+        &self,
+        fillet: &Fillet,
+        checker: &impl StateValidityChecker,
+        stats: &mut CycleStats,
+    ) -> bool {
+        let mut prev = fillet.tangent;
+        fillet.arc_points(self.tuning.line_step).all(|p| {
+            let ok = self.line_clear(prev, p, checker, stats);
+            prev = p;
+            ok
+        })
+    }
+
     /// The car's length (its footprint's, grown by the clearance), m.
     fn car_length(&self) -> f64 {
         2.0 * self.footprint.half_extents()[0]
@@ -204,7 +296,7 @@ impl ClRrt {
 #[cfg(test)]
 mod tests {
     use crate::planner::tests::{check_plan, planner_for, start_of};
-    use crate::planner::{ClRrt, ExtensionBudget, Knowledge, PlannerStatus};
+    use crate::planner::{AnyOf, ClRrt, ExtensionBudget, FirstSolution, Knowledge, PlannerStatus};
 
     /// The built-in scenario `name`.
     fn builtin(name: &str) -> scenarios::Scenario {
@@ -214,26 +306,49 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_door_of_one_point_one_car_widths_is_crossed_in_a_few_hundred_extensions() {
-        // The wall spans the map from wall to wall but for the door, so a path to the goal is a
-        // path through it. Without gate legs the tree presses against the wall: in the
-        // benchmark, one seed in twenty found the door within a second.
-        let s = builtin("narrow_gap_110");
+    /// Plans for the only car of `name` from its start, the whole map known and the car
+    /// standing, in cycles of the scenario's budget as the planner benchmark runs them, for
+    /// seeds 1 to 4; each must find a path to the goal within `cycles` cycles, and its plan
+    /// is checked independently of the planner.
+    fn each_seed_plans_within(name: &str, cycles: usize) {
+        let s = builtin(name);
         let mut k = Knowledge::new(s.world.bounds);
         k.set_obstacles(s.obstacles.clone(), 0.0);
+        let budget = AnyOf(ExtensionBudget(s.planner.extensions), FirstSolution);
         for seed in 1..=4 {
             let Ok(mut p) = ClRrt::with_seed(&s.agents[0], &s, seed) else {
                 panic!("planner")
             };
-            let r = p.cycle(start_of(&s), &k, &ExtensionBudget(300));
-            assert_eq!(r.status, PlannerStatus::ExactSolution, "seed {seed}");
-            let Some(plan) = r.plan else {
-                panic!("seed {seed}: no plan")
+            let found = (0..cycles).find_map(|_| {
+                let r = p.cycle(start_of(&s), &k, &budget);
+                (r.status == PlannerStatus::ExactSolution).then_some(r.plan)
+            });
+            let Some(Some(plan)) = found else {
+                panic!("{name}, seed {seed}: no plan in {cycles} cycles")
             };
             check_plan(&plan, &start_of(&s), &k, &s.agents[0].vehicle);
         }
     }
+
+    #[test]
+    fn a_door_of_one_point_one_car_widths_is_crossed_within_a_few_cycles() {
+        // The wall spans the map from wall to wall but for the door, so a path to the goal is a
+        // path through it. Without gate legs the tree presses against the wall: in the
+        // benchmark, one seed in twenty found the door within a second.
+        each_seed_plans_within("narrow_gap_110", CYCLES);
+    }
+
+    #[test]
+    fn a_parking_slot_off_an_aisle_is_entered_within_a_few_cycles() {
+        // A quarter turn into a slot a car and a half wide from an aisle that leaves no room
+        // for a straight run-up. With a corner in the reference instead of an arc, aimed at the
+        // axis instead of inside it, the benchmark's median seed needed half a second, some
+        // thirty cycles.
+        each_seed_plans_within("narrow_parking", CYCLES);
+    }
+
+    /// Cycles the door and parking tests allow each seed (seeds 1 to 4 need three at most).
+    const CYCLES: usize = 6;
 
     #[test]
     fn gate_legs_find_the_door_and_leave_a_map_without_one_alone() {
