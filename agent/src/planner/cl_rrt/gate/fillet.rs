@@ -16,6 +16,7 @@ pub(crate) struct Fillet {
     pub tangent: [f64; 2],
     /// The circle's centre.
     pub centre: [f64; 2],
+    /// The circle's radius, m.
     pub radius: f64,
     /// The tangent point's angle about the centre, rad.
     pub start: f64,
