@@ -32,6 +32,9 @@ use fillet::Fillet;
 /// this long strays 2 mm from it.
 const ARC_STEP: f64 = 0.25;
 
+/// A straight part shorter than this (m) is none: the node is on the circle already.
+const NO_STRAIGHT: f64 = 1e-6;
+
 /// A node a gate leg may start from, with its turn onto the axis.
 struct Candidate {
     /// The turning left to settle at the passage (smaller is better).
@@ -39,6 +42,8 @@ struct Candidate {
     node: u32,
     /// The node's position.
     at: [f64; 2],
+    /// The length of the straight part from it to the circle, m.
+    straight: f64,
     fillet: Fillet,
     /// Where the turn ends on (or just inside) the axis.
     entry: [f64; 2],
@@ -108,17 +113,19 @@ impl ClRrt {
         // over before the front enters (the reference's arc does most of the settling). Every
         // shorter approach fits too: its line is part of the longest one's.
         let shortest = self.footprint.offset() + self.footprint.half_extents()[0];
-        let Some(longest) = (0..)
-            .map(|k| approach - k as f64)
-            .take_while(|a| *a >= shortest)
-            .find(|a| {
-                let e = gap.along(dir, -(a + half));
-                stats.probes += 1;
-                checker.bounds().contains(e[0], e[1])
-                    && checker.static_valid(&self.footprint.at(e[0], e[1], heading))
-                    && self.line_clear(e, gap.along(dir, -half), checker, stats)
-            })
-        else {
+        // Approaches a metre apart from `from` down to the shortest.
+        let down_from = |from: f64| {
+            (0..)
+                .map(move |k| from - k as f64)
+                .take_while(move |a| *a >= shortest)
+        };
+        let Some(longest) = down_from(approach).find(|a| {
+            let e = gap.along(dir, -(a + half));
+            stats.probes += 1;
+            checker.bounds().contains(e[0], e[1])
+                && checker.static_valid(&self.footprint.at(e[0], e[1], heading))
+                && self.line_clear(e, gap.along(dir, -half), checker, stats)
+        }) else {
             return false;
         };
         // Where the leg comes to rest: at the goal when the goal lies on the axis within the
@@ -154,10 +161,7 @@ impl ClRrt {
         // inside the axis it aims to make up for the loop running wide of a sharp turn.
         let radius = (1.0 + (self.tuning.gate_turn - 1.0) * self.rng.uniform()) * r_min;
         let inset = self.tuning.gate_inset * self.rng.uniform();
-        let approaches: Vec<f64> = (0..)
-            .map(|k| longest - k as f64)
-            .take_while(|a| *a >= shortest)
-            .collect();
+        let approaches: Vec<f64> = down_from(longest).collect();
         let mut scored: Vec<Candidate> = Vec::new();
         // The candidates are the nodes nearest a point drawn across the axis at the deepest
         // entry, up to two turning diameters to either side: a turn onto the axis can start
@@ -195,7 +199,7 @@ impl ClRrt {
                 if length < self.tuning.min_leg || length > self.max_leg {
                     continue;
                 }
-                let bearing = if straight > 1e-6 {
+                let bearing = if straight > NO_STRAIGHT {
                     if b.turns_short_of(fillet.tangent, r_min) {
                         continue;
                     }
@@ -216,6 +220,7 @@ impl ClRrt {
                     unsettled,
                     node: b.id,
                     at: [b.x, b.y],
+                    straight,
                     fillet,
                     entry,
                 });
@@ -231,7 +236,7 @@ impl ClRrt {
             .find(|c| {
                 stats.probes += 1;
                 checker.static_valid(&self.footprint.at(c.entry[0], c.entry[1], heading))
-                    && (c.fillet.tangent == c.at
+                    && (c.straight <= NO_STRAIGHT
                         || self.line_clear(c.at, c.fillet.tangent, checker, stats))
                     && self.arc_clear(&c.fillet, checker, stats)
             })
