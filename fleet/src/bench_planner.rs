@@ -85,6 +85,23 @@ pub struct PlannerRow {
     pub steps_checked: u64,
     /// Wall-clock time of planning, all seeds together, s.
     pub planning_s: f64,
+    /// Each seed's own figures, in seed order (which seeds make the tail).
+    pub per_seed: Vec<SeedRow>,
+}
+
+/// One seed's figures in a [`PlannerRow`].
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SeedRow {
+    /// The planner's seed.
+    pub seed: u64,
+    /// A path to the goal was found.
+    pub success: bool,
+    /// Time to the first path (the whole time on failure), ms.
+    pub ms: f64,
+    /// Cycles of the scenario's extension budget it took.
+    pub cycles: u32,
+    /// Extensions attempted.
+    pub extensions: u64,
 }
 
 fn quantile(mut v: Vec<f64>, q: f64) -> f64 {
@@ -143,6 +160,17 @@ fn row(
         },
         steps_checked: samples.iter().map(|s| s.steps_checked).sum(),
         planning_s: secs,
+        per_seed: samples
+            .iter()
+            .zip(1..)
+            .map(|(s, seed)| SeedRow {
+                seed,
+                success: s.success,
+                ms: s.time_to_first_solution.as_secs_f64() * 1e3,
+                cycles: s.cycles,
+                extensions: s.extensions,
+            })
+            .collect(),
     }
 }
 
@@ -482,6 +510,21 @@ mod tests {
         // however quick).
         assert_eq!(r.within_budget, 0.5);
         assert_eq!(r.budget_ms, 10.0);
+        // Seeds are numbered from 1, as the planner is seeded.
+        let per_seed: Vec<(u64, bool, f64)> = r
+            .per_seed
+            .iter()
+            .map(|s| (s.seed, s.success, s.ms))
+            .collect();
+        assert_eq!(
+            per_seed,
+            [
+                (1, true, 4.0),
+                (2, true, 10.0),
+                (3, true, 30.0),
+                (4, false, 6.0)
+            ]
+        );
         // 4 000 steps in 50 ms against 10 000 in 100 ms.
         assert!((r.naive_steps_per_s - 100_000.0).abs() < 1e-6);
         assert!(

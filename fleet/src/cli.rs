@@ -340,7 +340,7 @@ pub enum BenchCommand {
             conflicts_with = "grow"
         )]
         budget_ms: f64,
-        /// Print JSON instead of the table.
+        /// Print JSON instead of the table (with each seed's time, cycles and extensions).
         #[arg(long)]
         json: bool,
     },
