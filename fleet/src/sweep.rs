@@ -1,8 +1,8 @@
 //! `fleet sweep`: one scenario (or freshly generated ones) over many seeds, through the real
 //! processes (in lockstep unless `--clock realtime`), and the figures of the paper's Tables 5
 //! and 6 over all of them: success rate, collisions, emergency stops, warnings, goals missed,
-//! makespan; the runs in which a car was stuck (frozen short of its goal with nothing coming
-//! toward it); and for a formation the followers' error from their slots.
+//! makespan; the runs in which a car was stuck (frozen short of its goal among frozen cars);
+//! and for a formation the followers' error from their slots.
 
 use crate::launcher::{fresh_run_id, launch, LaunchOptions};
 use anyhow::Context;
@@ -75,8 +75,8 @@ pub struct SeedResult {
     pub emergency_stops: u64,
     /// Collision warnings.
     pub warnings: u64,
-    /// Cars stuck 10 s or more at a time (standing short of the goal with no plan that takes
-    /// them anywhere while nothing came toward them).
+    /// Cars stuck 10 s or more at a time (standing short of the goal while every car near
+    /// them stood too).
     pub stuck: u64,
     /// Makespan, s (all arrived).
     pub makespan: Option<f64>,

@@ -191,8 +191,8 @@ pub struct AgentReport {
     pub max_tracking_error: Option<f64>,
     /// Its planner's figures, if it plans.
     pub planning: Option<PlanningReport>,
-    /// Its longest stuck spell, s: standing short of its goal with no plan that takes it
-    /// anywhere while no other car came toward it (0 when never, and for a route follower).
+    /// Its longest stuck spell, s: standing short of its goal while every other car near it
+    /// stood too (0 when never, and for a route follower; see `monitor::stuck`).
     pub longest_stuck: f64,
 }
 

@@ -482,8 +482,8 @@ impl Recorder {
             .collect()
     }
 
-    /// Agent `id`'s longest stuck spell, s ([`crate::stuck`]), from the ticks its car drove and
-    /// the trajectories it had published by each, among the others' `positions`.
+    /// Agent `id`'s longest stuck spell, s ([`crate::stuck`]), from the ticks its car drove,
+    /// among the others' `positions`.
     pub(super) fn longest_stuck(
         &self,
         id: u32,
@@ -492,30 +492,21 @@ impl Recorder {
         let Some(track) = self.tracks.get(&id) else {
             return 0.0;
         };
-        let mut published: Vec<&(u64, Vec<[f64; 3]>)> = track.published.iter().collect();
-        published.sort_by_key(|(tick, _)| *tick);
-        let mut next = 0;
-        let mut plan_end = None;
-        let mut own = BTreeMap::new();
-        for &(tick, t, x, y) in &track.driven {
-            while let Some((k, points)) = published.get(next) {
-                if *k > tick {
-                    break;
-                }
-                plan_end = points.last().map(|p| [p[1], p[2]]);
-                next += 1;
-            }
-            let home = track.reached.is_some_and(|r| r <= t);
-            own.insert(
-                tick,
-                crate::stuck::Sample {
-                    t,
-                    at: [x, y],
-                    plan_end,
-                    home,
-                },
-            );
-        }
+        let own: BTreeMap<u64, crate::stuck::Sample> = track
+            .driven
+            .iter()
+            .map(|&(tick, t, x, y)| {
+                let home = track.reached.is_some_and(|r| r <= t);
+                (
+                    tick,
+                    crate::stuck::Sample {
+                        t,
+                        at: [x, y],
+                        home,
+                    },
+                )
+            })
+            .collect();
         let others: Vec<&BTreeMap<u64, [f64; 2]>> = positions
             .iter()
             .filter(|(&other, _)| other != id)
