@@ -120,7 +120,7 @@ mod tests {
         );
         let spell = longest_spell(&own, &[&a, &b]);
         // It leaves the still radius after 0.5 / 3.5e-4 = 1429 ticks, and the others too.
-        assert!(spell >= DT * 1428.0 && spell <= DT * 1430.0, "{spell}");
+        assert!((DT * 1428.0..=DT * 1430.0).contains(&spell), "{spell}");
         assert!(spell >= STUCK_SPELL);
     }
 
