@@ -7,11 +7,11 @@
 //!    (routes: human-driven traffic that neither yields nor stops) and higher-priority agents
 //!    always, as time-indexed obstacles; lower-priority ones only while they make an emergency
 //!    stop or stand parked at their goal, or after this one had to stop for them
-//!    ([`Coordinator::stopped_for`]), since the emergency-stop rules are the one way a
-//!    lower-priority agent constrains a higher one. An agent whose trajectory is older than the
-//!    stale timeout becomes a standing obstacle where full braking along its last trajectory
-//!    would leave it (the world's watchdog brakes a silent car), and a [`Note::Stale`] says so
-//!    once.
+//!    ([`Coordinator::stopped_for`], [`Coordinator::stopped_without_plan`]), since the
+//!    emergency-stop rules are the one way a lower-priority agent constrains a higher one. An
+//!    agent whose trajectory is older than the stale timeout becomes a standing obstacle where
+//!    full braking along its last trajectory would leave it (the world's watchdog brakes a
+//!    silent car), and a [`Note::Stale`] says so once.
 //! 2. checks the trajectory about to be committed against every other agent's over the two
 //!    safety steps ([`Coordinator::assess`]): a conflict with an agent that outranks this one
 //!    inside the outer horizon raises the security and angle flags (wider sampling next cycle),

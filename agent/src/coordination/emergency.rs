@@ -5,6 +5,10 @@
 
 use super::*;
 
+/// Below this speed (m/s) a car that finds no safe plan had only just moved off
+/// ([`Coordinator::stopped_without_plan`]).
+pub const KNOT_SPEED: f64 = 0.5;
+
 /// The higher-priority agent's side of an inner-horizon conflict (SPEC 6).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum StopDecision {
@@ -102,6 +106,41 @@ impl Coordinator {
     pub fn stopped_for(&mut self, call: &StopCall) {
         if matches!(call.reason, StopReason::StopsToo | StopReason::BothStop) {
             self.stopped_for.insert(call.other);
+        }
+    }
+
+    /// Records a stop for want of any safe plan, made at `speed`: a car that had only just
+    /// moved off (below [`KNOT_SPEED`]) plans from now on, as after
+    /// [`Coordinator::stopped_for`], around every lower-priority agent it plans around because
+    /// that one is making an emergency stop and whose braking motion comes within the safety
+    /// distance of `held` (the plan it was driving, from `now` to its end): that one took the
+    /// plan away. Otherwise, once the lower one's next plan is a normal one, the higher one
+    /// plans through where it stands again, the lower one, which must keep clear of that, stops
+    /// again, and so on: cars knotted in a crossing did that every few cycles for minutes. A
+    /// car stopping from speed is left as it was: planning around lower agents that will move
+    /// on only held it up.
+    pub fn stopped_without_plan(&mut self, held: &Motion, now: f64, speed: f64) {
+        // A NaN speed records nothing either.
+        if speed.is_nan() || speed >= KNOT_SPEED {
+            return;
+        }
+        let steps = ((held.end().t - now) / SAFETY_STEP).ceil().max(0.0) as u32;
+        for (&id, peer) in &self.peers {
+            if outranks(peer, self.priority)
+                || gone(peer, self.on_goal)
+                || peer.flags & Trajectory::EMERGENCY == 0
+            {
+                continue;
+            }
+            let other = peer.seen(self.control_dt);
+            let margin = held_margin(
+                self.settings.safety_distance,
+                peer.held,
+                held.distance_at(&other, now),
+            );
+            if held.first_conflict(&other, now, steps, margin).is_some() {
+                self.stopped_for.insert(id);
+            }
         }
     }
 

@@ -361,6 +361,58 @@ fn after_stopping_for_a_lower_priority_agent_it_plans_around_it_until_they_part(
 }
 
 #[test]
+fn after_a_stop_without_a_plan_it_plans_around_the_braking_lower_agents_that_blocked_it() {
+    let s = scenario(&[(1, 1, false), (2, 2, false), (3, 3, false)]);
+    let mut c = Coordinator::new(&s, 1).expect("agent 1");
+    // Both lower-priority agents brake to a stand: agent 2 on the line agent 1 was driving
+    // (9 m ahead, reached in about 5 s, beyond the outer horizon), agent 3 beside it, 6 m off
+    // the line (both within the release distance).
+    let standing = |x: f64, y: f64| straight(x, y, 0.0, 0.0, 0.0, 8.0);
+    c.hear(&published(
+        2,
+        2,
+        Trajectory::EMERGENCY,
+        0,
+        &standing(9.0, 0.0),
+    ));
+    c.hear(&published(
+        3,
+        3,
+        Trajectory::EMERGENCY,
+        0,
+        &standing(9.0, 6.0),
+    ));
+    let mut k = Knowledge::new(s.world.bounds);
+    let me = [0.0, 0.0, 0.0];
+    c.refresh(0.0, me, &mut k);
+    assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![2, 3]);
+    let held = straight(0.0, 0.0, 0.0, 1.0, 0.0, 8.0);
+    // Stopping from speed, it records nothing; from a crawl, the one in the way.
+    c.stopped_without_plan(&held, 0.0, 1.0);
+    assert!(c.stopped_for.is_empty());
+    c.stopped_without_plan(&held, 0.0, 0.1);
+    // Their next plans are normal ones: the one in the way stays planned around, the other not.
+    c.hear(&published(2, 2, 0, 1, &standing(9.0, 0.0)));
+    c.hear(&published(3, 3, 0, 1, &standing(9.0, 6.0)));
+    c.refresh(0.1, me, &mut k);
+    assert_eq!(k.other_ids().collect::<Vec<_>>(), vec![2]);
+    // Until they part.
+    c.refresh(0.2, [0.0, 40.0, 0.0], &mut k);
+    assert_eq!(k.other_ids().count(), 0);
+    // A higher-priority agent is planned around anyway: nothing is recorded for it.
+    let mut lower = Coordinator::new(&s, 2).expect("agent 2");
+    lower.hear(&published(
+        1,
+        1,
+        Trajectory::EMERGENCY,
+        0,
+        &standing(9.0, 0.0),
+    ));
+    lower.stopped_without_plan(&held, 0.0, 0.1);
+    assert!(lower.stopped_for.is_empty());
+}
+
+#[test]
 fn a_stop_without_a_plan_warns_the_cars_that_braking_cannot_keep_away() {
     use std::f64::consts::PI;
     let s = scenario(&[(1, 1, false), (2, 2, false), (3, 3, true)]);

@@ -179,6 +179,25 @@ pub(super) fn plan_cycle(
     let mut urgent = false;
     match stop {
         Some(call) => {
+            // Every cycle's reason, where the monitor's events say only when a stop begins.
+            tracing::debug!(
+                t = input.time,
+                other = call.other,
+                reason = ?call.reason,
+                conflict_in = call.conflict_in,
+                "braking"
+            );
+            if call.reason == StopReason::NoSafePlan {
+                // The plan being driven, before the stop replaces it.
+                let held = Motion::new(
+                    executor.committed_trajectory_from(input.time),
+                    &p.spec.vehicle,
+                );
+                if let Some(held) = &held {
+                    p.coordinator
+                        .stopped_without_plan(held, input.time, input.state.v);
+                }
+            }
             let plan = p
                 .planner
                 .emergency_stop_plan(measured, Some(&measured_memory));
