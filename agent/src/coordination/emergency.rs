@@ -109,16 +109,14 @@ impl Coordinator {
         }
     }
 
-    /// Records a stop for want of any safe plan, made at `speed`: a car that had only just
-    /// moved off (below [`KNOT_SPEED`]) plans from now on, as after
-    /// [`Coordinator::stopped_for`], around every lower-priority agent it plans around because
-    /// that one is making an emergency stop and whose braking motion comes within the safety
-    /// distance of `held` (the plan it was driving, from `now` to its end): that one took the
-    /// plan away. Otherwise, once the lower one's next plan is a normal one, the higher one
-    /// plans through where it stands again, the lower one, which must keep clear of that, stops
-    /// again, and so on: cars knotted in a crossing did that every few cycles for minutes. A
-    /// car stopping from speed is left as it was: planning around lower agents that will move
-    /// on only held it up.
+    /// Records a stop for want of any safe plan, made at `speed`. A car that had only just
+    /// moved off (below [`KNOT_SPEED`]) plans around, as after [`Coordinator::stopped_for`],
+    /// every braking lower-priority agent whose stop comes within the safety distance of `held`
+    /// (the plan it was driving, from `now` to its end): that agent took the plan away. Without
+    /// this the higher car plans through where the lower one stands as soon as the lower one's
+    /// next plan is a normal one, and both stop again, cycle after cycle (cars knotted in a
+    /// crossing did so for minutes). From speed nothing is recorded: planning around lower cars
+    /// that move on only held it up.
     pub fn stopped_without_plan(&mut self, held: &Motion, now: f64, speed: f64) {
         // A NaN speed records nothing either.
         if speed.is_nan() || speed >= KNOT_SPEED {

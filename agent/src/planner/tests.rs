@@ -903,14 +903,19 @@ fn widening_the_sampler_spreads_its_angles_and_shortens_its_radii() {
     assert_eq!(spread(&mut sampler), (a0, r0));
 }
 
-#[test]
-fn while_unsolved_the_frontier_share_of_gaussian_samples_centres_on_the_frontier() {
-    let settings = scenarios::PlannerSettings {
+/// Settings whose samples are all Gaussian, `share` of them about the frontier.
+fn gaussian_only(frontier_share: f64) -> scenarios::PlannerSettings {
+    scenarios::PlannerSettings {
         goal_bias: 0.0,
         uniform_share: 0.0,
-        frontier_share: 0.3,
+        frontier_share,
         ..Default::default()
-    };
+    }
+}
+
+#[test]
+fn while_unsolved_the_frontier_share_of_gaussian_samples_centres_on_the_frontier() {
+    let settings = gaussian_only(0.3);
     let goal = scenarios::Goal {
         x: 90.0,
         y: 0.0,
@@ -946,6 +951,41 @@ fn while_unsolved_the_frontier_share_of_gaussian_samples_centres_on_the_frontier
         .map(|_| sampler.sample(&mut rng, &root, None))
         .collect();
     assert!(without.iter().all(|s| !near_frontier(s)));
+}
+
+#[test]
+fn a_frontier_facing_away_from_the_goal_samples_toward_it() {
+    let settings = gaussian_only(1.0);
+    // The goal 30 m behind and to the left of a frontier node at the origin facing east (a
+    // U-turn bay): the samples about the node spread about the bearing to the goal.
+    let goal = scenarios::Goal {
+        x: -20.0,
+        y: 20.0,
+        radius: 1.5,
+    };
+    let mut sampler = GaussianSampler::new(&settings, goal, bounds(-100.0, -100.0, 200.0, 100.0));
+    let away = PlanState::default();
+    let mut rng = PlannerRng::new(1, 1);
+    let mean_bearing = |sampler: &mut GaussianSampler, rng: &mut PlannerRng, f: &PlanState| {
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for _ in 0..4000 {
+            let s = sampler.sample(rng, &away, Some(f));
+            let a = (s.point[1] - f.y).atan2(s.point[0] - f.x);
+            sx += a.cos();
+            sy += a.sin();
+        }
+        sy.atan2(sx)
+    };
+    let toward_goal = 3.0 * std::f64::consts::FRAC_PI_4;
+    let a = mean_bearing(&mut sampler, &mut rng, &away);
+    assert!((a - toward_goal).abs() < 0.1, "{a}");
+    // Facing the goal's side (less than a right angle off), they spread about its heading.
+    let north = PlanState {
+        theta: std::f64::consts::FRAC_PI_2,
+        ..PlanState::default()
+    };
+    let a = mean_bearing(&mut sampler, &mut rng, &north);
+    assert!((a - std::f64::consts::FRAC_PI_2).abs() < 0.1, "{a}");
 }
 
 #[test]
