@@ -131,15 +131,21 @@ impl Coordinator {
                 continue;
             }
             let other = peer.seen(self.control_dt);
-            let margin = held_margin(
-                self.settings.safety_distance,
-                peer.held,
-                held.distance_at(&other, now),
-            );
+            let margin = self.margin_to(peer, held, &other, now);
             if held.first_conflict(&other, now, steps, margin).is_some() {
                 self.stopped_for.insert(id);
             }
         }
+    }
+
+    /// The distance `own` must keep from `theirs` (`peer`'s motion): the safety distance, or
+    /// what is left of it for a pair already inside it ([`held_margin`]), as they stand at `now`.
+    fn margin_to(&self, peer: &Peer, own: &Motion, theirs: &Motion, now: f64) -> f64 {
+        held_margin(
+            self.settings.safety_distance,
+            peer.held,
+            own.distance_at(theirs, now),
+        )
     }
 
     /// Checks `own` (the trajectory about to be committed, from `now` on) against every other
@@ -154,7 +160,7 @@ impl Coordinator {
                 continue;
             }
             let other = peer.seen(self.control_dt);
-            let margin = held_margin(c.safety_distance, peer.held, own.distance_at(&other, now));
+            let margin = self.margin_to(peer, own, &other, now);
             let Some(k) = own.first_conflict(&other, now, c.outer_steps, margin) else {
                 continue;
             };
@@ -231,11 +237,7 @@ impl Coordinator {
             } else {
                 Cow::Owned(peer.emergency_stop(&seen, now, self.control_dt))
             };
-            let margin = held_margin(
-                c.safety_distance,
-                peer.held,
-                own_stop.distance_at(&theirs, now),
-            );
+            let margin = self.margin_to(peer, own_stop, &theirs, now);
             let (separation, k) = own_stop.min_distance(&theirs, now, c.outer_steps);
             if separation < margin {
                 out.push(Warning {

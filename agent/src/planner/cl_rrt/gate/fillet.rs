@@ -120,7 +120,8 @@ mod tests {
 
     #[test]
     fn a_node_on_the_axis_behind_the_entry_drives_straight_in() {
-        let f = Fillet::onto([0.0, -5.0], [0.0, 0.0], [0.0, 1.0], 3.0).unwrap();
+        let f =
+            Fillet::onto([0.0, -5.0], [0.0, 0.0], [0.0, 1.0], 3.0).expect("a turn onto the axis");
         assert!(f.sweep.abs() < 1e-9, "{f:?}");
         assert!(close(f.tangent, [0.0, 0.0]), "{f:?}");
     }
@@ -129,13 +130,14 @@ mod tests {
     fn a_car_in_the_aisle_turns_a_quarter_circle_left_into_the_slot() {
         // The slot's axis points north from (20, 5); the car is far to the west, level with
         // the circle's bottom: a straight east, then a quarter turn to the left.
-        let f = Fillet::onto([0.0, 2.0], [20.0, 5.0], [0.0, 1.0], 3.0).unwrap();
+        let f =
+            Fillet::onto([0.0, 2.0], [20.0, 5.0], [0.0, 1.0], 3.0).expect("a turn onto the axis");
         assert_eq!(f.side, 1.0);
         assert!(close(f.centre, [17.0, 5.0]), "{f:?}");
         assert!(close(f.tangent, [17.0, 2.0]), "{f:?}");
         assert!((f.sweep - 0.5 * PI).abs() < 1e-9, "{f:?}");
         assert!(f.heading_at_tangent().abs() < 1e-9, "{f:?}");
-        let last = f.arc_points(0.25).last().unwrap();
+        let last = f.arc_points(0.25).last().expect("an arc has points");
         assert!(close(last, [20.0, 5.0]), "{last:?}");
         // Every arc point is on the circle, and they are no more than the step apart.
         let mut prev = f.tangent;
@@ -148,8 +150,10 @@ mod tests {
 
     #[test]
     fn a_car_on_the_right_turns_right_and_the_mirror_image_holds() {
-        let l = Fillet::onto([-10.0, -4.0], [0.0, 0.0], [0.0, 1.0], 3.0).unwrap();
-        let r = Fillet::onto([10.0, -4.0], [0.0, 0.0], [0.0, 1.0], 3.0).unwrap();
+        let l =
+            Fillet::onto([-10.0, -4.0], [0.0, 0.0], [0.0, 1.0], 3.0).expect("a turn onto the axis");
+        let r =
+            Fillet::onto([10.0, -4.0], [0.0, 0.0], [0.0, 1.0], 3.0).expect("a turn onto the axis");
         assert_eq!((l.side, r.side), (1.0, -1.0));
         assert!((l.sweep - r.sweep).abs() < 1e-9);
         assert!(
