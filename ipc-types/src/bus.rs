@@ -8,7 +8,8 @@
 //! One file (about 650 lines before its tests) because [`Outbox`] and [`Inbox`] mirror each
 //! other, port for port and limit for limit, and are read side by side.
 
-use crate::msg::{AgentTopic, Message, MessageError};
+use crate::gaps::SequenceGaps;
+use crate::msg::{AgentTopic, Header, Message, MessageError};
 use crate::names::RunId;
 use crate::qos::Qos;
 use core::time::Duration;
@@ -359,6 +360,7 @@ impl Bus {
             _data: data,
             _event: event,
             service: service.to_string(),
+            gaps: SequenceGaps::new(),
         })
     }
 
@@ -546,13 +548,51 @@ pub struct Inbox<T: Message> {
     _data: pubsub_factory::PortFactory<Ipc, T, ()>,
     _event: event_factory::PortFactory<Ipc>,
     service: String,
+    gaps: SequenceGaps,
 }
 
 impl<T: Message> Inbox<T> {
+    /// This inbox was opened before anyone published on it (a run's own monitor, subscribed
+    /// before the run starts): a sender's first message must be number 0, and one that is not
+    /// counts what came before it as lost ([`Inbox::lost`]).
+    pub fn counting_from_start(mut self) -> Self {
+        self.gaps = SequenceGaps::from_start();
+        self
+    }
+
+    /// Messages that never reached this inbox so far: gaps in the senders' sequence numbers
+    /// (a buffer that overflowed, a link that dropped them). The first gap is logged as a
+    /// warning naming the service, later ones at debug level.
+    pub fn lost(&self) -> u64 {
+        self.gaps.lost()
+    }
+
+    /// Notes a received message's sequence number, and says so once numbers go missing.
+    fn note_sequence(&self, header: &Header) {
+        let earlier = self.gaps.lost();
+        if let Some(gap) = self.gaps.observe(header) {
+            let (missing, sender, next) = (gap.missing(), gap.sender, gap.next);
+            if earlier == 0 {
+                tracing::warn!(
+                    service = %self.service,
+                    sender,
+                    missing,
+                    next,
+                    "messages lost on the way: sequence numbers skipped (later gaps on this service are logged at debug level)"
+                );
+            } else {
+                tracing::debug!(service = %self.service, sender, missing, next, "messages lost on the way");
+            }
+        }
+    }
+
     /// The next queued message, unvalidated.
     pub fn receive_raw(&self) -> Result<Option<T>, BusError> {
         match self.subscriber.receive() {
-            Ok(Some(sample)) => Ok(Some(*sample.payload())),
+            Ok(Some(sample)) => {
+                self.note_sequence(sample.payload().header());
+                Ok(Some(*sample.payload()))
+            }
             Ok(None) => Ok(None),
             Err(e) => Err(BusError::Receive {
                 service: self.service.clone(),
@@ -600,6 +640,7 @@ impl<T: Message> Inbox<T> {
                     return None;
                 }
             };
+            self.note_sequence(sample.payload().header());
             match sample.payload().validate(known_ids) {
                 Ok(()) => return Some(read(sample.payload())),
                 Err(error) => {
@@ -697,6 +738,30 @@ mod tests {
             bus.wait(&[&inbox], Duration::from_millis(1)).unwrap(),
             WaitOutcome::Timeout
         );
+    }
+
+    #[test]
+    fn an_inbox_drained_too_late_counts_what_its_buffer_dropped() {
+        let run = run("overflow");
+        let bus = Bus::open(&run, 1, "test").unwrap();
+        let inbox: Inbox<RobotState> = bus.inbox(&run.robot_state(1), 2).unwrap();
+        let mut outbox: Outbox<RobotState> = bus.outbox(&run.robot_state(1), 1).unwrap();
+        let state = |x| RobotState {
+            id: 1,
+            x,
+            ..Default::default()
+        };
+        outbox.send(&state(0.0)).unwrap();
+        assert_eq!(inbox.next_valid(&[1]).map(|s| s.x), Some(0.0));
+        // Five more before the next drain: a buffer of two keeps the newest two.
+        for x in 1..=5 {
+            outbox.send(&state(x as f64)).unwrap();
+        }
+        let kept: Vec<f64> = std::iter::from_fn(|| inbox.next_valid(&[1]))
+            .map(|s| s.x)
+            .collect();
+        assert_eq!(kept, [4.0, 5.0]);
+        assert_eq!(inbox.lost(), 3);
     }
 
     #[test]

@@ -15,7 +15,8 @@
 //! * Limits (publishers, subscribers, nodes, buffers, history) come from [`qos::Qos`], sized from
 //!   the number of agents; the first creator of a service fixes them.
 //! * Receivers validate every message ([`Validate`]) before use: finite numbers, counts within
-//!   capacity, known ids.
+//!   capacity, known ids. They count the gaps in each sender's `Header::seq` as messages lost
+//!   ([`gaps`], [`Inbox::lost`]).
 //! * The run's clock is one of two [`ClockMode`]s, lockstep or real time; every process is told
 //!   it (`--clock`) and the report names it.
 //!
@@ -34,6 +35,7 @@
 
 pub mod bus;
 pub mod clock_mode;
+pub mod gaps;
 pub mod msg;
 pub mod names;
 pub mod qos;

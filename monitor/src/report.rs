@@ -184,8 +184,12 @@ pub struct AgentReport {
     pub final_pose: [f64; 3],
     /// Distance from its goal centre at the end, m.
     pub final_goal_distance: f64,
-    /// Trajectories it published (one per planning cycle).
+    /// Trajectories of it the monitor received (one per planning cycle).
     pub trajectories: u64,
+    /// Its messages (trajectories, events, planning statistics, commands) that never reached
+    /// the monitor: gaps in their sequence numbers. Not 0 means the figures above miss what
+    /// they carried (a buffer overflowed, or a link between hosts dropped them).
+    pub messages_lost: u64,
     /// Its largest distance from its latest published trajectory, m (None before it
     /// published one that covers a tick it drove).
     pub max_tracking_error: Option<f64>,

@@ -125,21 +125,24 @@ pub fn run(
             .collect::<Result<_, _>>()?,
         Source::Truth => Vec::new(),
     };
+    // Every message of an agent is recorded, so each stream gets the deepest buffer the service
+    // has (as the states): one drained late loses nothing. The run's own lockstep monitor is
+    // subscribed before any agent starts, so every sender's first message must be number 0.
     let events: Vec<Inbox<AgentEvent>> = ids
         .iter()
-        .map(|id| bus.inbox(&run.agent_event(*id), buffer::EVENT))
+        .map(|id| agent_inbox(&bus, &run.agent_event(*id), options.sync))
         .collect::<Result<_, _>>()?;
     let trajectories: Vec<Inbox<Trajectory>> = ids
         .iter()
-        .map(|id| bus.inbox(&run.agent_trajectory(*id), buffer::TRAJECTORY))
+        .map(|id| agent_inbox(&bus, &run.agent_trajectory(*id), options.sync))
         .collect::<Result<_, _>>()?;
     let stats: Vec<Inbox<PlanStats>> = ids
         .iter()
-        .map(|id| bus.inbox(&run.agent_stats(*id), buffer::STATS))
+        .map(|id| agent_inbox(&bus, &run.agent_stats(*id), options.sync))
         .collect::<Result<_, _>>()?;
     let commands: Vec<Inbox<Command>> = ids
         .iter()
-        .map(|id| bus.inbox(&run.robot_command(*id), buffer::COMMAND))
+        .map(|id| agent_inbox(&bus, &run.robot_command(*id), options.sync))
         .collect::<Result<_, _>>()?;
     let agents = AgentStreams {
         events,
@@ -410,6 +413,21 @@ fn observe_states(
     frames.last().map(|f| f.tick)
 }
 
+/// An inbox for an agent's stream the monitor records, with the deepest buffer the service has;
+/// `from_start`: subscribed before anyone published on it.
+fn agent_inbox<T: ipc_types::Message>(
+    bus: &Bus,
+    service: &str,
+    from_start: bool,
+) -> Result<Inbox<T>, BusError> {
+    let inbox = bus.inbox(service, bus.qos().max_buffer)?;
+    Ok(if from_start {
+        inbox.counting_from_start()
+    } else {
+        inbox
+    })
+}
+
 /// Every agent's streams the monitor records.
 struct AgentStreams {
     events: Vec<Inbox<AgentEvent>>,
@@ -463,5 +481,12 @@ fn drain_agents(
                 recording.push_command(&c);
             }
         }
+    }
+    for (i, id) in ids.iter().enumerate() {
+        let lost = agents.events[i].lost()
+            + agents.trajectories[i].lost()
+            + agents.stats[i].lost()
+            + agents.commands[i].lost();
+        recorder.note_lost(*id, lost);
     }
 }

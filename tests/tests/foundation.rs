@@ -155,6 +155,19 @@ fn crossing_cars_collide_and_the_monitor_reports_it_at_the_first_tick_of_contact
 fn the_same_scenario_twice_in_lockstep_gives_the_same_report() {
     let a = run("determinism_a", "four_routes", &[]);
     let b = run("determinism_b", "four_routes", &[]);
+    // A message lost on the bus would make the reports differ for a reason of the machine's,
+    // not the run's: say so first.
+    for r in [&a, &b] {
+        for agent in r.report()["agents"].as_array().expect("agents") {
+            assert_eq!(
+                agent["messages_lost"],
+                0,
+                "{}: agent {} lost messages on the bus (its log and monitor.log say which)",
+                r.dir.display(),
+                agent["id"]
+            );
+        }
+    }
     assert_eq!(
         without_wall_clock(a.report()),
         without_wall_clock(b.report())

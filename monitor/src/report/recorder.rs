@@ -16,6 +16,7 @@ pub(super) struct AgentTrack {
     stale_reports: u32,
     dead: bool,
     trajectories: u64,
+    messages_lost: u64,
     /// Where the car was at each tick it drove: tick, t, x, y.
     driven: Vec<(u64, f64, f64, f64)>,
     /// Its published trajectories: the tick each was committed at, and its points (t, x, y).
@@ -267,6 +268,14 @@ impl Recorder {
         }
     }
 
+    /// How many of agent `agent`'s messages never reached the monitor so far, in all (gaps in
+    /// their sequence numbers, over its streams).
+    pub fn note_lost(&mut self, agent: u32, lost: u64) {
+        if let Some(track) = self.tracks.get_mut(&agent) {
+            track.messages_lost = lost;
+        }
+    }
+
     /// Takes one planning cycle's figures.
     pub fn on_stats(&mut self, s: &PlanStats) {
         if let Some(track) = self.tracks.get_mut(&s.agent) {
@@ -381,6 +390,7 @@ impl Recorder {
                     final_pose: t.pose,
                     final_goal_distance: (t.pose[0] - a.goal.x).hypot(t.pose[1] - a.goal.y),
                     trajectories: t.trajectories,
+                    messages_lost: t.messages_lost,
                     max_tracking_error: tracking.get(&a.id).map(|&(d, _)| d),
                     planning: planning(&t.stats),
                     longest_stuck: if a.route.is_some() {
