@@ -108,6 +108,30 @@ impl RunOutcome {
         )
     }
 
+    /// The warning and error lines of the run's process logs (`logs/*.log`), each after its
+    /// file's name: what a failed comparison prints, so CI's output says what the bus reported.
+    pub fn log_warnings(&self) -> String {
+        let mut out = String::new();
+        let mut logs: Vec<PathBuf> = std::fs::read_dir(self.dir.join("logs"))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path())
+            .collect();
+        logs.sort();
+        for log in logs {
+            let text = std::fs::read_to_string(&log).unwrap_or_default();
+            for line in text
+                .lines()
+                .filter(|l| l.contains("WARN") || l.contains("ERROR"))
+            {
+                let name = log.file_name().unwrap_or_default().to_string_lossy();
+                out.push_str(&format!("{name}: {line}\n"));
+            }
+        }
+        out
+    }
+
     /// The parsed report; panics with the transcript if there is none.
     pub fn report(&self) -> &serde_json::Value {
         self.report

@@ -162,15 +162,19 @@ fn the_same_scenario_twice_in_lockstep_gives_the_same_report() {
             assert_eq!(
                 agent["messages_lost"],
                 0,
-                "{}: agent {} lost messages on the bus (its log and monitor.log say which)",
+                "{}: agent {} lost messages on the bus; the logs' warnings:\n{}",
                 r.dir.display(),
-                agent["id"]
+                agent["id"],
+                r.log_warnings()
             );
         }
     }
     assert_eq!(
         without_wall_clock(a.report()),
-        without_wall_clock(b.report())
+        without_wall_clock(b.report()),
+        "the logs' warnings, first run:\n{}second run:\n{}",
+        a.log_warnings(),
+        b.log_warnings()
     );
     let (mut ra, mut rb) = (
         Recording::read(&a.dir.join("recording.bin")).unwrap(),
