@@ -212,6 +212,12 @@ pub fn run(
                         continue;
                     }
                     last_tick = Some(t.header.tick);
+                    // The agents' streams before every tick, not once per wake-up: in lockstep the
+                    // next truth can be queued by the time this one is acknowledged (the world
+                    // was waiting only for the ack), and a monitor that went on acknowledging
+                    // tick after tick here held the world and agents at full speed while their
+                    // trajectories overflowed unread.
+                    drain_agents(&agents, &ids, &mut recorder, &mut recording);
                     recording.push_truth(&t);
                     let cars: Vec<CarPose> = t
                         .valid_cars()
