@@ -112,9 +112,10 @@ pub struct Tuning {
     /// The widest radius of a gate leg's turn onto the passage's axis, in minimum turning
     /// radii, 1.5 (each try draws one from 1 to this).
     pub gate_turn: f64,
-    /// How far inside the passage's axis a gate leg's turn may aim, m, 0.5 (each try draws
-    /// from 0 to this, scaled down for turns of less than a right angle): the closed loop runs
-    /// wide of a sharp turn, by about 0.3 m at the gate speed.
+    /// How far inside the passage's axis a gate leg's quarter turn aims at most, m, 0.6 (each
+    /// try draws from three quarters of this to all of it, scaled down by the square of the
+    /// share of a right angle for a shallower turn): the closed loop runs wide of a sharp turn
+    /// and is still turning where the arc ends.
     pub gate_inset: f64,
     /// Most tries per passage and cycle (gate legs, and extensions toward its entry when no
     /// node can take one), 24.
@@ -158,7 +159,7 @@ impl Tuning {
         gap_widths: 3.0,
         gate_speed: 1.3,
         gate_turn: 1.5,
-        gate_inset: 0.5,
+        gate_inset: 0.6,
         gate_legs: 24,
     };
 

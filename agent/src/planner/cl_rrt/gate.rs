@@ -11,8 +11,11 @@
 //! its far end, or nearer where the footprint does not fit that far; else its middle.
 //!
 //! Each try draws the turn's shape afresh: a radius from one to `gate_turn` minimum turning
-//! radii, and an aim up to `gate_inset` inside the axis, since the closed loop runs wide of a
-//! sharp turn (about 0.3 m at the gate speed, with the lag of the steering actuator). The
+//! radii, and an aim inside the axis of three quarters to all of `gate_inset` for a quarter
+//! turn, less by the square of the share of a right angle for a shallower one: the closed
+//! loop runs wide of a sharp turn and is still turning where the arc ends (with the lag of the
+//! steering actuator), hardly so of a shallow one. Into the parking slot the legs that came in
+//! straight had aimed 0.35 m inside and more, so drawing from nought wasted most tries. The
 //! simulation decides which shapes bring the car in straight; the tree keeps those. The leg
 //! coasts at the tuning's `gate_speed` where the footprint just fits (the shortest lookahead,
 //! the closest tracking), faster where there is room to spare. The node it starts from is one
@@ -31,6 +34,9 @@ use fillet::Fillet;
 /// The spacing of a gate leg's reference points along its arc, m: a chord of a 4 m circle
 /// this long strays 2 mm from it.
 const ARC_STEP: f64 = 0.25;
+
+/// The least share of the tuning's `gate_inset` a try aims inside the axis (module doc).
+const INSET_FLOOR: f64 = 0.75;
 
 /// A straight part shorter than this (m) is none: the node is on the circle already.
 const NO_STRAIGHT: f64 = 1e-6;
@@ -160,7 +166,8 @@ impl ClRrt {
         // The turn's shape is drawn afresh each try (module doc): its radius, and how far
         // inside the axis it aims to make up for the loop running wide of a sharp turn.
         let radius = (1.0 + (self.tuning.gate_turn - 1.0) * self.rng.uniform()) * r_min;
-        let inset = self.tuning.gate_inset * self.rng.uniform();
+        let inset =
+            self.tuning.gate_inset * (INSET_FLOOR + (1.0 - INSET_FLOOR) * self.rng.uniform());
         let approaches: Vec<f64> = down_from(longest).collect();
         let mut scored: Vec<Candidate> = Vec::new();
         // The candidates are the nodes nearest a point drawn across the axis at the deepest
@@ -187,8 +194,9 @@ impl ClRrt {
                 let Some(fillet) = Fillet::onto([b.x, b.y], on_axis, dir, radius) else {
                     continue;
                 };
-                // Aimed inside by as much of the inset as the turn is of a right angle.
-                let aim = inset * (fillet.sweep / FRAC_PI_2).min(1.0) * fillet.side;
+                // Aimed inside by the inset times the square of the share of a right angle the
+                // turn sweeps (module doc).
+                let aim = inset * (fillet.sweep / FRAC_PI_2).min(1.0).powi(2) * fillet.side;
                 let entry = [on_axis[0] - aim * dir[1], on_axis[1] + aim * dir[0]];
                 let Some(fillet) = Fillet::onto([b.x, b.y], entry, dir, radius) else {
                     continue;
@@ -316,11 +324,16 @@ mod tests {
     /// seeds 1 to 4; each must find a path to the goal within `cycles` cycles, and its plan
     /// is checked independently of the planner.
     fn each_seed_plans_within(name: &str, cycles: usize) {
+        seeds_plan_within(name, 1..=4, cycles);
+    }
+
+    /// [`each_seed_plans_within`] for `seeds`.
+    fn seeds_plan_within(name: &str, seeds: std::ops::RangeInclusive<u64>, cycles: usize) {
         let s = builtin(name);
         let mut k = Knowledge::new(s.world.bounds);
         k.set_obstacles(s.obstacles.clone(), 0.0);
         let budget = AnyOf(ExtensionBudget(s.planner.extensions), FirstSolution);
-        for seed in 1..=4 {
+        for seed in seeds {
             let Ok(mut p) = ClRrt::with_seed(&s.agents[0], &s, seed) else {
                 panic!("planner")
             };
@@ -350,6 +363,14 @@ mod tests {
         // axis instead of inside it, the benchmark's median seed needed half a second, some
         // thirty cycles.
         each_seed_plans_within("narrow_parking", CYCLES);
+    }
+
+    #[test]
+    fn into_the_parking_slot_twenty_seeds_of_twenty_plan_in_their_first_cycle() {
+        // Aiming the quarter turn inside the axis by three quarters of the inset and more: the
+        // legs that came in straight had all aimed 0.35 m inside or more, and drawing the aim
+        // from nought left half of these seeds two to six cycles (of 200 extensions) short.
+        seeds_plan_within("narrow_parking", 1..=20, 1);
     }
 
     /// Cycles the door and parking tests allow each seed (seeds 1 to 4 need three at most).
