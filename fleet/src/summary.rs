@@ -157,6 +157,23 @@ pub fn render(report: &Value) -> String {
         }
         None => {}
     }
+    // Only when the bus lost something: then the figures above miss what it carried.
+    let lost: Vec<String> = report["agents"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|a| {
+            let n = a["messages_lost"].as_u64().filter(|n| *n > 0)?;
+            Some(format!("agent {} {n}", a["id"]))
+        })
+        .collect();
+    if !lost.is_empty() {
+        let _ = writeln!(
+            s,
+            "MESSAGES LOST on the bus (the figures above miss what they carried; see the logs): {}",
+            lost.join(", ")
+        );
+    }
     if let Some(line) = planning_line(report) {
         let _ = writeln!(s, "{line}");
     }
@@ -426,6 +443,19 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("; stuck 2"), "{text}");
+    }
+
+    #[test]
+    fn messages_lost_on_the_bus_are_named_by_agent_and_only_then() {
+        let mut r = report(true, 1, 0.0);
+        assert!(!render(&r).contains("LOST"));
+        r["agents"] = serde_json::json!([
+            {"id": 1, "messages_lost": 0},
+            {"id": 2, "messages_lost": 9},
+        ]);
+        let text = render(&r);
+        assert!(text.contains("MESSAGES LOST on the bus"), "{text}");
+        assert!(text.contains(": agent 2 9\n"), "{text}");
     }
 
     #[test]
