@@ -10,7 +10,8 @@
 //! to the goal (and no other agent constrains it: the planner decides, see `ClRrt::cycle_from`),
 //! a `frontier_share` of these Gaussian samples centre instead on the tree's node nearest the
 //! goal (its pose and heading, or the bearing to the goal when that is more than a right angle
-//! off the heading): a car that drives on carries the Gaussian forward,
+//! off the heading; the rest, about the root, take the same rule, so a car facing a dead end
+//! does not grow its tree into it): a car that drives on carries the Gaussian forward,
 //! but one searching from where it stands (a first plan, a car stopped behind walls) would
 //! otherwise sample only the space it can already reach. A `goal_bias` share of the
 //! samples lies in the goal region (within half its radius of the centre, so a leg braking to it
@@ -175,9 +176,10 @@ impl GaussianSampler {
 }
 
 impl GaussianSampler {
-    /// The angle the frontier's samples spread about: the node's heading, or, with the goal
-    /// behind it (more than a right angle off), the bearing to the goal: samples ahead of a
-    /// node facing away lead the tree away, and the turn toward the goal is what it lacks.
+    /// The angle the samples about a node (the frontier, or the root while no path is known)
+    /// spread about: the node's heading, or, with the goal behind it (more than a right angle
+    /// off), the bearing to the goal: samples ahead of a node facing away lead the tree away,
+    /// and the turn toward the goal is what it lacks.
     fn facing_goal(&self, f: &PlanState) -> f64 {
         let bearing = (self.goal.y - f.y).atan2(self.goal.x - f.x);
         if vehicle::wrap_angle(bearing - f.theta).abs() > std::f64::consts::FRAC_PI_2 {
@@ -219,7 +221,9 @@ impl GaussianSampler {
         }
         let (origin, theta0) = match frontier {
             Some(f) if rng.uniform() < self.frontier_share => (f, self.facing_goal(f)),
-            _ => (origin, origin.theta),
+            // While no path is known the root's samples turn toward a goal behind it too.
+            Some(_) => (origin, self.facing_goal(origin)),
+            None => (origin, origin.theta),
         };
         let r = (self.sigma_r * rng.normal().abs() + self.r0) * self.r_factor;
         let t = self.sigma_theta * self.theta_factor * rng.normal() + theta0;

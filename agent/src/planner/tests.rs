@@ -989,6 +989,37 @@ fn a_frontier_facing_away_from_the_goal_samples_toward_it() {
 }
 
 #[test]
+fn a_root_facing_away_from_the_goal_samples_toward_it_until_a_path_is_known() {
+    // No frontier share: every Gaussian sample is about the root, at the origin facing east,
+    // the goal behind it and to the left (a car facing a dead end).
+    let settings = gaussian_only(0.0);
+    let goal = scenarios::Goal {
+        x: -20.0,
+        y: 20.0,
+        radius: 1.5,
+    };
+    let mut sampler = GaussianSampler::new(&settings, goal, bounds(-100.0, -100.0, 200.0, 100.0));
+    let root = PlanState::default();
+    let mut rng = PlannerRng::new(1, 1);
+    let mut mean_bearing = |frontier: Option<&PlanState>| {
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for _ in 0..4000 {
+            let s = sampler.sample(&mut rng, &root, frontier);
+            let a = s.point[1].atan2(s.point[0]);
+            sx += a.cos();
+            sy += a.sin();
+        }
+        sy.atan2(sx)
+    };
+    // While no path is known (a frontier is given) they spread about the bearing to the goal.
+    let a = mean_bearing(Some(&root));
+    assert!((a - 3.0 * std::f64::consts::FRAC_PI_4).abs() < 0.1, "{a}");
+    // Once one is, about the car's heading, as eq. 35 has them.
+    let a = mean_bearing(None);
+    assert!(a.abs() < 0.1, "{a}");
+}
+
+#[test]
 fn goal_and_uniform_samples_come_in_their_shares() {
     let settings = scenarios::PlannerSettings {
         goal_bias: 0.2,
