@@ -14,9 +14,8 @@
 //! radii, and an aim inside the axis of three quarters to all of `gate_inset` for a quarter
 //! turn, less by the square of the share of a right angle for a shallower one: the closed
 //! loop runs wide of a sharp turn and is still turning where the arc ends (with the lag of the
-//! steering actuator), hardly so of a shallow one. Into the parking slot the legs that came in
-//! straight had aimed 0.35 m inside and more, so drawing from nought wasted most tries. The
-//! simulation decides which shapes bring the car in straight; the tree keeps those. The leg
+//! steering actuator), hardly so of a shallow one (the legs that enter a parking slot straight
+//! aim 0.35 m inside and more). The simulation decides which shapes bring the car in straight; the tree keeps those. The leg
 //! coasts at the tuning's `gate_speed` where the footprint just fits (the shortest lookahead,
 //! the closest tracking), faster where there is room to spare. The node it starts from is one
 //! of those nearest a point drawn across the axis before the passage, the one with the least
@@ -367,9 +366,9 @@ mod tests {
 
     #[test]
     fn into_the_parking_slot_twenty_seeds_of_twenty_plan_in_their_first_cycle() {
-        // Aiming the quarter turn inside the axis by three quarters of the inset and more: the
-        // legs that came in straight had all aimed 0.35 m inside or more, and drawing the aim
-        // from nought left half of these seeds two to six cycles (of 200 extensions) short.
+        // A quarter turn that aims far enough inside the axis comes into the slot straight, so
+        // a first cycle of 200 extensions suffices; one that may aim on the axis mostly clips
+        // the parked car's corner, still turning.
         seeds_plan_within("narrow_parking", 1..=20, 1);
     }
 
