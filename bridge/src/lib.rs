@@ -24,6 +24,7 @@ pub mod topics;
 use counts::{Counts, Direction};
 use delay::DelayLine;
 use ipc_types::bus::{Bus, WaitOutcome, Wakeable};
+use ipc_types::gaps::SequenceGaps;
 use ipc_types::names::RunId;
 use ipc_types::relay::FeedId;
 use std::borrow::Cow;
@@ -324,7 +325,7 @@ fn inbound(
         options,
         table,
         feeds,
-        last_seq: HashMap::new(),
+        gaps: table.iter().map(|_| SequenceGaps::new()).collect(),
         counts,
         ended,
     };
@@ -405,8 +406,8 @@ struct ToBus<'a> {
     options: &'a BridgeOptions,
     table: &'a [(String, TopicKind)],
     feeds: Vec<Box<dyn topics::RemoteSide>>,
-    /// The last sequence number per service and sender, to count what the link lost.
-    last_seq: HashMap<(usize, u32), u64>,
+    /// Each service's sequence numbers per sender, to count what the link lost.
+    gaps: Vec<SequenceGaps>,
     counts: &'a Mutex<Counts>,
     ended: &'a Mutex<Option<Instant>>,
 }
@@ -423,7 +424,7 @@ impl ToBus<'_> {
             options,
             table,
             feeds,
-            last_seq,
+            gaps,
             counts,
             ended,
         } = self;
@@ -431,11 +432,8 @@ impl ToBus<'_> {
         if replay {
             // A last sample sent again for a host that joined: new here only if this host has
             // not had it (or a later one of the same sender) already.
-            let seen = ipc_types::wire::header(&bytes).is_some_and(|h| {
-                last_seq
-                    .get(&(i, h.sender))
-                    .is_some_and(|&seq| seq >= h.seq)
-            });
+            let seen =
+                ipc_types::wire::header(&bytes).is_some_and(|h| gaps[i].seen(h.sender, h.seq));
             if seen {
                 return Ok(());
             }
@@ -445,10 +443,8 @@ impl ToBus<'_> {
             Ok(f) => {
                 tracing::trace!(key, sender = f.sender, seq = f.seq, "forwarded in");
                 c.sent(Direction::In, kind, bytes.len());
-                if let Some(prev) = last_seq.insert((i, f.sender), f.seq) {
-                    if f.seq > prev + 1 {
-                        c.lost(kind, f.seq - prev - 1);
-                    }
+                if let Some(gap) = gaps[i].observe(f.sender, f.seq) {
+                    c.lost(kind, gap.missing());
                 }
                 if f.ends_run {
                     drop(c);

@@ -570,7 +570,7 @@ impl<T: Message> Inbox<T> {
     /// Notes a received message's sequence number, and says so once numbers go missing.
     fn note_sequence(&self, header: &Header) {
         let earlier = self.gaps.lost();
-        if let Some(gap) = self.gaps.observe(header) {
+        if let Some(gap) = self.gaps.observe(header.sender, header.seq) {
             let (missing, sender, next) = (gap.missing(), gap.sender, gap.next);
             if earlier == 0 {
                 tracing::warn!(

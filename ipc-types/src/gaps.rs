@@ -6,7 +6,6 @@
 //! between hosts that dropped them. A number at or below the last one is a publisher that
 //! started again (a restarted process numbers from 0), not a loss.
 
-use crate::msg::Header;
 use std::cell::{Cell, RefCell};
 use std::collections::BTreeMap;
 
@@ -57,24 +56,34 @@ impl SequenceGaps {
         }
     }
 
-    /// Notes a received message's header; the gap before it, if there is one.
-    pub fn observe(&self, header: &Header) -> Option<Gap> {
-        let previous = self.last.borrow_mut().insert(header.sender, header.seq);
+    /// Notes message number `seq` of `sender` (its header's); the gap before it, if there is
+    /// one.
+    pub fn observe(&self, sender: u32, seq: u64) -> Option<Gap> {
+        let previous = self.last.borrow_mut().insert(sender, seq);
         let gap = match previous {
-            Some(after) if header.seq > after + 1 => Gap {
-                sender: header.sender,
+            Some(after) if seq > after + 1 => Gap {
+                sender,
                 after: Some(after),
-                next: header.seq,
+                next: seq,
             },
-            None if self.from_start && header.seq > 0 => Gap {
-                sender: header.sender,
+            None if self.from_start && seq > 0 => Gap {
+                sender,
                 after: None,
-                next: header.seq,
+                next: seq,
             },
             _ => return None,
         };
         self.lost.set(self.lost.get() + gap.missing());
         Some(gap)
+    }
+
+    /// Whether number `seq` of `sender`, or a later one, has been seen already (a message sent
+    /// again).
+    pub fn seen(&self, sender: u32, seq: u64) -> bool {
+        self.last
+            .borrow()
+            .get(&sender)
+            .is_some_and(|&last| last >= seq)
     }
 
     /// Messages missing so far, over every sender.
@@ -87,23 +96,13 @@ impl SequenceGaps {
 mod tests {
     use super::*;
 
-    fn header(sender: u32, seq: u64) -> Header {
-        Header {
-            sender,
-            seq,
-            ..Header::default()
-        }
-    }
-
     #[test]
     fn consecutive_numbers_lose_nothing_and_a_jump_loses_what_it_skips() {
         let gaps = SequenceGaps::new();
         for seq in [4, 5, 6] {
-            assert_eq!(gaps.observe(&header(1, seq)), None);
+            assert_eq!(gaps.observe(1, seq), None);
         }
-        let gap = gaps
-            .observe(&header(1, 10))
-            .expect("7, 8 and 9 are missing");
+        let gap = gaps.observe(1, 10).expect("7, 8 and 9 are missing");
         assert_eq!((gap.after, gap.next, gap.missing()), (Some(6), 10, 3));
         assert_eq!(gaps.lost(), 3);
     }
@@ -112,7 +111,7 @@ mod tests {
     fn each_sender_is_numbered_apart() {
         let gaps = SequenceGaps::new();
         for (sender, seq) in [(1, 0), (2, 0), (1, 1), (2, 1), (1, 2)] {
-            assert_eq!(gaps.observe(&header(sender, seq)), None);
+            assert_eq!(gaps.observe(sender, seq), None);
         }
         assert_eq!(gaps.lost(), 0);
     }
@@ -121,7 +120,7 @@ mod tests {
     fn a_publisher_that_starts_again_is_not_a_loss() {
         let gaps = SequenceGaps::new();
         for seq in [0, 1, 2, 0, 1] {
-            assert_eq!(gaps.observe(&header(3, seq)), None);
+            assert_eq!(gaps.observe(3, seq), None);
         }
         assert_eq!(gaps.lost(), 0);
     }
@@ -129,11 +128,11 @@ mod tests {
     #[test]
     fn from_the_start_the_first_message_must_be_number_zero() {
         let late = SequenceGaps::new();
-        assert_eq!(late.observe(&header(2, 9)), None);
+        assert_eq!(late.observe(2, 9), None);
         let own = SequenceGaps::from_start();
-        let gap = own.observe(&header(2, 9)).expect("0 to 8 are missing");
+        let gap = own.observe(2, 9).expect("0 to 8 are missing");
         assert_eq!((gap.after, gap.missing()), (None, 9));
-        assert_eq!(own.observe(&header(5, 0)), None);
+        assert_eq!(own.observe(5, 0), None);
         assert_eq!(own.lost(), 9);
     }
 }

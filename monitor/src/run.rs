@@ -342,6 +342,13 @@ pub fn run(
     }
     // Events, trajectories and commands sent just before the end are still queued.
     drain_agents(&agents, &ids, &mut recorder, &mut recording);
+    for (i, id) in ids.iter().enumerate() {
+        let lost = agents.events[i].lost()
+            + agents.trajectories[i].lost()
+            + agents.stats[i].lost()
+            + agents.commands[i].lost();
+        recorder.note_lost(*id, lost);
+    }
     if let Some(w) = watcher {
         w.finish(&recording);
     }
@@ -487,12 +494,5 @@ fn drain_agents(
                 recording.push_command(&c);
             }
         }
-    }
-    for (i, id) in ids.iter().enumerate() {
-        let lost = agents.events[i].lost()
-            + agents.trajectories[i].lost()
-            + agents.stats[i].lost()
-            + agents.commands[i].lost();
-        recorder.note_lost(*id, lost);
     }
 }

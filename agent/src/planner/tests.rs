@@ -953,69 +953,69 @@ fn while_unsolved_the_frontier_share_of_gaussian_samples_centres_on_the_frontier
     assert!(without.iter().all(|s| !near_frontier(s)));
 }
 
-#[test]
-fn a_frontier_facing_away_from_the_goal_samples_toward_it() {
-    let settings = gaussian_only(1.0);
-    // The goal 30 m behind and to the left of a frontier node at the origin facing east (a
-    // U-turn bay): the samples about the node spread about the bearing to the goal.
+/// The Gaussian-only sampler (`frontier_share`) with its goal 30 m behind and to the left of
+/// a car at the origin facing east (a U-turn bay).
+fn sampler_with_goal_behind(frontier_share: f64) -> GaussianSampler {
     let goal = scenarios::Goal {
         x: -20.0,
         y: 20.0,
         radius: 1.5,
     };
-    let mut sampler = GaussianSampler::new(&settings, goal, bounds(-100.0, -100.0, 200.0, 100.0));
+    GaussianSampler::new(
+        &gaussian_only(frontier_share),
+        goal,
+        bounds(-100.0, -100.0, 200.0, 100.0),
+    )
+}
+
+/// The mean bearing from `from` of 4000 samples with root `root` and frontier `frontier`.
+fn mean_bearing(
+    sampler: &mut GaussianSampler,
+    rng: &mut PlannerRng,
+    root: &PlanState,
+    frontier: Option<&PlanState>,
+    from: &PlanState,
+) -> f64 {
+    let (mut sx, mut sy) = (0.0, 0.0);
+    for _ in 0..4000 {
+        let s = sampler.sample(rng, root, frontier);
+        let a = (s.point[1] - from.y).atan2(s.point[0] - from.x);
+        sx += a.cos();
+        sy += a.sin();
+    }
+    sy.atan2(sx)
+}
+
+#[test]
+fn a_frontier_facing_away_from_the_goal_samples_toward_it() {
+    // Every Gaussian sample about the frontier node, at the origin facing east: they spread
+    // about the bearing to the goal.
+    let mut sampler = sampler_with_goal_behind(1.0);
     let away = PlanState::default();
     let mut rng = PlannerRng::new(1, 1);
-    let mean_bearing = |sampler: &mut GaussianSampler, rng: &mut PlannerRng, f: &PlanState| {
-        let (mut sx, mut sy) = (0.0, 0.0);
-        for _ in 0..4000 {
-            let s = sampler.sample(rng, &away, Some(f));
-            let a = (s.point[1] - f.y).atan2(s.point[0] - f.x);
-            sx += a.cos();
-            sy += a.sin();
-        }
-        sy.atan2(sx)
-    };
     let toward_goal = 3.0 * std::f64::consts::FRAC_PI_4;
-    let a = mean_bearing(&mut sampler, &mut rng, &away);
+    let a = mean_bearing(&mut sampler, &mut rng, &away, Some(&away), &away);
     assert!((a - toward_goal).abs() < 0.1, "{a}");
     // Facing the goal's side (less than a right angle off), they spread about its heading.
     let north = PlanState {
         theta: std::f64::consts::FRAC_PI_2,
         ..PlanState::default()
     };
-    let a = mean_bearing(&mut sampler, &mut rng, &north);
+    let a = mean_bearing(&mut sampler, &mut rng, &away, Some(&north), &north);
     assert!((a - std::f64::consts::FRAC_PI_2).abs() < 0.1, "{a}");
 }
 
 #[test]
 fn a_root_facing_away_from_the_goal_samples_toward_it_until_a_path_is_known() {
-    // No frontier share: every Gaussian sample is about the root, at the origin facing east,
-    // the goal behind it and to the left (a car facing a dead end).
-    let settings = gaussian_only(0.0);
-    let goal = scenarios::Goal {
-        x: -20.0,
-        y: 20.0,
-        radius: 1.5,
-    };
-    let mut sampler = GaussianSampler::new(&settings, goal, bounds(-100.0, -100.0, 200.0, 100.0));
+    // No frontier share: every Gaussian sample is about the root (a car facing a dead end).
+    let mut sampler = sampler_with_goal_behind(0.0);
     let root = PlanState::default();
     let mut rng = PlannerRng::new(1, 1);
-    let mut mean_bearing = |frontier: Option<&PlanState>| {
-        let (mut sx, mut sy) = (0.0, 0.0);
-        for _ in 0..4000 {
-            let s = sampler.sample(&mut rng, &root, frontier);
-            let a = s.point[1].atan2(s.point[0]);
-            sx += a.cos();
-            sy += a.sin();
-        }
-        sy.atan2(sx)
-    };
     // While no path is known (a frontier is given) they spread about the bearing to the goal.
-    let a = mean_bearing(Some(&root));
+    let a = mean_bearing(&mut sampler, &mut rng, &root, Some(&root), &root);
     assert!((a - 3.0 * std::f64::consts::FRAC_PI_4).abs() < 0.1, "{a}");
     // Once one is, about the car's heading, as eq. 35 has them.
-    let a = mean_bearing(None);
+    let a = mean_bearing(&mut sampler, &mut rng, &root, None, &root);
     assert!(a.abs() < 0.1, "{a}");
 }
 

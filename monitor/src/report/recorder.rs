@@ -268,8 +268,8 @@ impl Recorder {
         }
     }
 
-    /// How many of agent `agent`'s messages never reached the monitor so far, in all (gaps in
-    /// their sequence numbers, over its streams).
+    /// How many of agent `agent`'s messages never reached the monitor, in all (gaps in their
+    /// sequence numbers, over its streams), set once the run is over.
     pub fn note_lost(&mut self, agent: u32, lost: u64) {
         if let Some(track) = self.tracks.get_mut(&agent) {
             track.messages_lost = lost;
