@@ -190,6 +190,12 @@ impl ClRrt {
             }
             for &a in approaches.iter().filter(|a| **a <= behind) {
                 let on_axis = gap.along(dir, -(a + half));
+                // No leg from a node this far can be short enough: the leg is at least the
+                // distance to its entry, which lies within the inset of `on_axis`. Skipping it
+                // before the two fillets' trigonometry changes nothing that is chosen.
+                if (on_axis[0] - b.x).hypot(on_axis[1] - b.y) - inset > self.max_leg {
+                    continue;
+                }
                 let Some(fillet) = Fillet::onto([b.x, b.y], on_axis, dir, radius) else {
                     continue;
                 };

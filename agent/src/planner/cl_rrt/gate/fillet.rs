@@ -52,19 +52,28 @@ impl Fillet {
         if d.is_nan() || d <= radius * (1.0 + 1e-9) {
             return None;
         }
-        let psi = wy.atan2(wx);
-        let beta = (radius / d).acos();
+        // The tangent points lie at +-beta about the direction to `from`, cos(beta) = r / d:
+        // that direction turned by beta either way, by rotation rather than angles (a gate leg
+        // weighs dozens of candidates, each with two fillets, and the trigonometry was most of
+        // the cost).
+        let (ux, uy) = (wx / d, wy / d);
+        let cos_b = radius / d;
+        let sin_b = (1.0 - cos_b * cos_b).max(0.0).sqrt();
+        let turned = |sign: f64| {
+            let s = sign * sin_b;
+            [ux * cos_b - uy * s, uy * cos_b + ux * s]
+        };
         // Of the two tangent points, the one the car reaches driving forward from `from` and
         // then turns on in the arc's direction.
-        let start = [psi + beta, psi - beta]
+        let at = [turned(1.0), turned(-1.0)]
             .into_iter()
-            .find(|phi| {
-                let (s, c) = phi.sin_cos();
-                let t = [centre[0] + radius * c, centre[1] + radius * s];
-                let velocity = [-side * s, side * c];
+            .find(|u| {
+                let t = [centre[0] + radius * u[0], centre[1] + radius * u[1]];
+                let velocity = [-side * u[1], side * u[0]];
                 (t[0] - from[0]) * velocity[0] + (t[1] - from[1]) * velocity[1] >= 0.0
             })
-            .unwrap_or(psi + side * beta);
+            .unwrap_or_else(|| turned(side));
+        let start = at[1].atan2(at[0]);
         let end = (entry[1] - centre[1]).atan2(entry[0] - centre[0]);
         let mut sweep = (side * (end - start)).rem_euclid(TAU);
         if sweep > TAU - 1e-9 {
@@ -73,9 +82,8 @@ impl Fillet {
         if sweep > PI {
             return None;
         }
-        let (s, c) = start.sin_cos();
         Some(Self {
-            tangent: [centre[0] + radius * c, centre[1] + radius * s],
+            tangent: [centre[0] + radius * at[0], centre[1] + radius * at[1]],
             centre,
             radius,
             start,
