@@ -622,6 +622,46 @@ fn a_goal_further_than_one_plan_reaches_is_driven_to_plan_by_plan() {
     assert_eq!(d.mismatches, 0);
 }
 
+/// The built-in scenario `name`.
+pub(crate) fn builtin(name: &str) -> scenarios::Scenario {
+    match scenarios::load_named(name) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// Plans for the only car of `name` from its start, the whole map known and the car
+/// standing, in cycles of the scenario's budget as the planner benchmark runs them, for
+/// each of `seeds`; each must find a path to the goal within `cycles` cycles, and its plan
+/// is checked independently of the planner.
+pub(crate) fn seeds_plan_within(name: &str, seeds: std::ops::RangeInclusive<u64>, cycles: usize) {
+    let s = builtin(name);
+    let mut k = Knowledge::new(s.world.bounds);
+    k.set_obstacles(s.obstacles.clone(), 0.0);
+    let budget = AnyOf(ExtensionBudget(s.planner.extensions), FirstSolution);
+    for seed in seeds {
+        let Ok(mut p) = ClRrt::with_seed(&s.agents[0], &s, seed) else {
+            panic!("planner")
+        };
+        let found = (0..cycles).find_map(|_| {
+            let r = p.cycle(start_of(&s), &k, &budget);
+            (r.status == PlannerStatus::ExactSolution).then_some(r.plan)
+        });
+        let Some(Some(plan)) = found else {
+            panic!("{name}, seed {seed}: no plan in {cycles} cycles")
+        };
+        check_plan(&plan, &start_of(&s), &k, &s.agents[0].vehicle);
+    }
+}
+
+#[test]
+fn goal_samples_still_leave_from_nodes_that_can_stop_once_legs_cross_the_goal_at_speed() {
+    // Out of the U-turn bay, legs pass over the goal at speed in all directions: its nearest
+    // 48 nodes are then all too near to brake in, and only a wider ring finds one that can
+    // stop there (seed 3 needed three cycles of 200 extensions without it).
+    seeds_plan_within("narrow_uturn", 1..=20, 2);
+}
+
 // ---- cycle semantics ----
 
 pub(crate) fn planner_for(scenario: &Scenario) -> ClRrt {

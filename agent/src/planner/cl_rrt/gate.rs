@@ -313,16 +313,8 @@ impl ClRrt {
 
 #[cfg(test)]
 mod tests {
-    use crate::planner::tests::{check_plan, planner_for, start_of};
-    use crate::planner::{AnyOf, ClRrt, ExtensionBudget, FirstSolution, Knowledge, PlannerStatus};
-
-    /// The built-in scenario `name`.
-    fn builtin(name: &str) -> scenarios::Scenario {
-        match scenarios::load_named(name) {
-            Ok(s) => s,
-            Err(e) => panic!("{e}"),
-        }
-    }
+    use crate::planner::tests::{builtin, planner_for, seeds_plan_within, start_of};
+    use crate::planner::{ExtensionBudget, Knowledge};
 
     /// Plans for the only car of `name` from its start, the whole map known and the car
     /// standing, in cycles of the scenario's budget as the planner benchmark runs them, for
@@ -330,27 +322,6 @@ mod tests {
     /// is checked independently of the planner.
     fn each_seed_plans_within(name: &str, cycles: usize) {
         seeds_plan_within(name, 1..=4, cycles);
-    }
-
-    /// [`each_seed_plans_within`] for `seeds`.
-    fn seeds_plan_within(name: &str, seeds: std::ops::RangeInclusive<u64>, cycles: usize) {
-        let s = builtin(name);
-        let mut k = Knowledge::new(s.world.bounds);
-        k.set_obstacles(s.obstacles.clone(), 0.0);
-        let budget = AnyOf(ExtensionBudget(s.planner.extensions), FirstSolution);
-        for seed in seeds {
-            let Ok(mut p) = ClRrt::with_seed(&s.agents[0], &s, seed) else {
-                panic!("planner")
-            };
-            let found = (0..cycles).find_map(|_| {
-                let r = p.cycle(start_of(&s), &k, &budget);
-                (r.status == PlannerStatus::ExactSolution).then_some(r.plan)
-            });
-            let Some(Some(plan)) = found else {
-                panic!("{name}, seed {seed}: no plan in {cycles} cycles")
-            };
-            check_plan(&plan, &start_of(&s), &k, &s.agents[0].vehicle);
-        }
     }
 
     #[test]

@@ -3,6 +3,10 @@
 
 use super::*;
 
+/// How many times the usual wide ring a goal sample asks when no node of that ring can stop at
+/// the goal ([`ClRrt::farther_for_goal`]).
+const GOAL_RING_GROWTH: usize = 4;
+
 /// A node that may extend toward a sample, with its score (estimated arrival time there).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Candidate {
@@ -170,13 +174,35 @@ impl ClRrt {
                 self.first_clear(&self.candidates(target, kind, far), target, checker, stats)
             });
         // Failing that the best one, whose leg still adds its collision-free start to the tree.
-        let Some(from) = clear.or(scored.first().map(|c| c.id)) else {
+        let mut from = clear.or(scored.first().map(|c| c.id));
+        if from.is_none() && kind == SampleKind::Goal && ring.len() == self.tuning.wide_candidates {
+            from = self.farther_for_goal(target, checker, stats);
+        }
+        let Some(from) = from else {
             return false;
         };
         if kind == SampleKind::Goal {
             self.tree.nodes[from as usize].goal_tried = true;
         }
         self.extend(from, target, checker, stats)
+    }
+
+    /// For a goal sample whose rings hold no node that could stop there: legs that crossed
+    /// the goal at speed leave the nodes nearest it too near to brake in, and every goal
+    /// sample would then be lost while the tree grows thick about the goal. The next
+    /// [`GOAL_RING_GROWTH`] times as many nodes are asked, the nearest that can stop there
+    /// first, and the first whose straight line is clear taken.
+    fn farther_for_goal(
+        &self,
+        target: [f64; 2],
+        checker: &impl StateValidityChecker,
+        stats: &mut CycleStats,
+    ) -> Option<u32> {
+        let wide = self.tuning.wide_candidates;
+        let ring = self.tree.nearest_briefs(target, GOAL_RING_GROWTH * wide);
+        let beyond = ring.get(wide..)?;
+        let scored = self.candidates(target, SampleKind::Goal, beyond);
+        self.first_clear(&scored, target, checker, stats)
     }
 
     /// Those of the nodes `near` that may extend toward `target`, with their scores (estimated
