@@ -175,7 +175,13 @@ impl ClRrt {
             });
         // Failing that the best one, whose leg still adds its collision-free start to the tree.
         let mut from = clear.or(scored.first().map(|c| c.id));
-        if from.is_none() && kind == SampleKind::Goal && ring.len() == self.tuning.wide_candidates {
+        // Only while no path to the goal is known, the case the wider ring is for; once one is,
+        // the goal's neighbourhood is refined from the nodes near it, not by legs from far back.
+        if from.is_none()
+            && kind == SampleKind::Goal
+            && !self.solved
+            && ring.len() == self.tuning.wide_candidates
+        {
             from = self.farther_for_goal(target, checker, stats);
         }
         let Some(from) = from else {
@@ -187,11 +193,11 @@ impl ClRrt {
         self.extend(from, target, checker, stats)
     }
 
-    /// For a goal sample whose rings hold no node that could stop there: legs that crossed
-    /// the goal at speed leave the nodes nearest it too near to brake in, and every goal
-    /// sample would then be lost while the tree grows thick about the goal. The next
-    /// [`GOAL_RING_GROWTH`] times as many nodes are asked, the nearest that can stop there
-    /// first, and the first whose straight line is clear taken.
+    /// For a goal sample whose rings hold no node that could stop there, while no path to the
+    /// goal is known: legs that crossed the goal at speed leave the nodes nearest it too near
+    /// to brake in, and every goal sample would then be lost while the tree grows thick about
+    /// the goal. The next [`GOAL_RING_GROWTH`] times as many nodes are asked, the nearest that
+    /// can stop there first, and the first whose straight line is clear taken.
     fn farther_for_goal(
         &self,
         target: [f64; 2],
