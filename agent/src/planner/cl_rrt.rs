@@ -87,6 +87,9 @@ pub struct ClRrt {
     spare: Tree,
     /// The tree holds a plan to the goal.
     solved: bool,
+    /// Some tree of this planner has held a plan to the goal: the wider ring of a goal sample
+    /// is for the first plan only.
+    found_goal_path: bool,
     /// The committed plan, the ones before it, and its ends in the tree.
     commitment: Commitment,
     checked_static: u64,
@@ -194,6 +197,7 @@ impl ClRrt {
             tree,
             spare: Tree::empty(),
             solved: false,
+            found_goal_path: false,
             commitment: Commitment::default(),
             checked_static: 0,
             checked_dynamic: 0,

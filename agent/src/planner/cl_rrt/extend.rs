@@ -121,6 +121,7 @@ impl ClRrt {
             parent = self.tree.push(node);
             created += 1;
             self.solved |= exact;
+            self.found_goal_path |= exact;
             parent_ticks = node_ticks;
             parent_entry = entry;
             if rest {

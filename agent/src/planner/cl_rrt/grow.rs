@@ -175,11 +175,12 @@ impl ClRrt {
             });
         // Failing that the best one, whose leg still adds its collision-free start to the tree.
         let mut from = clear.or(scored.first().map(|c| c.id));
-        // Only while no path to the goal is known, the case the wider ring is for; once one is,
-        // the goal's neighbourhood is refined from the nodes near it, not by legs from far back.
+        // Only until the first path to the goal: the case the wider ring is for, a first tree
+        // grown thick about a goal it crossed at speed. Later, among other cars, a tree that lost
+        // its path is refined from the nodes near the goal, not by legs from far back.
         if from.is_none()
             && kind == SampleKind::Goal
-            && !self.solved
+            && !self.found_goal_path
             && ring.len() == self.tuning.wide_candidates
         {
             from = self.farther_for_goal(target, checker, stats);
@@ -193,8 +194,8 @@ impl ClRrt {
         self.extend(from, target, checker, stats)
     }
 
-    /// For a goal sample whose rings hold no node that could stop there, while no path to the
-    /// goal is known: legs that crossed the goal at speed leave the nodes nearest it too near
+    /// For a goal sample whose rings hold no node that could stop there, until the first path
+    /// to the goal: legs that crossed the goal at speed leave the nodes nearest it too near
     /// to brake in, and every goal sample would then be lost while the tree grows thick about
     /// the goal. The next [`GOAL_RING_GROWTH`] times as many nodes are asked, the nearest that
     /// can stop there first, and the first whose straight line is clear taken.
